@@ -1,0 +1,76 @@
+"""How a plugin declares itself: its name, its genome parameters, its per-cell columns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel
+
+Inherit = Literal["copy", "fill"]
+Scope = Literal["module", "genome"]
+
+
+@dataclass(frozen=True)
+class Column:
+    """A per-cell state column that a plugin owns.
+
+    Attributes:
+        name: column name, unique across plugins (``"g_W"``).
+        dtype: numpy dtype of one entry.
+        fill: value of a cell that has not set it (initial cells too).
+        inherit: what a daughter receives at division: ``"copy"`` her
+            mother's value, ``"fill"`` the fill value.
+        shape: trailing shape of one entry, ``()`` for a scalar per cell.
+        gradient: the column is a gradient counter, listed in
+            ``Embryo.gradients`` under its name.
+    """
+
+    name: str
+    dtype: Any = np.float64
+    fill: Any = 0
+    inherit: Inherit = "copy"
+    shape: tuple[int, ...] = ()
+    gradient: bool = False
+
+
+@dataclass(frozen=True)
+class Behaviour:
+    """The declaration a plugin returns from ``declare_behaviour``.
+
+    Attributes:
+        name: the key under which the genome enables and configures it.
+        params: pydantic model of its genome parameters (``extra="forbid"``),
+            or None when it takes none.
+        scope: ``"module"``: configured per module under
+            ``modules.<m>.behaviours.<name>``; ``"genome"``: once, under the
+            genome's top-level ``plugins.<name>``.
+        default: enabled even when the genome does not name it (the
+            self-assembly core); its parameters then take their defaults.
+        columns: per-cell columns the plugin reads and writes.
+        description: one line for ``morphogen plugins``.
+    """
+
+    name: str
+    params: type[BaseModel] | None = None
+    scope: Scope = "module"
+    default: bool = False
+    columns: tuple[Column, ...] = field(default_factory=tuple)
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class DivisionPlan:
+    """Divisions a plugin asks for in one step (returned by ``plan_divisions``).
+
+    Attributes:
+        mothers: (M,) int indices of dividing cells, no repeats.
+        directions: (M, dim) float division vectors S (normal to the
+            cleavage plane); the core normalises them.
+        spacing: (M,) float initial mother–daughter distance δ (length units).
+    """
+
+    mothers: np.ndarray
+    directions: np.ndarray
+    spacing: np.ndarray

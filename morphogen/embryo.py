@@ -1,0 +1,101 @@
+"""The result of development: positions, links, types, gradients; saving it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Embryo:
+    """A grown (or growing) embryo; arrays are copies owned by the embryo.
+
+    Attributes:
+        positions: (N, dim) float64 cell positions (length units).
+        links: (E, 2) int64 neighbour pairs ``i < j`` (the final link graph).
+        cell_type: (N,) int64 index into ``type_names``.
+        type_names: names of cell types.
+        module: (N,) int64 index into ``module_names``.
+        module_names: names of the genome's modules, in genome order.
+        gradients: axis name -> (N,) int counters (−1 outside the axis' module).
+        columns: every per-cell column by name, core and plugin ones.
+        step: number of steps run. seed: the run's seed.
+        stop_reason: why development stopped ("max_steps", "settled", ...).
+        energy: potential energy of the final configuration (NaN if none).
+        timings: seconds spent per stage.
+        genome: the validated genome.
+    """
+
+    positions: np.ndarray
+    links: np.ndarray
+    cell_type: np.ndarray
+    type_names: tuple[str, ...]
+    module: np.ndarray
+    module_names: tuple[str, ...]
+    gradients: dict[str, np.ndarray]
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
+    step: int = 0
+    seed: int = 0
+    stop_reason: str = ""
+    energy: float = float("nan")
+    timings: dict[str, float] = field(default_factory=dict)
+    genome: Any = None
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def dim(self) -> int:
+        return int(self.positions.shape[1])
+
+    def link_lengths(self) -> np.ndarray:
+        """(E,) lengths of the links."""
+        v = self.positions[self.links[:, 1]] - self.positions[self.links[:, 0]]
+        return np.sqrt(np.einsum("ij,ij->i", v, v))
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready summary of the embryo."""
+        lengths = self.link_lengths()
+        lo, hi = self.positions.min(axis=0), self.positions.max(axis=0)
+        counts = np.bincount(self.cell_type, minlength=len(self.type_names))
+        modules = np.bincount(self.module, minlength=len(self.module_names))
+        return {
+            "genome": getattr(self.genome, "name", ""),
+            "seed": self.seed,
+            "steps": self.step,
+            "stop_reason": self.stop_reason,
+            "n_cells": self.n_cells,
+            "n_links": int(len(self.links)),
+            "dimensions": self.dim,
+            "mean_link_length": float(lengths.mean()) if len(lengths) else None,
+            "min_link_length": float(lengths.min()) if len(lengths) else None,
+            "extent": (hi - lo).tolist(),
+            "energy": None if np.isnan(self.energy) else float(self.energy),
+            "cell_types": {name: int(c) for name, c in zip(self.type_names, counts,
+                                                             strict=False)},
+            "modules": {name: int(c) for name, c in zip(self.module_names, modules,
+                                                          strict=False)},
+            "gradients": sorted(self.gradients),
+            "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
+        }
+
+    def save(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write ``embryo.npz`` (every array) and ``summary.json`` into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        arrays = {"positions": self.positions, "links": self.links,
+                  "cell_type": self.cell_type, "module": self.module,
+                  "type_names": np.array(self.type_names),
+                  "module_names": np.array(self.module_names)}
+        arrays.update({f"column_{k}": v for k, v in self.columns.items()})
+        arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
+        npz = out / "embryo.npz"
+        np.savez_compressed(npz, **arrays)
+        summary = out / "summary.json"
+        summary.write_text(json.dumps(self.summary(), indent=2) + "\n")
+        return {"npz": npz, "summary": summary}

@@ -1,0 +1,372 @@
+"""Genome files: pydantic models, safe YAML loading, readable errors.
+
+The genome model is assembled from the plugin registry: every behaviour's
+parameter model becomes a field of ``modules.<m>.behaviours`` (module scope)
+or of the top-level ``plugins`` block (genome scope), so the JSON Schema and
+validation cover plugins exactly as they cover the core.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    model_validator,
+)
+
+from morphogen.errors import GenomeError
+from morphogen.registry import PluginRegistry
+
+
+class StrictModel(BaseModel):
+    """Base of every genome model: unknown keys and non-finite numbers are errors."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
+
+
+class NoParams(StrictModel):
+    """Parameters of a behaviour that takes none."""
+
+
+class SelfAssembly(StrictModel):
+    """G_SA: the mechanical and division parameters of a module (Fig. 3a)."""
+
+    d: float = Field(gt=0, description="Link cut-off: Delaunay links longer than d are removed "
+                     "(length units).")
+    r_c: float = Field(gt=0, description="Solid-core radius: no two linked cells closer than r_c.")
+    r_e: float = Field(gt=0, description="Equilibrium distance of the elastic part of V.")
+    r_0: float = Field(gt=0, description="Range of V: links longer than r_0 carry no force.")
+    p: float = Field(ge=0, le=1, description="Probability per step that a cell allowed to "
+                     "divide does so.")
+    delta: float = Field(gt=0, description="Initial mother-daughter distance δ at division.")
+    k: float = Field(default=1.0, gt=0, description="Spring stiffness of V (force per length).")
+    gamma: float = Field(default=1.0, gt=0, description="Drag coefficient γ of the overdamped "
+                         "motion γ dx/dt = F.")
+
+    @model_validator(mode="after")
+    def _ordered_radii(self) -> SelfAssembly:
+        if not (0 < self.r_c < self.r_e < self.r_0 <= self.d):
+            raise ValueError(
+                "radii must satisfy 0 < r_c < r_e < r_0 <= d, got "
+                f"r_c={self.r_c}, r_e={self.r_e}, r_0={self.r_0}, d={self.d}")
+        return self
+
+
+class RandomDivision(StrictModel):
+    """Division vector S drawn uniformly on the unit sphere (circle in 2D)."""
+
+    kind: Literal["random"] = Field(description="Random division vectors.")
+
+
+class FixedDivision(StrictModel):
+    """Division vector S fixed in space."""
+
+    kind: Literal["fixed"] = Field(description="One division vector for every cell.")
+    vector: list[float] = Field(description="The vector S, one component per dimension.")
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+class GradientDivision(StrictModel):
+    """Division vector S along the local gradient of a per-cell column."""
+
+    kind: Literal["gradient"] = Field(description="Divide along the local gradient of a column.")
+    column: str = Field(description="Per-cell column whose gradient (least squares over the "
+                        "cell's links) gives S, e.g. a hop counter 'g_S'.")
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+DivisionField = Annotated[RandomDivision | FixedDivision | GradientDivision,
+                          Field(discriminator="kind")]
+
+
+class InitialCells(StrictModel):
+    """The cells development starts from."""
+
+    positions: list[list[float]] | None = Field(
+        default=None, min_length=1,
+        description="Initial positions, one list of `dimensions` numbers per cell; "
+        "default: one cell at the origin.")
+    module: str | None = Field(default=None, description="Module of the initial cells; "
+                               "default: the first module.")
+
+
+class RunLimits(StrictModel):
+    """When development stops."""
+
+    max_steps: int = Field(default=1000, ge=1, description="Hard limit on the number of steps.")
+    max_cells: int = Field(default=1000, ge=1, description="No division once this many cells "
+                           "exist.")
+    settle_speed: float | None = Field(
+        default=None, ge=0,
+        description="Stop once no cell can divide any more and the fastest cell moves slower "
+        "than this (length per time unit); null: run to max_steps.")
+
+
+class Numerics(StrictModel):
+    """How the overdamped dynamics is integrated."""
+
+    method: Literal["euler"] = Field(default="euler", description="Integrator.")
+    dt: float = Field(default=0.1, gt=0, description="Time step (time units).")
+    skin: float = Field(default=0.2, ge=0, description="Links are rebuilt when a cell has "
+                        "moved more than this since the last rebuild (length units); 0 "
+                        "rebuilds every step.")
+    core_iterations: int = Field(default=20, ge=1, description="Most projection sweeps per "
+                                 "step that push apart linked cells closer than r_c.")
+
+
+class ModuleBase(StrictModel):
+    """A genetic module: its self-assembly parameters, division field and behaviours."""
+
+    sa: SelfAssembly = Field(description="Self-assembly parameters G_SA plus k and γ.")
+    division: DivisionField = Field(default_factory=lambda: RandomDivision(kind="random"),
+                                    description="Division field: where S comes from.")
+
+
+class GenomeBase(StrictModel):
+    """A genome: everything a run needs, shared by every cell."""
+
+    name: str = Field(default="", description="Short name of the genome.")
+    description: str = Field(default="", description="What this genome grows.")
+    dimensions: Literal[2, 3] = Field(description="2 or 3 spatial dimensions.")
+    initial_cells: InitialCells = Field(default_factory=InitialCells,
+                                        description="Starting cells.")
+    run: RunLimits = Field(default_factory=RunLimits, description="Stop conditions.")
+    numerics: Numerics = Field(default_factory=Numerics, description="Integrator settings.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> GenomeBase:
+        modules = self.modules  # type: ignore[attr-defined]
+        if not modules:
+            raise ValueError("modules: at least one module is needed")
+        dim = self.dimensions
+        for i, pos in enumerate(self.initial_cells.positions or []):
+            if len(pos) != dim:
+                raise ValueError(f"initial_cells.positions[{i}] has {len(pos)} numbers, "
+                                 f"expected {dim} (dimensions)")
+        start = self.initial_cells.module
+        if start is not None and start not in modules:
+            raise ValueError(f"initial_cells.module {start!r} is not a module "
+                             f"(modules: {', '.join(modules)})")
+        for name, module in modules.items():
+            field = module.division
+            if isinstance(field, FixedDivision):
+                if len(field.vector) != dim:
+                    raise ValueError(f"modules.{name}.division.vector has {len(field.vector)} "
+                                     f"numbers, expected {dim}")
+                if math.hypot(*field.vector) == 0:
+                    raise ValueError(f"modules.{name}.division.vector must not be zero")
+        return self
+
+    @property
+    def module_names(self) -> tuple[str, ...]:
+        return tuple(self.modules)  # type: ignore[attr-defined]
+
+    @property
+    def start_module(self) -> str:
+        return self.initial_cells.module or self.module_names[0]
+
+
+class BehaviourBlock(StrictModel):
+    """A block of behaviours by name; ``name:`` with no value enables defaults."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _null_means_defaults(cls, data: Any) -> Any:
+        if isinstance(data, Mapping):
+            return {k: ({} if v is None else v) for k, v in data.items()}
+        return data
+
+
+def _behaviour_block(name: str, behaviours: list, doc: str) -> type[BaseModel]:
+    fields: dict[str, Any] = {}
+    for b in behaviours:
+        params = b.params or NoParams
+        description = b.description or f"Parameters of the {b.name} behaviour."
+        if b.default:
+            fields[b.name] = (params | None, Field(default_factory=params,
+                                                   description=description + " (always on)"))
+        else:
+            fields[b.name] = (params | None, Field(default=None, description=description +
+                                                   " Absent: disabled."))
+    return create_model(name, __base__=BehaviourBlock, __doc__=doc, **fields)
+
+
+@functools.lru_cache(maxsize=32)
+def _genome_model_for(key: tuple) -> type[BaseModel]:
+    registry = _REGISTRIES[key]
+    module_block = _behaviour_block("ModuleBehaviours", registry.behaviours("module"),
+                                    "Behaviours this module enables, with their parameters.")
+    genome_block = _behaviour_block("GenomePlugins", registry.behaviours("genome"),
+                                    "Genome-wide behaviours, with their parameters.")
+    module_model = create_model(
+        "Module", __base__=ModuleBase,
+        behaviours=(module_block, Field(default_factory=module_block,
+                                        description="Behaviours (plugins) this module enables "
+                                        "and their parameters.")))
+    return create_model(
+        "Genome", __base__=GenomeBase,
+        modules=(dict[str, module_model], Field(min_length=1, description="Genetic modules by "
+                                                "name; the first is the root.")),
+        plugins=(genome_block, Field(default_factory=genome_block,
+                                     description="Genome-wide behaviours (plugins) and their "
+                                     "parameters.")),
+    )
+
+
+_REGISTRIES: dict[tuple, PluginRegistry] = {}
+
+
+def genome_model(registry: PluginRegistry | None = None) -> type[BaseModel]:
+    """The pydantic model of a genome for the plugins in ``registry``."""
+    registry = registry or PluginRegistry()
+    key = tuple((b.name, b.scope, b.default, b.params) for b in registry.behaviours())
+    _REGISTRIES.setdefault(key, registry)
+    return _genome_model_for(key)
+
+
+def genome_schema(registry: PluginRegistry | None = None) -> dict[str, Any]:
+    """JSON Schema of genome files, plugins' parameters included."""
+    schema = genome_model(registry).model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "morphogen genome"
+    return schema
+
+
+# --- YAML ------------------------------------------------------------------
+
+class _StrictSafeLoader(yaml.SafeLoader):
+    """Safe YAML (no Python tags) that also refuses duplicate keys."""
+
+
+def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict[Any, int] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                "while reading a mapping", node.start_mark,
+                f"duplicate key {key!r} (first on line {seen[key] + 1})", key_node.start_mark)
+        seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
+
+
+def _line_of(root: yaml.Node | None, path: tuple) -> int | None:
+    """1-based line of the YAML node at ``path`` (or of its deepest existing parent)."""
+    node, line = root, None
+    for key in path:
+        if node is None:
+            break
+        line = node.start_mark.line + 1
+        nxt = None
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == str(key):
+                    nxt = v
+                    line = k.start_mark.line + 1
+                    break
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
+            if 0 <= key < len(node.value):
+                nxt = node.value[key]
+        node = nxt
+    if node is not None:
+        line = node.start_mark.line + 1
+    return line
+
+
+def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
+    where = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise GenomeError(f"{where}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}") from None
+    try:
+        data = yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - safe loader subclass
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = exc.problem or str(exc)
+        if "constructor" in problem and "tag" in problem:
+            problem += " (genome files are plain data: YAML tags such as !!python/... are refused)"
+        raise GenomeError(f"{where}: {line}not valid genome YAML: {problem}") from None
+    except yaml.YAMLError as exc:
+        raise GenomeError(f"{where}: not valid YAML: {exc}") from None
+    if data is None:
+        raise GenomeError(f"{where}: the file is empty; a genome needs at least "
+                          "`dimensions` and `modules`")
+    return data, root
+
+
+def _format(exc: ValidationError, where: str, root: yaml.Node | None) -> GenomeError:
+    problems = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        path = ".".join(str(p) for p in loc) or "(top level)"
+        line = _line_of(root, loc) if root is not None else None
+        at = f"{where}:{line}" if line else where
+        got = ""
+        if err["type"] not in ("missing",) and "input" in err:
+            text = repr(err["input"])
+            got = f" (got {text if len(text) <= 60 else text[:57] + '...'})"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key (not a field of this block, nor a known plugin)"
+        problems.append(f"{at}: {path}: {msg}{got}")
+    head = f"{where}: {len(problems)} problem{'s' if len(problems) > 1 else ''} in genome"
+    return GenomeError(head + "\n  " + "\n  ".join(problems), source=where, problems=problems)
+
+
+def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
+                *, registry: PluginRegistry | None = None,
+                plugins: tuple = ()) -> Any:
+    """Read and validate a genome.
+
+    Args:
+        source: a YAML file path, a mapping with the same content, or a genome
+            already loaded (it is validated again against ``registry``).
+        registry: the plugins whose parameters may appear; default: built-ins,
+            installed entry points and ``plugins``.
+        plugins: extra plugin objects (as for ``develop(plugins=...)``).
+
+    Returns:
+        The validated genome model instance.
+
+    Raises:
+        GenomeError: naming the file, each field path and what was expected.
+    """
+    registry = registry or PluginRegistry(plugins)
+    model = genome_model(registry)
+    root = None
+    if isinstance(source, BaseModel):
+        data, where = source.model_dump(exclude_unset=True), "<genome>"
+    elif isinstance(source, Mapping):
+        data, where = dict(source), "<genome mapping>"
+    else:
+        path = Path(source)
+        where = str(path)
+        data, root = _read_yaml(path)
+    if not isinstance(data, Mapping):
+        raise GenomeError(f"{where}: a genome must be a mapping of keys to values, "
+                          f"got {type(data).__name__}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise _format(exc, where, root) from None

@@ -1,0 +1,215 @@
+"""Every extension point of morphogen, grouped by stage.
+
+The step protocol
+=================
+``develop()`` builds a plugin manager holding only the behaviours the genome
+enables, places the initial cells, calls ``on_start`` once, then repeats one
+*step* until a stop condition holds. A step walks these stages in this order;
+each stage calls its hook once over the whole population (numpy arrays,
+never one call per cell), and a stage whose hook no enabled plugin implements
+is not called at all:
+
+1. **neighbours** ``update_links``: refresh the link graph (Delaunay with
+   cut-off d) when cells were born or moved more than the skin distance since
+   the last rebuild; otherwise keep it.
+2. **signals** ``compute_signals``: hop-counter gradients over the links.
+3. **expression** ``express_genes``: gene regulatory network, module triggers.
+4. **fields** ``compute_fields``: division field, stop signal, structural fields.
+5. **division** ``plan_divisions`` then ``on_divided``: the core places the
+   daughters and copies the columns their declarations say to inherit.
+6. **mechanics** ``cell_forces`` (summed over plugins) drives the overdamped
+   integrator γ dx/dt = ΣF; then ``constrain_positions`` (solid cores) runs on
+   the new positions; ``potential_energy`` is called for diagnostics only.
+7. **step end** ``on_step_end`` then ``should_stop``.
+
+After the last step ``on_finish`` receives the final ``Embryo``.
+
+Every stage hook receives one argument, ``ctx`` (a
+:class:`morphogen.context.StageContext`): ``ctx.positions`` (N, dim) float64,
+``ctx.links`` (E, 2) int64 with ``i < j``, ``ctx.genome``, ``ctx.step``,
+``ctx.dt``, ``ctx.rng`` (the run's single ``numpy.random.Generator``),
+``ctx.params`` (this plugin's validated genome parameters), ``ctx.module``
+(N,) module index per cell, ``ctx.module_params`` (this plugin's parameters
+per module index, None where not enabled) and ``ctx.column(name)`` for
+per-cell columns. Arrays in ``ctx`` are views of the live state: a plugin
+writes its own columns in place and returns what the hook asks for.
+
+Lengths are in the genome's length unit (r_e = 1 in shipped genomes), time in
+its time unit; forces are in units of k · length.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import pluggy
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from morphogen.behaviour import Behaviour, DivisionPlan
+    from morphogen.context import StageContext
+    from morphogen.embryo import Embryo
+    from morphogen.neighbors import LinkGraph
+
+PROJECT = "morphogen"
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+#: The stages of one step, in order, with the hooks each one calls.
+STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("neighbours", ("update_links",)),
+    ("signals", ("compute_signals",)),
+    ("expression", ("express_genes",)),
+    ("fields", ("compute_fields",)),
+    ("division", ("plan_divisions", "on_divided")),
+    ("mechanics", ("cell_forces", "constrain_positions")),
+    ("step_end", ("on_step_end", "should_stop")),
+)
+
+
+# --- declaration -----------------------------------------------------------
+
+@hookspec
+def declare_behaviour() -> Behaviour:
+    """Declare this plugin: name, genome parameters, per-cell columns.
+
+    When: once, while the plugin registry is built (before any genome is
+    validated), so that the genome schema can include the parameters.
+    Returns: a :class:`morphogen.behaviour.Behaviour`. A plugin without this
+    hook has no parameters and is enabled whenever it is passed to
+    ``develop(plugins=[...])``.
+    """
+
+
+# --- run start -------------------------------------------------------------
+
+@hookspec
+def on_start(ctx: StageContext) -> None:
+    """Called once after the initial cells are placed, before step 0.
+
+    Use it to initialise columns. Returns nothing.
+    """
+
+
+# --- stage 1: neighbours ---------------------------------------------------
+
+@hookspec(firstresult=True)
+def update_links(ctx: StageContext) -> LinkGraph | None:
+    """Refresh the neighbour links if needed.
+
+    When: first stage of every step, and once before ``on_start``.
+    Gets: ``ctx.graph`` the current :class:`morphogen.neighbors.LinkGraph`
+    (None before the first build), ``ctx.born`` whether cells were born since
+    the last call.
+    Returns: a new LinkGraph, or None to keep the current one. The first
+    non-None result wins.
+    """
+
+
+# --- stage 2: signals ------------------------------------------------------
+
+@hookspec
+def compute_signals(ctx: StageContext) -> None:
+    """Propagate signals (hop-counter gradients) over ``ctx.links``.
+
+    Writes the plugin's own columns in place. Returns nothing.
+    """
+
+
+# --- stage 3: expression ---------------------------------------------------
+
+@hookspec
+def express_genes(ctx: StageContext) -> None:
+    """Evaluate gene regulation from signals; may switch cells' modules.
+
+    Writes columns (expression levels, ``cell_type``, ``module``) in place.
+    Returns nothing.
+    """
+
+
+# --- stage 4: fields -------------------------------------------------------
+
+@hookspec
+def compute_fields(ctx: StageContext) -> None:
+    """Evaluate Boolean/vector fields of the gradients (division, stop, bone...).
+
+    Writes columns in place (e.g. ``can_divide``). Returns nothing.
+    """
+
+
+# --- stage 5: division -----------------------------------------------------
+
+@hookspec
+def plan_divisions(ctx: StageContext) -> DivisionPlan | None:
+    """Choose this step's dividing cells and their division vectors.
+
+    Gets: ``ctx.column("can_divide")`` (N,) bool, ``ctx.capacity_left`` how
+    many cells may still be born this step.
+    Returns: a :class:`morphogen.behaviour.DivisionPlan` or None. Plans of
+    several plugins are concatenated; a mother named twice is an error.
+    """
+
+
+@hookspec
+def on_divided(ctx: StageContext, mothers: np.ndarray, daughters: np.ndarray) -> None:
+    """Called after daughters are placed and their columns inherited.
+
+    Gets: ``mothers`` (M,) and ``daughters`` (M,) int indices, pairwise.
+    Use it for inheritance rules a Column's ``inherit`` cannot express.
+    """
+
+
+# --- stage 6: mechanics ----------------------------------------------------
+
+@hookspec
+def cell_forces(ctx: StageContext) -> np.ndarray | None:
+    """Forces on every cell at ``ctx.positions``.
+
+    When: at each force evaluation of the integrator (several per step for
+    multi-stage methods; ``ctx.positions`` are then trial positions).
+    Returns: (N, dim) float64 array, or None. Results of all plugins are
+    summed; the sum drives γ dx/dt = F. Must be finite and must not depend on
+    anything but ``ctx`` (deterministic).
+    """
+
+
+@hookspec
+def constrain_positions(ctx: StageContext) -> np.ndarray | None:
+    """Project positions onto hard constraints after the integrator moved them.
+
+    Returns: the corrected (N, dim) positions, or None if nothing changed.
+    Plugins run in sequence, each on the previous one's output.
+    """
+
+
+@hookspec
+def potential_energy(ctx: StageContext) -> float | None:
+    """Potential energy of the configuration at ``ctx.positions`` (diagnostic).
+
+    Returns: a float (units of k · length²) or None; results are summed.
+    """
+
+
+# --- stage 7: step end -----------------------------------------------------
+
+@hookspec
+def on_step_end(ctx: StageContext) -> None:
+    """Called at the end of every step (recorders, checkpoints). Returns nothing."""
+
+
+@hookspec
+def should_stop(ctx: StageContext) -> str | None:
+    """Return a reason (str) to stop development after this step, or None."""
+
+
+@hookspec
+def on_finish(ctx: StageContext, embryo: Embryo) -> None:
+    """Called once with the final embryo after the last step."""
+
+
+#: Hook names whose result for a stage is collected by the core.
+ALL_HOOKS: tuple[str, ...] = tuple(
+    name for name, obj in list(globals().items())
+    if callable(obj) and hasattr(obj, PROJECT + "_spec")
+)

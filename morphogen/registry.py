@@ -1,0 +1,111 @@
+"""Which plugins exist: built-ins, installed entry points, and ones passed to a run."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import pluggy
+
+from morphogen import hookspecs
+from morphogen.behaviour import Behaviour
+from morphogen.errors import PluginError
+
+ENTRY_POINT_GROUP = "morphogen.plugins"
+
+
+@dataclass(frozen=True)
+class PluginEntry:
+    """One available plugin: the object holding its hooks and its declaration."""
+
+    plugin: Any
+    behaviour: Behaviour
+    origin: str  # "builtin", "entry point <dist>", "passed to develop"
+
+
+def new_manager() -> pluggy.PluginManager:
+    """A plugin manager with morphogen's hook specifications."""
+    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm.add_hookspecs(hookspecs)
+    return pm
+
+
+def _declare(plugin: Any, fallback_name: str) -> Behaviour:
+    """Call a plugin's ``declare_behaviour`` alone and check what it returned."""
+    pm = new_manager()
+    try:
+        pm.register(plugin, name=f"probe:{fallback_name}")
+        pm.check_pending()
+    except pluggy.PluginValidationError as exc:
+        raise PluginError(f"plugin {fallback_name!r}: {exc}") from exc
+    results = pm.hook.declare_behaviour()
+    if not results:
+        return Behaviour(name=fallback_name, scope="genome")
+    behaviour = results[0]
+    if not isinstance(behaviour, Behaviour):
+        raise PluginError(
+            f"plugin {fallback_name!r}: declare_behaviour returned {type(behaviour).__name__}, "
+            "expected morphogen.Behaviour")
+    return behaviour
+
+
+def _plugin_name(plugin: Any) -> str:
+    return str(getattr(plugin, "__name__", None) or type(plugin).__name__)
+
+
+def _entry_point_plugins() -> list[tuple[Any, str]]:
+    found = []
+    for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP),
+                     key=lambda e: e.name):
+        try:
+            obj = ep.load()
+        except Exception as exc:  # a broken installed plugin must name itself
+            raise PluginError(f"entry point {ep.name!r} ({ep.value}) failed to load: {exc}") \
+                from exc
+        dist = ep.dist.name if ep.dist is not None else "?"
+        found.append((obj, f"entry point {ep.name} ({dist})"))
+    return found
+
+
+class PluginRegistry:
+    """All plugins available to a run, by behaviour name."""
+
+    def __init__(self, extra: Sequence[Any] = ()) -> None:
+        from morphogen.plugins import BUILTIN_PLUGINS
+
+        self.entries: dict[str, PluginEntry] = {}
+        sources: list[tuple[Any, str]] = [(p, "builtin") for p in BUILTIN_PLUGINS]
+        sources += _entry_point_plugins()
+        sources += [(p, "passed to develop") for p in extra]
+        self.extra_names: list[str] = []
+        for plugin, origin in sources:
+            behaviour = _declare(plugin, _plugin_name(plugin))
+            if behaviour.name in self.entries:
+                other = self.entries[behaviour.name]
+                raise PluginError(
+                    f"two plugins declare the behaviour {behaviour.name!r}: "
+                    f"{other.origin} and {origin}")
+            self.entries[behaviour.name] = PluginEntry(plugin, behaviour, origin)
+            if origin == "passed to develop":
+                self.extra_names.append(behaviour.name)
+        columns: dict[str, str] = {}
+        for entry in self.entries.values():
+            for col in entry.behaviour.columns:
+                if col.name in columns:
+                    raise PluginError(
+                        f"column {col.name!r} declared by both {columns[col.name]!r} "
+                        f"and {entry.behaviour.name!r}")
+                columns[col.name] = entry.behaviour.name
+
+    def behaviours(self, scope: str | None = None) -> list[Behaviour]:
+        """Declarations, optionally only those of one scope, in registration order."""
+        return [e.behaviour for e in self.entries.values()
+                if scope is None or e.behaviour.scope == scope]
+
+    def __getitem__(self, name: str) -> PluginEntry:
+        return self.entries[name]
+
+    def __iter__(self) -> Iterable[PluginEntry]:
+        return iter(self.entries.values())
