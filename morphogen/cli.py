@@ -13,6 +13,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 
 EXIT_BAD_INPUT = 2
@@ -150,11 +152,12 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
         print(f"    hooks: {', '.join(hooks) or '-'}")
         if b.params is not None and b.params.model_fields:
             for fname, f in b.params.model_fields.items():
-                default = "" if f.is_required() else f" = {f.get_default(call_default_factory=True)!r}"
+                default = ("" if f.is_required()
+                           else f" = {f.get_default(call_default_factory=True)!r}")
                 print(f"    param {fname}{default}: {f.description or ''}")
         for col in b.columns:
-            print(f"    column {col.name} ({col.dtype.__name__ if hasattr(col.dtype, '__name__') else col.dtype}, "
-                  f"inherit {col.inherit})")
+            dtype = np.dtype(col.dtype).name
+            print(f"    column {col.name} ({dtype}, inherit {col.inherit})")
     return 0
 
 

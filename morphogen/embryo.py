@@ -70,7 +70,7 @@ class Embryo:
             "steps": self.step,
             "stop_reason": self.stop_reason,
             "n_cells": self.n_cells,
-            "n_links": int(len(self.links)),
+            "n_links": len(self.links),
             "dimensions": self.dim,
             "mean_link_length": float(lengths.mean()) if len(lengths) else None,
             "min_link_length": float(lengths.min()) if len(lengths) else None,

@@ -8,9 +8,12 @@ validation cover plugins exactly as they cover the core.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import math
 import os
+import types
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -27,6 +30,19 @@ from pydantic import (
 
 from morphogen.errors import GenomeError
 from morphogen.registry import PluginRegistry
+
+
+class FieldProblems(ValueError):
+    """Problems a model validator found, each at a field path below the model.
+
+    ``problems`` holds ``(loc, message, value)`` triples; the genome error then
+    names ``<model path>.<loc>`` and its line instead of the whole block.
+    """
+
+    def __init__(self, problems: list[tuple[tuple, str, Any]]) -> None:
+        self.problems = problems
+        super().__init__("; ".join(f"{'.'.join(str(p) for p in loc)}: {msg}"
+                                   for loc, msg, _ in problems))
 
 
 class StrictModel(BaseModel):
@@ -56,10 +72,16 @@ class SelfAssembly(StrictModel):
 
     @model_validator(mode="after")
     def _ordered_radii(self) -> SelfAssembly:
-        if not (0 < self.r_c < self.r_e < self.r_0 <= self.d):
-            raise ValueError(
-                "radii must satisfy 0 < r_c < r_e < r_0 <= d, got "
-                f"r_c={self.r_c}, r_e={self.r_e}, r_0={self.r_0}, d={self.d}")
+        rule = "radii must satisfy 0 < r_c < r_e < r_0 <= d"
+        problems = []
+        if not self.r_c < self.r_e:
+            problems.append((("r_c",), f"must be less than r_e = {self.r_e}; {rule}", self.r_c))
+        if not self.r_e < self.r_0:
+            problems.append((("r_e",), f"must be less than r_0 = {self.r_0}; {rule}", self.r_e))
+        if not self.r_0 <= self.d:
+            problems.append((("r_0",), f"must be at most d = {self.d}; {rule}", self.r_0))
+        if problems:
+            raise FieldProblems(problems)
         return self
 
 
@@ -123,7 +145,7 @@ class Numerics(StrictModel):
     skin: float = Field(default=0.2, ge=0, description="Links are rebuilt when a cell has "
                         "moved more than this since the last rebuild (length units); 0 "
                         "rebuilds every step.")
-    core_iterations: int = Field(default=20, ge=1, description="Most projection sweeps per "
+    core_iterations: int = Field(default=200, ge=1, description="Most projection sweeps per "
                                  "step that push apart linked cells closer than r_c.")
 
 
@@ -149,25 +171,29 @@ class GenomeBase(StrictModel):
     @model_validator(mode="after")
     def _consistent(self) -> GenomeBase:
         modules = self.modules  # type: ignore[attr-defined]
+        problems: list[tuple[tuple, str, Any]] = []
         if not modules:
-            raise ValueError("modules: at least one module is needed")
+            problems.append((("modules",), "at least one module is needed", modules))
         dim = self.dimensions
         for i, pos in enumerate(self.initial_cells.positions or []):
             if len(pos) != dim:
-                raise ValueError(f"initial_cells.positions[{i}] has {len(pos)} numbers, "
-                                 f"expected {dim} (dimensions)")
+                problems.append((("initial_cells", "positions", i),
+                                 f"has {len(pos)} numbers, expected {dim} (dimensions)", pos))
         start = self.initial_cells.module
-        if start is not None and start not in modules:
-            raise ValueError(f"initial_cells.module {start!r} is not a module "
-                             f"(modules: {', '.join(modules)})")
+        if start is not None and modules and start not in modules:
+            problems.append((("initial_cells", "module"),
+                             f"is not a module (modules: {', '.join(modules)})", start))
         for name, module in modules.items():
             field = module.division
             if isinstance(field, FixedDivision):
+                where = ("modules", name, "division", "vector")
                 if len(field.vector) != dim:
-                    raise ValueError(f"modules.{name}.division.vector has {len(field.vector)} "
-                                     f"numbers, expected {dim}")
-                if math.hypot(*field.vector) == 0:
-                    raise ValueError(f"modules.{name}.division.vector must not be zero")
+                    problems.append((where, f"has {len(field.vector)} numbers, expected {dim} "
+                                     "(dimensions)", field.vector))
+                elif math.hypot(*field.vector) == 0:
+                    problems.append((where, "must not be zero", field.vector))
+        if problems:
+            raise FieldProblems(problems)
         return self
 
     @property
@@ -251,9 +277,18 @@ class _StrictSafeLoader(yaml.SafeLoader):
     """Safe YAML (no Python tags) that also refuses duplicate keys."""
 
 
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
 def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
     seen: dict[Any, int] = {}
     for key_node, _ in node.value:
+        if key_node.tag == _MERGE_TAG:  # `<<: *anchor`; construct_mapping merges it below
+            continue
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise yaml.constructor.ConstructorError(
+                "while reading a mapping", node.start_mark,
+                "a key must be a plain name, not a list or mapping", key_node.start_mark)
         key = loader.construct_object(key_node, deep=deep)
         if key in seen:
             raise yaml.constructor.ConstructorError(
@@ -298,14 +333,18 @@ def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
     except (OSError, UnicodeDecodeError) as exc:
         raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}") from None
     try:
-        data = yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - safe loader subclass
+        data = yaml.load(text, Loader=_StrictSafeLoader)
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = exc.problem or str(exc)
+        if exc.context and problem.startswith("but "):  # "expected X, but found Y"
+            problem = f"{exc.context}, {problem}"
         if "constructor" in problem and "tag" in problem:
             problem += " (genome files are plain data: YAML tags such as !!python/... are refused)"
+        elif "'\\t'" in problem:
+            problem += " (indent with spaces, not tabs)"
         raise GenomeError(f"{where}: {line}not valid genome YAML: {problem}") from None
     except yaml.YAMLError as exc:
         raise GenomeError(f"{where}: not valid YAML: {exc}") from None
@@ -315,20 +354,106 @@ def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
     return data, root
 
 
-def _format(exc: ValidationError, where: str, root: yaml.Node | None) -> GenomeError:
-    problems = []
+def _data_loc(data: Any, loc: tuple) -> tuple:
+    """``loc`` without the tags pydantic inserts for discriminated unions.
+
+    pydantic reports ``modules.body.division.fixed.vector``; the file has
+    ``modules.body.division.vector`` (``fixed`` is the value of ``kind``).
+    """
+    out = []
+    for key in loc:
+        if (isinstance(data, Mapping) and key not in data
+                and isinstance(key, str) and data.get("kind") == key):
+            continue
+        out.append(key)
+        if isinstance(data, Mapping):
+            data = data.get(key)
+        elif isinstance(data, list) and isinstance(key, int) and 0 <= key < len(data):
+            data = data[key]
+        else:
+            data = None
+    return tuple(out)
+
+
+def _strip(tp: Any) -> Any:
+    """``tp`` without ``Annotated`` and ``| None``."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            if len(args) != 1:
+                return tp
+            tp = args[0]
+        else:
+            return tp
+
+
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
+
+
+def _model_at(model: Any, loc: tuple) -> type[BaseModel] | None:
+    """The model class of the block at pydantic location ``loc``, if it can be told."""
+    tp = model
+    for key in loc:
+        tp = _strip(tp)
+        origin = typing.get_origin(tp)
+        if origin in (typing.Union, types.UnionType):  # discriminated: ``key`` is the tag
+            tagged = [a for a in typing.get_args(tp) if _is_model(a) and "kind" in a.model_fields
+                      and key in typing.get_args(a.model_fields["kind"].annotation)]
+            if not tagged:
+                return None
+            tp = tagged[0]
+        elif origin in (dict, list):
+            tp = typing.get_args(tp)[-1]
+        elif _is_model(tp) and isinstance(key, str) and key in tp.model_fields:
+            tp = tp.model_fields[key].annotation
+        else:
+            return None
+    tp = _strip(tp)
+    return tp if _is_model(tp) else None
+
+
+def _unknown_key(model: Any, loc: tuple) -> str:
+    block = _model_at(model, loc[:-1])
+    if block is None:
+        return "unknown key (not a field of this block, nor a known plugin)"
+    known = list(block.model_fields)
+    close = difflib.get_close_matches(str(loc[-1]), known, n=1)
+    hint = f", did you mean {close[0]!r}?" if close else ""
+    if issubclass(block, BehaviourBlock):
+        return (f"not a known plugin{hint} (plugins here: {', '.join(known) or 'none'}; "
+                "`morphogen plugins` lists them)")
+    return f"unknown key{hint} (fields here: {', '.join(known)})"
+
+
+def _format(exc: ValidationError, where: str, root: yaml.Node | None,
+            data: Any = None, model: Any = None) -> GenomeError:
+    entries: list[tuple[tuple, str, bool, Any]] = []
     for err in exc.errors(include_url=False):
         loc = tuple(err["loc"])
+        cause = err.get("ctx", {}).get("error")
+        if isinstance(cause, FieldProblems):
+            for sub, msg, value in cause.problems:
+                entries.append((_data_loc(data, loc) + tuple(sub), msg, True, value))
+            continue
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = _unknown_key(model, loc) if model is not None else \
+                "unknown key (not a field of this block, nor a known plugin)"
+        has_input = err["type"] not in ("missing",) and "input" in err
+        entries.append((_data_loc(data, loc), msg, has_input, err.get("input")))
+    problems = []
+    for loc, msg, has_input, value in entries:
         path = ".".join(str(p) for p in loc) or "(top level)"
         line = _line_of(root, loc) if root is not None else None
         at = f"{where}:{line}" if line else where
         got = ""
-        if err["type"] not in ("missing",) and "input" in err:
-            text = repr(err["input"])
+        if has_input:
+            text = repr(value)
             got = f" (got {text if len(text) <= 60 else text[:57] + '...'})"
-        msg = err["msg"]
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key (not a field of this block, nor a known plugin)"
         problems.append(f"{at}: {path}: {msg}{got}")
     head = f"{where}: {len(problems)} problem{'s' if len(problems) > 1 else ''} in genome"
     return GenomeError(head + "\n  " + "\n  ".join(problems), source=where, problems=problems)
@@ -359,14 +484,16 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         data, where = source.model_dump(exclude_unset=True), "<genome>"
     elif isinstance(source, Mapping):
         data, where = dict(source), "<genome mapping>"
-    else:
+    elif isinstance(source, (str, os.PathLike)):
         path = Path(source)
         where = str(path)
         data, root = _read_yaml(path)
+    else:  # e.g. yaml.safe_load() of a file holding a list: refused as not a mapping below
+        data, where = source, "<genome mapping>"
     if not isinstance(data, Mapping):
         raise GenomeError(f"{where}: a genome must be a mapping of keys to values, "
                           f"got {type(data).__name__}")
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise _format(exc, where, root) from None
+        raise _format(exc, where, root, data, model) from None

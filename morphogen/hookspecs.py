@@ -86,9 +86,10 @@ def declare_behaviour() -> Behaviour:
 
 @hookspec
 def on_start(ctx: StageContext) -> None:
-    """Called once after the initial cells are placed, before step 0.
+    """Initialise the plugin's columns for the founder cells.
 
-    Use it to initialise columns. Returns nothing.
+    When: once, after the initial cells are placed and linked, before step 0.
+    Returns: nothing.
     """
 
 
@@ -113,7 +114,8 @@ def update_links(ctx: StageContext) -> LinkGraph | None:
 def compute_signals(ctx: StageContext) -> None:
     """Propagate signals (hop-counter gradients) over ``ctx.links``.
 
-    Writes the plugin's own columns in place. Returns nothing.
+    When: stage 2 of every step, after the links are refreshed.
+    Returns: nothing; writes the plugin's own columns in place.
     """
 
 
@@ -123,8 +125,9 @@ def compute_signals(ctx: StageContext) -> None:
 def express_genes(ctx: StageContext) -> None:
     """Evaluate gene regulation from signals; may switch cells' modules.
 
-    Writes columns (expression levels, ``cell_type``, ``module``) in place.
-    Returns nothing.
+    When: stage 3 of every step, after ``compute_signals``.
+    Returns: nothing; writes columns (expression levels, ``cell_type``,
+    ``module``) in place.
     """
 
 
@@ -134,7 +137,8 @@ def express_genes(ctx: StageContext) -> None:
 def compute_fields(ctx: StageContext) -> None:
     """Evaluate Boolean/vector fields of the gradients (division, stop, bone...).
 
-    Writes columns in place (e.g. ``can_divide``). Returns nothing.
+    When: stage 4 of every step, after ``express_genes``.
+    Returns: nothing; writes columns in place (e.g. ``can_divide``).
     """
 
 
@@ -144,6 +148,7 @@ def compute_fields(ctx: StageContext) -> None:
 def plan_divisions(ctx: StageContext) -> DivisionPlan | None:
     """Choose this step's dividing cells and their division vectors.
 
+    When: stage 5 of every step.
     Gets: ``ctx.column("can_divide")`` (N,) bool, ``ctx.capacity_left`` how
     many cells may still be born this step.
     Returns: a :class:`morphogen.behaviour.DivisionPlan` or None. Plans of
@@ -153,10 +158,13 @@ def plan_divisions(ctx: StageContext) -> DivisionPlan | None:
 
 @hookspec
 def on_divided(ctx: StageContext, mothers: np.ndarray, daughters: np.ndarray) -> None:
-    """Called after daughters are placed and their columns inherited.
+    """Adjust the daughters of this step's divisions.
 
+    When: in stage 5, after daughters are placed and their columns inherited,
+    before the links are rebuilt.
     Gets: ``mothers`` (M,) and ``daughters`` (M,) int indices, pairwise.
-    Use it for inheritance rules a Column's ``inherit`` cannot express.
+    Returns: nothing; use it for inheritance rules a Column's ``inherit``
+    cannot express.
     """
 
 
@@ -178,6 +186,8 @@ def cell_forces(ctx: StageContext) -> np.ndarray | None:
 def constrain_positions(ctx: StageContext) -> np.ndarray | None:
     """Project positions onto hard constraints after the integrator moved them.
 
+    When: stage 6, once per step after the integrator; ``ctx.positions`` are
+    the integrated positions.
     Returns: the corrected (N, dim) positions, or None if nothing changed.
     Plugins run in sequence, each on the previous one's output.
     """
@@ -187,6 +197,7 @@ def constrain_positions(ctx: StageContext) -> np.ndarray | None:
 def potential_energy(ctx: StageContext) -> float | None:
     """Potential energy of the configuration at ``ctx.positions`` (diagnostic).
 
+    When: on demand (``Simulation.energy()``, the final embryo, stability checks).
     Returns: a float (units of k · length²) or None; results are summed.
     """
 
@@ -195,17 +206,29 @@ def potential_energy(ctx: StageContext) -> float | None:
 
 @hookspec
 def on_step_end(ctx: StageContext) -> None:
-    """Called at the end of every step (recorders, checkpoints). Returns nothing."""
+    """Observe the finished step (recorders, checkpoints).
+
+    When: stage 7 of every step, after mechanics.
+    Returns: nothing.
+    """
 
 
 @hookspec
 def should_stop(ctx: StageContext) -> str | None:
-    """Return a reason (str) to stop development after this step, or None."""
+    """Ask to stop development after this step.
+
+    When: stage 7 of every step, after ``on_step_end``.
+    Returns: a reason (str), or None to go on; the first reason wins.
+    """
 
 
 @hookspec
 def on_finish(ctx: StageContext, embryo: Embryo) -> None:
-    """Called once with the final embryo after the last step."""
+    """Receive the final embryo.
+
+    When: once, after the last step.
+    Returns: nothing.
+    """
 
 
 #: Hook names whose result for a stage is collected by the core.

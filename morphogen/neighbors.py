@@ -146,10 +146,11 @@ def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.nd
 
 
 def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Local gradient of a per-cell scalar, estimated over each cell's links.
+    """Local gradient of a per-cell scalar, by least squares over each cell's links.
 
-    ∇c_i ≈ Σ_j (c_j − c_i)(x_j − x_i) / Σ_j |x_j − x_i|² over the links of i
-    (the least-squares slope along the link directions, up to a factor dim).
+    Solves (Σ_j Δx Δxᵀ) ∇c_i = Σ_j Δc Δx over the links of cell i, with
+    Δx = x_j − x_i and Δc = c_j − c_i; exact for a linear field. Cells whose
+    links do not span the space get the minimum-norm solution.
 
     Args:
         graph: the link graph.
@@ -159,15 +160,14 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -
     Returns:
         (N, dim) gradient estimates; zero rows for cells without links.
     """
+    n, dim = positions.shape
     vec = graph.vectors(positions)
     dc = np.asarray(graph.gather @ np.asarray(values, dtype=np.float64))
     inc = graph.incidence()
-    num = np.asarray(inc @ (vec * dc[:, None]))
-    den = np.asarray(inc @ np.einsum("ij,ij->i", vec, vec))
-    out = np.zeros_like(positions)
-    ok = den > 0
-    out[ok] = num[ok] / den[ok, None]
-    return out
+    outer = (vec[:, :, None] * vec[:, None, :]).reshape(len(vec), dim * dim)
+    moment = np.asarray(inc @ outer).reshape(n, dim, dim)
+    rhs = np.asarray(inc @ (vec * dc[:, None]))
+    return np.einsum("nij,nj->ni", np.linalg.pinv(moment, hermitian=True), rhs)
 
 
 def pair_parameter(graph: LinkGraph, module: np.ndarray, table: np.ndarray,

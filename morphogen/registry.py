@@ -81,6 +81,8 @@ class PluginRegistry:
         sources += [(p, "passed to develop") for p in extra]
         self.extra_names: list[str] = []
         for plugin, origin in sources:
+            if any(e.plugin is plugin for e in self.entries.values()):
+                continue  # the same object twice (a built-in passed again) is one plugin
             behaviour = _declare(plugin, _plugin_name(plugin))
             if behaviour.name in self.entries:
                 other = self.entries[behaviour.name]

@@ -59,6 +59,7 @@ class Simulation:
         self.stop_reason = ""
         self.timings: dict[str, float] = {name: 0.0 for name, _ in STAGES}
         self.last_speed = float("inf")
+        self._max_steps = self.genome.run.max_steps
         self.module_names = self.genome.module_names
         self.sa_table = {f: np.array([getattr(m.sa, f) for m in self.genome.modules.values()],
                                      dtype=np.float64) for f in SA_FIELDS}

@@ -60,12 +60,17 @@ def potential_energy(ctx) -> float | None:
 
 @hookimpl
 def constrain_positions(ctx) -> np.ndarray | None:
-    """Push linked pairs closer than r_c apart (Jacobi sweeps, averaged per cell)."""
+    """Push linked pairs closer than r_c apart.
+
+    Jacobi sweeps over the links near violation: each violated link moves both
+    ends apart by half the shortfall, pushes on one cell add up. The constraint
+    is one-sided (r ≥ r_c), so an overshoot only lengthens links.
+    """
     graph = ctx.graph
     if graph is None or graph.n_links == 0:
         return None
     x = ctx.positions
-    graph, vec, r = _link_state(ctx)
+    graph, _, r = _link_state(ctx)
     (r_c,) = _params(ctx, graph, "r_c")
     r_c = np.broadcast_to(np.asarray(r_c, dtype=np.float64), r.shape)
     close = r < r_c
@@ -93,10 +98,6 @@ def constrain_positions(ctx) -> np.ndarray | None:
         else:
             rr_b = rr[b]
         push = (0.5 * (rc[b] * (1 + 1e-9) - rr[b]) / rr_b)[:, None] * u
-        count = np.bincount(i[b], minlength=n) + np.bincount(j[b], minlength=n)
-        corr = np.zeros((n, dim))
         for a in range(dim):
-            corr[:, a] = np.bincount(j[b], push[:, a], n) - np.bincount(i[b], push[:, a], n)
-        moved = count > 0
-        x[moved] += corr[moved] / count[moved, None]
+            x[:, a] += np.bincount(j[b], push[:, a], n) - np.bincount(i[b], push[:, a], n)
     return x

@@ -1,0 +1,32 @@
+"""Shared fixtures: the shipped genomes, grown once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import morphogen
+
+ROOT = Path(__file__).resolve().parents[1]
+GENOMES = ROOT / "genomes"
+
+
+@pytest.fixture(scope="session")
+def blob_path() -> Path:
+    return GENOMES / "blob.yaml"
+
+
+@pytest.fixture(scope="session")
+def disc_path() -> Path:
+    return GENOMES / "disc2d.yaml"
+
+
+@pytest.fixture(scope="session")
+def blob(blob_path):
+    return morphogen.develop(blob_path, seed=0)
+
+
+@pytest.fixture(scope="session")
+def disc(disc_path):
+    return morphogen.develop(disc_path, seed=0)

@@ -1,0 +1,295 @@
+"""Bad genomes: each gives a GenomeError / exit status 2 naming the file and field, no traceback.
+
+Every malformed genome below is blob.yaml with one thing broken, written to
+``tmp_path`` as YAML text, and checked three ways: ``load_genome`` raises
+``GenomeError`` whose message names the file and the field path (on a
+``FILE:LINE: field.path: message`` line); ``morphogen validate`` and
+``morphogen run`` exit 2 with that message on stderr. A few run as real
+subprocesses to show no traceback reaches the terminal and that YAML Python
+tags are never executed.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+import morphogen
+from morphogen.cli import main
+
+GENOMES = Path(__file__).resolve().parents[1] / "genomes"
+BLOB = (GENOMES / "blob.yaml").read_text(encoding="utf-8")
+SA_LINE = "sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}"
+DIVISION = "division: {kind: random}"
+MARKER = "@MARKER@"  # replaced by a path in tmp_path: the file a Python tag would create
+
+assert SA_LINE in BLOB and DIVISION in BLOB and "dimensions: 3\n" in BLOB
+
+
+def swap(old: str, new: str, text: str = BLOB) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def sa(**values: str) -> str:
+    """blob.yaml with some self-assembly parameters replaced (YAML text of the value)."""
+    line = SA_LINE
+    for key, value in values.items():
+        line, n = re.subn(rf"\b{key}: [^,}}]+", f"{key}: {value}", line)
+        assert n == 1, key
+    return swap(SA_LINE, line)
+
+
+def division(flow: str) -> str:
+    return swap(DIVISION, f"division: {flow}")
+
+
+# (id, YAML text or bytes, field path the message must name or None, fragment it must contain)
+CASES = [
+    ("dimensions-string", swap("dimensions: 3", 'dimensions: "three"'), "dimensions", "'three'"),
+    ("dimensions-4", swap("dimensions: 3", "dimensions: 4"), "dimensions", "2 or 3"),
+    ("dimensions-bool", swap("dimensions: 3", "dimensions: true"), "dimensions", "2 or 3"),
+    ("missing-modules", BLOB.split("modules:")[0], "modules", "required"),
+    ("empty-modules", BLOB.split("modules:")[0] + "modules: {}\n", "modules", "at least 1"),
+    ("modules-list", swap("  body:\n", "  - body:\n"), "modules", "dictionary"),
+    ("missing-sa", swap(f"    {SA_LINE}\n", ""), "modules.body.sa", "required"),
+    ("null-sa", swap(SA_LINE, "sa:"), "modules.body.sa", "got None"),
+    ("missing-r_e", swap(" r_e: 1.0,", ""), "modules.body.sa.r_e", "required"),
+    ("r_c-equals-r_e", sa(r_c="1.0"), "modules.body.sa.r_c", "less than r_e"),
+    ("r_c-above-r_e", sa(r_c="1.2"), "modules.body.sa.r_c", "0 < r_c < r_e < r_0 <= d"),
+    ("r_e-above-r_0", sa(r_e="1.3"), "modules.body.sa.r_e", "less than r_0"),
+    ("r_0-above-d", sa(r_0="1.5"), "modules.body.sa.r_0", "at most d"),
+    ("nan", sa(p=".nan"), "modules.body.sa.p", "finite"),
+    ("infinity", sa(delta=".inf"), "modules.body.sa.delta", "finite"),
+    ("minus-infinity-dt", swap("dt: 0.1", "dt: -.inf"), "numerics.dt", "finite"),
+    ("negative-p", sa(p="-0.1"), "modules.body.sa.p", "greater than or equal to 0"),
+    ("p-above-1", sa(p="1.5"), "modules.body.sa.p", "less than or equal to 1"),
+    ("delta-0", sa(delta="0"), "modules.body.sa.delta", "greater than 0"),
+    ("string-for-number", sa(d='"wide"'), "modules.body.sa.d", "'wide'"),
+    ("fractional-int", swap("max_steps: 3000", "max_steps: 2.5"), "run.max_steps", "integer"),
+    ("max_cells-0", swap("max_cells: 600", "max_cells: 0"), "run.max_cells", "1"),
+    ("unknown-method", swap("method: euler", "method: rk4"), "numerics.method", "'euler'"),
+    ("unknown-module-plugin", BLOB + "    behaviours: {teleport: {}}\n",
+     "modules.body.behaviours.teleport", "not a known plugin"),
+    ("unknown-genome-plugin", BLOB + "plugins:\n  teleport:\n",
+     "plugins.teleport", "not a known plugin"),
+    ("plugin-typo", BLOB + "    behaviours: {adhesio: {}}\n",
+     "modules.body.behaviours.adhesio", "did you mean 'adhesion'"),
+    ("unknown-top-level-key", BLOB + "colour: red\n", "colour", "unknown key"),
+    ("unknown-sa-key", swap("r_e:", "r_eq:"), "modules.body.sa.r_eq", "did you mean 'r_e'"),
+    ("unknown-division-key", division("{kind: random, vector: [1, 0, 0]}"),
+     "modules.body.division.vector", "unknown key"),
+    ("positions-wrong-length", BLOB + "initial_cells:\n  positions: [[0, 0, 0], [1, 0]]\n",
+     "initial_cells.positions.1", "expected 3"),
+    ("positions-empty", BLOB + "initial_cells:\n  positions: []\n",
+     "initial_cells.positions", "at least 1"),
+    ("start-module-missing", BLOB + "initial_cells:\n  module: head\n",
+     "initial_cells.module", "'head'"),
+    ("vector-wrong-length", division("{kind: fixed, vector: [1, 0]}"),
+     "modules.body.division.vector", "expected 3"),
+    ("vector-zero", division("{kind: fixed, vector: [0, 0, 0]}"),
+     "modules.body.division.vector", "not be zero"),
+    ("vector-nan", division("{kind: fixed, vector: [.nan, 0, 1]}"),
+     "modules.body.division.vector.0", "finite"),
+    ("division-kind-unknown", division("{kind: spiral}"), "modules.body.division", "'spiral'"),
+    ("division-kind-missing", division("{vector: [1, 0, 0]}"), "modules.body.division", "kind"),
+    ("empty-file", "", None, "empty"),
+    ("only-a-comment", "# a genome, some day\n", None, "empty"),
+    ("unbalanced-brackets", swap(DIVISION, "division: {kind: random"), None,
+     "not valid genome YAML"),
+    ("tab-indentation", swap("    division", "\tdivision"), None, "tabs"),
+    ("python-tag", swap("name: blob", f'name: !!python/object/apply:os.system ["touch {MARKER}"]'),
+     None, "!!python"),
+    ("python-tag-alone", f'!!python/object/apply:os.system ["touch {MARKER}"]\n', None,
+     "!!python"),
+    ("custom-tag", swap("dimensions: 3", "dimensions: !three 3"), None, "tag"),
+    ("duplicate-key", BLOB + "dimensions: 2\n", None, "duplicate key 'dimensions'"),
+    ("duplicate-key-in-flow", sa(k="1.0, k: 2.0"), None, "duplicate key 'k'"),
+    ("list-as-key", BLOB + "[1, 2]: x\n", None, "key must be a plain name"),
+    ("two-documents", BLOB + "---\nname: again\n", None, "single document"),
+    ("top-level-list", "- dimensions: 3\n- modules: {}\n", None, "must be a mapping"),
+    ("top-level-scalar", "blob\n", None, "must be a mapping"),
+    ("not-utf8", b"dimensions: 3\nname: \xff\xfe\n", None, "UTF-8"),
+]
+
+assert len({c[0] for c in CASES}) == len(CASES) >= 18
+
+
+def write_case(tmp_path: Path, case_id: str, content: str | bytes) -> Path:
+    path = tmp_path / f"{case_id}.yaml"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content.replace(MARKER, str(tmp_path / "EXECUTED")), encoding="utf-8")
+    return path
+
+
+def check_message(message: str, path: Path, field: str | None, fragment: str) -> None:
+    assert str(path) in message
+    assert fragment in message, message
+    assert "Traceback" not in message
+    if field is not None:
+        # one problem line: FILE:LINE: field.path: message
+        line = re.compile(rf"^\s*{re.escape(str(path))}:\d+: {re.escape(field)}: \S", re.M)
+        assert line.search(message), message
+
+
+@pytest.fixture(params=CASES, ids=[c[0] for c in CASES])
+def bad(request, tmp_path):
+    case_id, content, field, fragment = request.param
+    path = write_case(tmp_path, case_id, content)
+    yield path, field, fragment
+    assert not (tmp_path / "EXECUTED").exists(), "a YAML Python tag was executed"
+
+
+def test_load_genome_raises_genome_error(bad):
+    path, field, fragment = bad
+    with pytest.raises(morphogen.GenomeError) as info:
+        morphogen.load_genome(path)
+    assert isinstance(info.value, ValueError)
+    check_message(str(info.value), path, field, fragment)
+
+
+def test_validate_exits_2(bad, capsys):
+    path, field, fragment = bad
+    assert main(["validate", str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    check_message(err, path, field, fragment)
+
+
+def test_run_exits_2(bad, capsys, tmp_path):
+    path, field, fragment = bad
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "out")]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.startswith("morphogen run: ")
+    check_message(err, path, field, fragment)
+    assert not (tmp_path / "out").exists()
+
+
+SUBPROCESS_CASES = ["dimensions-string", "r_c-equals-r_e", "empty-file", "unbalanced-brackets",
+                    "python-tag", "python-tag-alone"]
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize("case_id", SUBPROCESS_CASES)
+def test_command_line_exits_2_without_traceback(case_id, command, tmp_path):
+    _, content, field, fragment = next(c for c in CASES if c[0] == case_id)
+    path = write_case(tmp_path, case_id, content)
+    proc = subprocess.run([sys.executable, "-m", "morphogen.cli", command, str(path)],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == ""
+    check_message(proc.stderr, path, field, fragment)
+    assert not (tmp_path / "EXECUTED").exists(), "a YAML Python tag was executed"
+
+
+def test_validate_reports_every_bad_file_and_every_problem(tmp_path, capsys):
+    two = write_case(tmp_path, "two-problems", sa(p="-1", delta="0"))
+    nan = write_case(tmp_path, "nan", sa(r_0=".nan"))
+    empty = write_case(tmp_path, "empty", "")
+    files = [GENOMES / "blob.yaml", two, nan, GENOMES / "disc2d.yaml", empty]
+    assert main(["validate", *map(str, files)]) == 2
+    out, err = capsys.readouterr()
+    assert out.splitlines() == [f"{GENOMES / 'blob.yaml'}: ok", f"{GENOMES / 'disc2d.yaml'}: ok"]
+    assert f"{two}: 2 problems in genome" in err
+    assert re.search(rf"{re.escape(str(two))}:\d+: modules\.body\.sa\.p: .*\(got -1\)", err)
+    assert re.search(rf"{re.escape(str(two))}:\d+: modules\.body\.sa\.delta: .*\(got 0\)", err)
+    assert re.search(rf"{re.escape(str(nan))}:\d+: modules\.body\.sa\.r_0: .*finite", err)
+    assert f"{empty}: the file is empty" in err
+    assert "Traceback" not in err
+
+    with pytest.raises(morphogen.GenomeError) as info:
+        morphogen.load_genome(two)
+    assert len(info.value.problems) == 2
+    assert info.value.source == str(two)
+
+
+def test_validate_good_files_print_ok(capsys):
+    files = [str(GENOMES / "blob.yaml"), str(GENOMES / "disc2d.yaml")]
+    assert main(["validate", *files]) == 0
+    out, err = capsys.readouterr()
+    assert out.splitlines() == [f"{f}: ok" for f in files]
+    assert err == ""
+
+
+def line_of(text: str, needle: str) -> int:
+    return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
+
+
+@pytest.mark.parametrize(("text", "needle", "field"), [
+    (swap("dimensions: 3", "dimensions: 4"), "dimensions: 4", "dimensions"),
+    (swap(SA_LINE, "sa:\n      d: 1.4\n      r_c: 1.0\n      r_e: 1.0\n      r_0: 1.15\n"
+          "      p: 0.05\n      delta: 0.5"), "r_c: 1.0", "modules.body.sa.r_c"),
+    (swap(SA_LINE, "sa:\n      d: 1.4\n      r_c: 0.6\n      r_e: 1.0\n      r_0: 1.15\n"
+          "      p: 7\n      delta: 0.5"), "p: 7", "modules.body.sa.p"),
+    (BLOB + "initial_cells:\n  positions:\n    - [0, 0, 0]\n    - [1, 0]\n", "- [1, 0]",
+     "initial_cells.positions.1"),
+    (BLOB + "initial_cells:\n  module: head\n", "module: head", "initial_cells.module"),
+], ids=["top-level", "nested-block", "nested-range", "list-item", "cross-field"])
+def test_field_error_gives_its_line(tmp_path, text, needle, field):
+    path = write_case(tmp_path, "lines", text)
+    with pytest.raises(morphogen.GenomeError) as info:
+        morphogen.load_genome(path)
+    assert f"{path}:{line_of(text, needle)}: {field}: " in str(info.value), str(info.value)
+
+
+def test_syntax_error_gives_its_line(tmp_path):
+    text = BLOB + "dimensions: 2\n"
+    path = write_case(tmp_path, "dup", text)
+    with pytest.raises(morphogen.GenomeError, match=rf"line {line_of(text, 'dimensions: 2')},"):
+        morphogen.load_genome(path)
+
+
+def test_valid_genome_as_dict_loads():
+    data = yaml.safe_load(BLOB)
+    genome = morphogen.load_genome(data)
+    assert genome.dimensions == 3
+    assert genome.module_names == ("body",)
+    assert genome.modules["body"].sa.r_c == 0.6
+    assert genome.run.max_cells == 600
+
+
+def test_bad_dict_names_the_field():
+    data = yaml.safe_load(sa(r_c="1.0"))
+    with pytest.raises(morphogen.GenomeError,
+                       match=r"<genome mapping>: modules\.body\.sa\.r_c: must be less than r_e"):
+        morphogen.load_genome(data)
+    with pytest.raises(morphogen.GenomeError, match="must be a mapping"):
+        morphogen.load_genome([data])  # type: ignore[arg-type]
+
+
+def test_missing_file_is_named(tmp_path, capsys):
+    missing = tmp_path / "no-such-genome.yaml"
+    with pytest.raises(morphogen.GenomeError, match=r"no-such-genome\.yaml: no such file"):
+        morphogen.load_genome(missing)
+    with pytest.raises(morphogen.GenomeError, match=r"no-such-genome\.yaml: no such file"):
+        morphogen.load_genome(str(missing))
+    assert main(["validate", str(missing)]) == 2
+    assert main(["run", str(missing), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("no-such-genome.yaml: no such file") == 2
+    assert "Traceback" not in err
+
+
+def test_directory_is_not_a_genome(tmp_path):
+    with pytest.raises(morphogen.GenomeError, match=re.escape(str(tmp_path))):
+        morphogen.load_genome(tmp_path)
+
+
+def test_yaml_merge_keys_are_plain_data(tmp_path):
+    text = swap(f"    {SA_LINE}\n", f"    sa: &sa {SA_LINE[4:]}\n") + (
+        "  head:\n    sa: {<<: *sa, r_c: 0.5}\n")
+    genome = morphogen.load_genome(write_case(tmp_path, "merge", text))
+    assert genome.modules["head"].sa.r_c == 0.5
+    assert genome.modules["head"].sa.d == 1.4
+
+    duplicated = text.replace("r_c: 0.5}", "r_c: 0.5, r_c: 0.4}")
+    with pytest.raises(morphogen.GenomeError, match="duplicate key 'r_c'"):
+        morphogen.load_genome(write_case(tmp_path, "merge-dup", duplicated))

@@ -1,0 +1,428 @@
+"""Benchmark of the self-assembly core: neighbour upkeep, mechanics, and growing a blob.
+
+What it measures
+----------------
+1. **Fixed-size scenes** (10^3, 10^4, 10^5 cells by default). Cells sit on a cubic
+   lattice of spacing r_e = 1 inside a ball, each coordinate jittered by a normal
+   deviate (``--jitter``, default 0.1), so the packing is near mechanical rest but
+   still relaxes. The genome is ``genomes/blob.yaml`` with ``p = 0``,
+   ``max_cells = N``, ``settle_speed = null`` and ``initial_cells.positions`` set:
+   nothing divides, the cell count stays N. K steps run through the real
+   :class:`morphogen.Simulation` (``start()`` then ``run(steps=K, progress=...)``),
+   and the per-stage timers ``Simulation.timings`` give, per step:
+
+   * ``neighbours_ms_per_step``: link upkeep amortised over the run: the skin test
+     every step plus the full Delaunay rebuilds it triggers (``rebuilds``), not
+     counting the first build of ``start()``;
+   * ``mechanics_ms_per_step``: force evaluation, integration and the solid-core
+     projection (``constrain_positions``);
+   * ``total_ms_per_step``: wall time per step (every stage, division planning with
+     p = 0 included);
+   * ``delaunay_build_ms``: the first full build (``start()``), and apart from the
+     run, its parts: ``qhull_ms`` (``scipy.spatial.Delaunay`` alone), ``edges_ms``
+     (``delaunay_edges``: Qhull plus edge extraction) and ``linkgraph_ms`` (sparse
+     incidence matrices built by ``LinkGraph``), best of a few tries.
+
+   ``rebuild_ms_mean`` and ``check_ms_mean`` split the neighbour time into steps
+   that rebuilt and steps that only ran the skin test.
+
+2. **Growing the blob**: ``morphogen.develop("genomes/blob.yaml", seed=s)`` from one
+   cell until it stops (600 cells, settled), for several seeds; min and median
+   seconds, and the cells and steps reached.
+
+How to run
+----------
+From the repository root, with the project's virtualenv::
+
+    .venv/bin/python tools/bench_sa.py --out out/bench     # full: 1e3, 1e4, 1e5 (~1-2 min)
+    .venv/bin/python tools/bench_sa.py --quick             # 1e3 and 1e4 only (< 30 s)
+    .venv/bin/python tools/bench_sa.py --sizes 2000 50000 --steps 100
+    .venv/bin/python tools/bench_sa.py --profile 10        # + cProfile, 10 steps, largest N
+
+Results go to ``DIR/bench_sa.json`` (``{"machine": {...}, "rows": [...]}``; one row per
+scene plus one ``blob`` row) and a markdown table on stdout; progress goes to stderr.
+Timings are wall-clock on whatever machine runs it; compare numbers from one machine
+only, and rerun on a noisy one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import math
+import os
+import platform
+import pstats
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy
+import yaml
+from scipy.spatial import Delaunay
+
+import morphogen
+from morphogen import Simulation
+from morphogen.neighbors import LinkGraph, build_graph, delaunay_edges
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOB = ROOT / "genomes" / "blob.yaml"
+DEFAULT_SIZES = (1_000, 10_000, 100_000)
+QHULL_OPTIONS = "Qbb Qc Qz Q12"  # the options delaunay_edges tries first
+
+
+def log(message: str) -> None:
+    """One progress line on stderr."""
+    print(f"[bench_sa {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def default_steps(n_cells: int, quick: bool) -> int:
+    """K for N cells: 1000 at 10^3, ~316 at 10^4, 100 at 10^5 (a quarter with --quick)."""
+    k = 1000.0 / math.sqrt(max(n_cells, 1) / 1000.0)
+    if quick:
+        k /= 4
+    return int(min(max(round(k), 20), 2000))
+
+
+# --- scene ----------------------------------------------------------------------------
+
+def lattice_ball(n_cells: int, spacing: float = 1.0, jitter: float = 0.1,
+                 seed: int = 0) -> np.ndarray:
+    """(n_cells, 3) points of a jittered cubic lattice, the n_cells nearest the centre.
+
+    Args:
+        n_cells: how many points.
+        spacing: lattice spacing (set to r_e so nearest-neighbour springs are at rest).
+        jitter: standard deviation of the normal jitter per coordinate, in units of
+            ``spacing``; it also breaks the lattice's Delaunay degeneracy.
+        seed: seed of the jitter.
+    """
+    rng = np.random.default_rng(seed)
+    radius = (3.0 * n_cells / (4.0 * math.pi)) ** (1.0 / 3.0) + 2.0
+    m = math.ceil(radius)
+    axis = np.arange(-m, m + 1, dtype=np.float64)
+    grid = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    grid += rng.normal(0.0, jitter, grid.shape)
+    order = np.argsort(np.einsum("ij,ij->i", grid, grid), kind="stable")
+    return np.ascontiguousarray(grid[order[:n_cells]] * spacing)
+
+
+def scene_genome(positions: np.ndarray, steps: int) -> dict[str, Any]:
+    """blob.yaml with no division, N = len(positions) cells given, no settle stop."""
+    genome = yaml.safe_load(BLOB.read_text(encoding="utf-8"))
+    genome["name"] = f"bench-sa-{len(positions)}"
+    for module in genome["modules"].values():
+        module["sa"]["p"] = 0.0
+    genome["run"].update(max_cells=len(positions), max_steps=steps, settle_speed=None)
+    genome["initial_cells"] = {"positions": positions.tolist()}
+    return genome
+
+
+# --- fixed-size scenes ----------------------------------------------------------------
+
+def _best_ms(fn: Any, tries: int) -> tuple[float, Any]:
+    best, out = math.inf, None
+    for _ in range(tries):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3, out
+
+
+def build_breakdown(positions: np.ndarray, cutoff: float, tries: int) -> dict[str, float]:
+    """Qhull alone, Delaunay edges (Qhull + extraction), and LinkGraph construction (ms)."""
+    qhull_ms, _ = _best_ms(lambda: Delaunay(positions, qhull_options=QHULL_OPTIONS), tries)
+    edges_ms, _ = _best_ms(lambda: delaunay_edges(positions), tries)
+    module = np.zeros(len(positions), dtype=np.int16)
+    graph = build_graph(positions, cutoff, module, 0)
+    linkgraph_ms, _ = _best_ms(lambda: LinkGraph(links=graph.links, n_cells=len(positions),
+                                                 reference=positions), max(tries, 3))
+    return {"qhull_ms": qhull_ms, "edges_ms": edges_ms, "linkgraph_ms": linkgraph_ms}
+
+
+def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
+                breakdown_tries: int) -> dict[str, Any]:
+    """Run ``steps`` steps of the no-division lattice scene of ``n_cells`` cells."""
+    t_setup = time.perf_counter()
+    positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
+    genome = scene_genome(positions, steps)
+    sim = Simulation(genome, seed=seed)
+    setup_s = time.perf_counter() - t_setup
+
+    sim.start()
+    start_build_ms = sim.timings["neighbours"] * 1e3
+    assert sim.graph is not None
+    first_links = sim.graph.n_links
+    base = dict(sim.timings)
+
+    graph_now = sim.graph
+    rebuild_steps: list[int] = []
+    rebuild_ms: list[float] = []
+    check_ms: list[float] = []
+    last_nb = sim.timings["neighbours"]
+    every = max(steps // 5, 1)
+    t_prev = time.perf_counter()
+    t_run = t_prev
+    step_wall: list[float] = []
+
+    def on_step(s: Simulation) -> None:
+        nonlocal graph_now, last_nb, t_prev
+        now = time.perf_counter()
+        step_wall.append(now - t_prev)
+        nb = s.timings["neighbours"]
+        if s.graph is not graph_now:
+            graph_now = s.graph
+            rebuild_steps.append(s.step - 1)
+            rebuild_ms.append((nb - last_nb) * 1e3)
+        else:
+            check_ms.append((nb - last_nb) * 1e3)
+        last_nb = nb
+        if s.step % every == 0 or s.step == steps:
+            log(f"  n={n_cells}: step {s.step}/{steps}, {len(rebuild_steps)} rebuilds, "
+                f"{(now - t_run) / s.step * 1e3:.1f} ms/step so far")
+        t_prev = time.perf_counter()
+
+    sim.run(steps=steps, progress=on_step)
+    wall = sum(step_wall)
+    done = len(step_wall)
+    if done != steps:
+        log(f"  n={n_cells}: stopped after {done} steps ({sim.stop_reason})")
+    spent = {k: sim.timings[k] - base.get(k, 0.0) for k in sim.timings}
+    n_links = sim.graph.n_links if sim.graph is not None else 0
+    per = 1e3 / max(done, 1)
+
+    log(f"  n={n_cells}: timing the Delaunay build apart ({breakdown_tries} tries)")
+    parts = build_breakdown(positions, float(genome["modules"]["body"]["sa"]["d"]),
+                            breakdown_tries)
+    return {
+        "scene": "lattice_ball",
+        "n_cells": int(sim.state.n),
+        "steps": done,
+        "jitter": jitter,
+        "seed": seed,
+        "links_start": int(first_links),
+        "links_end": int(n_links),
+        "links_per_cell": n_links / max(sim.state.n, 1),
+        "delaunay_build_ms": start_build_ms,
+        **parts,
+        "rebuilds": len(rebuild_steps),
+        "rebuild_steps": rebuild_steps,
+        "rebuild_ms_mean": statistics.fmean(rebuild_ms) if rebuild_ms else None,
+        "check_ms_mean": statistics.fmean(check_ms) if check_ms else None,
+        "neighbours_ms_per_step": spent["neighbours"] * per,
+        "mechanics_ms_per_step": spent["mechanics"] * per,
+        "other_ms_per_step": sum(v for k, v in spent.items()
+                                 if k not in ("neighbours", "mechanics")) * per,
+        "total_ms_per_step": wall * per,
+        "step_ms_median": statistics.median(step_wall) * 1e3 if step_wall else None,
+        "stage_seconds": spent,
+        "setup_s": setup_s,
+        "last_speed": sim.last_speed,
+    }
+
+
+# --- growing the blob -----------------------------------------------------------------
+
+def bench_blob(repeats: int) -> dict[str, Any]:
+    """Grow genomes/blob.yaml from one cell with seeds 0..repeats-1."""
+    seconds: list[float] = []
+    cells: list[int] = []
+    steps: list[int] = []
+    reasons: list[str] = []
+    stages: list[dict[str, float]] = []
+    for seed in range(repeats):
+        t0 = time.perf_counter()
+        embryo = morphogen.develop(str(BLOB), seed=seed)
+        seconds.append(time.perf_counter() - t0)
+        cells.append(len(embryo.positions))
+        steps.append(int(embryo.step))
+        reasons.append(embryo.stop_reason)
+        stages.append(dict(embryo.timings))
+        log(f"  blob seed {seed}: {seconds[-1]:.3f} s, {cells[-1]} cells, {steps[-1]} steps "
+            f"({embryo.stop_reason})")
+    keys = stages[0].keys() if stages else ()
+    return {
+        "scene": "blob",
+        "genome": str(BLOB.relative_to(ROOT)),
+        "repeats": repeats,
+        "seeds": list(range(repeats)),
+        "grow_seconds_min": min(seconds),
+        "grow_seconds_median": statistics.median(seconds),
+        "grow_seconds": seconds,
+        "n_cells": cells,
+        "steps": steps,
+        "stop_reasons": reasons,
+        "stage_seconds_median": {k: statistics.median(s[k] for s in stages) for k in keys},
+    }
+
+
+# --- profile --------------------------------------------------------------------------
+
+def profile_steps(n_cells: int, steps: int, jitter: float, seed: int, top: int = 25) -> str:
+    """cProfile of ``steps`` steps (after ``start()``) of the lattice scene; stats text."""
+    positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
+    sim = Simulation(scene_genome(positions, steps), seed=seed)
+    sim.start()
+    prof = cProfile.Profile()
+    prof.enable()
+    sim.run(steps=steps)
+    prof.disable()
+    out = io.StringIO()
+    stats = pstats.Stats(prof, stream=out)
+    stats.sort_stats("tottime").print_stats(top)
+    stats.sort_stats("cumulative").print_stats(top)
+    timings = {k: round(v * 1e3, 1) for k, v in sim.timings.items() if v}
+    return f"profile of {steps} steps at {n_cells} cells; stage ms {timings}\n{out.getvalue()}"
+
+
+# --- report ---------------------------------------------------------------------------
+
+def machine_info() -> dict[str, Any]:
+    """Versions and CPU facts for the JSON."""
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        affinity = None
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                                capture_output=True, text=True, timeout=5,
+                                check=False).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {
+        "python": platform.python_version(),
+        "implementation": platform.python_implementation(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "morphogen": morphogen.__version__,
+        "git_commit": commit,
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "cpu_affinity": affinity,
+        "threads_env": {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                                   "MKL_NUM_THREADS") if k in os.environ},
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def _fmt(value: Any, digits: int = 1) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """Markdown tables of the scene rows and the blob row."""
+    lines = [
+        "| cells | steps | links/cell | Delaunay build ms | rebuilds | rebuild ms "
+        "| neighbours ms/step | mechanics ms/step | total ms/step |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        if r["scene"] != "lattice_ball":
+            continue
+        lines.append(
+            f"| {r['n_cells']:,} | {r['steps']} | {_fmt(r['links_per_cell'], 2)} "
+            f"| {_fmt(r['delaunay_build_ms'])} | {r['rebuilds']} | {_fmt(r['rebuild_ms_mean'])} "
+            f"| {_fmt(r['neighbours_ms_per_step'], 2)} | {_fmt(r['mechanics_ms_per_step'], 2)} "
+            f"| {_fmt(r['total_ms_per_step'], 2)} |")
+    blobs = [r for r in rows if r["scene"] == "blob"]
+    if blobs:
+        lines += ["", "| genome | repeats | cells | steps | grow s (min) | grow s (median) |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for r in blobs:
+            cells = sorted(set(r["n_cells"]))
+            span = f"{min(r['steps'])}-{max(r['steps'])}"
+            lines.append(f"| {r['genome']} | {r['repeats']} | {'/'.join(map(str, cells))} "
+                         f"| {span} | {_fmt(r['grow_seconds_min'], 3)} "
+                         f"| {_fmt(r['grow_seconds_median'], 3)} |")
+    return "\n".join(lines)
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("out/bench"),
+                        help="directory for bench_sa.json (default out/bench)")
+    parser.add_argument("--quick", action="store_true",
+                        help="10^3 and 10^4 cells only, fewer steps and repeats (< 30 s)")
+    parser.add_argument("--sizes", type=lambda s: int(float(s)), nargs="+", default=None,
+                        metavar="N", help="cell counts of the fixed-size scenes "
+                        "(default 1000 10000 100000; 1e5 is accepted)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="steps per scene (default: 1000/sqrt(N/1000), a quarter "
+                        "with --quick)")
+    parser.add_argument("--jitter", type=float, default=0.1,
+                        help="lattice jitter (std per coordinate, units of r_e; default 0.1)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of scene and run")
+    parser.add_argument("--blob-repeats", type=int, default=None,
+                        help="seeds for growing the blob (default 7, 3 with --quick; "
+                        "0 skips it)")
+    parser.add_argument("--profile", type=int, default=0, metavar="K",
+                        help="also cProfile K steps at the largest size and write "
+                        "bench_sa_profile.txt")
+    args = parser.parse_args(argv)
+    if args.sizes is None:
+        args.sizes = list(DEFAULT_SIZES[:2] if args.quick else DEFAULT_SIZES)
+    if args.blob_repeats is None:
+        args.blob_repeats = 3 if args.quick else 7
+    if any(n < 5 for n in args.sizes):
+        parser.error("--sizes: every size must be at least 5 cells")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    t_all = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    for n in args.sizes:
+        steps = args.steps or default_steps(n, args.quick)
+        log(f"scene n={n}: {steps} steps, jitter {args.jitter}")
+        t0 = time.perf_counter()
+        row = bench_scene(n, steps, args.jitter, args.seed,
+                          breakdown_tries=1 if n >= 50_000 else 3)
+        row["wall_s"] = time.perf_counter() - t0
+        rows.append(row)
+        log(f"scene n={n}: {row['total_ms_per_step']:.2f} ms/step "
+            f"(neighbours {row['neighbours_ms_per_step']:.2f}, mechanics "
+            f"{row['mechanics_ms_per_step']:.2f}), {row['rebuilds']} rebuilds, "
+            f"build {row['delaunay_build_ms']:.0f} ms, {row['wall_s']:.1f} s")
+    if args.blob_repeats > 0:
+        log(f"blob: growing {BLOB.name} with {args.blob_repeats} seeds")
+        rows.append(bench_blob(args.blob_repeats))
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.profile > 0:
+        n = max(args.sizes)
+        log(f"profile: {args.profile} steps at n={n}")
+        text = profile_steps(n, args.profile, args.jitter, args.seed)
+        (args.out / "bench_sa_profile.txt").write_text(text, encoding="utf-8")
+        log(f"profile written to {args.out / 'bench_sa_profile.txt'}")
+    report = {
+        "benchmark": "bench_sa",
+        "command": [Path(sys.executable).name, *sys.argv],
+        "options": {"sizes": args.sizes, "steps": args.steps, "quick": args.quick,
+                    "jitter": args.jitter, "seed": args.seed,
+                    "blob_repeats": args.blob_repeats},
+        "machine": machine_info(),
+        "wall_seconds": time.perf_counter() - t_all,
+        "rows": rows,
+    }
+    path = args.out / "bench_sa.json"
+    path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    print(table(rows), flush=True)
+    log(f"wrote {path} ({report['wall_seconds']:.1f} s in all)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
