@@ -60,44 +60,66 @@ def potential_energy(ctx) -> float | None:
 
 @hookimpl
 def constrain_positions(ctx) -> np.ndarray | None:
-    """Push linked pairs closer than r_c apart.
-
-    Jacobi sweeps over the links near violation: each violated link moves both
-    ends apart by half the shortfall, pushes on one cell add up. The constraint
-    is one-sided (r ≥ r_c), so an overshoot only lengthens links.
-    """
+    """Push linked pairs closer than r_c apart (see :func:`project_solid_core`)."""
     graph = ctx.graph
     if graph is None or graph.n_links == 0:
         return None
-    x = ctx.positions
     graph, _, r = _link_state(ctx)
     (r_c,) = _params(ctx, graph, "r_c")
     r_c = np.broadcast_to(np.asarray(r_c, dtype=np.float64), r.shape)
-    close = r < r_c
-    if not close.any():
+    if not (r < r_c).any():
         return None
-    margin = float(np.max(r_c[close] - r[close]))
-    cand = np.flatnonzero(r < r_c + 2.0 * margin)
-    i, j = graph.links[cand, 0], graph.links[cand, 1]
-    rc = r_c[cand]
+    return project_solid_core(ctx.positions, graph, r_c, ctx.genome.numerics.core_iterations,
+                              ctx.rng)
+
+
+def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
+                       rng: np.random.Generator, sweeps_per_pass: int = 8) -> np.ndarray:
+    """Move cells so that no linked pair is closer than its r_c.
+
+    Jacobi sweeps: each violated link moves both ends apart by half its
+    shortfall (to r_c·(1 + 1e-9)); pushes on one cell add up. The constraint is
+    one-sided (r ≥ r_c), so an overshoot only lengthens links. Each pass
+    measures every link, then sweeps only the links near violation; passes
+    repeat until nothing is violated or ``max_sweeps`` sweeps are spent.
+
+    Args:
+        x: (N, dim) positions (not modified).
+        graph: the link graph.
+        r_c: (E,) core radius per link.
+        max_sweeps: most sweeps in all.
+        rng: generator for the direction of exactly coincident pairs.
+        sweeps_per_pass: sweeps over one candidate set before re-measuring.
+
+    Returns:
+        (N, dim) corrected positions.
+    """
     x = x.copy()
     n, dim = x.shape
-    for _ in range(ctx.genome.numerics.core_iterations):
-        v = x[j] - x[i]
-        rr = np.sqrt(np.einsum("ij,ij->i", v, v))
-        bad = rr < rc
-        if not bad.any():
+    links = graph.links
+    sweeps = 0
+    while sweeps < max_sweeps:
+        vec = graph.vectors(x)
+        r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        close = r < r_c
+        if not close.any():
             break
-        b = np.flatnonzero(bad)
-        u = v[b]
-        zero = rr[b] == 0
-        if zero.any():
-            u[zero] = ctx.rng.standard_normal((int(zero.sum()), dim))
-            rr_b = rr[b].copy()
-            rr_b[zero] = np.linalg.norm(u[zero], axis=1)
-        else:
-            rr_b = rr[b]
-        push = (0.5 * (rc[b] * (1 + 1e-9) - rr[b]) / rr_b)[:, None] * u
-        for a in range(dim):
-            x[:, a] += np.bincount(j[b], push[:, a], n) - np.bincount(i[b], push[:, a], n)
+        margin = float(np.max(r_c[close] - r[close]))
+        cand = np.flatnonzero(r < r_c + 2.0 * margin)
+        i, j, rc = links[cand, 0], links[cand, 1], r_c[cand]
+        for _ in range(min(sweeps_per_pass, max_sweeps - sweeps)):
+            sweeps += 1
+            v = x[j] - x[i]
+            rr = np.sqrt(np.einsum("ij,ij->i", v, v))
+            b = np.flatnonzero(rr < rc)
+            if not len(b):
+                break
+            u, rr_b = v[b], rr[b].copy()
+            zero = rr_b == 0
+            if zero.any():
+                u[zero] = rng.standard_normal((int(zero.sum()), dim))
+                rr_b[zero] = np.linalg.norm(u[zero], axis=1)
+            push = (0.5 * (rc[b] * (1 + 1e-9) - rr[b]) / rr_b)[:, None] * u
+            for a in range(dim):
+                x[:, a] += np.bincount(j[b], push[:, a], n) - np.bincount(i[b], push[:, a], n)
     return x
