@@ -21,6 +21,7 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy morphogen plugins --ignore-missing-imports
 
 bench: $(STAMP)
 	$(BIN)/python tools/bench_sa.py --out out/bench

@@ -12,6 +12,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -22,7 +23,7 @@ EXIT_FAILED = 1
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse exits 2 too; keep its usage line short
+    def error(self, message: str) -> NoReturn:  # exit 2 with a short usage line
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"morphogen: error: {message}\n")
 

@@ -95,7 +95,7 @@ class Embryo:
         arrays.update({f"column_{k}": v for k, v in self.columns.items()})
         arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
         npz = out / "embryo.npz"
-        np.savez_compressed(npz, **arrays)
+        np.savez_compressed(npz, **arrays)  # type: ignore[arg-type]
         summary = out / "summary.json"
         summary.write_text(json.dumps(self.summary(), indent=2) + "\n")
         return {"npz": npz, "summary": summary}

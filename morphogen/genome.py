@@ -244,8 +244,8 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
                                         "and their parameters.")))
     return create_model(
         "Genome", __base__=GenomeBase,
-        modules=(dict[str, module_model], Field(min_length=1, description="Genetic modules by "
-                                                "name; the first is the root.")),
+        modules=(dict[str, module_model], Field(  # type: ignore[valid-type]
+            min_length=1, description="Genetic modules by name; the first is the root.")),
         plugins=(genome_block, Field(default_factory=genome_block,
                                      description="Genome-wide behaviours (plugins) and their "
                                      "parameters.")),

@@ -16,7 +16,9 @@ is not called at all:
 3. **expression** ``express_genes``: gene regulatory network, module triggers.
 4. **fields** ``compute_fields``: division field, stop signal, structural fields.
 5. **division** ``plan_divisions`` then ``on_divided``: the core places the
-   daughters and copies the columns their declarations say to inherit.
+   daughters and copies the columns their declarations say to inherit; when
+   cells were born, ``update_links`` runs again (``ctx.born`` True) so that
+   mechanics sees the newborn cells linked.
 6. **mechanics** ``cell_forces`` (summed over plugins) drives the overdamped
    integrator γ dx/dt = ΣF; then ``constrain_positions`` (solid cores) runs on
    the new positions; ``potential_energy`` is called for diagnostics only.
@@ -71,7 +73,7 @@ STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
 # --- declaration -----------------------------------------------------------
 
 @hookspec
-def declare_behaviour() -> Behaviour:
+def declare_behaviour() -> Behaviour:  # type: ignore[empty-body]
     """Declare this plugin: name, genome parameters, per-cell columns.
 
     When: once, while the plugin registry is built (before any genome is

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,5 +109,5 @@ class PluginRegistry:
     def __getitem__(self, name: str) -> PluginEntry:
         return self.entries[name]
 
-    def __iter__(self) -> Iterable[PluginEntry]:
+    def __iter__(self) -> Iterator[PluginEntry]:
         return iter(self.entries.values())

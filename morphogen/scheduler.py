@@ -8,6 +8,7 @@ hook that no enabled plugin implements.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -286,7 +287,7 @@ class Simulation:
         for stage, hook in (("signals", "compute_signals"), ("expression", "express_genes"),
                             ("fields", "compute_fields")):
             if self._impls[hook]:
-                self._timed(stage, lambda h=hook: self._call_each(h))
+                self._timed(stage, functools.partial(self._call_each, hook))
         if self._impls["plan_divisions"]:
             self._timed("division", self._divide)
             if self.born:
