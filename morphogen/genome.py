@@ -494,6 +494,18 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         raise GenomeError(f"{where}: a genome must be a mapping of keys to values, "
                           f"got {type(data).__name__}")
     try:
-        return model.model_validate(data)
+        genome = model.model_validate(data)
     except ValidationError as exc:
         raise _format(exc, where, root, data, model) from None
+    problems = [p for found in registry.pm.hook.check_genome(genome=genome) if found
+                for p in found]
+    if problems:
+        lines = []
+        for problem in problems:
+            path = problem.split(":", 1)[0]
+            loc = tuple(int(k) if k.isdigit() else k for k in path.split("."))
+            line = _line_of(root, loc) if root is not None else None
+            lines.append(f"{where}:{line}: {problem}" if line else f"{where}: {problem}")
+        head = f"{where}: {len(lines)} problem{'s' if len(lines) > 1 else ''} in genome"
+        raise GenomeError(head + "\n  " + "\n  ".join(lines), source=where, problems=lines)
+    return genome

@@ -42,7 +42,7 @@ its time unit; forces are in units of k · length.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import pluggy
 
@@ -81,6 +81,18 @@ def declare_behaviour() -> Behaviour:  # type: ignore[empty-body]
     Returns: a :class:`morphogen.behaviour.Behaviour`. A plugin without this
     hook has no parameters and is enabled whenever it is passed to
     ``develop(plugins=[...])``.
+    """
+
+
+@hookspec
+def check_genome(genome: Any) -> list[str] | None:
+    """Check what the schema cannot: references between parts of a genome.
+
+    When: by ``load_genome``, after the genome validated against the schema,
+    for every available plugin (enabled or not).
+    Gets: ``genome`` the validated genome model.
+    Returns: a list of problems, each ``"field.path: what was expected"``, or
+    None; any problem makes ``load_genome`` raise ``GenomeError``.
     """
 
 

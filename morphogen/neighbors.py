@@ -170,26 +170,32 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment, hermitian=True), rhs)
 
 
-def pair_parameter(graph: LinkGraph, module: np.ndarray, table: np.ndarray,
-                   name: str) -> float | np.ndarray:
-    """A per-module parameter seen by each link: the mean over its two cells' modules.
+def pair_values(graph: LinkGraph, module: np.ndarray, table: np.ndarray,
+                name: str) -> float | np.ndarray:
+    """A per-pair-of-modules parameter, looked up for every link.
 
     Args:
         graph: the link graph.
         module: (N,) module index per cell.
-        table: (M,) parameter value per module index.
+        table: (M, M) symmetric value per pair of module indices.
         name: cache key for this parameter.
 
     Returns:
         A float when there is one module, else (E,) values (memoised per graph
         and module assignment).
     """
-    if len(table) == 1:
-        return float(table[0])
-    key = (name, hash(module.tobytes()))
+    table = np.asarray(table, dtype=np.float64)
+    if table.shape == (1, 1):
+        return float(table[0, 0])
+    key = (name, hash(module.tobytes()), hash(table.tobytes()))
     cached = graph.cache.get(key)
     if cached is None:
-        i, j = graph.links[:, 0], graph.links[:, 1]
-        cached = 0.5 * (table[module[i]] + table[module[j]])
+        cached = table[module[graph.links[:, 0]], module[graph.links[:, 1]]]
         graph.cache[key] = cached
     return cached
+
+
+def mean_table(values: np.ndarray) -> np.ndarray:
+    """(M, M) table of pairwise means of a (M,) per-module parameter."""
+    values = np.asarray(values, dtype=np.float64)
+    return 0.5 * (values[:, None] + values[None, :])

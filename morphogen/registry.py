@@ -92,6 +92,9 @@ class PluginRegistry:
             self.entries[behaviour.name] = PluginEntry(plugin, behaviour, origin)
             if origin == "passed to develop":
                 self.extra_names.append(behaviour.name)
+        self.pm = new_manager()
+        for name, entry in self.entries.items():
+            self.pm.register(entry.plugin, name=name)
         columns: dict[str, str] = {}
         for entry in self.entries.values():
             for col in entry.behaviour.columns:

@@ -6,21 +6,60 @@
 F = −k (r − r_e) along the link: attraction beyond r_e, repulsion inside;
 (iii) r > r_0: flat, V = 0, no force.
 The constant shift makes V continuous at r_0, so links appearing or vanishing
-beyond r_0 change neither forces nor energy. A link between two modules uses
-the mean of their parameters.
+beyond r_0 change neither forces nor energy.
+
+Differential adhesion: a link between two modules uses the mean of their
+parameters, unless one of them lists the other under
+``behaviours.adhesion.heterotypic``; then the listed values apply (the module
+listed first in the genome wins when both do). Setting r_0 = r_e there makes
+the pair repulsive only (no attraction between the two tissues).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydantic import ConfigDict, Field, model_validator
 
 from morphogen import Behaviour, hookimpl
-from morphogen.neighbors import pair_parameter
+from morphogen.genome import StrictModel
+from morphogen.neighbors import mean_table, pair_values
+
+PARAMETERS = ("k", "r_e", "r_0", "r_c")
+
+
+class PairAdhesion(StrictModel):
+    """Potential parameters for links between this module and another one."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    with_module: str = Field(alias="with", description="Name of the other module.")
+    k: float | None = Field(default=None, gt=0, description="Stiffness; default: the mean.")
+    r_e: float | None = Field(default=None, gt=0, description="Equilibrium distance; "
+                              "default: the mean.")
+    r_0: float | None = Field(default=None, gt=0, description="Range; r_0 = r_e makes the "
+                              "pair repulsive only. Default: the mean.")
+    r_c: float | None = Field(default=None, gt=0, description="Solid core; default: the mean.")
+
+    @model_validator(mode="after")
+    def _order(self) -> PairAdhesion:
+        if self.r_c is not None and self.r_e is not None and not self.r_c < self.r_e:
+            raise ValueError(f"need r_c < r_e, got r_c={self.r_c}, r_e={self.r_e}")
+        if self.r_e is not None and self.r_0 is not None and not self.r_e <= self.r_0:
+            raise ValueError(f"need r_e <= r_0, got r_e={self.r_e}, r_0={self.r_0}")
+        return self
+
+
+class AdhesionParams(StrictModel):
+    """Differential adhesion of a module."""
+
+    heterotypic: list[PairAdhesion] = Field(
+        default_factory=list,
+        description="Overrides for links between this module's cells and another module's.")
 
 
 @hookimpl
 def declare_behaviour() -> Behaviour:
-    return Behaviour(name="adhesion", default=True,
+    return Behaviour(name="adhesion", default=True, params=AdhesionParams,
                      description="Three-part adhesion potential: solid core r_c, spring "
                      "k around r_e, flat beyond r_0.")
 
@@ -32,8 +71,58 @@ def _link_state(ctx):
     return graph, vec, r
 
 
+def _tables(genome) -> tuple[dict[str, np.ndarray], list[str]]:
+    """(M, M) table per potential parameter per pair of module indices, and problems."""
+    names = list(genome.module_names)
+    modules = list(genome.modules.values())
+    sa = {p: np.array([getattr(m.sa, p) for m in modules]) for p in PARAMETERS}
+    tables = {p: mean_table(sa[p]) for p in PARAMETERS}
+    problems: list[str] = []
+    done: set[tuple[int, int]] = set()
+    for a, module in enumerate(modules):
+        params = module.behaviours.adhesion
+        for index, pair in enumerate(params.heterotypic if params is not None else ()):
+            where = f"modules.{names[a]}.behaviours.adhesion.heterotypic.{index}"
+            if pair.with_module not in names:
+                problems.append(f"{where}.with: {pair.with_module!r} is not a module "
+                                f"(modules: {', '.join(names)})")
+                continue
+            b = names.index(pair.with_module)
+            if (min(a, b), max(a, b)) in done:
+                continue
+            done.add((min(a, b), max(a, b)))
+            for p in PARAMETERS:
+                value = getattr(pair, p)
+                if value is not None:
+                    tables[p][a, b] = tables[p][b, a] = value
+            _, r_e, r_0, r_c = (tables[p][a, b] for p in PARAMETERS)
+            if not (0 < r_c < r_e <= r_0):
+                problems.append(f"{where}: the pair needs 0 < r_c < r_e <= r_0, got "
+                                f"r_c={r_c}, r_e={r_e}, r_0={r_0}")
+    return tables, problems
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    return _tables(genome)[1] or None
+
+
+def pair_tables(ctx) -> dict[str, np.ndarray]:
+    """(M, M) table per potential parameter, per pair of module indices."""
+    return _tables(ctx.genome)[0]
+
+
+def link_parameters(ctx, graph) -> dict[str, float | np.ndarray]:
+    """Potential parameters seen by every link: a float each, or (E,) arrays."""
+    tables = graph.cache.get("adhesion_tables")
+    if tables is None:
+        tables = graph.cache["adhesion_tables"] = pair_tables(ctx)
+    return {p: pair_values(graph, ctx.module, tables[p], p) for p in PARAMETERS}
+
+
 def _params(ctx, graph, *names):
-    return [pair_parameter(graph, ctx.module, ctx.sa[n], n) for n in names]
+    values = link_parameters(ctx, graph)
+    return [values[n] for n in names]
 
 
 @hookimpl

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from morphogen import Behaviour, hookimpl
-from morphogen.neighbors import LinkGraph, build_graph
+from morphogen.neighbors import LinkGraph, build_graph, mean_table
 
 
 @hookimpl
@@ -24,9 +24,7 @@ def declare_behaviour() -> Behaviour:
 
 def _cutoff(ctx) -> float | np.ndarray:
     d = ctx.sa["d"]
-    if len(d) == 1:
-        return float(d[0])
-    return 0.5 * (d[:, None] + d[None, :])
+    return float(d[0]) if len(d) == 1 else mean_table(d)
 
 
 @hookimpl

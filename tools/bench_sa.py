@@ -114,9 +114,15 @@ def lattice_ball(n_cells: int, spacing: float = 1.0, jitter: float = 0.1,
     return np.ascontiguousarray(grid[order[:n_cells]] * spacing)
 
 
-def scene_genome(positions: np.ndarray, steps: int) -> dict[str, Any]:
-    """blob.yaml with no division, N = len(positions) cells given, no settle stop."""
+def scene_genome(positions: np.ndarray, steps: int,
+                 skin: float | None = None) -> dict[str, Any]:
+    """blob.yaml with no division, N = len(positions) cells given, no settle stop.
+
+    ``skin`` overrides ``numerics.skin`` (None: keep blob.yaml's).
+    """
     genome = yaml.safe_load(BLOB.read_text(encoding="utf-8"))
+    if skin is not None:
+        genome.setdefault("numerics", {})["skin"] = skin
     genome["name"] = f"bench-sa-{len(positions)}"
     for module in genome["modules"].values():
         module["sa"]["p"] = 0.0
@@ -148,11 +154,11 @@ def build_breakdown(positions: np.ndarray, cutoff: float, tries: int) -> dict[st
 
 
 def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
-                breakdown_tries: int) -> dict[str, Any]:
+                breakdown_tries: int, skin: float | None = None) -> dict[str, Any]:
     """Run ``steps`` steps of the no-division lattice scene of ``n_cells`` cells."""
     t_setup = time.perf_counter()
     positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
-    genome = scene_genome(positions, steps)
+    genome = scene_genome(positions, steps, skin)
     sim = Simulation(genome, seed=seed)
     setup_s = time.perf_counter() - t_setup
 
@@ -206,6 +212,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
         "n_cells": int(sim.state.n),
         "steps": done,
         "jitter": jitter,
+        "skin": float(sim.genome.numerics.skin),
         "seed": seed,
         "links_start": int(first_links),
         "links_end": int(n_links),
@@ -265,10 +272,11 @@ def bench_blob(repeats: int) -> dict[str, Any]:
 
 # --- profile --------------------------------------------------------------------------
 
-def profile_steps(n_cells: int, steps: int, jitter: float, seed: int, top: int = 25) -> str:
+def profile_steps(n_cells: int, steps: int, jitter: float, seed: int,
+                  skin: float | None = None, top: int = 25) -> str:
     """cProfile of ``steps`` steps (after ``start()``) of the lattice scene; stats text."""
     positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
-    sim = Simulation(scene_genome(positions, steps), seed=seed)
+    sim = Simulation(scene_genome(positions, steps, skin), seed=seed)
     sim.start()
     prof = cProfile.Profile()
     prof.enable()
@@ -364,6 +372,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         "with --quick)")
     parser.add_argument("--jitter", type=float, default=0.1,
                         help="lattice jitter (std per coordinate, units of r_e; default 0.1)")
+    parser.add_argument("--skin", type=float, default=None,
+                        help="override numerics.skin of the scenes (default: blob.yaml's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of scene and run")
     parser.add_argument("--blob-repeats", type=int, default=None,
                         help="seeds for growing the blob (default 7, 3 with --quick; "
@@ -390,7 +400,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         log(f"scene n={n}: {steps} steps, jitter {args.jitter}")
         t0 = time.perf_counter()
         row = bench_scene(n, steps, args.jitter, args.seed,
-                          breakdown_tries=1 if n >= 50_000 else 3)
+                          breakdown_tries=1 if n >= 50_000 else 3, skin=args.skin)
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)
         log(f"scene n={n}: {row['total_ms_per_step']:.2f} ms/step "
@@ -404,14 +414,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.profile > 0:
         n = max(args.sizes)
         log(f"profile: {args.profile} steps at n={n}")
-        text = profile_steps(n, args.profile, args.jitter, args.seed)
+        text = profile_steps(n, args.profile, args.jitter, args.seed, args.skin)
         (args.out / "bench_sa_profile.txt").write_text(text, encoding="utf-8")
         log(f"profile written to {args.out / 'bench_sa_profile.txt'}")
     report = {
         "benchmark": "bench_sa",
         "command": [Path(sys.executable).name, *sys.argv],
         "options": {"sizes": args.sizes, "steps": args.steps, "quick": args.quick,
-                    "jitter": args.jitter, "seed": args.seed,
+                    "jitter": args.jitter, "skin": args.skin, "seed": args.seed,
                     "blob_repeats": args.blob_repeats},
         "machine": machine_info(),
         "wall_seconds": time.perf_counter() - t_all,
