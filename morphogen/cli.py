@@ -1,7 +1,10 @@
 """The ``morphogen`` command.
 
-Exit status: 0 on success, 2 on bad input (genome, arguments, plugin), 1 on a
-numerical failure of the run. Errors are one paragraph on stderr, never a
+Exit status: 0 on success, 2 on bad input (genome, arguments, plugin) and on
+an unstable run (a ``SimulationError``: the message names the step, the worst
+cells and a suggested dt, and the last good state is written to
+``last_good.npz`` in ``--out``, or in the current folder without it), 1 on
+other failures. Errors are one paragraph on stderr, never a
 traceback.
 """
 
@@ -12,14 +15,18 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 
 EXIT_BAD_INPUT = 2
+EXIT_UNSTABLE = 2  # the issue's contract: an unstable run exits 2, like bad input
 EXIT_FAILED = 1
+
+#: ``morphogen bench NAME`` runs tools/<file>'s main(options).
+BENCHMARKS = {"precision": "work_precision.py", "stress": "stress.py", "sa": "bench_sa.py"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,6 +52,22 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _rrd_file(text: str) -> Path:
+    path = Path(text)
+    if path.suffix != ".rrd":
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .rrd, got {text!r}")
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, expected an .rrd file")
+    return path
+
+
+def _port(text: str) -> int:
+    value = _non_negative_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0-65535 (0: a free one), got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="morphogen", description="Grow multicellular creatures from a "
                      "genome by local rules.")
@@ -59,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="directory for embryo.npz and summary.json")
     run.add_argument("--profile", action="store_true", help="print time per stage")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
+                     help="record every stage to this Rerun file (with the genome's "
+                     "plugins.recorder settings, if any)")
 
     val = sub.add_parser("validate", help="check genome files; exit 2 if any is bad")
     val.add_argument("genomes", nargs="+", help="genome YAML files")
@@ -67,6 +93,22 @@ def build_parser() -> argparse.ArgumentParser:
     sch.add_argument("--out", type=Path, default=None, help="write to this file instead")
 
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
+
+    bench = sub.add_parser("bench", help="run a benchmark of tools/ (precision, stress, sa)")
+    bench.add_argument("benchmark", choices=sorted(BENCHMARKS),
+                       help="precision: work-precision of the integrators; stress: the "
+                       "stability stress suite; sa: self-assembly timings")
+    bench.add_argument("options", nargs=argparse.REMAINDER,
+                       help="options of the benchmark (e.g. --quick --out DIR; --help)")
+
+    view = sub.add_parser("view", help="open a recording in the Rerun viewer")
+    view.add_argument("recording", type=Path, help=".rrd file (morphogen run --rerun)")
+    view.add_argument("--web", action="store_true",
+                      help="serve the web viewer on 127.0.0.1 and print its address")
+    view.add_argument("--web-port", type=_port, default=9090,
+                      help="HTTP port of the web viewer (default 9090; 0: a free one)")
+    view.add_argument("--grpc-port", type=_port, default=9876,
+                      help="gRPC port serving the recording (default 9876; 0: a free one)")
     return parser
 
 
@@ -74,13 +116,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from morphogen.progress import StepProgress
     from morphogen.scheduler import Simulation
 
-    sim = Simulation(Path(args.genome), seed=args.seed)
+    genome: Any = Path(args.genome)
+    recorder = None
+    if args.rerun is not None:
+        from morphogen.record.recorder import recording_setup
+        from morphogen.record.viewer import rerun_missing
+
+        if (missing := rerun_missing()) is not None:
+            raise PluginError(f"--rerun {missing}")
+        try:
+            genome, recorder = recording_setup(genome, args.rerun)
+        except OSError as exc:
+            print(f"morphogen run: --rerun {args.rerun}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    sim = Simulation(genome, seed=args.seed, recorder=recorder)
     progress = None if args.quiet else StepProgress(sim, args.steps)
     try:
         embryo = sim.run(args.steps, progress=progress)
+    except SimulationError as exc:
+        exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[attr-defined]
+        raise
     finally:
         if progress is not None:
             progress.close()
+        if recorder is not None:
+            recorder.close()
+    embryo.numerics["stability"] = stability = sim.stability()
     summary = embryo.summary()
     lines = [
         f"genome      {summary['genome'] or args.genome}  (seed {args.seed})",
@@ -94,6 +155,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"types       {json.dumps(summary['cell_types'])}",
         f"modules     {json.dumps(summary['modules'])}",
         f"time        {sum(embryo.timings.values()):.3f} s",
+        _numerics_line(embryo.numerics, stability),
     ]
     if args.profile:
         total = sum(embryo.timings.values()) or 1.0
@@ -103,8 +165,57 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.out is not None:
         files = embryo.save(args.out)
         lines.append(f"wrote       {files['npz']}  {files['summary']}")
+    if recorder is not None:
+        lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
     print("\n".join(line for line in lines if line))
     return 0
+
+
+def _numerics_line(numerics: dict[str, Any], stability: dict[str, Any]) -> str:
+    """``numerics`` line of the run summary: method, work done, largest stable dt."""
+    work = f"{numerics.get('substeps', 0)} substeps, {numerics.get('force_evals', 0)} force evals"
+    if numerics.get("rejected"):
+        work += f", {numerics['rejected']} rejected"
+    if numerics.get("linear_iterations"):
+        work += f", {numerics['linear_iterations']} CG iterations"
+    text = f"numerics    {numerics.get('method')} dt {numerics.get('dt'):g}: {work}"
+    if stability.get("dt_euler"):
+        text += (f"\n            largest stable dt (explicit Euler) ~ {stability['dt_euler']:.3g}"
+                 f" (spectral radius {stability['spectral_radius']:.3g}")
+        if stability.get("dt_euler_safe"):
+            text += f"; Gershgorin-safe {stability['dt_euler_safe']:.3g}"
+        text += ")"
+    return text
+
+
+def _save_last_good(exc: SimulationError, out: Path | None) -> Path | None:
+    """Write ``exc.last_good`` to ``last_good.npz`` in ``out`` (or here); its path."""
+    if not exc.last_good:
+        return None
+    folder = out if out is not None else Path.cwd()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / "last_good.npz"
+        np.savez_compressed(path, step=np.int64(exc.step), cells=np.asarray(exc.cells),
+                            **exc.last_good)
+    except OSError:
+        return None
+    return path
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    script = Path(__file__).resolve().parents[1] / "tools" / BENCHMARKS[args.benchmark]
+    if not script.exists():
+        raise MorphogenError(f"bench {args.benchmark}: {script} not found (the benchmarks "
+                             "live in tools/ of a source checkout)")
+    spec = importlib.util.spec_from_file_location(f"morphogen_bench_{args.benchmark}", script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return int(module.main(args.options) or 0)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -162,8 +273,24 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from morphogen.record import viewer
+
+    problem = viewer.rerun_missing() or viewer.recording_problem(args.recording)
+    for port in (args.web_port, args.grpc_port) if args.web else ():
+        if port and problem is None and viewer.port_in_use(port):
+            problem = f"port {port} is in use; pick another (0: a free one)"
+    if problem is not None:
+        print(f"morphogen view: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.web:
+        return viewer.serve_web(args.recording, web_port=args.web_port,
+                                grpc_port=args.grpc_port)
+    return viewer.open_native(args.recording)
+
+
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema,
-            "plugins": _cmd_plugins}
+            "plugins": _cmd_plugins, "view": _cmd_view, "bench": _cmd_bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -175,8 +302,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as exc:
-        print(f"morphogen {args.command}: unstable run: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+        saved = getattr(exc, "saved_to", None)
+        where = (f" Written to {saved}." if saved is not None
+                 else " (It could not be written.)" if exc.last_good else "")
+        print(f"morphogen {args.command}: unstable run: {exc}{where}", file=sys.stderr)
+        return EXIT_UNSTABLE
     except MorphogenError as exc:
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
+    from morphogen.behaviour import Column
     from morphogen.neighbors import LinkGraph
     from morphogen.scheduler import Simulation
 
@@ -30,6 +31,9 @@ class StageContext:
             module index (``sa["r_e"][m]``).
         born: whether cells were born since the links were last built.
         capacity_left: how many cells may still be born this step.
+        seed, columns, timings, energy(): read-only facts for observers
+            (recorders): the run's seed, column declarations, seconds per
+            stage so far, the current potential energy.
     """
 
     def __init__(self, sim: Simulation, name: str, params: Any,
@@ -99,12 +103,56 @@ class StageContext:
 
     @property
     def type_names(self) -> list[str]:
-        """Names of cell types, indexed by the ``cell_type`` column (settable list)."""
+        """Names of cell types, indexed by the ``cell_type`` column."""
         return self._sim.type_names
+
+    @property
+    def type_index(self) -> dict[str, int]:
+        """Cell type name -> ``cell_type`` value (see ``genome_cell_types``)."""
+        return self._sim.type_index
+
+    @property
+    def module_type(self) -> np.ndarray:
+        """(M,) the ``cell_type`` of a module's cells that have no identity yet."""
+        return self._sim.module_type
+
+    def invalidate_links(self) -> None:
+        """Ask for the links to be rebuilt at the next neighbour update.
+
+        Call it after changing what the links depend on (e.g. cells' modules).
+        """
+        self._sim.born = True
+
+    def has_column(self, name: str) -> bool:
+        """Whether the run has a per-cell column of that name."""
+        return name in self._sim.state.columns
 
     def column(self, name: str) -> np.ndarray:
         """(N, ...) view of a per-cell column."""
         return self._sim.state.column(name)
+
+    # --- for observers (recorders): read-only facts about the run ----------
+
+    @property
+    def seed(self) -> int:
+        """The run's seed (for naming outputs; draw numbers from ``rng`` only)."""
+        return self._sim.seed
+
+    @property
+    def columns(self) -> dict[str, Column]:
+        """Declarations of every per-cell column, core and plugin ones, by name."""
+        return self._sim.state.columns
+
+    @property
+    def timings(self) -> dict[str, float]:
+        """Seconds spent so far per stage (cumulative copy of ``Simulation.timings``)."""
+        return dict(self._sim.timings)
+
+    def energy(self) -> float:
+        """Potential energy of the current configuration (k · length²); NaN if no
+        plugin implements ``potential_energy``. Costs about one force evaluation."""
+        sim = self._sim
+        return sim.energy() if sim.implemented("potential_energy") else float("nan")
 
     def enabled_cells(self) -> np.ndarray:
         """(N,) bool: cells whose module enables this plugin."""

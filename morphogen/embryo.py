@@ -28,6 +28,8 @@ class Embryo:
         energy: potential energy of the final configuration (NaN if none).
         timings: seconds spent per stage.
         genome: the validated genome.
+        numerics: integrator counters (substeps, force evaluations, ...) and
+            ``stability``, the largest stable dt estimates at the end.
     """
 
     positions: np.ndarray
@@ -44,6 +46,7 @@ class Embryo:
     energy: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)
     genome: Any = None
+    numerics: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_cells(self) -> int:
@@ -82,6 +85,7 @@ class Embryo:
                                                           strict=False)},
             "gradients": sorted(self.gradients),
             "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
+            "numerics": self.numerics,
         }
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:

@@ -110,7 +110,20 @@ class GradientDivision(StrictModel):
                           "perturbation added to the unit vector.")
 
 
-DivisionField = Annotated[RandomDivision | FixedDivision | GradientDivision,
+class TipDivision(StrictModel):
+    """Apical meristem: only the cells with the highest values of a counter divide."""
+
+    kind: Literal["tip"] = Field(description="Only the tip of the region divides, along the "
+                                 "local axis.")
+    column: str = Field(description="Per-cell counter (e.g. a limb's 'limb.S'): cells within "
+                        "`width` of the region's largest value divide, along its gradient.")
+    width: int = Field(default=1, ge=0, description="How far below the largest counter value "
+                       "a cell may be and still divide.")
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+DivisionField = Annotated[RandomDivision | FixedDivision | GradientDivision | TipDivision,
                           Field(discriminator="kind")]
 
 
@@ -140,10 +153,32 @@ class RunLimits(StrictModel):
 class Numerics(StrictModel):
     """How the overdamped dynamics is integrated."""
 
-    method: Literal["euler"] = Field(default="euler", description="Integrator.")
-    dt: float = Field(default=0.1, gt=0, description="Time step (time units).")
+    method: Literal["euler", "rk23", "rkc", "implicit"] = Field(
+        default="euler", description="Integrator of γ dx/dt = F over each step: euler "
+        "(explicit, fixed substeps), rk23 (adaptive Bogacki-Shampine), rkc (adaptive "
+        "Runge-Kutta-Chebyshev, for stiff springs), implicit (linearised backward Euler, "
+        "sparse CG solve). See morphogen/integrate.py and the README's numerics section.")
+    dt: float = Field(default=0.1, gt=0, description="Development step (time units): cells "
+                      "divide with probability p, links and signals are updated once per dt.")
+    substeps: int = Field(default=1, ge=1, description="euler and implicit: equal substeps "
+                          "per development step.")
+    rtol: float = Field(default=1e-3, gt=0, lt=1, description="rk23 and rkc: largest local "
+                        "error of a substep for any cell, as a fraction of the smallest r_e.")
+    max_substeps: int = Field(default=1000, ge=1, description="rk23 and rkc: most substeps "
+                              "(accepted or rejected) per development step before the run "
+                              "stops with a SimulationError.")
+    cg_rtol: float = Field(default=1e-3, gt=0, lt=1, description="implicit: relative "
+                           "residual at which the conjugate-gradient solve stops.")
+    cg_maxiter: int = Field(default=500, ge=1, description="implicit: most conjugate-gradient "
+                            "iterations per solve (an unconverged solve is still a descent "
+                            "step and is counted in the run summary).")
+    guard: bool = Field(default=True, description="Stop with a SimulationError (naming the "
+                        "step, the worst cells and a suggested dt; last good state saved) when "
+                        "a mechanics step makes positions non-finite, puts a linked pair "
+                        "closer than r_c/2 or, for conservative forces, raises the energy.")
     skin: float = Field(default=0.2, ge=0, description="Links are rebuilt when a cell has "
-                        "moved more than this since the last rebuild (length units); 0 "
+                        "moved more than this since the last rebuild, relative to the mean "
+                        "displacement of all cells (drift is ignored; length units); 0 "
                         "rebuilds every step.")
     core_iterations: int = Field(default=200, ge=1, description="Most projection sweeps per "
                                  "step that push apart linked cells closer than r_c.")

@@ -20,9 +20,15 @@ is not called at all:
    cells were born, ``update_links`` runs again (``ctx.born`` True) so that
    mechanics sees the newborn cells linked.
 6. **mechanics** ``cell_forces`` (summed over plugins) drives the overdamped
-   integrator γ dx/dt = ΣF; then ``constrain_positions`` (solid cores) runs on
-   the new positions; ``potential_energy`` is called for diagnostics only.
+   integrator γ dx/dt = ΣF (``numerics.method``, see :mod:`morphogen.integrate`;
+   ``force_jacobian`` when the method needs it); then ``constrain_positions``
+   (solid cores) runs on the new positions; ``potential_energy`` is called for
+   diagnostics and the blow-up guard only.
 7. **step end** ``on_step_end`` then ``should_stop``.
+
+After each stage that ran, ``on_stage_end(ctx, stage)`` lets observers (the
+Rerun recorder) see what that stage changed; it is outside the stage timers,
+and when no enabled plugin implements it nothing is called.
 
 After the last step ``on_finish`` receives the final ``Embryo``.
 
@@ -49,7 +55,7 @@ import pluggy
 if TYPE_CHECKING:
     import numpy as np
 
-    from morphogen.behaviour import Behaviour, DivisionPlan
+    from morphogen.behaviour import Behaviour, Column, DivisionPlan
     from morphogen.context import StageContext
     from morphogen.embryo import Embryo
     from morphogen.neighbors import LinkGraph
@@ -65,7 +71,7 @@ STAGES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("expression", ("express_genes",)),
     ("fields", ("compute_fields",)),
     ("division", ("plan_divisions", "on_divided")),
-    ("mechanics", ("cell_forces", "constrain_positions")),
+    ("mechanics", ("cell_forces", "force_jacobian", "constrain_positions")),
     ("step_end", ("on_step_end", "should_stop")),
 )
 
@@ -81,6 +87,31 @@ def declare_behaviour() -> Behaviour:  # type: ignore[empty-body]
     Returns: a :class:`morphogen.behaviour.Behaviour`. A plugin without this
     hook has no parameters and is enabled whenever it is passed to
     ``develop(plugins=[...])``.
+    """
+
+
+@hookspec
+def genome_columns(genome: Any) -> list[Column] | None:
+    """Declare per-cell columns that depend on the genome (e.g. one per gradient axis).
+
+    When: once per run, when the simulation is set up, for enabled plugins.
+    Gets: ``genome`` the validated genome.
+    Returns: a list of :class:`morphogen.behaviour.Column`, or None. Names
+    must not clash with other columns.
+    """
+
+
+@hookspec
+def genome_cell_types(genome: Any) -> dict[str, list[str]] | None:
+    """Declare the cell types a plugin assigns, per module.
+
+    When: once per run, when the simulation is set up, for enabled plugins.
+    Gets: ``genome`` the validated genome.
+    Returns: module name -> type names (e.g. the GRN's identity genes), or
+    None. ``Embryo.type_names`` lists, per module in genome order, the module
+    name itself (cells of that module without an identity) then
+    ``"<module>.<type>"`` for each declared type; ``ctx.type_index`` maps
+    these names to ``cell_type`` values.
     """
 
 
@@ -197,6 +228,22 @@ def cell_forces(ctx: StageContext) -> np.ndarray | None:
 
 
 @hookspec
+def force_jacobian(ctx: StageContext) -> Any:
+    """Jacobian J ≈ ∂F/∂x of this plugin's ``cell_forces`` at ``ctx.positions``.
+
+    When: by integrators that need it (``numerics.method: implicit``, every
+    substep; ``rkc``, to bound the spectral radius; the stable-dt estimate of
+    the run summary), at the positions of the force evaluation.
+    Returns: a scipy.sparse matrix (N·dim, N·dim), index ``cell·dim + axis``,
+    symmetric negative semi-definite (for a potential, minus a positive
+    semi-definite approximation of its Hessian: clamp negative curvature), or
+    None when this plugin's forces do not depend on positions. Results of all
+    plugins are summed. A plugin with ``cell_forces`` but no ``force_jacobian``
+    makes ``method: implicit`` refuse to run (PluginError naming it).
+    """
+
+
+@hookspec
 def constrain_positions(ctx: StageContext) -> np.ndarray | None:
     """Project positions onto hard constraints after the integrator moved them.
 
@@ -233,6 +280,22 @@ def should_stop(ctx: StageContext) -> str | None:
 
     When: stage 7 of every step, after ``on_step_end``.
     Returns: a reason (str), or None to go on; the first reason wins.
+    """
+
+
+@hookspec
+def on_stage_end(ctx: StageContext, stage: str) -> None:
+    """Observe the state right after one stage (recorders, debuggers).
+
+    When: after every stage of a step that ran, in stage order, with the
+    stage's name from :data:`STAGES` (``"neighbours"`` once per step, before
+    signals; ``"division"`` after the post-division link rebuild;
+    ``"step_end"`` after ``should_stop``, while ``ctx.step`` is still the
+    finished step's index). A stage skipped because no plugin implements it
+    gets no call, and the hook costs nothing when no plugin implements it.
+    Time spent here is not counted in ``Simulation.timings``.
+    Gets: ``stage`` the stage name.
+    Returns: nothing; must not change the state.
     """
 
 

@@ -2,7 +2,9 @@
 
 The graph keeps sparse incidence matrices so that per-link quantities are
 gathered and scattered with one sparse product each (no Python loops, no
-``np.add.at``).
+``np.add.at``); from ``kernels.MIN_CELLS`` cells on, link vectors are measured
+by compiled loops instead (:mod:`morphogen.kernels`). Link vectors and lengths
+at given positions are memoised (:meth:`LinkGraph.measure`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import Delaunay, QhullError
+
+from morphogen import kernels
 
 
 def delaunay_edges(points: np.ndarray) -> np.ndarray:
@@ -41,16 +45,20 @@ def delaunay_edges(points: np.ndarray) -> np.ndarray:
             continue
     if tri is None:
         return _all_pairs(n)
+    # vertex_neighbor_vertices is a CSR adjacency: rows grouped and each row's
+    # neighbours unique (unsorted), so keeping i < j and sorting the keys
+    # i·n + j gives every edge once, in order, without np.unique.
     indptr, indices = tri.vertex_neighbor_vertices
     rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
     cols = indices.astype(np.int64)
-    parts = [np.stack([rows, cols], axis=1)]
+    upper = rows < cols
+    key = rows[upper] * np.int64(n) + cols[upper]
     if len(tri.coplanar):
-        extra = tri.coplanar[:, [0, 2]].astype(np.int64)
-        parts.append(np.concatenate([extra, extra[:, ::-1]]))
-    pairs = np.concatenate(parts)
-    pairs = pairs[pairs[:, 0] < pairs[:, 1]]
-    return _unique_sorted(pairs, n)
+        extra = np.sort(tri.coplanar[:, [0, 2]].astype(np.int64), axis=1)
+        extra = extra[extra[:, 0] < extra[:, 1]]
+        key = np.sort(np.concatenate([key, extra[:, 0] * np.int64(n) + extra[:, 1]]))
+        return _from_keys(key[np.concatenate([[True], key[1:] != key[:-1]])], n)
+    return _from_keys(np.sort(key), n)
 
 
 def _all_pairs(n: int) -> np.ndarray:
@@ -58,9 +66,12 @@ def _all_pairs(n: int) -> np.ndarray:
     return np.stack([i, j], axis=1).astype(np.int64)
 
 
-def _unique_sorted(pairs: np.ndarray, n: int) -> np.ndarray:
-    key = np.unique(pairs[:, 0] * np.int64(n) + pairs[:, 1])
-    return np.stack([key // n, key % n], axis=1)
+def _from_keys(key: np.ndarray, n: int) -> np.ndarray:
+    """(E, 2) pairs from sorted keys i·n + j."""
+    pairs = np.empty((len(key), 2), dtype=np.int64)
+    np.floor_divide(key, n, out=pairs[:, 0])
+    np.subtract(key, pairs[:, 0] * np.int64(n), out=pairs[:, 1])
+    return pairs
 
 
 @dataclass
@@ -72,27 +83,46 @@ class LinkGraph:
         n_cells: N, the number of cells the graph was built for.
         reference: (N, dim) positions at build time (for the skin test).
         built_step: step of the build.
-        gather: (E, N) sparse matrix, ``gather @ x`` = x[j] − x[i] per link.
+        gather: (E, N) sparse matrix, ``gather @ x`` = x[j] − x[i] per link
+            (built on first use).
         scatter: (N, E) sparse matrix, its transpose: ``-(scatter @ f)`` adds
-            +f to cell i and −f to cell j of each link.
+            +f to cell i and −f to cell j of each link (built on first use).
         cache: per-graph memo for plugins (e.g. per-link parameters).
+        compiled: whether per-link loops of this graph run compiled
+            (:mod:`morphogen.kernels`; from ``kernels.MIN_CELLS`` cells on).
     """
 
     links: np.ndarray
     n_cells: int
     reference: np.ndarray
     built_step: int = 0
-    gather: sp.csr_matrix = field(init=False, repr=False)
-    scatter: sp.csr_matrix = field(init=False, repr=False)
     cache: dict = field(default_factory=dict, repr=False)
+    _gather: sp.csr_matrix | None = field(default=None, init=False, repr=False, compare=False)
+    _scatter: sp.csr_matrix | None = field(default=None, init=False, repr=False, compare=False)
+    _measured: tuple | None = field(default=None, init=False, repr=False, compare=False)
+    _compiled: bool | None = field(default=None, init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        e = len(self.links)
-        rows = np.concatenate([np.arange(e), np.arange(e)])
-        cols = np.concatenate([self.links[:, 1], self.links[:, 0]])
-        vals = np.concatenate([np.ones(e), -np.ones(e)])
-        self.gather = sp.csr_matrix((vals, (rows, cols)), shape=(e, self.n_cells))
-        self.scatter = self.gather.T.tocsr()
+    @property
+    def gather(self) -> sp.csr_matrix:
+        if self._gather is None:
+            e = len(self.links)
+            data = np.tile(np.array([-1.0, 1.0]), e)
+            indptr = np.arange(0, 2 * e + 1, 2, dtype=np.int64)
+            indices = np.ascontiguousarray(self.links, dtype=np.int64).reshape(-1)
+            self._gather = sp.csr_matrix((data, indices, indptr), shape=(e, self.n_cells))
+        return self._gather
+
+    @property
+    def scatter(self) -> sp.csr_matrix:
+        if self._scatter is None:
+            self._scatter = self.gather.T.tocsr()
+        return self._scatter
+
+    @property
+    def compiled(self) -> bool:
+        if self._compiled is None:
+            self._compiled = kernels.enabled(self.n_cells)
+        return self._compiled
 
     def incidence(self) -> sp.csr_matrix:
         """(N, E) unsigned incidence: ``incidence() @ w`` sums w over each cell's links."""
@@ -105,8 +135,34 @@ class LinkGraph:
         return len(self.links)
 
     def vectors(self, positions: np.ndarray) -> np.ndarray:
-        """(E, dim) link vectors x[j] − x[i]."""
+        """(E, dim) link vectors x[j] − x[i] (a new array)."""
+        if self.compiled:
+            return kernels.link_vectors(positions, self.links)[0]
         return np.asarray(self.gather @ positions)
+
+    def measure(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(E, dim) link vectors x[j] − x[i] and (E,) their lengths, memoised.
+
+        The last result is kept with a copy of the positions it was computed
+        at, and returned again only for positions equal to those value by
+        value (``np.array_equal``), never for a different array that happens
+        to be the same object. A step measures its links once at its new
+        positions (core check, energy) and reuses that for the next step's
+        forces. The arrays are read-only: copy them to modify.
+        """
+        x = np.asarray(positions)
+        memo = self._measured
+        if memo is not None and memo[0].shape == x.shape and np.array_equal(memo[0], x):
+            return memo[1], memo[2]
+        if self.compiled:
+            vec, r = kernels.link_vectors(x, self.links)
+        else:
+            vec = np.asarray(self.gather @ x)
+            r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        vec.flags.writeable = False
+        r.flags.writeable = False
+        self._measured = (x.copy(), vec, r)
+        return vec, r
 
     def degree(self, mask: np.ndarray | None = None) -> np.ndarray:
         """(N,) number of links per cell, counting only links where ``mask`` (E,) holds."""
@@ -114,11 +170,21 @@ class LinkGraph:
         return (np.bincount(self.links[:, 0], w, self.n_cells)
                 + np.bincount(self.links[:, 1], w, self.n_cells)).astype(np.int64)
 
-    def max_displacement(self, positions: np.ndarray) -> float:
-        """Largest distance any cell moved since the build."""
+    def max_displacement(self, positions: np.ndarray, relative: bool = False) -> float:
+        """Largest distance any cell moved since the build.
+
+        Args:
+            positions: (N, dim) current positions.
+            relative: measure each cell's displacement relative to the mean
+                displacement of all cells, so that moving the whole embryo
+                (drift) counts for nothing. Either way, no two cells' separation
+                changed by more than twice the result.
+        """
         if len(positions) == 0:
             return 0.0
         d = positions - self.reference
+        if relative:
+            d -= d.mean(axis=0)
         return float(np.sqrt(np.max(np.einsum("ij,ij->i", d, d))))
 
 
@@ -134,8 +200,11 @@ def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.nd
     """
     edges = delaunay_edges(positions)
     if len(edges):
-        vec = positions[edges[:, 1]] - positions[edges[:, 0]]
-        length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        if kernels.enabled(len(positions)):
+            length = kernels.link_vectors(positions, edges)[1]
+        else:
+            vec = positions[edges[:, 1]] - positions[edges[:, 0]]
+            length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
         if np.ndim(cutoff) == 0:
             limit = float(cutoff)
         else:
@@ -161,7 +230,7 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -
         (N, dim) gradient estimates; zero rows for cells without links.
     """
     n, dim = positions.shape
-    vec = graph.vectors(positions)
+    vec = graph.measure(positions)[0]
     dc = np.asarray(graph.gather @ np.asarray(values, dtype=np.float64))
     inc = graph.incidence()
     outer = (vec[:, :, None] * vec[:, None, :]).reshape(len(vec), dim * dim)

@@ -23,7 +23,14 @@ from morphogen.embryo import Embryo
 from morphogen.errors import PluginError, SimulationError
 from morphogen.genome import load_genome
 from morphogen.hookspecs import STAGES
-from morphogen.integrate import METHODS
+from morphogen.integrate import (
+    IntegrationError,
+    System,
+    cell_error,
+    make_integrator,
+    stability_estimate,
+    worst_cells,
+)
 from morphogen.neighbors import LinkGraph
 from morphogen.registry import PluginRegistry, new_manager
 from morphogen.state import CellState
@@ -65,11 +72,44 @@ class Simulation:
         self.sa_table = {f: np.array([getattr(m.sa, f) for m in self.genome.modules.values()],
                                      dtype=np.float64) for f in SA_FIELDS}
         self._mobility_table = 1.0 / self.sa_table["gamma"]
-        self._integrate = METHODS[self.genome.numerics.method]
+        self.integrator = make_integrator(self.genome.numerics)
+        self._energy_memo: tuple[Any, float, np.ndarray] | None = None  # (graph, E, x)
         self._enable_plugins()
+        self._check_jacobians()
         columns = [c for e in self._enabled for c in e.behaviour.columns]
-        self.state = CellState(self.genome.dimensions, columns, capacity=64)
+        for _, found in self._call_setup("genome_columns"):
+            columns.extend(found)
+        try:
+            self.state = CellState(self.genome.dimensions, columns, capacity=64)
+        except ValueError as exc:
+            raise PluginError(str(exc)) from None
+        self._declare_cell_types()
         self._place_initial_cells()
+
+    def _call_setup(self, hook_name: str) -> list[tuple[str, Any]]:
+        """Call a set-up hook (argument ``genome``) of every enabled plugin."""
+        out = []
+        for impl in reversed(getattr(self.pm.hook, hook_name).get_hookimpls()):
+            result = impl.function(genome=self.genome)
+            if result is not None:
+                out.append((impl.plugin_name, result))
+        return out
+
+    def _declare_cell_types(self) -> None:
+        per_module: dict[str, list[str]] = {m: [] for m in self.module_names}
+        for name, found in self._call_setup("genome_cell_types"):
+            for module, types in dict(found).items():
+                if module not in per_module:
+                    raise PluginError(f"plugin {name!r}: genome_cell_types names module "
+                                      f"{module!r}, which the genome does not have")
+                per_module[module].extend(types)
+        self.type_names = []
+        self.module_type = np.zeros(len(self.module_names), dtype=np.int32)
+        for m, module in enumerate(self.module_names):
+            self.module_type[m] = len(self.type_names)
+            self.type_names.append(module)
+            self.type_names.extend(f"{module}.{t}" for t in per_module[module])
+        self.type_index = {t: i for i, t in enumerate(self.type_names)}
 
     # --- set-up ------------------------------------------------------------
 
@@ -102,8 +142,8 @@ class Simulation:
         self._impls: dict[str, list[tuple[Callable, StageContext, str]]] = {}
         for hook_name in ("on_start", "update_links", "compute_signals", "express_genes",
                           "compute_fields", "plan_divisions", "on_divided", "cell_forces",
-                          "constrain_positions", "potential_energy", "on_step_end",
-                          "should_stop", "on_finish"):
+                          "force_jacobian", "constrain_positions", "potential_energy",
+                          "on_step_end", "should_stop", "on_stage_end", "on_finish"):
             impls = []
             for impl in reversed(getattr(self.pm.hook, hook_name).get_hookimpls()):
                 if impl.hookwrapper or impl.wrapper:
@@ -125,7 +165,8 @@ class Simulation:
         genome = self.genome
         positions = genome.initial_cells.positions or [[0.0] * genome.dimensions]
         module = self.module_names.index(genome.start_module)
-        self.state.add_cells(np.array(positions, dtype=np.float64), step=0, module=module)
+        new = self.state.add_cells(np.array(positions, dtype=np.float64), step=0, module=module)
+        self.state.column("cell_type")[new] = self.module_type[module]
 
     # --- hook calls ----------------------------------------------------------
 
@@ -234,13 +275,115 @@ class Simulation:
         """Potential energy of the current configuration (sum of plugins')."""
         return float(sum(e for _, e in self._call_each("potential_energy")))
 
+    # --- numerics (see morphogen.integrate) -----------------------------------
+
+    def _check_jacobians(self) -> None:
+        """Refuse a method that needs Jacobians when a force plugin provides none."""
+        forces = {name for _, _, name in self._impls["cell_forces"]}
+        with_jac = {name for _, _, name in self._impls["force_jacobian"]}
+        self._has_jacobian = bool(forces) and forces <= with_jac
+        self._conservative = forces <= {name for _, _, name in self._impls["potential_energy"]}
+        missing = sorted(forces - with_jac)
+        if self.integrator.needs_jacobian and missing:
+            raise PluginError(
+                f"numerics.method {self.integrator.name!r} needs the force Jacobian, but "
+                f"plugin(s) {', '.join(map(repr, missing))} implement cell_forces without "
+                "force_jacobian; add a force_jacobian hook (return None if the forces do not "
+                "depend on positions) or use method euler, rk23 or rkc")
+
+    def total_jacobian(self, x: np.ndarray) -> Any:
+        """(N·dim, N·dim) sparse sum of every plugin's ``force_jacobian`` at ``x``, or None."""
+        import scipy.sparse as sp
+
+        self.trial_positions = x
+        try:
+            total = None
+            size = x.size
+            for name, jac in self._call_each("force_jacobian"):
+                if not sp.issparse(jac):
+                    jac = sp.csr_matrix(np.asarray(jac, dtype=np.float64))
+                if jac.shape != (size, size):
+                    raise PluginError(f"plugin {name!r}: force_jacobian returned shape "
+                                      f"{jac.shape}, expected {(size, size)} (cells · dim)")
+                total = jac if total is None else total + jac
+            return total
+        finally:
+            self.trial_positions = None
+
+    def _energy_before(self, x: np.ndarray) -> float:
+        """Energy at the step's start: last step's end value when nothing changed since."""
+        memo = self._energy_memo
+        if memo is not None and memo[0] is self.graph and np.array_equal(memo[2], x):
+            return float(memo[1])
+        return self._energy_at(x)
+
+    def _energy_at(self, x: np.ndarray) -> float:
+        self.trial_positions = x
+        try:
+            return self.energy()
+        finally:
+            self.trial_positions = None
+
+    def system(self) -> System:
+        """The dynamics of the current step, as the integrators see it."""
+        mobility = self._mobility_table[self.state.column("module")]
+        return System(force=self.total_force, mobility=mobility,
+                      jacobian=self.total_jacobian if self._has_jacobian else None,
+                      length=float(np.min(self.sa_table["r_e"])), key=self.graph)
+
+    def stability(self) -> dict[str, Any]:
+        """Largest stable dt estimates at the current positions (see ``stability_estimate``)."""
+        if not self._impls["cell_forces"] or self.graph is None or self.state.n < 2:
+            return {}
+        return stability_estimate(self.system(), self.state.positions.copy())
+
+    def _unstable(self, what: str, cells: list[int], suggested: float | None = None
+                  ) -> SimulationError:
+        """A SimulationError for this step, with the last good state (before it)."""
+        estimate: dict[str, Any] = {}
+        try:
+            estimate = self.stability()
+        except Exception:  # the estimate is advice only; never mask the real error
+            estimate = {}
+        dt_euler = estimate.get("dt_euler")
+        if suggested is None:
+            suggested = 0.5 * dt_euler if dt_euler else self.dt / 4
+        bound = f"; largest stable explicit-Euler dt ~ {dt_euler:.3g}" if dt_euler else ""
+        other = ("" if self.integrator.name == "implicit"
+                 else " or numerics.method rkc / implicit (stable for stiff springs)")
+        return SimulationError(
+            f"step {self.step}: {what}; worst cells {cells}. The method "
+            f"{self.integrator.name!r} with dt {self.dt:g} is unstable here{bound}: try "
+            f"dt {suggested:.3g}{other}. The last good state (before step {self.step}) is "
+            "saved.",
+            step=self.step, cells=cells, suggested_dt=suggested,
+            last_good=self.state.snapshot())
+
     def _mechanics(self) -> None:
         x = self.state.positions
         if not (self._impls["cell_forces"] or self._impls["constrain_positions"]):
             return
-        mobility = self._mobility_table[self.state.column("module")]
-        new = self._integrate(x, self.total_force, self.dt, mobility) \
-            if self._impls["cell_forces"] else x.copy()
+        guard = self.genome.numerics.guard
+        if self._impls["cell_forces"]:
+            check_energy = guard and self._conservative and self._impls["potential_energy"]
+            e0 = self._energy_before(x) if check_energy else 0.0
+            try:
+                new = self.integrator.advance(x, self.system(), self.dt)
+            except IntegrationError as exc:
+                raise self._unstable(str(exc), exc.cells, exc.suggested_dt) from None
+            if check_energy and np.isfinite(new).all():
+                e1 = self._energy_at(new)
+                self._energy_memo = (self.graph, e1, new)
+                slack = self.integrator.energy_slack(
+                    len(x), float(np.max(self.sa_table["k"])), float(np.min(self.sa_table["r_e"])))
+                if not e1 <= e0 + 1e-9 * max(abs(e0), abs(e1), 1e-300) + slack:
+                    moved = cell_error(new - x)
+                    raise self._unstable(f"the mechanics step raised the potential energy "
+                                         f"from {e0:.6g} to {e1:.6g} (overdamped motion "
+                                         "must lower it)", worst_cells(moved))
+        else:
+            new = x.copy()
+        constrained = not self._impls["constrain_positions"]
         for fn, ctx, name in self._impls["constrain_positions"]:
             self.trial_positions = new
             try:
@@ -253,17 +396,24 @@ class Simulation:
                     raise PluginError(f"plugin {name!r}: constrain_positions returned shape "
                                       f"{out.shape}, expected {new.shape}")
                 new = out
-        finite = np.isfinite(new).all(axis=1)
-        if not finite.all():
+                constrained = True
+        if not np.isfinite(new).all():
+            finite = np.isfinite(new).all(axis=1)
             worst = np.flatnonzero(~finite)[:10].tolist()
-            raise SimulationError(
-                f"step {self.step}: non-finite positions in {int((~finite).sum())} cells "
-                f"(first: {worst}); try a smaller dt, e.g. {self.dt / 4:g}",
-                step=self.step, cells=worst, suggested_dt=self.dt / 4,
-                last_good=self.state.snapshot())
+            raise self._unstable(f"non-finite positions in {int((~finite).sum())} cells", worst)
+        if guard and constrained and self.graph is not None and self.graph.n_links:
+            r = self.graph.measure(new)[1]  # memoised: the next step's forces reuse it
+            limit = 0.5 * float(np.min(self.sa_table["r_c"]))
+            if r.min() < limit:
+                close = self.graph.links[worst_cells(-r, 5)].reshape(-1)
+                raise self._unstable(f"linked cells closer than r_c/2 = {limit:g} "
+                                     f"(closest {r.min():.3g})",
+                                     list(dict.fromkeys(close.tolist())))
         self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", new - x, new - x)))
                                 ) / self.dt if len(x) else 0.0
         self.state.positions = new
+        if constrained and self._impls["constrain_positions"]:
+            self._energy_memo = None  # the projection moved cells: energy changed
 
     def _settled(self) -> bool:
         limit = self.genome.run.settle_speed
@@ -283,16 +433,25 @@ class Simulation:
 
     def step_once(self) -> str:
         """Run one step; returns a stop reason or ''."""
+        observe = bool(self._impls["on_stage_end"])  # on_stage_end: only when implemented
         self._timed("neighbours", self._update_links)
+        if observe:
+            self._call_each("on_stage_end", stage="neighbours")
         for stage, hook in (("signals", "compute_signals"), ("expression", "express_genes"),
                             ("fields", "compute_fields")):
             if self._impls[hook]:
                 self._timed(stage, functools.partial(self._call_each, hook))
+                if observe:
+                    self._call_each("on_stage_end", stage=stage)
         if self._impls["plan_divisions"]:
             self._timed("division", self._divide)
             if self.born:
                 self._timed("neighbours", self._update_links)
+            if observe:
+                self._call_each("on_stage_end", stage="division")
         self._timed("mechanics", self._mechanics)
+        if observe and (self._impls["cell_forces"] or self._impls["constrain_positions"]):
+            self._call_each("on_stage_end", stage="mechanics")
         reason = ""
         t0 = time.perf_counter()
         if self._impls["on_step_end"]:
@@ -301,6 +460,8 @@ class Simulation:
             reason = f"{name}: {why}"
             break
         self.timings["step_end"] += time.perf_counter() - t0
+        if observe:
+            self._call_each("on_stage_end", stage="step_end")
         self.step += 1
         if not reason and self._settled():
             reason = "settled"
@@ -345,7 +506,14 @@ class Simulation:
             energy=self.energy() if self._impls["potential_energy"] else float("nan"),
             timings=dict(self.timings),
             genome=self.genome,
+            numerics=self.numerics_summary(),
         )
+
+    def numerics_summary(self) -> dict[str, Any]:
+        """Method and counters of the integrator (``stability()`` gives the dt bounds)."""
+        numerics = self.genome.numerics
+        return {"method": numerics.method, "dt": numerics.dt,
+                **self.integrator.stats.as_dict()}
 
 
 def develop(genome: Any, *, seed: int | None = 0, plugins: Sequence[Any] = (),

@@ -1,6 +1,6 @@
 """Built-in behaviours: ordinary plugins that use only public hooks."""
 
-from morphogen.plugins import adhesion, division, links
+from morphogen.plugins import adhesion, division, gradients, grn, links, recorder
 
 #: Every built-in plugin, in registration order.
-BUILTIN_PLUGINS = (links, adhesion, division)
+BUILTIN_PLUGINS = (links, adhesion, division, gradients, grn, recorder)

@@ -18,6 +18,7 @@ the pair repulsive only (no attraction between the two tissues).
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from pydantic import ConfigDict, Field, model_validator
 
 from morphogen import Behaviour, hookimpl
@@ -65,9 +66,8 @@ def declare_behaviour() -> Behaviour:
 
 
 def _link_state(ctx):
-    graph, x = ctx.graph, ctx.positions
-    vec = graph.vectors(x)
-    r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+    graph = ctx.graph
+    vec, r = graph.measure(ctx.positions)  # memoised per positions; read-only arrays
     return graph, vec, r
 
 
@@ -132,6 +132,10 @@ def cell_forces(ctx) -> np.ndarray | None:
         return None
     graph, vec, r = _link_state(ctx)
     k, r_e, r_0 = _params(ctx, graph, "k", "r_e", "r_0")
+    if graph.compiled:  # large graphs: the same sum as one compiled loop
+        from morphogen import kernels
+
+        return kernels.spring_forces(vec, r, graph.links, graph.n_cells, k, r_e, r_0)
     tension = np.where(r <= r_0, k * (r - r_e) / np.maximum(r, 1e-300), 0.0)
     return -np.asarray(graph.scatter @ (vec * tension[:, None]))
 
@@ -145,6 +149,66 @@ def potential_energy(ctx) -> float | None:
     k, r_e, r_0 = _params(ctx, graph, "k", "r_e", "r_0")
     v = 0.5 * k * ((np.minimum(r, r_0) - r_e) ** 2 - (r_0 - r_e) ** 2)
     return float(np.sum(v))
+
+
+@hookimpl
+def force_jacobian(ctx):
+    """J ≈ ∂F/∂x of the springs: minus the projected (Gauss–Newton) Hessian of V.
+
+    Per link with unit vector u and length r_c ≤ r ≤ r_0 the exact Hessian of
+    ½k(r − r_e)² is H = k[u uᵀ + (1 − r_e/r)(I − u uᵀ)], indefinite when the
+    link is compressed (r < r_e). The transverse factor is clamped at 0, so H,
+    and K = −J, are positive semi-definite (the implicit step's matrix Γ/h + K
+    is then SPD); links beyond r_0 contribute nothing. Per-link k, r_e, r_0
+    come from :func:`link_parameters` (differential adhesion included).
+
+    Returns:
+        (N·dim, N·dim) ``scipy.sparse.bsr_matrix`` with (dim, dim) blocks,
+        index ``cell·dim + axis``; None without links.
+    """
+    graph = ctx.graph
+    if graph is None or graph.n_links == 0:
+        return None
+    graph, vec, r = _link_state(ctx)
+    k, r_e, r_0 = _params(ctx, graph, "k", "r_e", "r_0")
+    n, dim = ctx.positions.shape
+    inv_r = 1.0 / np.maximum(r, 1e-300)
+    u = vec * inv_r[:, None]
+    on = np.where(r <= r_0, k, 0.0)
+    c = np.clip(1.0 - r_e * inv_r, 0.0, None)
+    h = np.einsum("ei,ej->eij", u * (on * (1.0 - c))[:, None], u)
+    transverse = on * c
+    for a in range(dim):
+        h[:, a, a] += transverse
+    return _assemble_blocks(graph, h, n, dim)
+
+
+def _assemble_blocks(graph, h: np.ndarray, n: int, dim: int):
+    """−Σ_links G_eᵀ H_e G_e as a block-sparse matrix, G_e x = x_j − x_i.
+
+    Args:
+        graph: the link graph (its block pattern is cached per graph).
+        h: (E, dim, dim) symmetric blocks per link.
+        n: number of cells. dim: dimensions.
+    """
+    pattern = graph.cache.get("adhesion_jacobian_pattern")
+    if pattern is None:
+        links, e = graph.links, graph.n_links
+        rows = np.concatenate([links[:, 0], links[:, 1], np.arange(n)])
+        cols = np.concatenate([links[:, 1], links[:, 0], np.arange(n)])
+        order = np.lexsort((cols, rows))
+        slot = np.empty(len(order), dtype=np.int64)
+        slot[order] = np.arange(len(order))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+        pattern = (cols[order], indptr, slot[:e], slot[e:2 * e], slot[2 * e:])
+        graph.cache["adhesion_jacobian_pattern"] = pattern
+    indices, indptr, ij, ji, diag = pattern
+    data = np.empty((len(indices), dim, dim))
+    data[ij] = h
+    data[ji] = h
+    data[diag] = -np.asarray(graph.incidence() @ h.reshape(len(h), dim * dim)).reshape(
+        n, dim, dim)
+    return sp.bsr_matrix((data, indices, indptr), shape=(n * dim, n * dim))
 
 
 @hookimpl

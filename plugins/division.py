@@ -1,8 +1,11 @@
 """Division: each cell allowed to divide does so with probability p per step.
 
 The division vector S (normal to the cleavage plane) comes from the module's
-division field: ``random`` (uniform direction), ``fixed`` (one vector) or
-``gradient`` (the local gradient of a per-cell column over the links). Mother
+division field: ``random`` (uniform direction), ``fixed`` (one vector),
+``gradient`` (the local gradient of a per-cell column over the links) or
+``tip`` (apical meristem: only the cells of the module whose counter is
+within ``width`` of the module's largest value may divide, along the
+counter's gradient, so the region elongates). Mother
 and daughter end δ apart, centred on the mother's old position. When more
 cells want to divide than ``run.max_cells`` allows, a random subset does.
 """
@@ -12,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from morphogen import Behaviour, DivisionPlan, hookimpl
-from morphogen.genome import FixedDivision, GradientDivision
+from morphogen.genome import FixedDivision, GradientDivision, TipDivision
 from morphogen.neighbors import link_gradient
 
 
@@ -29,7 +32,12 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     module = ctx.module
     p = ctx.sa["p"][module]
     draw = ctx.rng.random(n)
-    mothers = np.flatnonzero(ctx.column("can_divide") & ctx.enabled_cells() & (draw < p))
+    allowed = ctx.column("can_divide") & ctx.enabled_cells()
+    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
+        if isinstance(field, TipDivision):
+            allowed &= (module != index) | _tip(ctx.column(field.column), module == index,
+                                                field.width)
+    mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
         mothers = np.sort(ctx.rng.choice(mothers, size=left, replace=False))
@@ -47,7 +55,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
             unit = np.asarray(field.vector, dtype=np.float64)
             base = np.broadcast_to(unit / np.linalg.norm(unit), (int(sel.sum()), dim))
         else:
-            assert isinstance(field, GradientDivision)
+            assert isinstance(field, GradientDivision | TipDivision)
             grad = link_gradient(ctx.graph, ctx.positions,
                                  ctx.column(field.column).astype(np.float64))[mothers[sel]]
             norm = np.linalg.norm(grad, axis=1, keepdims=True)
@@ -55,3 +63,10 @@ def plan_divisions(ctx) -> DivisionPlan | None:
         directions[sel] = base + field.jitter * noise[sel]
     return DivisionPlan(mothers=mothers, directions=directions,
                         spacing=ctx.sa["delta"][mod])
+
+
+def _tip(counter: np.ndarray, region: np.ndarray, width: int) -> np.ndarray:
+    """(N,) bool: region cells whose counter is within ``width`` of the region's largest."""
+    values = np.where(region & (counter >= 0), counter, -1)
+    top = values.max(initial=-1)
+    return (values >= 0) & (values >= top - width)

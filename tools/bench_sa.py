@@ -38,6 +38,7 @@ From the repository root, with the project's virtualenv::
     .venv/bin/python tools/bench_sa.py --quick             # 1e3 and 1e4 only (< 30 s)
     .venv/bin/python tools/bench_sa.py --sizes 2000 50000 --steps 100
     .venv/bin/python tools/bench_sa.py --profile 10        # + cProfile, 10 steps, largest N
+    .venv/bin/python tools/bench_sa.py --skin 0.4          # rebuild threshold other than 0.2
 
 Results go to ``DIR/bench_sa.json`` (``{"machine": {...}, "rows": [...]}``; one row per
 scene plus one ``blob`` row) and a markdown table on stdout; progress goes to stderr.
@@ -278,16 +279,21 @@ def profile_steps(n_cells: int, steps: int, jitter: float, seed: int,
     positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
     sim = Simulation(scene_genome(positions, steps, skin), seed=seed)
     sim.start()
+    base = dict(sim.timings)
     prof = cProfile.Profile()
+    t0 = time.perf_counter()
     prof.enable()
     sim.run(steps=steps)
     prof.disable()
+    wall_ms = (time.perf_counter() - t0) * 1e3
     out = io.StringIO()
     stats = pstats.Stats(prof, stream=out)
     stats.sort_stats("tottime").print_stats(top)
     stats.sort_stats("cumulative").print_stats(top)
-    timings = {k: round(v * 1e3, 1) for k, v in sim.timings.items() if v}
-    return f"profile of {steps} steps at {n_cells} cells; stage ms {timings}\n{out.getvalue()}"
+    timings = {k: round((v - base.get(k, 0.0)) * 1e3, 1) for k, v in sim.timings.items()
+               if v - base.get(k, 0.0)}
+    return (f"profile of {steps} steps at {n_cells} cells (after start()): {wall_ms:.0f} ms "
+            f"wall under cProfile; stage ms {timings}\n{out.getvalue()}")
 
 
 # --- report ---------------------------------------------------------------------------

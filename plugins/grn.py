@@ -1,0 +1,253 @@
+"""Programmed differentiation (PF-II): a feed-forward gene regulatory network.
+
+Three layers, no recurrence, evaluated in every cell of the module's region:
+
+1. inputs: the module's gradient counters g_a (or concentrations
+   c_a = exp(−κ g_a) with ``input: concentration``);
+2. segmentation genes B_i = σ(s · (Σ_a w_ia x_a − θ_i)), each splitting the
+   region into two unequal halves;
+3. identity genes I_k = σ(s · (Σ_i v_ki B_i − θ_k)), combinations of the B_i.
+
+σ is the logistic function and s the ``steepness``. A cell's identity is its
+most expressed identity gene if that reaches ``min_expression``; its
+``cell_type`` is then ``"<module>.<identity>"``, else the module's own type.
+A cell not reached by one of the gradients a gene reads does not express it.
+
+Module triggers (SA_k + PF_k): ``triggers: {identity: module}`` switches the
+cells of that identity region to the sub-module, once, when the region has
+finished growing (no cell of the module can divide any more), or at once
+with ``trigger_when: always``. The switched cells start afresh in the
+sub-module: their stop flag is cleared and its own gradients, division field
+and GRN take over.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from morphogen.plugins.gradients import axes_of, axis_name, concentration
+from pydantic import Field, model_validator
+
+from morphogen import Behaviour, Column, hookimpl
+from morphogen.genome import StrictModel
+
+
+class Gene(StrictModel):
+    """One gene: a threshold on a weighted sum of the layer below."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_]+$", description="Gene name (letters, digits, _).")
+    weights: dict[str, float] = Field(
+        default_factory=dict, description="Input name -> weight (gradient letters for "
+        "segmentation genes, segmentation gene names for identity genes).")
+    threshold: float = Field(default=0.0, description="Threshold θ of the weighted sum.")
+    all_of: list[str] | None = Field(
+        default=None, description="Shorthand for identity genes: on where every listed gene "
+        "is on ('!name': off); sets weights ±1 and the threshold.")
+
+    @model_validator(mode="after")
+    def _expand(self) -> Gene:
+        if self.all_of is not None:
+            if self.weights:
+                raise ValueError("give either weights or all_of, not both")
+            on = [g for g in self.all_of if not g.startswith("!")]
+            self.weights = {g.lstrip("!"): (1.0 if not g.startswith("!") else -1.0)
+                            for g in self.all_of}
+            self.threshold = len(on) - 0.5
+            self.all_of = None
+        if not self.weights:
+            raise ValueError("a gene needs weights (or all_of)")
+        return self
+
+
+class GRNParams(StrictModel):
+    """The gene regulatory network of a module."""
+
+    input: Literal["counter", "concentration"] = Field(
+        default="counter", description="What the segmentation genes read: hop counters g or "
+        "concentrations exp(-kappa g) (kappa of the module's gradients).")
+    steepness: float = Field(default=8.0, gt=0, description="Steepness s of the logistic "
+                             "functions.")
+    segmentation: list[Gene] = Field(min_length=1, description="Segmentation genes B_i.")
+    identity: list[Gene] = Field(min_length=1, description="Identity genes I_k; their names "
+                                 "are the module's cell types.")
+    min_expression: float = Field(default=0.5, gt=0, lt=1, description="Least expression of "
+                                  "the top identity gene for a cell to take its type.")
+    triggers: dict[str, str] = Field(default_factory=dict, description="Identity gene -> "
+                                     "sub-module its cells switch to.")
+    trigger_when: Literal["grown", "always"] = Field(
+        default="grown", description="'grown': once no cell of the module can divide; "
+        "'always': as soon as cells express the identity.")
+
+
+@hookimpl
+def declare_behaviour() -> Behaviour:
+    return Behaviour(name="grn", params=GRNParams,
+                     columns=(Column("triggered", np.bool_, False, "copy"),),
+                     description="Feed-forward GRN: gradients -> segmentation genes -> "
+                     "identity genes -> cell type; identity nodes trigger sub-modules (PF-II).")
+
+
+def expression_column(module: str) -> str:
+    return f"expression:{module}"
+
+
+def _params(genome, module: str) -> GRNParams | None:
+    return genome.modules[module].behaviours.grn
+
+
+@hookimpl
+def genome_columns(genome) -> list[Column]:
+    columns = []
+    for module in genome.module_names:
+        params = _params(genome, module)
+        if params is not None:
+            n = len(params.segmentation) + len(params.identity)
+            columns.append(Column(expression_column(module), np.float32, 0.0, "copy", (n,)))
+    return columns
+
+
+@hookimpl
+def genome_cell_types(genome) -> dict[str, list[str]]:
+    return {module: [g.name for g in params.identity]
+            for module in genome.module_names
+            if (params := _params(genome, module)) is not None}
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    problems = []
+    for module in genome.module_names:
+        params = _params(genome, module)
+        if params is None:
+            continue
+        where = f"modules.{module}.behaviours.grn"
+        letters = [a.source for a in axes_of(genome, module)]
+        if not letters:
+            problems.append(f"{where}: the module's GRN reads its gradients, but the module "
+                            "does not enable `gradients`")
+        seg = [g.name for g in params.segmentation]
+        ident = [g.name for g in params.identity]
+        for layer, names in (("segmentation", seg), ("identity", ident)):
+            if len(set(names)) != len(names):
+                problems.append(f"{where}.{layer}: gene names repeat")
+        for i, gene in enumerate(params.segmentation):
+            for key in gene.weights:
+                if letters and key not in letters:
+                    problems.append(f"{where}.segmentation.{i}.weights: {key!r} is not a "
+                                    f"gradient of module {module} ({', '.join(letters)})")
+        for i, gene in enumerate(params.identity):
+            for key in gene.weights:
+                if key not in seg:
+                    problems.append(f"{where}.identity.{i}.weights: {key!r} is not a "
+                                    f"segmentation gene ({', '.join(seg)})")
+        for identity, target in params.triggers.items():
+            if identity not in ident:
+                problems.append(f"{where}.triggers.{identity}: not an identity gene")
+            if target not in genome.modules:
+                problems.append(f"{where}.triggers.{identity}: {target!r} is not a module")
+            elif target == module:
+                problems.append(f"{where}.triggers.{identity}: a module cannot trigger itself")
+    return problems or None
+
+
+_MATRICES: dict = {}
+
+
+def _logistic(z: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * z))
+
+
+def weight_matrices(params: GRNParams, letters: list[str]):
+    """The network as matrices.
+
+    Returns:
+        W (n_B, A) segmentation weights over the gradient letters, θ_B (n_B,),
+        V (n_I, n_B) identity weights, θ_I (n_I,).
+    """
+    seg_names = [g.name for g in params.segmentation]
+    w = np.array([[g.weights.get(a, 0.0) for a in letters] for g in params.segmentation])
+    v = np.array([[g.weights.get(b, 0.0) for b in seg_names] for g in params.identity])
+    return (w, np.array([g.threshold for g in params.segmentation]),
+            v, np.array([g.threshold for g in params.identity]))
+
+
+def evaluate(params: GRNParams, inputs: np.ndarray, reached: np.ndarray,
+             matrices) -> tuple[np.ndarray, np.ndarray]:
+    """Run the three layers on n cells.
+
+    Args:
+        params: the module's GRN.
+        inputs: (n, A) input values per gradient axis.
+        reached: (n, A) bool, False where the counter is −1.
+        matrices: :func:`weight_matrices` of ``params``.
+
+    Returns:
+        (n, n_B) segmentation and (n, n_I) identity expression levels in [0, 1].
+    """
+    w, theta_b, v, theta_i = matrices
+    s = params.steepness
+    seg = _logistic(s * (np.where(reached, inputs, 0.0) @ w.T - theta_b))
+    # a gene that reads an axis the cell has not been reached by stays off
+    seg[(~reached).astype(np.float64) @ (w != 0).T > 0] = 0.0
+    ident = _logistic(s * (seg @ v.T - theta_i))
+    return seg, ident
+
+
+@hookimpl
+def express_genes(ctx) -> None:
+    genome = ctx.genome
+    module = ctx.module
+    cell_type = ctx.column("cell_type")
+    for m, name in enumerate(genome.module_names):
+        params = ctx.module_params[m]
+        if params is None:
+            continue
+        cells = np.flatnonzero(module == m)
+        if not len(cells):
+            continue
+        grad = genome.modules[name].behaviours.gradients
+        letters = [a.source for a in axes_of(genome, name)]
+        g = np.stack([ctx.column(axis_name(genome, name, a))[cells] for a in letters], axis=1)
+        reached = g >= 0
+        inputs = (concentration(g, grad.kappa) if params.input == "concentration"
+                  else g.astype(np.float64))
+        key = ("grn", id(params))
+        matrices = _MATRICES.get(key)
+        if matrices is None or matrices[0] is not params:
+            matrices = _MATRICES[key] = (params, weight_matrices(params, letters))
+        seg, ident = evaluate(params, inputs, reached, matrices[1])
+        ctx.column(expression_column(name))[cells] = np.concatenate([seg, ident], axis=1)
+        top = np.argmax(ident, axis=1)
+        on = ident[np.arange(len(cells)), top] >= params.min_expression
+        codes = np.array([ctx.type_index[f"{name}.{g.name}"] for g in params.identity])
+        cell_type[cells] = np.where(on, codes[top], ctx.module_type[m])
+        if params.triggers:
+            _trigger(ctx, m, cells, params, np.where(on, top, -1))
+
+
+def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:
+    triggered = ctx.column("triggered")
+    if triggered[cells].any():
+        return
+    if params.trigger_when == "grown" and ctx.column("can_divide")[cells].any():
+        return
+    names = [g.name for g in params.identity]
+    modules = list(ctx.genome.module_names)
+    module = ctx.module
+    switched = False
+    for gene, target in params.triggers.items():
+        chosen = cells[identity == names.index(gene)]
+        if not len(chosen):
+            continue
+        t = modules.index(target)
+        module[chosen] = t
+        ctx.column("cell_type")[chosen] = ctx.module_type[t]
+        ctx.column("can_divide")[chosen] = True
+        triggered[chosen] = False
+        if ctx.has_column("stopped"):
+            ctx.column("stopped")[chosen] = False
+        switched = True
+    triggered[cells[module[cells] == m]] = True
+    if switched:
+        ctx.invalidate_links()

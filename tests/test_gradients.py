@@ -1,0 +1,117 @@
+"""PF-I: hop counters, self-placing sources, quorum sensing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from morphogen.plugins.gradients import region_graph
+from scipy.sparse.csgraph import shortest_path
+from scipy.spatial.distance import pdist
+
+import morphogen
+from morphogen.scheduler import Simulation
+from morphogen.testing import small_genome
+
+
+def _fixed_swarm(hops=1, source_hops=0, n=64, links="all"):
+    genome = small_genome(3, n_cells=n, behaviours={"gradients": {
+        "hops_per_step": hops, "source_hops_per_step": source_hops, "links": links}})
+    genome["run"]["max_steps"] = 100
+    sim = Simulation(genome, seed=0)
+    sim.start()
+    return sim
+
+
+def _bfs(sim, source_cell):
+    ctx = sim._contexts["gradients"]
+    region = region_graph(ctx, 0, contact=ctx.params.links == "contact")
+    dist = shortest_path(region.matrix, unweighted=True, indices=[source_cell])[0]
+    return np.where(np.isfinite(dist), dist, -1).astype(int)
+
+
+def test_one_hop_per_step_reaches_exactly_k_hops_after_k_steps():
+    sim = _fixed_swarm(hops=1)
+    sim.step_once()   # places the sources (all on cell 0) and starts the wave
+    exact = _bfs(sim, 0)
+    assert exact.max() >= 5
+    for axis in ("W", "E", "N", "S", "F", "B"):
+        sim.state.column(axis)[:] = -1
+    for k in range(1, exact.max() + 2):
+        sim.step_once()
+        g = sim.state.column("W")
+        near = (exact >= 0) & (exact <= k)
+        assert np.array_equal(g[near], exact[near]), f"after {k} steps"
+        assert np.all(g[exact > k] == -1), "no cell beyond k hops may be updated"
+
+
+def test_full_relaxation_equals_breadth_first_distances_every_step():
+    sim = _fixed_swarm(hops="full")
+    sim.step_once()
+    assert np.array_equal(sim.state.column("N"), _bfs(sim, 0))
+
+
+def test_counters_equal_bfs_distances_at_quiescence_of_a_grown_swarm():
+    embryo = morphogen.develop("genomes/gradients.yaml", seed=0)
+    assert embryo.stop_reason == "settled"
+    n = embryo.n_cells
+    links = embryo.links
+    adj = sp.csr_matrix((np.ones(len(links)), (links[:, 0], links[:, 1])), shape=(n, n))
+    for axis in ("W", "E", "N", "S", "F", "B"):
+        source = int(np.flatnonzero(embryo.columns[f"source:{axis}"])[0])
+        exact = shortest_path(adj, directed=False, unweighted=True, indices=[source])[0]
+        assert np.array_equal(embryo.gradients[axis], exact.astype(int)), axis
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sources_place_themselves_far_apart_on_orthogonal_axes(seed):
+    embryo = morphogen.develop("genomes/gradients.yaml", seed=seed)
+    x = embryo.positions
+    diameter = pdist(x).max()
+    axes = []
+    for a, b in (("W", "E"), ("N", "S"), ("F", "B")):
+        pa = x[embryo.columns[f"source:{a}"]][0]
+        pb = x[embryo.columns[f"source:{b}"]][0]
+        assert np.linalg.norm(pb - pa) >= 0.8 * diameter, f"{a}-{b} too close"
+        axes.append((pb - pa) / np.linalg.norm(pb - pa))
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert abs(axes[i] @ axes[j]) <= 0.3
+
+
+def test_cells_outside_the_region_hold_minus_one_and_names_end_in_the_letter(blob_path):
+    genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
+    genome["modules"]["other"] = {"sa": genome["modules"]["body"]["sa"]}
+    genome["run"]["max_steps"] = 30
+
+    class Split:
+        @morphogen.hookimpl
+        def declare_behaviour(self):
+            return morphogen.Behaviour(name="split", scope="genome")
+
+        @morphogen.hookimpl
+        def on_divided(self, ctx, mothers, daughters):
+            if ctx.step == 25:
+                ctx.column("module")[daughters] = 1
+
+    embryo = morphogen.develop(genome, seed=0, plugins=[Split()])
+    assert sorted(embryo.gradients) == ["B", "E", "F", "N", "S", "W"]
+    other = embryo.module == 1
+    assert other.any()
+    for g in embryo.gradients.values():
+        assert np.all(g[other] == -1)
+        assert np.all(g[~other] >= 0)
+
+
+def _final_count(g_max, seed):
+    genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
+    genome["run"] = {"max_steps": 1500, "max_cells": 5000, "settle_speed": 100.0}
+    genome["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max}
+    return morphogen.develop(genome, seed=seed).n_cells
+
+
+def test_quorum_sensing_size_rises_with_g_max_and_stops_growth():
+    sizes = {g: [_final_count(g, s) for s in range(4)] for g in (3, 4, 5)}
+    means = [np.mean(v) for v in sizes.values()]
+    assert means[0] < means[1] < means[2]
+    assert max(max(v) for v in sizes.values()) < 5000, "growth must stop by itself"

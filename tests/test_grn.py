@@ -1,0 +1,108 @@
+"""PF-II: the feed-forward GRN, cell types, module triggers, tip growth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from morphogen.plugins.grn import GRNParams, evaluate, weight_matrices
+
+import morphogen
+
+
+def _net(**kw):
+    return GRNParams(segmentation=[{"name": "west", "weights": {"W": -1, "E": 1},
+                                    "threshold": 0.5}],
+                     identity=[{"name": "left", "all_of": ["west"]},
+                               {"name": "right", "all_of": ["!west"]}], **kw)
+
+
+def test_three_layers_split_cells_by_a_threshold_on_weighted_gradients():
+    net = _net(steepness=20)
+    g = np.array([[0, 6], [2, 4], [3, 3], [5, 1]], dtype=float)   # columns W, E
+    seg, ident = evaluate(net, g, np.ones_like(g, dtype=bool), weight_matrices(net, ["W", "E"]))
+    assert (seg[:, 0] > 0.5).tolist() == [True, True, False, False]
+    assert ident.argmax(axis=1).tolist() == [0, 0, 1, 1]
+    assert np.all(ident.max(axis=1) > 0.99)
+
+
+def test_a_gene_reading_an_unreached_gradient_stays_off():
+    net = _net()
+    g = np.array([[0.0, 6.0]])
+    seg, _ = evaluate(net, g, np.array([[True, False]]), weight_matrices(net, ["W", "E"]))
+    assert seg[0, 0] == 0.0
+
+
+def test_all_of_shorthand_expands_to_weights_and_threshold():
+    gene = GRNParams.model_fields["identity"].annotation.__args__[0](
+        name="x", all_of=["a", "!b", "c"])
+    assert gene.weights == {"a": 1.0, "b": -1.0, "c": 1.0}
+    assert gene.threshold == pytest.approx(1.5)
+
+
+def test_regions_genome_paints_every_cell_with_a_typed_region():
+    embryo = morphogen.develop("genomes/regions.yaml", seed=0)
+    assert embryo.type_names[0] == "body"
+    assert embryo.type_names[1:] == tuple(f"body.{n}" for n in
+                                          ("WNF", "WNB", "WSF", "WSB", "ENF", "ENB", "ESF",
+                                           "ESB"))
+    counts = np.bincount(embryo.cell_type, minlength=len(embryo.type_names))
+    assert counts[0] == 0, "every cell expresses an identity"
+    assert np.all(counts[1:] > 0.01 * embryo.n_cells), "all eight regions exist"
+    # west cells are nearer the W source than the E source
+    x = embryo.positions
+    w = x[embryo.columns["source:W"]][0]
+    e = x[embryo.columns["source:E"]][0]
+    west = np.isin(embryo.cell_type, [1, 2, 3, 4])
+    dw, de = np.linalg.norm(x - w, axis=1), np.linalg.norm(x - e, axis=1)
+    assert np.mean(dw[west] < de[west]) > 0.9
+
+
+def _budding_genome():
+    body_sa = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5}
+    return {
+        "dimensions": 3,
+        "run": {"max_steps": 1500, "max_cells": 2000, "settle_speed": 0.01},
+        "modules": {
+            "body": {"sa": body_sa, "behaviours": {
+                "gradients": {"g_max": 4},
+                "adhesion": {"heterotypic": [{"with": "bud", "r_0": 1.0}]},
+                "grn": {"segmentation": [{"name": "west", "weights": {"W": -1, "E": 1},
+                                          "threshold": 2.5}],
+                        "identity": [{"name": "tip", "all_of": ["west"]},
+                                     {"name": "rest", "all_of": ["!west"]}],
+                        "triggers": {"tip": "bud"}}}},
+            "bud": {"sa": {**body_sa, "p": 0.2},
+                    "division": {"kind": "tip", "column": "bud.S", "width": 1},
+                    "behaviours": {"gradients": {"g_max": 9, "axes": [
+                        {"source": "S", "seek": {"border": 1.0}},
+                        {"source": "N", "seek": {"far_from": ["S"]}}]}}},
+        },
+    }
+
+
+def test_identity_triggers_a_sub_module_that_grows_from_its_tip():
+    embryo = morphogen.develop(_budding_genome(), seed=0)
+    bud = embryo.module == 1
+    body = embryo.module == 0
+    assert bud.sum() > 40, "the triggered region grew"
+    assert body.sum() > 40
+    assert np.all(embryo.gradients["bud.S"][body] == -1)
+    assert embryo.gradients["bud.S"][bud].max() >= 6
+    # the bud is elongated along its own axis: principal-axis ratio
+    pts = embryo.positions[bud]
+    ev = np.linalg.eigvalsh(np.cov(pts.T))
+    assert np.sqrt(ev[-1] / ev[-2]) >= 2.0
+    # differential adhesion: few links cross the body-bud interface
+    cross = body[embryo.links[:, 0]] != body[embryo.links[:, 1]]
+    assert cross.sum() < 0.1 * len(embryo.links)
+
+
+def test_grn_cross_references_are_checked():
+    genome = _budding_genome()
+    genome["modules"]["body"]["behaviours"]["grn"]["triggers"] = {"tip": "wing"}
+    genome["modules"]["body"]["behaviours"]["grn"]["segmentation"][0]["weights"] = {"Q": 1}
+    with pytest.raises(morphogen.GenomeError) as info:
+        morphogen.load_genome(genome)
+    text = str(info.value)
+    assert "grn.triggers.tip: 'wing' is not a module" in text
+    assert "grn.segmentation.0.weights: 'Q' is not a gradient of module body" in text
