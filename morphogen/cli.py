@@ -82,6 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="directory for embryo.npz and summary.json")
     run.add_argument("--profile", action="store_true", help="print time per stage")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--png", type=Path, default=None, metavar="FILE.png",
+                     help="write a picture of the final embryo")
+    run.add_argument("--color-by", default="type", metavar="WHAT",
+                     help="colour of the picture: type (default), module, or a gradient "
+                     "such as g_W or limb.S")
     run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
                      help="record every stage to this Rerun file (with the genome's "
                      "plugins.recorder settings, if any)")
@@ -130,6 +135,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"morphogen run: --rerun {args.rerun}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
     sim = Simulation(genome, seed=args.seed, recorder=recorder)
+    if args.png is not None and args.color_by not in ("type", "module"):
+        from morphogen.render import gradient_key
+
+        try:
+            gradient_key(sim.embryo(), args.color_by)   # a typo fails now, not after the run
+        except MorphogenError as exc:
+            print(f"morphogen run: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     progress = None if args.quiet else StepProgress(sim, args.steps)
     try:
         embryo = sim.run(args.steps, progress=progress)
@@ -167,6 +180,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         lines.append(f"wrote       {files['npz']}  {files['summary']}")
     if recorder is not None:
         lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
+    if args.png is not None:
+        from morphogen.render import render_png
+
+        lines.append(f"picture     {render_png(embryo, args.png, color_by=args.color_by)}")
     print("\n".join(line for line in lines if line))
     return 0
 

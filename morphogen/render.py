@@ -1,0 +1,79 @@
+"""Pictures of embryos (matplotlib, imported only when a picture is asked for)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from morphogen.errors import MorphogenError
+
+
+def gradient_key(embryo: Any, name: str) -> str:
+    """Resolve ``--color-by`` names: ``W``, ``g_W``, ``limb.S`` or ``limb.g_S``."""
+    if name in embryo.gradients:
+        return name
+    head, _, last = name.rpartition(".")
+    if last.startswith("g_"):
+        candidate = f"{head}.{last[2:]}" if head else last[2:]
+        if candidate in embryo.gradients:
+            return candidate
+    known = ", ".join(sorted(embryo.gradients)) or "none"
+    raise MorphogenError(f"--color-by {name!r}: no such gradient (gradients: {known})")
+
+
+def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
+               title: str | None = None, size: float = 6.0) -> Path:
+    """Write a picture of the embryo.
+
+    Args:
+        embryo: a :class:`morphogen.embryo.Embryo`.
+        path: PNG file to write.
+        color_by: ``"type"`` (cell types, one colour each), ``"module"``, or a
+            gradient name (cells coloured by counter; −1 grey).
+        title: figure title; default: genome name, cells, colouring.
+        size: figure size in inches.
+
+    Returns:
+        The path written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = embryo.positions
+    fig = plt.figure(figsize=(size, size), dpi=110)
+    ax = fig.add_subplot(projection="3d" if embryo.dim == 3 else None)
+    if color_by in ("type", "module"):
+        codes = embryo.cell_type if color_by == "type" else embryo.module
+        names = embryo.type_names if color_by == "type" else embryo.module_names
+        cmap = plt.get_cmap("tab20" if len(names) <= 20 else "gist_ncar")
+        colors = cmap(codes / max(len(names) - 1, 1)) if len(names) > 20 else cmap(codes % 20)
+        label = f"{len(np.unique(codes))} {color_by}s"
+    else:
+        key = gradient_key(embryo, color_by)
+        g = embryo.gradients[key].astype(float)
+        reached = g >= 0
+        norm = g / max(g.max(), 1)
+        colors = plt.get_cmap("viridis")(norm)
+        colors[~reached] = (0.8, 0.8, 0.8, 0.4)
+        label = f"gradient {key} (0..{int(g.max())})"
+    marker = 2000.0 / max(np.ptp(x, axis=0).max(), 1.0) ** 2 * (4 if embryo.dim == 2 else 2)
+    if embryo.dim == 3:
+        ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors, s=marker, depthshade=True,
+                   edgecolors="none")
+        ax.set_box_aspect(np.ptp(x, axis=0) + 1e-9)
+        ax.set_axis_off()
+    else:
+        ax.scatter(x[:, 0], x[:, 1], c=colors, s=marker, edgecolors="none")
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+    name = getattr(embryo.genome, "name", "") or "embryo"
+    ax.set_title(title or f"{name}: {embryo.n_cells} cells, {label}")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
