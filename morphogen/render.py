@@ -62,8 +62,8 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         label = f"gradient {key} (0..{int(g.max())})"
     marker = 2000.0 / max(np.ptp(x, axis=0).max(), 1.0) ** 2 * (4 if embryo.dim == 2 else 2)
     if embryo.dim == 3:
-        ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors, s=marker, depthshade=True,
-                   edgecolors="none")
+        ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors, s=marker,  # type: ignore[misc]
+                   depthshade=True, edgecolors="none")
         ax.set_box_aspect(np.ptp(x, axis=0) + 1e-9)
         ax.set_axis_off()
     else:
