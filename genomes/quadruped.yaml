@@ -62,11 +62,12 @@ modules:
           - {name: ESF, all_of: [east, south, front]}
           - {name: ESM, all_of: [east, south, '!front', '!back']}
           - {name: ESB, all_of: [east, south, back]}
-        # The four bottom (S) corners grow legs: short in front, long behind.
-        triggers: {WSF: short_limb, WSB: long_limb, ESF: short_limb, ESB: long_limb}
+        # The four bottom (S) corners grow legs; neighbouring legs come from different
+        # modules, so that (repelling each other) they never fuse.
+        triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
   short_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.1, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: short_limb.S, width: 1}
+    division: {kind: tip, column: short_limb.S, width: 0}
     behaviours:
       gradients:
         g_max: 8
@@ -83,7 +84,7 @@ modules:
           - {name: tip, all_of: ['!proximal']}
   long_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.1, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: long_limb.S, width: 1}
+    division: {kind: tip, column: long_limb.S, width: 0}
     behaviours:
       gradients:
         g_max: 11

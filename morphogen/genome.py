@@ -115,10 +115,11 @@ class TipDivision(StrictModel):
 
     kind: Literal["tip"] = Field(description="Only the tip of the region divides, along the "
                                  "local axis.")
-    column: str = Field(description="Per-cell counter (e.g. a limb's 'limb.S'): cells within "
-                        "`width` of the region's largest value divide, along its gradient.")
-    width: int = Field(default=1, ge=0, description="How far below the largest counter value "
-                       "a cell may be and still divide.")
+    column: str = Field(description="Per-cell counter (e.g. a limb's 'limb.S'): the cells "
+                        "with its largest values in each connected piece of the module divide, "
+                        "along its gradient.")
+    width: int = Field(default=0, ge=0, description="How far below its piece's largest "
+                       "counter a cell may be and still divide.")
     jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
                           "perturbation added to the unit vector.")
 

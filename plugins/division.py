@@ -4,8 +4,9 @@ The division vector S (normal to the cleavage plane) comes from the module's
 division field: ``random`` (uniform direction), ``fixed`` (one vector),
 ``gradient`` (the local gradient of a per-cell column over the links) or
 ``tip`` (apical meristem: only the cells of the module whose counter is
-within ``width`` of the module's largest value may divide, along the
-counter's gradient, so the region elongates). Mother
+within ``width`` of the largest value in their connected piece of the
+module's region may divide, along the counter's gradient, so each piece —
+each limb — elongates). Mother
 and daughter end δ apart, centred on the mother's old position. When more
 cells want to divide than ``run.max_cells`` allows, a random subset does.
 """
@@ -13,6 +14,8 @@ cells want to divide than ``run.max_cells`` allows, a random subset does.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, DivisionPlan, hookimpl
 from morphogen.genome import FixedDivision, GradientDivision, TipDivision
@@ -35,8 +38,8 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
         if isinstance(field, TipDivision):
-            allowed &= (module != index) | _tip(ctx.column(field.column), module == index,
-                                                field.width)
+            allowed &= (module != index) | _tip(ctx.links, ctx.column(field.column),
+                                                module == index, field.width)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
@@ -65,8 +68,20 @@ def plan_divisions(ctx) -> DivisionPlan | None:
                         spacing=ctx.sa["delta"][mod])
 
 
-def _tip(counter: np.ndarray, region: np.ndarray, width: int) -> np.ndarray:
-    """(N,) bool: region cells whose counter is within ``width`` of the region's largest."""
-    values = np.where(region & (counter >= 0), counter, -1)
-    top = values.max(initial=-1)
-    return (values >= 0) & (values >= top - width)
+def _tip(links: np.ndarray, counter: np.ndarray, region: np.ndarray, width: int) -> np.ndarray:
+    """(N,) bool: the apical meristem of a region.
+
+    Region cells whose counter is no more than ``width`` below the largest
+    counter of their connected piece of the region, so that every separate
+    piece (each limb) has its own tip.
+    """
+    n = len(counter)
+    values = np.where(region & (counter >= 0), counter, -1).astype(np.int64)
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
+                              shape=(n, n))
+    _, piece = connected_components(adjacency, directed=False)
+    top = np.full(piece.max() + 1, -1, dtype=np.int64)
+    np.maximum.at(top, piece, values)
+    return (values >= 0) & (values >= top[piece] - width)
