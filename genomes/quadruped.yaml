@@ -66,11 +66,12 @@ modules:
         # modules, so that (repelling each other) they never fuse.
         triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
   short_limb:
-    sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.1, delta: 0.5, k: 1.0, gamma: 1.0}
+    sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: short_limb.S, width: 0}
     behaviours:
       gradients:
-        g_max: 8
+        g_max: 10
+        links: all
         axes:
           - {source: S, seek: {border: 1.0}}      # the base, against the body
           - {source: N, seek: {far_from: [S]}}    # the tip
@@ -83,11 +84,12 @@ modules:
           - {name: base, all_of: [proximal]}
           - {name: tip, all_of: ['!proximal']}
   long_limb:
-    sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.1, delta: 0.5, k: 1.0, gamma: 1.0}
+    sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: long_limb.S, width: 0}
     behaviours:
       gradients:
-        g_max: 11
+        g_max: 14
+        links: all
         axes:
           - {source: S, seek: {border: 1.0}}
           - {source: N, seek: {far_from: [S]}}

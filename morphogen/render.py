@@ -23,6 +23,35 @@ def gradient_key(embryo: Any, name: str) -> str:
     raise MorphogenError(f"--color-by {name!r}: no such gradient (gradients: {known})")
 
 
+def body_frame(embryo: Any) -> np.ndarray:
+    """(N, dim) positions turned into the embryo's own frame, when it has one.
+
+    With the root module's sources W, E, N, S present, x runs from W to E and
+    the last axis from S to N (so a creature's S side, its legs, is drawn
+    down); otherwise positions are returned centred as they are.
+    """
+    x = embryo.positions - embryo.positions.mean(axis=0)
+    cols = embryo.columns
+    if not all(f"source:{a}" in cols and cols[f"source:{a}"].any() for a in "WENS"):
+        return x
+
+    def at(a: str) -> np.ndarray:
+        return embryo.positions[np.flatnonzero(cols[f"source:{a}"])[0]]
+
+    east = at("E") - at("W")
+    north = at("N") - at("S")
+    if np.linalg.norm(east) == 0:
+        return x
+    east /= np.linalg.norm(east)
+    north -= (north @ east) * east
+    if np.linalg.norm(north) == 0:
+        return x
+    north /= np.linalg.norm(north)
+    if embryo.dim == 2:
+        return x @ np.stack([east, north], axis=1)
+    return x @ np.stack([east, np.cross(north, east), north], axis=1)
+
+
 def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
                title: str | None = None, size: float = 6.0) -> Path:
     """Write a picture of the embryo.
@@ -43,7 +72,7 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    x = embryo.positions
+    x = body_frame(embryo)
     fig = plt.figure(figsize=(size, size), dpi=110)
     ax = fig.add_subplot(projection="3d" if embryo.dim == 3 else None)
     if color_by in ("type", "module"):
