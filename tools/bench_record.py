@@ -7,7 +7,7 @@ What it measures
    nothing divides), K steps each through :class:`morphogen.Simulation`,
    alternately without a recorder ("off") and with
    ``Recorder(path, links_every=10)`` ("on", the defaults otherwise: cells
-   every step, energy every 10 steps, per-stage timings on), ``--repeats``
+   every step, energy every 20 steps, per-stage timings on), ``--repeats``
    times each. Per step:
 
    * ``off_ms`` / ``on_ms``: wall time of ``run()`` (start, steps, finish:
@@ -16,6 +16,9 @@ What it measures
      repeats;
    * ``overhead_pct``: 100 · (on − off) / off, the number the target is about
      (≤ 10 % at 10^4 cells with links every 10 steps);
+   * ``off_cpu_ms`` / ``on_cpu_ms`` / ``cpu_overhead_pct``: the same with CPU
+     time of the whole process (every thread, Rerun's encoder and writer
+     included), which other programs on a shared machine disturb less;
    * ``hooks_ms``: time per step spent inside the recorder's per-step hooks
      (``on_stage_end``, ``on_divided``) on the simulation's thread;
      ``start_finish_ms``: ``on_start`` (file, static logs, first state) plus
@@ -103,12 +106,13 @@ class TimedRecorder(Recorder):
 
 
 def run_once(genome: Any, steps: int | None, recorder: TimedRecorder | None,
-             seed: int) -> tuple[float, int, Simulation]:
-    """Seconds of ``run()`` (start to finish), steps run, the simulation."""
+             seed: int) -> tuple[float, float, int, Simulation]:
+    """Wall and CPU seconds (all threads of this process) of ``run()``, start to
+    finish; steps run; the simulation."""
     sim = Simulation(genome, seed=seed, recorder=recorder)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.run(steps=steps)
-    return time.perf_counter() - t0, sim.step, sim
+    return time.perf_counter() - t0, time.process_time() - c0, sim.step, sim
 
 
 def compare(label: str, genome: Any, steps: int | None, repeats: int, links_every: int,
@@ -116,19 +120,23 @@ def compare(label: str, genome: Any, steps: int | None, repeats: int, links_ever
     """Off and on, alternately, ``repeats`` times; one row."""
     off: list[float] = []
     on: list[float] = []
+    off_cpu: list[float] = []
+    on_cpu: list[float] = []
     hooks: list[float] = []
     ends: list[float] = []
     size = 0
     done = 0
     n_cells = 0
     for r in range(repeats):
-        seconds, done, sim = run_once(genome, steps, None, seed)
+        seconds, cpu, done, sim = run_once(genome, steps, None, seed)
         off.append(seconds / done)
+        off_cpu.append(cpu / done)
         path = folder / f"{label}-{r}.rrd"
         recorder = TimedRecorder(path, links_every=links_every)
-        seconds, done_on, sim = run_once(genome, steps, recorder, seed)
+        seconds, cpu, done_on, sim = run_once(genome, steps, recorder, seed)
         assert done_on == done, "recording changed the run"
         on.append(seconds / done)
+        on_cpu.append(cpu / done)
         hooks.append(recorder.step_seconds / done)
         ends.append(recorder.ends_seconds)
         size = path.stat().st_size
@@ -139,6 +147,7 @@ def compare(label: str, genome: Any, steps: int | None, repeats: int, links_ever
             f"finish {ends[-1] * 1e3:.0f} ms), "
             f"{size / 1e6:.1f} MB")
     off_ms, on_ms = statistics.median(off) * 1e3, statistics.median(on) * 1e3
+    off_cpu_ms, on_cpu_ms = statistics.median(off_cpu) * 1e3, statistics.median(on_cpu) * 1e3
     return {
         "scene": label,
         "n_cells": n_cells,
@@ -149,6 +158,9 @@ def compare(label: str, genome: Any, steps: int | None, repeats: int, links_ever
         "on_ms": on_ms,
         "overhead_ms": on_ms - off_ms,
         "overhead_pct": 100.0 * (on_ms - off_ms) / off_ms,
+        "off_cpu_ms": off_cpu_ms,
+        "on_cpu_ms": on_cpu_ms,
+        "cpu_overhead_pct": 100.0 * (on_cpu_ms - off_cpu_ms) / off_cpu_ms,
         "hooks_ms": statistics.median(hooks) * 1e3,
         "hooks_pct": 100.0 * statistics.median(hooks) * 1e3 / off_ms,
         "start_finish_ms": statistics.median(ends) * 1e3,
@@ -176,13 +188,16 @@ def off_is_free(genome: Any, seed: int) -> dict[str, bool]:
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown table of the rows."""
     lines = ["| scene | cells | steps | links every | off ms/step | on ms/step "
-             "| overhead | step hooks ms | start+finish ms | file MB | kB/step |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| wall overhead | CPU overhead | step hooks ms | start+finish ms | file MB "
+             "| kB/step |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['scene']} | {r['n_cells']:,} | {r['steps']} | {r['links_every']} "
                      f"| {r['off_ms']:.2f} | {r['on_ms']:.2f} | {r['overhead_pct']:+.1f}% "
-                     f"| {r['hooks_ms']:.2f} | {r['start_finish_ms']:.0f} "
-                     f"| {r['file_mb']:.1f} | {r['kb_per_step']:.1f} |")
+                     f"| {r['cpu_overhead_pct']:+.1f}% "
+                     f"| {r['hooks_ms']:.2f} ({r['hooks_pct']:.1f}%) "
+                     f"| {r['start_finish_ms']:.0f} | {r['file_mb']:.1f} "
+                     f"| {r['kb_per_step']:.1f} |")
     return "\n".join(lines)
 
 

@@ -25,7 +25,7 @@ class RecorderParams(BaseModel):
     cells_every: int = Field(default=1, ge=1,
                              description="Log /cells positions every N steps (and whenever "
                              "cells were born, and at the last step).")
-    energy_every: int = Field(default=10, ge=0,
+    energy_every: int = Field(default=20, ge=0,
                               description="Log /metrics/energy every N steps (0: only the "
                               "final energy); each costs about one force evaluation.")
     timings: bool = Field(default=True,

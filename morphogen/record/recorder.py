@@ -66,7 +66,7 @@ class Recorder:
     """
 
     def __init__(self, path: str | os.PathLike[str] = "recording.rrd", *,
-                 links_every: int = 10, cells_every: int = 1, energy_every: int = 10,
+                 links_every: int = 10, cells_every: int = 1, energy_every: int = 20,
                  timings: bool = True, flush_every: int = 100,
                  recording_id: str | None = None) -> None:
         self.params = RecorderParams(path=os.fspath(path), links_every=links_every,
