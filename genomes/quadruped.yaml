@@ -27,12 +27,12 @@ modules:
       grn:
         # W-E, N-S and F-B each cut in three: the two ends and the middle.
         segmentation:
-          - {name: west, weights: {W: -1, E: 1}, threshold: 1.5}
-          - {name: east, weights: {W: 1, E: -1}, threshold: 1.5}
+          - {name: west, weights: {W: -1, E: 1}, threshold: 2.5}
+          - {name: east, weights: {W: 1, E: -1}, threshold: 2.5}
           - {name: north, weights: {N: -1, S: 1}, threshold: 1.5}
           - {name: south, weights: {N: 1, S: -1}, threshold: 1.5}
-          - {name: front, weights: {F: -1, B: 1}, threshold: 1.5}
-          - {name: back, weights: {F: 1, B: -1}, threshold: 1.5}
+          - {name: front, weights: {F: -1, B: 1}, threshold: 2.5}
+          - {name: back, weights: {F: 1, B: -1}, threshold: 2.5}
         # 27 identities: one per combination of thirds (M: the middle third).
         identity:
           - {name: WNF, all_of: [west, north, front]}

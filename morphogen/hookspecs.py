@@ -182,7 +182,10 @@ def express_genes(ctx: StageContext) -> None:
 def compute_fields(ctx: StageContext) -> None:
     """Evaluate Boolean/vector fields of the gradients (division, stop, bone...).
 
-    When: stage 4 of every step, after ``express_genes``.
+    When: stage 4 of every step, after ``express_genes``. Just before it the
+    core sets every cell's ``can_divide`` to True; each field plugin clears
+    it where its field forbids division (keep a column of your own, like
+    ``stopped``, for a lasting state).
     Returns: nothing; writes columns in place (e.g. ``can_divide``).
     """
 

@@ -440,6 +440,8 @@ class Simulation:
         for stage, hook in (("signals", "compute_signals"), ("expression", "express_genes"),
                             ("fields", "compute_fields")):
             if self._impls[hook]:
+                if hook == "compute_fields":
+                    self.state.column("can_divide")[:] = True   # fields clear it afresh
                 self._timed(stage, functools.partial(self._call_each, hook))
                 if observe:
                     self._call_each("on_stage_end", stage=stage)

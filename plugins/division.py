@@ -30,16 +30,23 @@ def declare_behaviour() -> Behaviour:
 
 
 @hookimpl
+def compute_fields(ctx) -> None:
+    """Tip division fields: only the apical meristem of each piece may divide."""
+    module = ctx.module
+    can_divide = ctx.column("can_divide")
+    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
+        if isinstance(field, TipDivision) and (module == index).any():
+            can_divide &= (module != index) | _tip(ctx.links, ctx.column(field.column),
+                                                   module == index, field.width)
+
+
+@hookimpl
 def plan_divisions(ctx) -> DivisionPlan | None:
     n, dim = ctx.n_cells, ctx.dim
     module = ctx.module
     p = ctx.sa["p"][module]
     draw = ctx.rng.random(n)
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
-    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
-        if isinstance(field, TipDivision):
-            allowed &= (module != index) | _tip(ctx.links, ctx.column(field.column),
-                                                module == index, field.width)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
