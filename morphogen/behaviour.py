@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -50,6 +51,9 @@ class Behaviour:
             self-assembly core); its parameters then take their defaults.
         columns: per-cell columns the plugin reads and writes.
         description: one line for ``morphogen plugins``.
+        needed: for an always-on behaviour, a test ``needed(genome)``; when it
+            returns False the plugin is left out of the run, so its hooks
+            (and the stages only it implements) are not called.
     """
 
     name: str
@@ -58,6 +62,7 @@ class Behaviour:
     default: bool = False
     columns: tuple[Column, ...] = field(default_factory=tuple)
     description: str = ""
+    needed: Callable[[Any], bool] | None = None
 
 
 @dataclass(frozen=True)

@@ -130,7 +130,7 @@ class Simulation:
                 on = params is not None or b.name in self.registry.extra_names
                 if params is None and b.params is not None and on:
                     params = b.params()
-            if not on:
+            if not on or (b.default and b.needed is not None and not b.needed(genome)):
                 continue
             self.pm.register(entry.plugin, name=b.name)
             self._enabled.append(entry)

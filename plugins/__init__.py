@@ -1,6 +1,6 @@
 """Built-in behaviours: ordinary plugins that use only public hooks."""
 
-from morphogen.plugins import adhesion, division, gradients, grn, links, recorder
+from morphogen.plugins import adhesion, division, gradients, grn, links, meristem, recorder
 
 #: Every built-in plugin, in registration order.
-BUILTIN_PLUGINS = (links, adhesion, division, gradients, grn, recorder)
+BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, recorder)

@@ -3,10 +3,9 @@
 The division vector S (normal to the cleavage plane) comes from the module's
 division field: ``random`` (uniform direction), ``fixed`` (one vector),
 ``gradient`` (the local gradient of a per-cell column over the links) or
-``tip`` (apical meristem: only the cells of the module whose counter is
-within ``width`` of the largest value in their connected piece of the
-module's region may divide, along the counter's gradient, so each piece —
-each limb — elongates). Mother
+``tip`` (apical meristem: the ``meristem`` field plugin lets only the top of
+each connected piece of the module's region divide; they divide along the
+counter's gradient, so each piece — each limb — elongates). Mother
 and daughter end δ apart, centred on the mother's old position. When more
 cells want to divide than ``run.max_cells`` allows, a random subset does.
 """
@@ -14,8 +13,6 @@ cells want to divide than ``run.max_cells`` allows, a random subset does.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, DivisionPlan, hookimpl
 from morphogen.genome import FixedDivision, GradientDivision, TipDivision
@@ -27,17 +24,6 @@ def declare_behaviour() -> Behaviour:
     return Behaviour(name="division", default=True,
                      description="Division with probability p along the module's division "
                      "field S, daughters δ apart.")
-
-
-@hookimpl
-def compute_fields(ctx) -> None:
-    """Tip division fields: only the apical meristem of each piece may divide."""
-    module = ctx.module
-    can_divide = ctx.column("can_divide")
-    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
-        if isinstance(field, TipDivision) and (module == index).any():
-            can_divide &= (module != index) | _tip(ctx.links, ctx.column(field.column),
-                                                   module == index, field.width)
 
 
 @hookimpl
@@ -73,22 +59,3 @@ def plan_divisions(ctx) -> DivisionPlan | None:
         directions[sel] = base + field.jitter * noise[sel]
     return DivisionPlan(mothers=mothers, directions=directions,
                         spacing=ctx.sa["delta"][mod])
-
-
-def _tip(links: np.ndarray, counter: np.ndarray, region: np.ndarray, width: int) -> np.ndarray:
-    """(N,) bool: the apical meristem of a region.
-
-    Region cells whose counter is no more than ``width`` below the largest
-    counter of their connected piece of the region, so that every separate
-    piece (each limb) has its own tip.
-    """
-    n = len(counter)
-    values = np.where(region & (counter >= 0), counter, -1).astype(np.int64)
-    i, j = links[:, 0], links[:, 1]
-    inside = region[i] & region[j]
-    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
-                              shape=(n, n))
-    _, piece = connected_components(adjacency, directed=False)
-    top = np.full(piece.max() + 1, -1, dtype=np.int64)
-    np.maximum.at(top, piece, values)
-    return (values >= 0) & (values >= top[piece] - width)

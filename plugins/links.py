@@ -10,13 +10,18 @@ while no two cells' separation changes by more than twice the skin between
 builds (as with absolute displacements). The cut-off of a link between modules
 a and b is the mean of their d.
 
-Criteria measured on the jittered-lattice scenes of ``tools/bench_sa.py``
-(positions after 300 steps at 10^4 cells against rebuilding every step):
-skin 0.2 rebuilt 6 times with at most 6.5e-3 r_e difference (mean 6e-5); the
-largest link-vector change since the build reaches the skin about 1.5 times
-sooner than the largest cell displacement does, so a link criterion at equal
-accuracy needs a larger threshold and rebuilt as often (6 times at 0.3, and
-0.12 r_e off at 0.4); skin 0.4 drifted 0.29 r_e off with 2 rebuilds.
+Criteria measured on the jittered-lattice scene of ``tools/bench_sa.py`` at
+10^4 cells (largest and mean position difference after 300 steps from
+rebuilding every step, in r_e): skin 0.05, 69 rebuilds: 0 (identical); 0.1,
+23 rebuilds, and 0.2, 6 rebuilds: 6.5e-3 and 6e-5; 0.25, 4 rebuilds: 1.5e-2
+and 9e-5; 0.3, 3 rebuilds: 4.4e-3 and 7e-5; 0.4, 2 rebuilds: 0.29 and 8e-3.
+The differences appear to come from a few discrete events (a link present in one
+run and not the other), not from a steady drift. The scene does not drift, so
+the relative measure rebuilds there exactly when the absolute one did. A
+criterion on link vectors (rebuild when some x_j − x_i changed by more than a
+threshold) was no better: link vectors change about 1.5 times faster than
+the largest displacement grows, so it needed a threshold of 0.3 for the same
+6 rebuilds and accuracy, and 0.4 was 0.12 off with 3.
 """
 
 from __future__ import annotations
