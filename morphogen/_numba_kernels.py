@@ -1,8 +1,9 @@
 """numba-compiled per-link loops (imported by :mod:`morphogen.kernels` only, on demand).
 
-Each loop does the arithmetic of the numpy expression it replaces in the same
-order, so results agree with the numpy path to the last bit or nearly (see
-``tests/test_neighbors.py``). No ``fastmath``: runs stay bit-reproducible.
+Each loop does the operations of the numpy expression it replaces, summing
+each cell's forces in link order like the sparse product, so results agree
+with the numpy path to the last bit or two (see ``tests/test_neighbors.py``).
+No ``fastmath``: runs stay bit-reproducible.
 ``cache=True`` keeps the machine code in ``__pycache__`` after the first
 compilation (a few seconds, once per installation and numba version).
 
@@ -55,18 +56,3 @@ def spring_forces(vec, r, links, n_cells, k, r_e, r_0):  # pragma: no cover - co
                 f[j, a] -= w
     return f
 
-
-@njit(cache=True, nogil=True)
-def spring_energy(r, k, r_e, r_0):  # pragma: no cover - compiled
-    """(E,) ½ k ((min(r, r_0) − r_e)² − (r_0 − r_e)²) per link."""
-    n_links = r.shape[0]
-    v = np.empty(n_links)
-    sk = 1 if k.shape[0] > 1 else 0
-    se = 1 if r_e.shape[0] > 1 else 0
-    s0 = 1 if r_0.shape[0] > 1 else 0
-    for e in range(n_links):
-        c0 = r_0[e * s0]
-        ce = r_e[e * se]
-        m = c0 if r[e] > c0 else r[e]
-        v[e] = 0.5 * k[e * sk] * ((m - ce) ** 2 - (c0 - ce) ** 2)
-    return v

@@ -26,7 +26,8 @@ EXIT_UNSTABLE = 2  # the issue's contract: an unstable run exits 2, like bad inp
 EXIT_FAILED = 1
 
 #: ``morphogen bench NAME`` runs tools/<file>'s main(options).
-BENCHMARKS = {"precision": "work_precision.py", "stress": "stress.py", "sa": "bench_sa.py"}
+BENCHMARKS = {"precision": "work_precision.py", "stress": "stress.py", "sa": "bench_sa.py",
+              "record": "bench_record.py"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,10 +100,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
 
-    bench = sub.add_parser("bench", help="run a benchmark of tools/ (precision, stress, sa)")
+    bench = sub.add_parser("bench", help="run a benchmark of tools/ (precision, stress, sa, "
+                           "record)")
     bench.add_argument("benchmark", choices=sorted(BENCHMARKS),
                        help="precision: work-precision of the integrators; stress: the "
-                       "stability stress suite; sa: self-assembly timings")
+                       "stability stress suite; sa: self-assembly timings; record: the "
+                       "cost of a Rerun recording")
     bench.add_argument("options", nargs=argparse.REMAINDER,
                        help="options of the benchmark (e.g. --quick --out DIR; --help)")
 

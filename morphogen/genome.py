@@ -168,7 +168,7 @@ class Numerics(StrictModel):
     max_substeps: int = Field(default=1000, ge=1, description="rk23 and rkc: most substeps "
                               "(accepted or rejected) per development step before the run "
                               "stops with a SimulationError.")
-    cg_rtol: float = Field(default=1e-3, gt=0, lt=1, description="implicit: relative "
+    cg_rtol: float = Field(default=1e-2, gt=0, lt=1, description="implicit: relative "
                            "residual at which the conjugate-gradient solve stops.")
     cg_maxiter: int = Field(default=500, ge=1, description="implicit: most conjugate-gradient "
                             "iterations per solve (an unconverged solve is still a descent "

@@ -130,8 +130,9 @@ class Stats:
                 for k, v in asdict(self).items()}
 
 
-def _rms(a: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.einsum("ij,ij->i", a, a)))) if a.size else 0.0
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm by a numpy sum (no BLAS threads; see conjugate_gradients)."""
+    return math.sqrt(float(np.sum(v * v)))
 
 
 def cell_error(err: np.ndarray) -> np.ndarray:
@@ -185,14 +186,14 @@ def power_radius(system: System, x: np.ndarray, iterations: int = 20,
     eps = 1e-7 * scale
     rho = 0.0
     for _ in range(iterations):
-        norm = float(np.linalg.norm(v))
+        norm = float(_norm(v))
         if norm == 0 or not math.isfinite(norm):
             v = _start_vector(x.shape)
-            norm = float(np.linalg.norm(v))
+            norm = float(_norm(v))
         v = v / norm
         jv = (rate(x + eps * v) - f0) / eps
         evals += 1
-        new = float(np.linalg.norm(jv))
+        new = float(_norm(jv))
         if not math.isfinite(new):
             break
         converged = rho > 0 and abs(new - rho) <= 0.01 * new
@@ -233,9 +234,9 @@ def stability_estimate(system: System, x: np.ndarray, iterations: int = 30) -> d
         v = _start_vector((x.size,))
         rho = 0.0
         for _ in range(iterations):
-            v = v / max(float(np.linalg.norm(v)), 1e-300)
+            v = v / max(float(_norm(v)), 1e-300)
             w = m * -(jac @ v)
-            rho = float(np.linalg.norm(w))
+            rho = float(_norm(w))
             v = w
     else:
         rho, _, _ = power_radius(system, x, iterations)
@@ -265,7 +266,7 @@ class Integrator:
         self.substeps = int(getattr(numerics, "substeps", 1) or 1)
         self.rtol = float(getattr(numerics, "rtol", 1e-3))
         self.max_substeps = int(getattr(numerics, "max_substeps", 1000))
-        self.cg_rtol = float(getattr(numerics, "cg_rtol", 1e-3))
+        self.cg_rtol = float(getattr(numerics, "cg_rtol", 1e-2))
         self.cg_maxiter = int(getattr(numerics, "cg_maxiter", 500))
         self.stats = Stats()
 
@@ -345,10 +346,11 @@ class _Adaptive(Integrator):
     def _too_many(self, x: np.ndarray, err_cells: np.ndarray, dt: float,
                   h: float) -> IntegrationError:
         cells = worst_cells(err_cells) if len(err_cells) else []
+        others = " or ".join(m for m in ("rkc", "implicit") if m != self.name)
         return IntegrationError(
             f"{self.name} needed more than {self.max_substeps} substeps (last h = {h:.3g}) "
-            f"in one step of dt = {dt:g} at rtol = {self.rtol:g}: the dynamics is too stiff "
-            "for it; use method rkc or implicit, raise numerics.max_substeps or numerics.rtol",
+            f"in one step of dt = {dt:g} at rtol = {self.rtol:g}: too stiff or too tight for "
+            f"it; use method {others}, or raise numerics.max_substeps or numerics.rtol",
             cells, suggested_dt=None)
 
     def advance(self, x: np.ndarray, system: System, dt: float) -> np.ndarray:
@@ -549,8 +551,6 @@ class LinearisedBackwardEuler(Integrator):
     needs_jacobian = True
 
     def advance(self, x: np.ndarray, system: System, dt: float) -> np.ndarray:
-        from scipy.sparse.linalg import LinearOperator, cg
-
         self.stats.steps += 1
         h = dt / self.substeps
         n, dim = x.shape
@@ -571,28 +571,64 @@ class LinearisedBackwardEuler(Integrator):
                     "positive diagonal (it must be symmetric negative semi-definite)",
                     worst_cells(-diag.reshape(n, dim).min(axis=1)), suggested_dt=None)
             # A = Γ/h − J, applied matrix-free (no sparse sum or format conversion)
-            a = LinearOperator(jac.shape, dtype=np.float64,
-                               matvec=lambda z, d=damping, j=jac: d * z - j @ z)
-            inv = 1.0 / diag
-            pre = LinearOperator(jac.shape, matvec=lambda z, inv=inv: inv * z, dtype=np.float64)
-            iters = [0]
+            def apply(z: np.ndarray, d: np.ndarray = damping, j: Any = jac) -> np.ndarray:
+                return d * z - np.asarray(j @ z)
 
-            def count(_xk: np.ndarray, iters: list[int] = iters) -> None:
-                iters[0] += 1
-
-            dx, info = cg(a, f.reshape(-1), rtol=self.cg_rtol, maxiter=self.cg_maxiter,
-                          M=pre, callback=count)
-            self.stats.linear_iterations += iters[0]
-            if info > 0:
+            dx, iterations, converged = conjugate_gradients(
+                apply, f.reshape(-1), 1.0 / diag, self.cg_rtol, self.cg_maxiter)
+            self.stats.linear_iterations += iterations
+            if dx is None:
+                raise IntegrationError("implicit: conjugate gradients broke down (Γ/h − J is "
+                                       "not positive definite: force_jacobian must be "
+                                       "symmetric negative semi-definite)", [],
+                                       suggested_dt=None)
+            if not converged:
                 self.stats.linear_unconverged += 1
-            elif info < 0:
-                raise IntegrationError("implicit: conjugate gradients broke down (the "
-                                       "system matrix is not positive definite)",
-                                       [], suggested_dt=None)
             x = x + dx.reshape(n, dim)
         self.stats.substeps += self.substeps
         self.stats.last_substep = h
         return x
+
+
+def conjugate_gradients(apply: Callable[[np.ndarray], np.ndarray], b: np.ndarray,
+                        inv_diag: np.ndarray, rtol: float, maxiter: int
+                        ) -> tuple[np.ndarray | None, int, bool]:
+    """Solve A x = b, A SPD, by Jacobi-preconditioned conjugate gradients from x = 0.
+
+    Stops when ‖b − A x‖ ≤ rtol ‖b‖ (scipy's rule). Every iterate is a descent
+    direction of the quadratic model, so an unconverged solve is still usable.
+    Reductions are numpy sums, not BLAS dot products: on a loaded machine BLAS
+    threads waking for each dot of a 10^4-cell vector cost milliseconds.
+
+    Args:
+        apply: z (n,) -> A z. b: (n,) right-hand side. inv_diag: (n,) 1 / diag(A).
+
+    Returns:
+        (x or None on breakdown, iterations, converged).
+    """
+    x = np.zeros_like(b)
+    r = b.copy()
+    limit = rtol * math.sqrt(float(np.sum(b * b)))
+    if limit == 0.0:
+        return x, 0, True
+    z = inv_diag * r
+    p = z.copy()
+    rz = float(np.sum(r * z))
+    for iteration in range(1, maxiter + 1):
+        ap = apply(p)
+        curvature = float(np.sum(p * ap))
+        if not curvature > 0.0:
+            return None, iteration, False
+        alpha = rz / curvature
+        x += alpha * p
+        r -= alpha * ap
+        if math.sqrt(float(np.sum(r * r))) <= limit:
+            return x, iteration, True
+        z = inv_diag * r
+        rz_new = float(np.sum(r * z))
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return x, maxiter, False
 
 
 #: Integrators by ``numerics.method``.

@@ -3,9 +3,11 @@
 Measuring every link (x[j] − x[i] and its length) and scattering spring forces
 back to cells are the inner loops of the mechanics. Below :data:`MIN_CELLS`
 cells they run as numpy/scipy.sparse expressions; from :data:`MIN_CELLS` on,
-as numba-compiled loops (``morphogen._numba_kernels``) that are about 2-3x
-faster at 10^5 cells and give the same numbers (identical arithmetic, no
-``fastmath``; see ``tests/test_neighbors.py``).
+as numba-compiled loops (``morphogen._numba_kernels``), about twice as fast
+for the whole mechanics at 10^5 cells. They do the same operations without
+``fastmath``; link vectors are identical, lengths and forces agree to the last
+bit or two (numpy's einsum adds the squares in another order; see
+``tests/test_neighbors.py``).
 
 numba is imported on the first use above the threshold only, so small runs
 (growing ``genomes/blob.yaml`` to 600 cells) never import it. The choice
@@ -24,7 +26,7 @@ from typing import Any
 import numpy as np
 
 #: Graphs of at least this many cells use the compiled loops.
-MIN_CELLS = 5_000
+MIN_CELLS = 10_000
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
@@ -40,7 +42,7 @@ def _load() -> Any:
         else:
             try:
                 from morphogen import _numba_kernels
-            except ImportError:
+            except Exception:  # not installed, or an installation numba refuses
                 _compiled = False
             else:
                 _compiled = _numba_kernels
@@ -90,8 +92,3 @@ def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: in
                              np.ascontiguousarray(links, dtype=np.int64), int(n_cells),
                              _params(k), _params(r_e), _params(r_0))
 
-
-def spring_energy(r: np.ndarray, k: Any, r_e: Any, r_0: Any) -> np.ndarray:
-    """(E,) ½ k ((min(r, r_0) − r_e)² − (r_0 − r_e)²) per link, compiled."""
-    mod = _load()
-    return mod.spring_energy(np.ascontiguousarray(r), _params(k), _params(r_e), _params(r_0))

@@ -14,6 +14,7 @@ import morphogen
 from morphogen.cli import main
 from morphogen.integrate import (
     INTEGRATORS,
+    conjugate_gradients,
     rkc_step,
     rkc_table,
 )
@@ -271,3 +272,16 @@ def test_neighbour_rebuilds_are_skipped_until_a_cell_moves_beyond_the_skin():
     sim.genome.numerics.skin = 0.0  # skin 0: rebuilt every step
     sim.step_once()
     assert sim.graph is not graph
+
+
+def test_conjugate_gradients_solves_an_spd_system_to_its_tolerance():
+    rng = np.random.default_rng(0)
+    m = rng.normal(size=(40, 40))
+    a = m @ m.T + 40 * np.eye(40)
+    b = rng.normal(size=40)
+    x, iterations, converged = conjugate_gradients(lambda z: a @ z, b, 1 / np.diag(a),
+                                                   1e-8, 200)
+    assert converged and iterations < 40
+    assert np.linalg.norm(a @ x - b) <= 1e-8 * np.linalg.norm(b)
+    x, _, ok = conjugate_gradients(lambda z: -z, b, np.ones(40), 1e-8, 10)
+    assert x is None and not ok  # not positive definite: breakdown is reported

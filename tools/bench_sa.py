@@ -17,18 +17,30 @@ What it measures
    * ``mechanics_ms_per_step``: force evaluation, integration and the solid-core
      projection (``constrain_positions``);
    * ``total_ms_per_step``: wall time per step (every stage, division planning with
-     p = 0 included);
+     p = 0 included), and ``cpu_ms_per_step``: the process's CPU time per step (less
+     sensitive than wall time to other load on a shared machine);
    * ``delaunay_build_ms``: the first full build (``start()``), and apart from the
      run, its parts: ``qhull_ms`` (``scipy.spatial.Delaunay`` alone), ``edges_ms``
-     (``delaunay_edges``: Qhull plus edge extraction) and ``linkgraph_ms`` (sparse
-     incidence matrices built by ``LinkGraph``), best of a few tries.
+     (``delaunay_edges``: Qhull plus edge extraction), ``linkgraph_ms`` (``LinkGraph``
+     construction) and ``sparse_ms`` (its sparse incidence matrices, built on first
+     use: by the numpy path only), best of a few tries;
+   * ``compiled``: whether the scene ran the numba kernels (``morphogen.kernels``, from
+     ``kernels.MIN_CELLS`` cells on), and ``mechanics_numpy_ms`` /
+     ``mechanics_compiled_ms``: mechanics per step of the same scene with the numpy
+     path and with the compiled one, alternated within this run (``--path-steps``
+     steps each, twice, without neighbour rebuilds; best of the two).
 
    ``rebuild_ms_mean`` and ``check_ms_mean`` split the neighbour time into steps
    that rebuilt and steps that only ran the skin test.
 
-2. **Growing the blob**: ``morphogen.develop("genomes/blob.yaml", seed=s)`` from one
+2. **Kernel start-up** (``kernels`` in the JSON): in fresh subprocesses, the seconds
+   to import numba and compile the kernels with an empty cache (``compile_s``, once
+   per installation) and to load them from the cache (``warm_load_s``, once per run
+   that uses them).
+
+3. **Growing the blob**: ``morphogen.develop("genomes/blob.yaml", seed=s)`` from one
    cell until it stops (600 cells, settled), for several seeds; min and median
-   seconds, and the cells and steps reached.
+   seconds (and CPU seconds), and the cells and steps reached.
 
 How to run
 ----------
@@ -39,6 +51,7 @@ From the repository root, with the project's virtualenv::
     .venv/bin/python tools/bench_sa.py --sizes 2000 50000 --steps 100
     .venv/bin/python tools/bench_sa.py --profile 10        # + cProfile, 10 steps, largest N
     .venv/bin/python tools/bench_sa.py --skin 0.4          # rebuild threshold other than 0.2
+    MORPHOGEN_NUMBA=0 .venv/bin/python tools/bench_sa.py   # numpy path at every size
 
 Results go to ``DIR/bench_sa.json`` (``{"machine": {...}, "rows": [...]}``; one row per
 scene plus one ``blob`` row) and a markdown table on stdout; progress goes to stderr.
@@ -59,6 +72,7 @@ import pstats
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -70,7 +84,7 @@ import yaml
 from scipy.spatial import Delaunay
 
 import morphogen
-from morphogen import Simulation
+from morphogen import Simulation, kernels
 from morphogen.neighbors import LinkGraph, build_graph, delaunay_edges
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -151,11 +165,73 @@ def build_breakdown(positions: np.ndarray, cutoff: float, tries: int) -> dict[st
     graph = build_graph(positions, cutoff, module, 0)
     linkgraph_ms, _ = _best_ms(lambda: LinkGraph(links=graph.links, n_cells=len(positions),
                                                  reference=positions), max(tries, 3))
-    return {"qhull_ms": qhull_ms, "edges_ms": edges_ms, "linkgraph_ms": linkgraph_ms}
+
+    def sparse() -> Any:
+        g = LinkGraph(links=graph.links, n_cells=len(positions), reference=positions)
+        return g.gather, g.scatter
+
+    sparse_ms, _ = _best_ms(sparse, max(tries, 3))
+    return {"qhull_ms": qhull_ms, "edges_ms": edges_ms, "linkgraph_ms": linkgraph_ms,
+            "sparse_ms": sparse_ms}
+
+
+def mechanics_paths(positions: np.ndarray, steps: int, seed: int) -> dict[str, float]:
+    """Mechanics ms per step with the numpy and the compiled path, alternated, best of two.
+
+    The skin is set huge so that no rebuild happens; both paths start from the same
+    state and run the same ``steps`` steps.
+    """
+    saved = kernels.MIN_CELLS
+    best = {"numpy": math.inf, "compiled": math.inf}
+    try:
+        for _ in range(2):
+            for path in best:
+                kernels.MIN_CELLS = 0 if path == "compiled" else 2**62
+                sim = Simulation(scene_genome(positions, steps + 1, skin=1e9), seed=seed)
+                sim.start()
+                sim.run(steps=1)  # first step apart (compiles on a cold cache)
+                before = sim.timings["mechanics"]
+                sim.run(steps=steps + 1)
+                best[path] = min(best[path], (sim.timings["mechanics"] - before) / steps * 1e3)
+    finally:
+        kernels.MIN_CELLS = saved
+    return {"mechanics_numpy_ms": best["numpy"], "mechanics_compiled_ms": best["compiled"]}
+
+
+KERNEL_PROBE = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from morphogen import kernels
+x = np.random.default_rng(0).uniform(0, 3, (50, 3))
+links = np.array([[0, 1], [1, 2], [2, 3]], dtype=np.int64)
+vec, r = kernels.link_vectors(x, links)
+vec.flags.writeable = False
+r.flags.writeable = False
+kernels.spring_forces(vec, r, links, 50, 1.0, 1.0, 1.15)
+print(time.perf_counter() - t0)
+"""
+
+
+def kernel_startup() -> dict[str, Any]:
+    """Seconds to import numba and get the kernels: cold cache (compile), then warm."""
+    if not kernels.available():
+        return {"numba": None}
+    import numba
+
+    out: dict[str, Any] = {"numba": numba.__version__, "min_cells": kernels.MIN_CELLS}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for name in ("compile_s", "warm_load_s"):
+            result = subprocess.run([sys.executable, "-c", KERNEL_PROBE], env=env, cwd=ROOT,
+                                    capture_output=True, text=True, check=True)
+            out[name] = float(result.stdout.strip().splitlines()[-1])
+    return out
 
 
 def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
-                breakdown_tries: int, skin: float | None = None) -> dict[str, Any]:
+                breakdown_tries: int, skin: float | None = None,
+                path_steps: int = 10) -> dict[str, Any]:
     """Run ``steps`` steps of the no-division lattice scene of ``n_cells`` cells."""
     t_setup = time.perf_counter()
     positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
@@ -196,7 +272,9 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
                 f"{(now - t_run) / s.step * 1e3:.1f} ms/step so far")
         t_prev = time.perf_counter()
 
+    cpu0 = time.process_time()
     sim.run(steps=steps, progress=on_step)
+    cpu = time.process_time() - cpu0
     wall = sum(step_wall)
     done = len(step_wall)
     if done != steps:
@@ -208,6 +286,12 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
     log(f"  n={n_cells}: timing the Delaunay build apart ({breakdown_tries} tries)")
     parts = build_breakdown(positions, float(genome["modules"]["body"]["sa"]["d"]),
                             breakdown_tries)
+    compiled = bool(getattr(sim.graph, "compiled", False))
+    paths: dict[str, float | None] = {"mechanics_numpy_ms": None, "mechanics_compiled_ms": None}
+    if path_steps > 0 and kernels.available() and n_cells >= kernels.MIN_CELLS:
+        log(f"  n={n_cells}: mechanics with the numpy and the compiled path "
+            f"({path_steps} steps each, twice)")
+        paths = mechanics_paths(positions, path_steps, seed)
     return {
         "scene": "lattice_ball",
         "n_cells": int(sim.state.n),
@@ -220,6 +304,8 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
         "links_per_cell": n_links / max(sim.state.n, 1),
         "delaunay_build_ms": start_build_ms,
         **parts,
+        "compiled": compiled,
+        **paths,
         "rebuilds": len(rebuild_steps),
         "rebuild_steps": rebuild_steps,
         "rebuild_ms_mean": statistics.fmean(rebuild_ms) if rebuild_ms else None,
@@ -229,6 +315,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
         "other_ms_per_step": sum(v for k, v in spent.items()
                                  if k not in ("neighbours", "mechanics")) * per,
         "total_ms_per_step": wall * per,
+        "cpu_ms_per_step": cpu * per,
         "step_ms_median": statistics.median(step_wall) * 1e3 if step_wall else None,
         "stage_seconds": spent,
         "setup_s": setup_s,
@@ -245,10 +332,12 @@ def bench_blob(repeats: int) -> dict[str, Any]:
     steps: list[int] = []
     reasons: list[str] = []
     stages: list[dict[str, float]] = []
+    cpu: list[float] = []
     for seed in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         embryo = morphogen.develop(str(BLOB), seed=seed)
         seconds.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         cells.append(len(embryo.positions))
         steps.append(int(embryo.step))
         reasons.append(embryo.stop_reason)
@@ -264,6 +353,8 @@ def bench_blob(repeats: int) -> dict[str, Any]:
         "grow_seconds_min": min(seconds),
         "grow_seconds_median": statistics.median(seconds),
         "grow_seconds": seconds,
+        "grow_cpu_seconds_min": min(cpu),
+        "grow_cpu_seconds": cpu,
         "n_cells": cells,
         "steps": steps,
         "stop_reasons": reasons,
@@ -298,6 +389,15 @@ def profile_steps(n_cells: int, steps: int, jitter: float, seed: int,
 
 # --- report ---------------------------------------------------------------------------
 
+def _numba_version() -> str | None:
+    try:
+        from importlib.metadata import version
+
+        return version("numba")
+    except Exception:  # not installed
+        return None
+
+
 def machine_info() -> dict[str, Any]:
     """Versions and CPU facts for the JSON."""
     try:
@@ -315,6 +415,7 @@ def machine_info() -> dict[str, Any]:
         "implementation": platform.python_implementation(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
+        "numba": _numba_version(),
         "morphogen": morphogen.__version__,
         "git_commit": commit,
         "platform": platform.platform(),
@@ -335,12 +436,20 @@ def _fmt(value: Any, digits: int = 1) -> str:
     return str(value)
 
 
-def table(rows: Sequence[dict[str, Any]]) -> str:
+def _paths(row: dict[str, Any]) -> str:
+    numpy_ms, compiled_ms = row.get("mechanics_numpy_ms"), row.get("mechanics_compiled_ms")
+    if numpy_ms is None or compiled_ms is None:
+        return "-"
+    return f"{numpy_ms:.1f} / {compiled_ms:.1f}"
+
+
+def table(rows: Sequence[dict[str, Any]], startup: dict[str, Any] | None = None) -> str:
     """Markdown tables of the scene rows and the blob row."""
     lines = [
         "| cells | steps | links/cell | Delaunay build ms | rebuilds | rebuild ms "
-        "| neighbours ms/step | mechanics ms/step | total ms/step |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| neighbours ms/step | mechanics ms/step | total ms/step | CPU ms/step | kernels "
+        "| mechanics numpy / compiled ms |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
     ]
     for r in rows:
         if r["scene"] != "lattice_ball":
@@ -349,17 +458,24 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {r['n_cells']:,} | {r['steps']} | {_fmt(r['links_per_cell'], 2)} "
             f"| {_fmt(r['delaunay_build_ms'])} | {r['rebuilds']} | {_fmt(r['rebuild_ms_mean'])} "
             f"| {_fmt(r['neighbours_ms_per_step'], 2)} | {_fmt(r['mechanics_ms_per_step'], 2)} "
-            f"| {_fmt(r['total_ms_per_step'], 2)} |")
+            f"| {_fmt(r['total_ms_per_step'], 2)} | {_fmt(r.get('cpu_ms_per_step'), 2)} "
+            f"| {'numba' if r.get('compiled') else 'numpy'} "
+            f"| {_paths(r)} |")
     blobs = [r for r in rows if r["scene"] == "blob"]
     if blobs:
-        lines += ["", "| genome | repeats | cells | steps | grow s (min) | grow s (median) |",
-                  "|---|---:|---:|---:|---:|---:|"]
+        lines += ["", "| genome | repeats | cells | steps | grow s (min) | grow s (median) "
+                  "| CPU s (min) |", "|---|---:|---:|---:|---:|---:|---:|"]
         for r in blobs:
             cells = sorted(set(r["n_cells"]))
             span = f"{min(r['steps'])}-{max(r['steps'])}"
             lines.append(f"| {r['genome']} | {r['repeats']} | {'/'.join(map(str, cells))} "
                          f"| {span} | {_fmt(r['grow_seconds_min'], 3)} "
-                         f"| {_fmt(r['grow_seconds_median'], 3)} |")
+                         f"| {_fmt(r['grow_seconds_median'], 3)} "
+                         f"| {_fmt(r.get('grow_cpu_seconds_min'), 3)} |")
+    if startup and startup.get("numba"):
+        lines += ["", f"numba {startup['numba']} kernels (from {startup['min_cells']:,} cells): "
+                  f"{startup['compile_s']:.2f} s to import and compile on an empty cache, "
+                  f"{startup['warm_load_s']:.2f} s to import and load from the cache."]
     return "\n".join(lines)
 
 
@@ -384,6 +500,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--blob-repeats", type=int, default=None,
                         help="seeds for growing the blob (default 7, 3 with --quick; "
                         "0 skips it)")
+    parser.add_argument("--path-steps", type=int, default=10, metavar="K",
+                        help="steps per path when comparing numpy and compiled mechanics "
+                        "(0 skips it; default 10)")
     parser.add_argument("--profile", type=int, default=0, metavar="K",
                         help="also cProfile K steps at the largest size and write "
                         "bench_sa_profile.txt")
@@ -401,12 +520,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     t_all = time.perf_counter()
     rows: list[dict[str, Any]] = []
+    startup = kernel_startup()
+    if startup.get("numba"):
+        log(f"numba kernels: {startup['compile_s']:.2f} s cold (compile), "
+            f"{startup['warm_load_s']:.2f} s warm (cache)")
+        if any(n >= kernels.MIN_CELLS for n in args.sizes):
+            # load them here, so that no scene's first build counts the import
+            pair = np.array([[0, 1]], dtype=np.int64)
+            vec, r = kernels.link_vectors(np.eye(3), pair)
+            vec.flags.writeable = r.flags.writeable = False  # as LinkGraph.measure has them
+            kernels.spring_forces(vec, r, pair, 3, 1.0, 1.0, 1.15)
     for n in args.sizes:
         steps = args.steps or default_steps(n, args.quick)
         log(f"scene n={n}: {steps} steps, jitter {args.jitter}")
         t0 = time.perf_counter()
         row = bench_scene(n, steps, args.jitter, args.seed,
-                          breakdown_tries=1 if n >= 50_000 else 3, skin=args.skin)
+                          breakdown_tries=1 if n >= 50_000 else 3, skin=args.skin,
+                          path_steps=args.path_steps)
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)
         log(f"scene n={n}: {row['total_ms_per_step']:.2f} ms/step "
@@ -428,14 +558,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         "command": [Path(sys.executable).name, *sys.argv],
         "options": {"sizes": args.sizes, "steps": args.steps, "quick": args.quick,
                     "jitter": args.jitter, "skin": args.skin, "seed": args.seed,
-                    "blob_repeats": args.blob_repeats},
+                    "blob_repeats": args.blob_repeats, "path_steps": args.path_steps},
         "machine": machine_info(),
+        "kernels": startup,
         "wall_seconds": time.perf_counter() - t_all,
         "rows": rows,
     }
     path = args.out / "bench_sa.json"
     path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-    print(table(rows), flush=True)
+    print(table(rows, startup), flush=True)
     log(f"wrote {path} ({report['wall_seconds']:.1f} s in all)")
     return 0
 

@@ -2,17 +2,26 @@
 
 What it measures
 ----------------
-Scenes without division, run through the real :class:`morphogen.Simulation` (links
-rebuilt on the skin, solid core projected after every development step, the
-blow-up guard on), with ``genomes/blob.yaml``'s self-assembly parameters:
+Scenes without division, run through the real :class:`morphogen.Simulation` (solid
+core projected after every development step, the blow-up guard on), with
+``genomes/blob.yaml``'s self-assembly parameters. The links are built once at t = 0
+and kept (``numerics.skin`` 10^9), so that every method integrates the same ODE:
+with the skin on, a pair that comes within r_0 is linked at the first rebuild, at a
+time that depends on the development step, which adds an O(dt) error of its own that
+no integrator controls (it is measured apart, on development outcomes, by the skin
+study below). The scenes stay clear of the solid core for the same reason (the
+projection runs at step ends).
 
 * ``lattice``: a face-centred cubic ball of N cells at nearest-neighbour distance
   r_e (a stable equilibrium of the springs: every nearest-neighbour link at rest,
   the next shell at √2 r_e beyond r_0), each coordinate jittered by a normal deviate
   (``--jitter``, default 0.05 r_e), relaxing for T = ``--time`` (default 2).
 * ``blob``: blob.yaml grown by division to N cells and settled (cached under
-  ``--out``), then squashed by 15% along z (volume kept) plus a 0.02 r_e jitter, and
-  relaxing for the same T: the slow, global elastic modes.
+  ``--out``), then squashed by 5% along z (volume kept) plus a 0.01 r_e jitter, and
+  relaxing for the same T: the slow, global elastic modes. (A 15% squash compresses
+  links below r_e, where the spring Hessian is indefinite: the compressed blob
+  buckles, differences grow and the error at T measures that sensitivity, not the
+  integrator: Euler's error then stops converging, observed at 10^4 cells.)
 * ``stiff``: the jittered lattice with differential adhesion: the cells within half
   the ball's radius are a second module with k = 100 (``--stiffness``), a bone-like
   stiff core in soft flesh (k = 1; links between the two take the mean). The
@@ -25,7 +34,7 @@ cadence) and 0.5. The error is the RMS over cells of the distance to the
 reference positions at T, in units of r_e; the time is the wall time of the run
 (after the first link build) per simulated time unit.
 
-The reference is ``rk23`` at rtol 1e-7 with development steps of 0.01. It is
+The reference is ``rk23`` at rtol 1e-7 (development steps of 0.1). It is
 validated twice: against ``rk23`` at rtol 1e-6 (the reference's own error must be
 far below the errors measured) and by the observed convergence order of explicit
 Euler (slope of log error vs log dt over its stable settings, expected 1: a
@@ -80,7 +89,7 @@ FULL_SETTINGS: dict[str, list[dict[str, Any]]] = {
     "rkc": [{"dt": dt, "rtol": tol} for dt in (0.1, 0.5)
             for tol in (3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5)],
     "implicit": [{"dt": dt} for dt in (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)]
-    + [{"dt": 0.5, "cg_rtol": tol} for tol in (1e-1, 1e-2, 1e-4)],
+    + [{"dt": 0.5, "cg_rtol": tol} for tol in (1e-1, 1e-3, 1e-4)],
 }
 QUICK_SETTINGS: dict[str, list[dict[str, Any]]] = {
     "euler": [{"dt": dt} for dt in (0.01, 0.05, 0.1, 0.2)]
@@ -89,8 +98,10 @@ QUICK_SETTINGS: dict[str, list[dict[str, Any]]] = {
     "rkc": [{"dt": 0.5, "rtol": tol} for tol in (1e-2, 1e-3)],
     "implicit": [{"dt": dt} for dt in (0.1, 0.5, 1.0)],
 }
-REFERENCE = {"method": "rk23", "dt": 0.01, "rtol": 1e-7}
-REFERENCE_CHECK = {"method": "rk23", "dt": 0.01, "rtol": 1e-6}
+REFERENCE = {"method": "rk23", "dt": 0.1, "rtol": 1e-7}
+REFERENCE_CHECK = {"method": "rk23", "dt": 0.1, "rtol": 1e-6}
+#: The links are kept for the whole relaxation (see the module docstring).
+FROZEN_SKIN = 1e9
 
 
 def log(message: str) -> None:
@@ -154,7 +165,7 @@ def grown_blob(n_cells: int, cache: Path | None, seed: int = 0) -> np.ndarray:
     return embryo.positions
 
 
-def squash(positions: np.ndarray, factor: float = 0.85, jitter: float = 0.02,
+def squash(positions: np.ndarray, factor: float = 0.95, jitter: float = 0.01,
            seed: int = 0) -> np.ndarray:
     """Scale the last axis by ``factor`` and the others by 1/√factor, then jitter."""
     rng = np.random.default_rng(seed)
@@ -229,7 +240,10 @@ def relaxation_genome(positions: np.ndarray, sim_time: float, method: str, dt: f
     steps = max(1, round(sim_time / dt))
     genome["run"] = {"max_cells": len(positions), "max_steps": steps, "settle_speed": None}
     genome["initial_cells"] = {"positions": positions.tolist()}
-    genome["numerics"] = {**genome.get("numerics", {}), "method": method, "dt": dt, **numerics}
+    genome["numerics"] = {**genome.get("numerics", {}), "method": method, "dt": dt,
+                          "skin": FROZEN_SKIN, **numerics}
+    if method in ("rk23", "rkc"):  # measure tight tolerances instead of stopping them
+        genome["numerics"].setdefault("max_substeps", 1_000_000)
     return genome
 
 
@@ -251,8 +265,8 @@ def run_setting(scene: Scene, sim_time: float, method: str,
         try:
             sim.run()
         except SimulationError as exc:
-            row.update(status="unstable", message=str(exc).split(". ")[0], step=exc.step,
-                       seconds=time.perf_counter() - t0, positions=None)
+            row.update(status="unstable", message=str(exc).split(". The method")[0],
+                       step=exc.step, seconds=time.perf_counter() - t0, positions=None)
             return row
         best = min(best, time.perf_counter() - t0)
     seconds = best
@@ -284,7 +298,7 @@ def scale_to_bound(method: str, settings: list[dict[str, Any]], bound: float,
     """
     if method != "euler":
         return settings
-    fractions = (0.25, 0.9, 1.3) if quick else (0.1, 0.25, 0.5, 0.9, 1.3)
+    fractions = (0.25, 0.9, 1.3) if quick else (0.25, 0.5, 0.9, 1.3)
     plain = sorted({s["dt"] for s in settings if s.get("substeps", 1) == 1
                     and s["dt"] <= 1.3 * bound} | {float(f"{f * bound:.3g}") for f in fractions})
     out: list[dict[str, Any]] = [{"dt": dt} for dt in plain]
