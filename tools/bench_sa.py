@@ -129,6 +129,37 @@ def lattice_ball(n_cells: int, spacing: float = 1.0, jitter: float = 0.1,
     return np.ascontiguousarray(grid[order[:n_cells]] * spacing)
 
 
+def fcc_ball(n_cells: int, spacing: float = 1.0, jitter: float = 0.05,
+             seed: int = 0) -> np.ndarray:
+    """(n_cells, 3) points of a jittered face-centred cubic packing inside a ball.
+
+    Each point has 12 neighbours at ``spacing`` (= r_e), the packing a settled
+    swarm approaches, so this scene measures the steady state of a tissue at
+    rest; the cubic lattice keeps rearranging and measures a relaxation.
+
+    Args:
+        n_cells: how many points (the nearest the centre).
+        spacing: nearest-neighbour distance.
+        jitter: standard deviation of the normal jitter per coordinate, in units
+            of ``spacing``.
+        seed: seed of the jitter.
+    """
+    a = spacing * math.sqrt(2.0)
+    m = math.ceil((4.0 * n_cells) ** (1.0 / 3.0) / 2.0) + 2
+    axis = np.arange(-m, m, dtype=np.float64)
+    cells = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    points = (cells[:, None, :] + basis[None]).reshape(-1, 3) * a
+    order = np.argsort(np.einsum("ij,ij->i", points, points), kind="stable")
+    points = points[order[:n_cells]]
+    rng = np.random.default_rng(seed)
+    return np.ascontiguousarray(points + rng.normal(0.0, jitter * spacing, points.shape))
+
+
+LATTICES = {"cubic": lattice_ball, "fcc": fcc_ball}
+SCENE_NAMES = {"cubic": "lattice_ball", "fcc": "fcc_ball"}
+
+
 def scene_genome(positions: np.ndarray, steps: int,
                  skin: float | None = None) -> dict[str, Any]:
     """blob.yaml with no division, N = len(positions) cells given, no settle stop.
@@ -231,10 +262,10 @@ def kernel_startup() -> dict[str, Any]:
 
 def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
                 breakdown_tries: int, skin: float | None = None,
-                path_steps: int = 10) -> dict[str, Any]:
+                path_steps: int = 10, lattice: str = "cubic") -> dict[str, Any]:
     """Run ``steps`` steps of the no-division lattice scene of ``n_cells`` cells."""
     t_setup = time.perf_counter()
-    positions = lattice_ball(n_cells, jitter=jitter, seed=seed)
+    positions = LATTICES[lattice](n_cells, jitter=jitter, seed=seed)
     genome = scene_genome(positions, steps, skin)
     sim = Simulation(genome, seed=seed)
     setup_s = time.perf_counter() - t_setup
@@ -293,7 +324,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
             f"({path_steps} steps each, twice)")
         paths = mechanics_paths(positions, path_steps, seed)
     return {
-        "scene": "lattice_ball",
+        "scene": SCENE_NAMES[lattice],
         "n_cells": int(sim.state.n),
         "steps": done,
         "jitter": jitter,
@@ -446,16 +477,17 @@ def _paths(row: dict[str, Any]) -> str:
 def table(rows: Sequence[dict[str, Any]], startup: dict[str, Any] | None = None) -> str:
     """Markdown tables of the scene rows and the blob row."""
     lines = [
-        "| cells | steps | links/cell | Delaunay build ms | rebuilds | rebuild ms "
+        "| scene | cells | steps | links/cell | Delaunay build ms | rebuilds | rebuild ms "
         "| neighbours ms/step | mechanics ms/step | total ms/step | CPU ms/step | kernels "
         "| mechanics numpy / compiled ms |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|",
     ]
     for r in rows:
-        if r["scene"] != "lattice_ball":
+        if r["scene"] not in SCENE_NAMES.values():
             continue
+        kind = "fcc, at rest" if r["scene"] == "fcc_ball" else "cubic, relaxing"
         lines.append(
-            f"| {r['n_cells']:,} | {r['steps']} | {_fmt(r['links_per_cell'], 2)} "
+            f"| {kind} | {r['n_cells']:,} | {r['steps']} | {_fmt(r['links_per_cell'], 2)} "
             f"| {_fmt(r['delaunay_build_ms'])} | {r['rebuilds']} | {_fmt(r['rebuild_ms_mean'])} "
             f"| {_fmt(r['neighbours_ms_per_step'], 2)} | {_fmt(r['mechanics_ms_per_step'], 2)} "
             f"| {_fmt(r['total_ms_per_step'], 2)} | {_fmt(r.get('cpu_ms_per_step'), 2)} "
@@ -492,8 +524,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--steps", type=int, default=None,
                         help="steps per scene (default: 1000/sqrt(N/1000), a quarter "
                         "with --quick)")
-    parser.add_argument("--jitter", type=float, default=0.1,
-                        help="lattice jitter (std per coordinate, units of r_e; default 0.1)")
+    parser.add_argument("--jitter", type=float, default=None,
+                        help="lattice jitter (std per coordinate, units of r_e; default 0.1 "
+                        "cubic, 0.05 fcc)")
+    parser.add_argument("--lattice", choices=["cubic", "fcc", "both"], default="both",
+                        help="scenes: a jittered cubic lattice relaxing (it keeps "
+                        "rearranging), a jittered fcc packing at rest, or both (default)")
     parser.add_argument("--skin", type=float, default=None,
                         help="override numerics.skin of the scenes (default: blob.yaml's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of scene and run")
@@ -530,13 +566,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             vec, r = kernels.link_vectors(np.eye(3), pair)
             vec.flags.writeable = r.flags.writeable = False  # as LinkGraph.measure has them
             kernels.spring_forces(vec, r, pair, 3, 1.0, 1.0, 1.15)
-    for n in args.sizes:
+    lattices = ["cubic", "fcc"] if args.lattice == "both" else [args.lattice]
+    for n, lattice in ((n, lat) for n in args.sizes for lat in lattices):
         steps = args.steps or default_steps(n, args.quick)
-        log(f"scene n={n}: {steps} steps, jitter {args.jitter}")
+        jitter = args.jitter if args.jitter is not None else (0.1 if lattice == "cubic"
+                                                             else 0.05)
+        log(f"scene n={n} ({lattice}): {steps} steps, jitter {jitter}")
         t0 = time.perf_counter()
-        row = bench_scene(n, steps, args.jitter, args.seed,
+        row = bench_scene(n, steps, jitter, args.seed,
                           breakdown_tries=1 if n >= 50_000 else 3, skin=args.skin,
-                          path_steps=args.path_steps)
+                          path_steps=args.path_steps if lattice == "cubic" else 0,
+                          lattice=lattice)
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)
         log(f"scene n={n}: {row['total_ms_per_step']:.2f} ms/step "
@@ -550,7 +590,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.profile > 0:
         n = max(args.sizes)
         log(f"profile: {args.profile} steps at n={n}")
-        text = profile_steps(n, args.profile, args.jitter, args.seed, args.skin)
+        text = profile_steps(n, args.profile, args.jitter if args.jitter is not None else 0.1,
+                             args.seed, args.skin)
         (args.out / "bench_sa_profile.txt").write_text(text, encoding="utf-8")
         log(f"profile written to {args.out / 'bench_sa_profile.txt'}")
     report = {
