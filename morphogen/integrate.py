@@ -8,8 +8,8 @@ signals propagate) is integrated by one of these methods, chosen by
 ``euler``
     Explicit Euler, ``numerics.substeps`` equal substeps h = dt / substeps.
     First order; stable while h < 2 / ρ(M K), where K = −∂F/∂x is the spring
-    Hessian and M = diag(1/γ) the mobility (ρ ≈ 2·k/γ·(links per cell) for a
-    packed tissue: ρ ≈ 8 for the shipped genomes, so h < 0.25). One force
+    Hessian and M = diag(1/γ) the mobility (ρ ≤ 2·k/γ·(bearing links per cell);
+    measured ρ ≈ 9 for the shipped genomes, so h < 0.22). One force
     evaluation per substep: the cheapest method whenever h is below the bound.
 ``rk23``
     Bogacki–Shampine 3(2) embedded pair (FSAL) with a PI step-size controller,
@@ -21,7 +21,7 @@ signals propagate) is integrated by one of these methods, chosen by
 ``rkc``
     Second-order Runge–Kutta–Chebyshev (Sommeijer, Shampine & Verwer 1998),
     adaptive like ``rk23`` (its own error estimate, PI controller). An s-stage
-    RKC step is stable for h·ρ ≤ 0.65 s², so s is chosen per substep from ρ:
+    RKC step is stable for h·ρ ≤ 0.653 (s² − 1), so s is chosen per substep from ρ:
     the cost grows like √ρ. The overdamped dynamics is a gradient flow with a
     real spectrum (K symmetric), which is exactly the case RKC is built for.
     ρ is a Gershgorin bound of M·K from the plugins' ``force_jacobian`` when
@@ -35,9 +35,10 @@ signals propagate) is integrated by one of these methods, chosen by
     transverse stiffness k(1 − r_e/r) is negative); the adhesion plugin returns
     the *projected* (Gauss–Newton) Hessian with that negative part clamped to
     zero, so K is positive semi-definite and Γ/h + K is SPD: CG applies, and
-    every step is a descent step whatever h (unconditionally stable, first
-    order). The clamped part is physical buckling, slow (rate ≤ k(r_e/r_c − 1)/γ)
-    and still present in F, so it is integrated explicitly.
+    every step moves along a descent direction whatever h (unconditionally
+    stable for the linearised dynamics, first order). The clamped part is
+    physical buckling, slow (rate ≤ k(r_e/r_c − 1)/γ) and still present in F,
+    so it is integrated explicitly.
 
 The stiff parts of the model and how each method treats them:
 
@@ -72,7 +73,7 @@ JacobianFn = Callable[[np.ndarray], "sp.spmatrix | sp.sparray | None"]
 #: Real stability interval [−β, 0] per unit step of the explicit methods.
 EULER_INTERVAL = 2.0
 RK23_INTERVAL = 2.51  # Bogacki–Shampine third-order stability polynomial
-RKC_DAMPING = 2.0 / 13.0  # ε of damped RKC; interval ≈ 0.653 s²
+RKC_DAMPING = 2.0 / 13.0  # ε of damped RKC; real stability interval ≈ 0.653 (s² − 1)
 
 
 class IntegrationError(Exception):

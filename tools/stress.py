@@ -286,17 +286,43 @@ def scenes(size: str) -> list[Scene]:
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """The README's markdown table of outcomes."""
-    lines = ["| scene | method | outcome | steps | cells | largest stable Euler dt at end "
-             "| min link / r_c | seconds | note |", "|---|---|---|---:|---:|---:|---:|---:|---|"]
+    lines = ["| size | scene | method | outcome | steps | cells | largest stable Euler dt "
+             "at end | min link / r_c | seconds | note |",
+             "|---|---|---|---|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         note = "; ".join(r["problems"]) if r["problems"] else ""
         if r["outcome"] == "stopped":
             note = r["error"].split(";")[0] + f"; suggested dt {r['suggested_dt']:.2g}"
         dt_end = f"{r['dt_euler_end']:.2g}" if r.get("dt_euler_end") else "-"
         ratio = f"{r['min_link_over_rc']:.2f}" if r.get("min_link_over_rc") else "-"
-        lines.append(f"| {r['scene']} | {r['method']} | {r['outcome']} | {r['steps']} "
+        lines.append(f"| {r.get('size', '')} | {r['scene']} | {r['method']} | {r['outcome']} "
+                     f"| {r['steps']} "
                      f"| {r['cells_end']} | {dt_end} | {ratio} | {r['seconds']:.2f} "
                      f"| {note} |")
+    return "\n".join(lines)
+
+
+def readme_table(rows: Sequence[dict[str, Any]], size: str = "full") -> str:
+    """Compact markdown: one row per scene of ``size``, one column per method."""
+    sub = [r for r in rows if r.get("size", size) == size]
+    scenes_seen = list(dict.fromkeys(r["scene"] for r in sub))
+    lines = [f"| scene ({size} size) | cells | {' | '.join(METHODS)} |",
+             "|---|---:|" + "---|" * len(METHODS)]
+    for name in scenes_seen:
+        cells = []
+        for method in METHODS:
+            r = next((r for r in sub if (r["scene"], r["method"]) == (name, method)), None)
+            if r is None:
+                cells.append("-")
+            elif r["outcome"] == "stable":
+                cells.append(f"stable, {r['steps']} steps, {r['seconds']:.1f} s")
+            elif r["outcome"] == "stopped":
+                cells.append(f"**stopped** at step {r['steps']}, suggests dt "
+                             f"{r['suggested_dt']:.2g}")
+            else:
+                cells.append(f"FAIL: {'; '.join(r['problems'])}")
+        n = max(r["cells_end"] for r in sub if r["scene"] == name)
+        lines.append(f"| {name} | {n:,} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -308,7 +334,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="ci: the sizes tests/test_stress.py runs; full: 10^4-10^5 "
                         "cells (default both)")
     parser.add_argument("--scenes", nargs="+", default=None, help="only these scenes")
+    parser.add_argument("--from-json", type=Path, default=None, metavar="JSON",
+                        help="print the table of an earlier run's stress.json (nothing runs)")
     args = parser.parse_args(argv)
+    if args.from_json is not None:
+        old = json.loads(args.from_json.read_text(encoding="utf-8"))["rows"]
+        sizes = dict.fromkeys(r.get("size", "ci") for r in old)
+        print("\n\n".join(readme_table(old, size) for size in sizes) + "\n\n" + table(old))
+        return 0
     rows = []
     t_all = time.perf_counter()
     for size in (("ci", "full") if args.size == "both" else (args.size,)):

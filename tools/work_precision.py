@@ -429,6 +429,32 @@ def summarise(rows: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[di
     return out
 
 
+def readme_table(summary: Sequence[dict[str, Any]]) -> str:
+    """Compact markdown for the README: per scene and target, each method's cheapest
+    setting reaching it (error, ms, speed-up over fixed-dt Euler at that target)."""
+    groups = {"euler": ["euler"], "euler substeps": ["euler substeps (dt 0.5)"],
+              "rk23": ["rk23 (dt 0.1)", "rk23 (dt 0.5)"], "rkc": ["rkc (dt 0.1)", "rkc (dt 0.5)"],
+              "implicit": ["implicit", "implicit cg_rtol (dt 0.5)"]}
+    head = " | ".join(groups)
+    lines = [f"| scene | cells | target | {head} |", "|---|---:|---:|" + "---|" * len(groups)]
+    keys = sorted({(s["scene"], s["n_cells"], s["target"]) for s in summary},
+                  key=lambda k: (-k[2], k[0], k[1]))
+    for scene, n, target in keys:
+        sub = {s["method"]: s for s in summary
+               if (s["scene"], s["n_cells"], s["target"]) == (scene, n, target)}
+        out = []
+        for members in groups.values():
+            found = [sub[m] for m in members if m in sub and sub[m]["seconds"] is not None]
+            if not found:
+                out.append("none reaches it")
+                continue
+            best = min(found, key=lambda s: s["seconds"])
+            out.append(f"{best['setting']}: {best['error']:.1e}, "
+                       f"{1e3 * best['seconds']:.0f} ms, **{best['speedup_vs_euler']:.2f}×**")
+        lines.append(f"| {scene} | {n:,} | {target:g} | " + " | ".join(out) + " |")
+    return "\n".join(lines)
+
+
 def _fmt(v: Any, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
@@ -462,11 +488,15 @@ def plot(rows: Sequence[dict[str, Any]], path: Path, sim_time: float) -> bool:
     except ImportError:
         log("matplotlib not installed: no PNG (pip install morphogen[plot])")
         return False
-    keys = sorted({(r["scene"], r["n_cells"]) for r in rows}, key=lambda k: (k[1], k[0]))
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 4.0), squeeze=False)
+    scenes = sorted({r["scene"] for r in rows})
+    sizes = sorted({r["n_cells"] for r in rows})
+    fig, axes = plt.subplots(len(sizes), len(scenes), figsize=(4.4 * len(scenes),
+                             3.8 * len(sizes)), squeeze=False)
     styles = {"euler": "o", "rk23": "s", "rkc": "^", "implicit": "D"}
     lines = sorted({r["line"] for r in rows})
-    for ax, (scene, n) in zip(axes[0], keys, strict=True):
+    cells = [(axes[i][j], (scene, n)) for i, n in enumerate(sizes)
+             for j, scene in enumerate(scenes)]
+    for ax, (scene, n) in cells:
         for name in lines:
             pts = [r for r in rows if (r["scene"], r["n_cells"], r["line"]) == (scene, n, name)
                    and r["status"] == "ok" and r["error"]]
@@ -474,9 +504,10 @@ def plot(rows: Sequence[dict[str, Any]], path: Path, sim_time: float) -> bool:
                 continue
             pts.sort(key=lambda r: r["seconds"])
             method = pts[0]["method"]
-            dashed = "substeps" in name or "(dt 0.1)" in name
+            style = ("--" if "substeps" in name or "(dt 0.1)" in name
+                     else ":" if "cg_rtol" in name else "-")
             ax.loglog([r["seconds"] / sim_time for r in pts], [r["error"] for r in pts],
-                      styles[method] + ("--" if dashed else "-"), label=name, markersize=4,
+                      styles[method] + style, label=name, markersize=4,
                       color=f"C{list(styles).index(method)}")
         for target in TARGETS:
             ax.axhline(target, color="grey", lw=0.6, ls=":")
@@ -585,8 +616,8 @@ def skin_table(rows: Sequence[dict[str, Any]]) -> str:
     ref = [r for r in rows if r["skin"] == skins[0]]
     spread = {m: float(np.std([r[m] for r in ref])) for m in metrics}
     base = {m: float(np.mean([r[m] for r in ref])) for m in metrics}
-    lines = ["| skin | seconds | neighbours s | steps with a link build | steps | R_g | extent ratio "
-             "| bearing length | links/cell | stale bearing links | force error "
+    lines = ["| skin | seconds | neighbours s | steps with a link build | steps | R_g "
+             "| extent ratio | bearing length | links/cell | stale bearing links | force error "
              "| largest shift / seed spread |", "|---:" * 12 + "|"]
     for skin in skins:
         sub = [r for r in rows if r["skin"] == skin]
@@ -630,6 +661,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         "0.2 0.3 0.5; --quick 0 0.2 0.5; none: skip it)")
     parser.add_argument("--skin-seeds", type=int, default=None,
                         help="seeds per skin (default 4; --quick 2)")
+    parser.add_argument("--from-json", type=Path, default=None, metavar="JSON",
+                        help="redraw the PNG and print the tables of an earlier run's JSON "
+                        "(nothing is run)")
     parser.add_argument("--repeats", type=int, default=None,
                         help="timed runs per setting, fastest kept (default 2; --quick 1)")
     args = parser.parse_args(argv)
@@ -646,6 +680,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.from_json is not None:
+        report = json.loads(args.from_json.read_text(encoding="utf-8"))
+        plot(report["rows"], args.from_json.with_suffix(".png"), report["time"])
+        print(readme_table(report["summary"]) + "\n\n" + table(report["summary"],
+                                                               report["reference"]))
+        if report.get("skin"):
+            print("\n" + skin_table(report["skin"]))
+        return 0
     t_all = time.perf_counter()
     args.out.mkdir(parents=True, exist_ok=True)
     base = QUICK_SETTINGS if args.quick else FULL_SETTINGS
@@ -680,7 +722,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     png = args.out / "work_precision.png"
     plotted = plot(rows, png, args.time)
-    print(table(summary, references), flush=True)
+    print(readme_table(summary) + "\n\n" + table(summary, references), flush=True)
     if skin_rows:
         print("\n" + skin_table(skin_rows), flush=True)
     log(f"wrote {path}{' and ' + str(png) if plotted else ''} "
