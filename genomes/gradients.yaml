@@ -17,4 +17,4 @@ modules:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: random}
     behaviours:
-      gradients: {hops_per_step: 1, links: all}
+      gradients: {hops_per_step: 1, links: all, compute: always}

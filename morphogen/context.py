@@ -123,6 +123,11 @@ class StageContext:
         """
         self._sim.born = True
 
+    @property
+    def recording(self) -> bool:
+        """Whether a recorder is enabled in this run (it reads every column)."""
+        return any(name in ("rerun", "recorder") for name in self._sim.enabled_plugins)
+
     def has_column(self, name: str) -> bool:
         """Whether the run has a per-cell column of that name."""
         return name in self._sim.state.columns

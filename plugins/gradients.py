@@ -99,6 +99,10 @@ class GradientParams(StrictModel):
     stop_hops: int | Literal["full"] = Field(
         default=0, description="Hops the stop signal travels per step over the region; 0: "
         "only the cells that reach g_max stop (measured the most reproducible size).")
+    compute: Literal["auto", "always"] = Field(
+        default="auto", description="'auto': compute the module's counters only when "
+        "something reads them (its GRN, g_max, a division field naming one of its axes, or "
+        "a run recording); 'always': every step (e.g. to look at them).")
     links: Literal["contact", "all"] = Field(
         default="contact", description="Links that carry the counters: 'contact' those no "
         "longer than r_0 (cells in contact), 'all' every neighbour link.")
@@ -366,12 +370,26 @@ def _hop_sources(region: RegionGraph, sources: np.ndarray, scores: np.ndarray,
                 occupied[s] = True
 
 
+def needed(genome: Any, module: str, recording: bool = False) -> bool:
+    """Whether anything reads a module's gradients (see ``GradientParams.compute``)."""
+    params = genome.modules[module].behaviours.gradients
+    if params is None:
+        return False
+    if params.compute == "always" or params.g_max is not None or recording:
+        return True
+    if getattr(genome.modules[module].behaviours, "grn", None) is not None:
+        return True
+    names = {axis_name(genome, module, a.source) for a in axes_of(genome, module)}
+    return any(getattr(m.division, "column", None) in names for m in genome.modules.values())
+
+
 @hookimpl
 def compute_signals(ctx) -> None:
     genome = ctx.genome
+    recording = ctx.recording
     for m, module in enumerate(genome.module_names):
         params = ctx.module_params[m]
-        if params is None:
+        if params is None or not needed(genome, module, recording):
             continue
         axes = axes_of(genome, module)
         names = [axis_name(genome, module, a.source) for a in axes]

@@ -16,7 +16,8 @@ from morphogen.testing import small_genome
 
 def _fixed_swarm(hops=1, source_hops=0, n=64, links="all"):
     genome = small_genome(3, n_cells=n, behaviours={"gradients": {
-        "hops_per_step": hops, "source_hops_per_step": source_hops, "links": links}})
+        "hops_per_step": hops, "source_hops_per_step": source_hops, "links": links,
+        "compute": "always"}})
     genome["run"]["max_steps"] = 100
     sim = Simulation(genome, seed=0)
     sim.start()
@@ -115,3 +116,18 @@ def test_quorum_sensing_size_rises_with_g_max_and_stops_growth():
     means = [np.mean(v) for v in sizes.values()]
     assert means[0] < means[1] < means[2]
     assert max(max(v) for v in sizes.values()) < 5000, "growth must stop by itself"
+
+
+def test_gradients_nobody_reads_are_not_computed(monkeypatch):
+    """With compute: auto, a module's counters are computed only for a reader."""
+    from morphogen.plugins import gradients
+
+    calls = []
+    real = gradients.relax
+    monkeypatch.setattr(gradients, "relax", lambda *a, **k: calls.append(1) or real(*a, **k))
+    unread = small_genome(3, n_cells=30, behaviours={"gradients": {}})
+    embryo = morphogen.develop(unread, seed=0, steps=5)
+    assert calls == [] and np.all(embryo.gradients["W"] == -1)
+    read = small_genome(3, n_cells=30, behaviours={"gradients": {"g_max": 50}})
+    embryo = morphogen.develop(read, seed=0, steps=5)
+    assert len(calls) == 5 and embryo.gradients["W"].max() > 0
