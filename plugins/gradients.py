@@ -29,6 +29,7 @@ Axis names end in the source letter; the root module's axes are bare
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -64,6 +65,7 @@ class Axis(StrictModel):
     seek: Seek = Field(default_factory=Seek, description="Seek rule of the source.")
 
 
+@functools.lru_cache(maxsize=4)
 def default_axes(dimensions: int) -> list[Axis]:
     """The paper's sources: (W, E), (N, S) and in 3D (F, B), each pair apart,
     N/S on the W–E equator, F/B on both equators."""

@@ -34,24 +34,38 @@ def compute_fields(ctx) -> None:
     can_divide = ctx.column("can_divide")
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
         if isinstance(field, TipDivision) and (module == index).any():
-            can_divide &= (module != index) | tip_cells(ctx.links, ctx.column(field.column),
-                                                        module == index, field.width)
+            key = ("meristem", index, hash(module.tobytes()))
+            pieces = ctx.graph.cache.get(key)
+            if pieces is None:
+                pieces = ctx.graph.cache[key] = _pieces(ctx.links, module == index, ctx.n_cells)
+            can_divide &= (module != index) | tip_cells(ctx.column(field.column),
+                                                        module == index, field.width, pieces)
 
 
-def tip_cells(links: np.ndarray, counter: np.ndarray, region: np.ndarray, width: int) -> np.ndarray:
+def _pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
+    """(N,) connected-piece label of every cell over the links inside ``region``."""
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
+                              shape=(n, n))
+    return connected_components(adjacency, directed=False)[1]
+
+
+def tip_cells(counter: np.ndarray, region: np.ndarray, width: int,
+              piece: np.ndarray) -> np.ndarray:
     """(N,) bool: the apical meristem of a region.
 
     Region cells whose counter is no more than ``width`` below the largest
     counter of their connected piece of the region, so that every separate
     piece (each limb) has its own tip.
+
+    Args:
+        counter: (N,) int counter (−1 where unreached).
+        region: (N,) bool, the module's cells.
+        width: allowed shortfall below the piece's top.
+        piece: (N,) connected-piece labels (see :func:`_pieces`).
     """
-    n = len(counter)
     values = np.where(region & (counter >= 0), counter, -1).astype(np.int64)
-    i, j = links[:, 0], links[:, 1]
-    inside = region[i] & region[j]
-    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
-                              shape=(n, n))
-    _, piece = connected_components(adjacency, directed=False)
     top = np.full(piece.max() + 1, -1, dtype=np.int64)
     np.maximum.at(top, piece, values)
     return (values >= 0) & (values >= top[piece] - width)
