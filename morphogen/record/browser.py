@@ -37,6 +37,8 @@ from urllib.parse import urlparse
 
 import numpy as np
 
+from morphogen.record.viewer import stop_process
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
@@ -89,13 +91,8 @@ class ServedRecording:
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         proc, self._proc = self._proc, None
-        if proc is not None and proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        if proc is not None:
+            stop_process(proc, timeout=15)
 
 
 def viewer_url(address: str) -> str:
