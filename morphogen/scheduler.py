@@ -22,7 +22,7 @@ from morphogen.context import StageContext
 from morphogen.embryo import Embryo
 from morphogen.errors import PluginError, SimulationError
 from morphogen.genome import load_genome
-from morphogen.hookspecs import STAGES
+from morphogen.hookspecs import ALL_HOOKS, STAGES
 from morphogen.integrate import (
     IntegrationError,
     System,
@@ -34,6 +34,10 @@ from morphogen.integrate import (
 from morphogen.neighbors import LinkGraph
 from morphogen.registry import PluginRegistry, new_manager
 from morphogen.state import CellState
+
+#: Hooks called with a run's ``ctx`` (the others take the genome, at set-up).
+RUN_HOOKS = tuple(h for h in ALL_HOOKS if h not in (
+    "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome"))
 
 SA_FIELDS = ("d", "r_c", "r_e", "r_0", "p", "delta", "k", "gamma")
 
@@ -140,10 +144,7 @@ class Simulation:
         except pluggy.PluginValidationError as exc:
             raise PluginError(str(exc)) from None
         self._impls: dict[str, list[tuple[Callable, StageContext, str]]] = {}
-        for hook_name in ("on_start", "update_links", "compute_signals", "express_genes",
-                          "compute_fields", "plan_divisions", "on_divided", "cell_forces",
-                          "force_jacobian", "constrain_positions", "potential_energy",
-                          "on_step_end", "should_stop", "on_stage_end", "on_finish"):
+        for hook_name in RUN_HOOKS:
             impls = []
             for impl in reversed(getattr(self.pm.hook, hook_name).get_hookimpls()):
                 if impl.hookwrapper or impl.wrapper:

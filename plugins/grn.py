@@ -27,7 +27,7 @@ from typing import Literal
 
 import numpy as np
 from morphogen.plugins.gradients import axes_of, axis_name, concentration
-from pydantic import Field, model_validator
+from pydantic import Field, PrivateAttr, model_validator
 
 from morphogen import Behaviour, Column, hookimpl
 from morphogen.genome import StrictModel
@@ -78,6 +78,15 @@ class GRNParams(StrictModel):
     trigger_when: Literal["grown", "always"] = Field(
         default="grown", description="'grown': once no cell of the module can divide; "
         "'always': as soon as cells express the identity.")
+
+    _matrices: dict = PrivateAttr(default_factory=dict)
+
+    def matrices(self, letters: list[str]):
+        """:func:`weight_matrices` for these gradient letters, computed once per network."""
+        key = tuple(letters)
+        if key not in self._matrices:
+            self._matrices[key] = weight_matrices(self, letters)
+        return self._matrices[key]
 
 
 @hookimpl
@@ -151,9 +160,6 @@ def check_genome(genome) -> list[str] | None:
     return problems or None
 
 
-_MATRICES: dict = {}
-
-
 def _logistic(z: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * z))
 
@@ -212,11 +218,7 @@ def express_genes(ctx) -> None:
         reached = g >= 0
         inputs = (concentration(g, grad.kappa) if params.input == "concentration"
                   else g.astype(np.float64))
-        key = ("grn", id(params))
-        matrices = _MATRICES.get(key)
-        if matrices is None or matrices[0] is not params:
-            matrices = _MATRICES[key] = (params, weight_matrices(params, letters))
-        seg, ident = evaluate(params, inputs, reached, matrices[1])
+        seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
         ctx.column(expression_column(name))[cells] = np.concatenate([seg, ident], axis=1)
         top = np.argmax(ident, axis=1)
         on = ident[np.arange(len(cells)), top] >= params.min_expression
