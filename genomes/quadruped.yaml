@@ -4,7 +4,10 @@ description: >
   The organism of the paper's Fig. 4: a body module (uniform division field,
   27 cell types from three segmentation pairs), a short-limb module and a
   long-limb module (tip division field, 2 subtypes each), each limb module
-  triggered in two bottom corners of the body: four legs.
+  triggered in two bottom corners of the body: four legs. Structural fields
+  (paper Fig. 4e-g) make a skeleton: a bone plate under the body joined to a
+  bone rod along each leg; muscle at the base of each leg, split into a front
+  and a back group that contract on a walking schedule.
 dimensions: 3
 run:
   max_steps: 4000
@@ -65,9 +68,20 @@ modules:
         # The four bottom (S) corners grow legs; neighbouring legs come from different
         # modules, so that (repelling each other) they never fuse.
         triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
+      structure:
+        # the skeleton's trunk: a plate along the belly (g_S <= 1) with a column up the
+        # middle (a shortest S-N path) to a cluster at the centre (region MMM), and a
+        # socket where each leg is attached (the body cells touching a limb), all
+        # joined into one piece (connected: shortest paths between the pieces ossify)
+        bone:
+          - {weights: {S: 1}, max: 1}
+          - {path: [S, N], weights: {S: 1}, max: 4}
+          - {types: [MMM]}
+          - {borders: [short_limb, long_limb]}
+        connected: true
   short_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: short_limb.S, width: 0}
+    division: {kind: tip, column: short_limb.S, persistence: 1.0, heading: {N: 1, S: -1}}
     behaviours:
       gradients:
         g_max: 10
@@ -76,7 +90,27 @@ modules:
           - {source: S, seek: {border: 1.0}}      # the base, against the body
           - {source: N, seek: {far_from: [S]}}    # the tip
       adhesion:
-        heterotypic: [{with: long_limb, r_0: 1.0}]
+        heterotypic: [{with: long_limb, r_e: 1.5, r_0: 1.5}]   # neighbouring legs keep apart
+      structure: &limb_structure
+        bone: [{path: [S, N]}]                            # a rod from base to tip
+        joint: [{path: [S, N], weights: {S: 1}, max: 1}]  # its end at the body: the hip
+        muscle: [{weights: {S: 1}, max: 5}]               # the trunk (bone inside stays bone)
+        hoof: [{weights: {N: 1}, max: 1}]                 # the foot
+        sides: [F, B]
+        # a wave gait: each leg swings forward (its front muscle) in turn, then all
+        # four push back together (their back muscles)
+        gait:
+          period: 1.2
+          amplitude: 0.4
+          groups:
+            WSB.F: {phase: 0.0, duty: 0.75}
+            WSF.F: {phase: 0.1875, duty: 0.5625}
+            ESB.F: {phase: 0.375, duty: 0.375}
+            ESF.F: {phase: 0.5625, duty: 0.1875}
+            WSB.B: {phase: 0.75, duty: 0.25}
+            WSF.B: {phase: 0.75, duty: 0.25}
+            ESB.B: {phase: 0.75, duty: 0.25}
+            ESF.B: {phase: 0.75, duty: 0.25}
       grn: &limb_grn
         segmentation:
           - {name: proximal, weights: {S: -1}, threshold: -4.5}   # g_S <= 4
@@ -85,7 +119,7 @@ modules:
           - {name: tip, all_of: ['!proximal']}
   long_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: long_limb.S, width: 0}
+    division: {kind: tip, column: long_limb.S, persistence: 1.0, heading: {N: 1, S: -1}}
     behaviours:
       gradients:
         g_max: 14
@@ -93,4 +127,10 @@ modules:
         axes:
           - {source: S, seek: {border: 1.0}}
           - {source: N, seek: {far_from: [S]}}
+      structure: *limb_structure
       grn: *limb_grn
+physics:
+  # set the born creature down on the stable face of its hull farthest below its centre
+  # of mass (its tallest resting stance), not on its lowest cell
+  placement: tall
+  joint_stiffness: 20000.0

@@ -4,6 +4,7 @@ Public API::
 
     genome = morphogen.load_genome("genomes/blob.yaml")
     embryo = morphogen.develop(genome, seed=1)
+    result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
 """
 
 from morphogen.behaviour import Behaviour, Column, DivisionPlan
@@ -23,6 +24,7 @@ __all__ = [
     "Simulation",
     "SimulationError",
     "__version__",
+    "behave",
     "develop",
     "hookimpl",
     "load_genome",
@@ -38,6 +40,9 @@ def __getattr__(name: str):
     if name == "load_genome":
         from morphogen.genome import load_genome
         return load_genome
+    if name == "behave":
+        from morphogen.physics.embryo_run import behave
+        return behave
     if name == "Embryo":
         from morphogen.embryo import Embryo
         return Embryo

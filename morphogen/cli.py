@@ -53,6 +53,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
 def _rrd_file(text: str) -> Path:
     path = Path(text)
     if path.suffix != ".rrd":
@@ -86,11 +96,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--png", type=Path, default=None, metavar="FILE.png",
                      help="write a picture of the final embryo")
     run.add_argument("--color-by", default="type", metavar="WHAT",
-                     help="colour of the picture: type (default), module, or a gradient "
-                     "such as g_W or limb.S")
+                     help="colour of the picture: type (default), module, tissue, or a "
+                     "gradient such as g_W or limb.S")
     run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
                      help="record every stage to this Rerun file (with the genome's "
                      "plugins.recorder settings, if any)")
+
+    phys = run.add_argument_group("physical phase (after development)")
+    phys.add_argument("--physics", default=None, metavar="SCENE",
+                      help="put the born creature into a PyBullet world: floor, stairs, ball, "
+                      "or a scene YAML file; writes DIR/summary.json's 'physics' object and "
+                      "track/pose pictures into --out")
+    phys.add_argument("--seconds", type=_positive_float, default=10.0,
+                      help="simulated seconds of the physical phase (default 10)")
+    phys.add_argument("--dissolve", choices=["flesh"], default=None,
+                      help="'flesh': remove every non-bone link at birth (the naked skeleton)")
+    phys.add_argument("--no-bone", action="store_true",
+                      help="bone differentiation off (the starfish control)")
+    phys.add_argument("--no-muscles", action="store_true", help="muscles stay relaxed")
 
     val = sub.add_parser("validate", help="check genome files; exit 2 if any is bad")
     val.add_argument("genomes", nargs="+", help="genome YAML files")
@@ -138,7 +161,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"morphogen run: --rerun {args.rerun}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
     sim = Simulation(genome, seed=args.seed, recorder=recorder)
-    if args.png is not None and args.color_by not in ("type", "module"):
+    if args.color_by == "tissue" and "structure" not in sim.enabled_plugins:
+        print("morphogen run: --color-by tissue: no module of the genome enables the "
+              "structure plugin", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.png is not None and args.color_by not in ("type", "module", "tissue"):
         from morphogen.render import gradient_key
 
         try:
@@ -146,6 +173,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
         except MorphogenError as exc:
             print(f"morphogen run: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    physics_flags = args.dissolve is not None or args.no_bone or args.no_muscles
+    if physics_flags and args.physics is None:
+        print("morphogen run: --dissolve, --no-bone and --no-muscles need --physics SCENE",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    scene = None
+    if args.physics is not None:
+        from morphogen.physics.scene import load_scene
+
+        if args.out is None:
+            print("morphogen run: --physics needs --out DIR (it writes summary.json and "
+                  "pictures there)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if sim.genome.dimensions != 3:
+            print(f"morphogen run: --physics needs a 3D genome; {args.genome} is "
+                  f"{sim.genome.dimensions}D", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if "structure" not in sim.enabled_plugins:
+            print(f"morphogen run: --physics: {args.genome} has no structural fields (enable "
+                  "behaviours.structure in a module)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        scene = load_scene(args.physics)   # a bad scene fails now, not after development
     progress = None if args.quiet else StepProgress(sim, args.steps)
     try:
         embryo = sim.run(args.steps, progress=progress)
@@ -181,6 +230,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.out is not None:
         files = embryo.save(args.out)
         lines.append(f"wrote       {files['npz']}  {files['summary']}")
+    if scene is not None:
+        lines += _physical_phase(embryo, scene, args)
     if recorder is not None:
         lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
     if args.png is not None:
@@ -189,6 +240,48 @@ def _cmd_run(args: argparse.Namespace) -> int:
         lines.append(f"picture     {render_png(embryo, args.png, color_by=args.color_by)}")
     print("\n".join(line for line in lines if line))
     return 0
+
+
+def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace) -> list[str]:
+    """Run ``morphogen.behave`` and add its metrics to DIR/summary.json; summary lines."""
+    from morphogen.physics.embryo_run import behave
+    from morphogen.physics.pictures import pose_png, track_png
+
+    result = behave(embryo, scene, seconds=args.seconds, seed=args.seed,
+                    dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
+                    muscles=not args.no_muscles, progress=not args.quiet)
+    metrics = dict(result.metrics)
+    metrics["scene"] = args.physics
+    metrics["controls"] = {"dissolve": args.dissolve, "bone": not args.no_bone,
+                           "muscles": not args.no_muscles}
+    out = Path(args.out)
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    summary["physics"] = metrics
+    summary_path.write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+    arrays = {"times": result.times, "com": result.com, "footprints": result.footprints,
+              "final_positions": result.final_positions,
+              "kinetic_energy": result.kinetic_energy}
+    if result.ball_track is not None:
+        arrays["ball_track"] = result.ball_track
+    np.savez_compressed(out / "physics.npz", **arrays)  # type: ignore[arg-type]
+    track, pose = track_png(result, out / "track.png"), pose_png(result, out / "pose.png")
+    m = metrics
+    return [f"physics     {args.physics}: {m['sim_seconds']:g} s simulated in "
+            f"{m['wall_seconds']:.1f} s; distance {m['distance']:.3f} m "
+            f"(body length {m['body_length']:.3f} m), straightness {m['straightness']:.2f}",
+            f"            COM height {m['com_start'][2]:.3f} -> {m['com_final_height']:.3f} m, "
+            f"footprint area {m['footprint_area']:.4f} m2, bone strain "
+            f"{m['bone_max_strain']:.2e}",
+            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def _numerics_line(numerics: dict[str, Any], stability: dict[str, Any]) -> str:

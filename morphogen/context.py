@@ -42,6 +42,8 @@ class StageContext:
         self.name = name
         self.params = params
         self.module_params = module_params
+        #: per-run scratch space of the plugin (e.g. memoised results between steps)
+        self.memo: dict[Any, Any] = {}
 
     @property
     def positions(self) -> np.ndarray:

@@ -30,6 +30,8 @@ class Embryo:
         genome: the validated genome.
         numerics: integrator counters (substeps, force evaluations, ...) and
             ``stability``, the largest stable dt estimates at the end.
+        structure: set by the structure plugin at birth: tissue counts,
+            muscle group names and their schedules (empty without it).
     """
 
     positions: np.ndarray
@@ -47,6 +49,7 @@ class Embryo:
     timings: dict[str, float] = field(default_factory=dict)
     genome: Any = None
     numerics: dict[str, Any] = field(default_factory=dict)
+    structure: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_cells(self) -> int:
@@ -86,6 +89,7 @@ class Embryo:
             "gradients": sorted(self.gradients),
             "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
             "numerics": self.numerics,
+            **({"structure": self.structure} if self.structure else {}),
         }
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:

@@ -29,6 +29,7 @@ from pydantic import (
 )
 
 from morphogen.errors import GenomeError
+from morphogen.physics.settings import PhysicsSettings
 from morphogen.registry import PluginRegistry
 
 
@@ -120,6 +121,31 @@ class TipDivision(StrictModel):
                         "along its gradient.")
     width: int = Field(default=0, ge=0, description="How far below its piece's largest "
                        "counter a cell may be and still divide.")
+    around: str | None = Field(default=None, description="Instead of the top cells: the "
+                               "cells within `radius` hops of this axis' source cells (e.g. "
+                               "'limb.N', a source that keeps to the tip): a tip of bounded "
+                               "width, so a limb grows about 2 radius + 1 cells thick.")
+    radius: int = Field(default=1, ge=0, description="Hops from the `around` source (links "
+                        "inside the region) within which cells divide.")
+    persistence: float = Field(default=0.0, ge=0, le=1, description="Cell polarity memory: "
+                               "a tip cell divides along persistence x its polarity (the "
+                               "direction its mother divided along) + (1 - persistence) x the "
+                               "local axis, so a limb keeps its heading instead of following "
+                               "every kink of the counter (1: it never turns).")
+    heading: dict[str, float] | None = Field(
+        default=None, description="Root-module gradient letter -> weight: when a cell joins "
+        "this module its polarity starts as the local gradient of the weighted sum of the "
+        "root module's counters, read before they leave it (e.g. {N: 1, S: -1}: away from "
+        "the root's N pole, toward its S side). Needs persistence > 0.")
+
+    @model_validator(mode="after")
+    def _heading(self) -> TipDivision:
+        if self.heading is not None and self.persistence == 0:
+            raise ValueError("heading sets the initial polarity, which only persistence > 0 "
+                             "uses: give persistence too")
+        if self.heading is not None and not self.heading:
+            raise ValueError("heading needs at least one gradient letter")
+        return self
     jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
                           "perturbation added to the unit vector.")
 
@@ -203,6 +229,9 @@ class GenomeBase(StrictModel):
                                         description="Starting cells.")
     run: RunLimits = Field(default_factory=RunLimits, description="Stop conditions.")
     numerics: Numerics = Field(default_factory=Numerics, description="Integrator settings.")
+    physics: PhysicsSettings = Field(default_factory=PhysicsSettings, description="Materials "
+                                     "and numerics of the physical phase (morphogen run "
+                                     "--physics, morphogen.behave).")
 
     @model_validator(mode="after")
     def _consistent(self) -> GenomeBase:

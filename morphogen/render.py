@@ -9,6 +9,11 @@ import numpy as np
 
 from morphogen.errors import MorphogenError
 
+TISSUE_NAMES = ("flesh", "bone", "muscle", "joint", "hoof")
+#: RGBA per tissue code, as in the paper's Fig. 4e: flesh red, bone white, muscle pink.
+TISSUE_COLORS = ((0.80, 0.25, 0.20, 0.45), (0.95, 0.95, 0.92, 1.0), (1.0, 0.45, 0.75, 0.9),
+                 (0.20, 0.45, 0.95, 1.0), (0.25, 0.20, 0.15, 1.0))
+
 
 def gradient_key(embryo: Any, name: str) -> str:
     """Resolve ``--color-by`` names: ``W``, ``g_W``, ``limb.S`` or ``limb.g_S``."""
@@ -59,8 +64,10 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
     Args:
         embryo: a :class:`morphogen.embryo.Embryo`.
         path: PNG file to write.
-        color_by: ``"type"`` (cell types, one colour each), ``"module"``, or a
-            gradient name (cells coloured by counter; −1 grey).
+        color_by: ``"type"`` (cell types, one colour each), ``"module"``,
+            ``"tissue"`` (flesh, bone, muscle, joint, hoof: needs the
+            structure plugin), or a gradient name (cells coloured by counter;
+            −1 grey).
         title: figure title; default: genome name, cells, colouring.
         size: figure size in inches.
 
@@ -81,6 +88,14 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         cmap = plt.get_cmap("tab20" if len(names) <= 20 else "gist_ncar")
         colors = cmap(codes / max(len(names) - 1, 1)) if len(names) > 20 else cmap(codes % 20)
         label = f"{len(np.unique(codes))} {color_by}s"
+    elif color_by == "tissue":
+        if "tissue" not in embryo.columns:
+            raise MorphogenError("--color-by tissue: the embryo has no tissues (no module "
+                                 "enables the structure plugin)")
+        colors = np.array(TISSUE_COLORS)[embryo.columns["tissue"]]
+        counts = np.bincount(embryo.columns["tissue"], minlength=len(TISSUE_COLORS))
+        label = ", ".join(f"{n} {name}" for name, n in zip(TISSUE_NAMES, counts, strict=True)
+                          if n)
     else:
         key = gradient_key(embryo, color_by)
         g = embryo.gradients[key].astype(float)
@@ -90,6 +105,10 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         colors[~reached] = (0.8, 0.8, 0.8, 0.4)
         label = f"gradient {key} (0..{int(g.max())})"
     marker = 2000.0 / max(np.ptp(x, axis=0).max(), 1.0) ** 2 * (4 if embryo.dim == 2 else 2)
+    if color_by == "tissue":  # white bone shows on a dark ground, as in the paper
+        fig.patch.set_facecolor("0.12")
+        ax.set_facecolor("0.12")
+        ax.title.set_color("0.9")
     if embryo.dim == 3:
         ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors, s=marker,  # type: ignore[misc]
                    depthshade=True, edgecolors="none")
@@ -100,9 +119,10 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         ax.set_aspect("equal")
         ax.set_axis_off()
     name = getattr(embryo.genome, "name", "") or "embryo"
-    ax.set_title(title or f"{name}: {embryo.n_cells} cells, {label}")
+    ax.set_title(title or f"{name}: {embryo.n_cells} cells, {label}",
+                 color="0.9" if color_by == "tissue" else "black")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, bbox_inches="tight")
+    fig.savefig(out, bbox_inches="tight", facecolor=fig.get_facecolor())
     plt.close(fig)
     return out

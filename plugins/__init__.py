@@ -1,6 +1,15 @@
 """Built-in behaviours: ordinary plugins that use only public hooks."""
 
-from morphogen.plugins import adhesion, division, gradients, grn, links, meristem, recorder
+from morphogen.plugins import (
+    adhesion,
+    division,
+    gradients,
+    grn,
+    links,
+    meristem,
+    recorder,
+    structure,
+)
 
 #: Every built-in plugin, in registration order.
-BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, recorder)
+BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder)

@@ -114,10 +114,15 @@ def pair_tables(ctx) -> dict[str, np.ndarray]:
 
 def link_parameters(ctx, graph) -> dict[str, float | np.ndarray]:
     """Potential parameters seen by every link: a float each, or (E,) arrays."""
-    tables = graph.cache.get("adhesion_tables")
-    if tables is None:
-        tables = graph.cache["adhesion_tables"] = pair_tables(ctx)
-    return {p: pair_values(graph, ctx.module, tables[p], p) for p in PARAMETERS}
+    key = ("adhesion_link_parameters", hash(ctx.module.tobytes()))
+    found = graph.cache.get(key)
+    if found is None:
+        tables = graph.cache.get("adhesion_tables")
+        if tables is None:
+            tables = graph.cache["adhesion_tables"] = pair_tables(ctx)
+        found = graph.cache[key] = {p: pair_values(graph, ctx.module, tables[p], p)
+                                    for p in PARAMETERS}
+    return found
 
 
 def _params(ctx, graph, *names):
@@ -250,6 +255,7 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
     x = x.copy()
     n, dim = x.shape
     links = graph.links
+    axis = np.arange(dim)
     sweeps = 0
     while sweeps < max_sweeps:
         vec = graph.vectors(x)
@@ -260,6 +266,9 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
         margin = float(np.max(r_c[close] - r[close]))
         cand = np.flatnonzero(r < r_c + 2.0 * margin)
         i, j, rc = links[cand, 0], links[cand, 1], r_c[cand]
+        target = rc * (1 + 1e-9)
+        # flat indices cell·dim + axis of both ends, for one bincount per end
+        at_j, at_i = j[:, None] * dim + axis, i[:, None] * dim + axis
         for _ in range(min(sweeps_per_pass, max_sweeps - sweeps)):
             sweeps += 1
             v = x[j] - x[i]
@@ -267,12 +276,16 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
             b = np.flatnonzero(rr < rc)
             if not len(b):
                 break
-            u, rr_b = v[b], rr[b].copy()
+            u, rr_b = v[b], rr[b]
             zero = rr_b == 0
             if zero.any():
+                rr_b = rr_b.copy()
                 u[zero] = rng.standard_normal((int(zero.sum()), dim))
                 rr_b[zero] = np.linalg.norm(u[zero], axis=1)
-            push = (0.5 * (rc[b] * (1 + 1e-9) - rr[b]) / rr_b)[:, None] * u
-            for a in range(dim):
-                x[:, a] += np.bincount(j[b], push[:, a], n) - np.bincount(i[b], push[:, a], n)
+            push = (0.5 * (target[b] - rr[b]) / rr_b)[:, None] * u
+            # per cell and axis, the pushes summed in link order (as a bincount per
+            # axis would), all axes in one bincount over cell·dim + axis
+            flat = push.ravel()
+            x += (np.bincount(at_j[b].ravel(), flat, n * dim)
+                  - np.bincount(at_i[b].ravel(), flat, n * dim)).reshape(n, dim)
     return x

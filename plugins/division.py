@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from morphogen import Behaviour, DivisionPlan, hookimpl
+from morphogen import Behaviour, Column, DivisionPlan, hookimpl
 from morphogen.genome import FixedDivision, GradientDivision, TipDivision
 from morphogen.neighbors import link_gradient
 
@@ -26,6 +26,38 @@ def declare_behaviour() -> Behaviour:
                      "field S, daughters δ apart.")
 
 
+POLARITY = "polarity"
+
+
+def _remembers(genome) -> bool:
+    return any(isinstance(m.division, TipDivision) and m.division.persistence > 0
+               for m in genome.modules.values())
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    from morphogen.plugins.gradients import axes_of
+
+    root = genome.module_names[0]
+    letters = [a.source for a in axes_of(genome, root)]
+    problems = []
+    for name, module in genome.modules.items():
+        field = module.division
+        for letter in (field.heading or {}) if isinstance(field, TipDivision) else ():
+            if letter not in letters:
+                problems.append(f"modules.{name}.division.heading: {letter!r} is not a "
+                                f"gradient of the root module {root} "
+                                f"({', '.join(letters) or 'it has none'})")
+    return problems or None
+
+
+@hookimpl
+def genome_columns(genome) -> list[Column]:
+    if not _remembers(genome):
+        return []
+    return [Column(POLARITY, np.float64, 0.0, "copy", (genome.dimensions,))]
+
+
 @hookimpl
 def plan_divisions(ctx) -> DivisionPlan | None:
     n, dim = ctx.n_cells, ctx.dim
@@ -33,6 +65,9 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     p = ctx.sa["p"][module]
     draw = ctx.rng.random(n)
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
+    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
+        if isinstance(field, TipDivision) and field.heading:
+            _initial_heading(ctx, index, field.heading)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
@@ -56,6 +91,64 @@ def plan_divisions(ctx) -> DivisionPlan | None:
                                  ctx.column(field.column).astype(np.float64))[mothers[sel]]
             norm = np.linalg.norm(grad, axis=1, keepdims=True)
             base = np.where(norm > 0, grad / np.where(norm > 0, norm, 1), noise[sel])
+            if isinstance(field, TipDivision) and field.persistence > 0:
+                base = _persist(ctx.column(POLARITY), mothers[sel], base, field.persistence)
         directions[sel] = base + field.jitter * noise[sel]
     return DivisionPlan(mothers=mothers, directions=directions,
                         spacing=ctx.sa["delta"][mod])
+
+
+def _persist(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
+             persistence: float) -> np.ndarray:
+    """(M, dim) unit division vectors blending the remembered polarity with the local axis.
+
+    A cell with no polarity yet (zero vector) takes the axis. The result is
+    remembered and passed to both daughters.
+    """
+    before = polarity[mothers]
+    known = np.linalg.norm(before, axis=1, keepdims=True) > 0
+    blend = np.where(known, persistence * before + (1 - persistence) * axis, axis)
+    norm = np.linalg.norm(blend, axis=1, keepdims=True)
+    unit = np.where(norm > 0, blend / np.where(norm > 0, norm, 1), axis)
+    polarity[mothers] = unit
+    return unit
+
+
+def _initial_heading(ctx, index: int, heading: dict[str, float]) -> None:
+    """Give the cells that just joined module ``index`` their first polarity.
+
+    The cells of the module with no polarity yet whose root-module counters
+    are still set (the step they switched) take the least-squares gradient of
+    Σ_a w_a g_a over their links to cells where those counters are set too.
+    """
+    from morphogen.plugins.gradients import axis_name
+
+    polarity = ctx.column(POLARITY)
+    fresh = (ctx.module == index) & ~np.any(polarity != 0, axis=1)
+    if not fresh.any():
+        return
+    root = ctx.genome.module_names[0]
+    counters = [ctx.column(axis_name(ctx.genome, root, a)) for a in heading]
+    valid = np.all(np.stack(counters) >= 0, axis=0)
+    fresh &= valid
+    if not fresh.any():
+        return
+    value = sum(w * c.astype(np.float64) for w, c in zip(heading.values(), counters,
+                                                          strict=True))
+    i, j = ctx.links[:, 0], ctx.links[:, 1]
+    use = valid[i] & valid[j] & (fresh[i] | fresh[j])
+    i, j = i[use], j[use]
+    dx = ctx.positions[j] - ctx.positions[i]
+    dc = value[j] - value[i]
+    n, dim = ctx.n_cells, ctx.dim
+    moment = np.zeros((n, dim, dim))
+    rhs = np.zeros((n, dim))
+    outer = dx[:, :, None] * dx[:, None, :]
+    np.add.at(moment, i, outer)
+    np.add.at(moment, j, outer)
+    np.add.at(rhs, i, dx * dc[:, None])
+    np.add.at(rhs, j, dx * dc[:, None])
+    cells = np.flatnonzero(fresh)
+    grad = np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
+    norm = np.linalg.norm(grad, axis=1, keepdims=True)
+    polarity[cells] = np.where(norm > 0, grad / np.where(norm > 0, norm, 1), 0.0)

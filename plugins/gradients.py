@@ -55,6 +55,12 @@ class Seek(StrictModel):
                                            "whose equator |g_a - g_b| the source keeps to.")
     border: float = Field(default=0.0, ge=0, description="Weight of the number of links "
                           "leaving the region (draws the source to the region's boundary).")
+    parent: dict[str, float] = Field(
+        default_factory=dict, description="Root-module gradient letter -> weight, for a "
+        "sub-module's source: adds the weighted sum of the root's counters averaged over the "
+        "cell's links to root cells (cells not touching the root get the region's lowest "
+        "such value), so the source keeps to a side of the junction, e.g. {N: -2}: the side "
+        "nearest the root's N pole.")
 
 
 class Axis(StrictModel):
@@ -105,6 +111,11 @@ class GradientParams(StrictModel):
         default="auto", description="'auto': compute the module's counters only when "
         "something reads them (its GRN, g_max, a division field naming one of its axes, or "
         "a run recording); 'always': every step (e.g. to look at them).")
+    freeze_sources: Literal["triggered", "never"] = Field(
+        default="triggered", description="'triggered': once the module has triggered its "
+        "sub-modules (its GRN's triggers fired), its sources stay where they are, so the "
+        "cells leaving for the sub-modules do not re-pattern it; 'never': they keep "
+        "seeking.")
     links: Literal["contact", "all"] = Field(
         default="contact", description="Links that carry the counters: 'contact' those no "
         "longer than r_0 (cells in contact), 'all' every neighbour link.")
@@ -166,6 +177,13 @@ def check_genome(genome) -> list[str] | None:
                 if other not in letters:
                     problems.append(f"{where}.{i}.seek: {other!r} is not an axis of module "
                                     f"{module} (axes: {', '.join(letters)})")
+            if axis.seek.parent and module == genome.module_names[0]:
+                problems.append(f"{where}.{i}.seek.parent: the root module has no parent")
+            root = [a.source for a in axes_of(genome, genome.module_names[0])]
+            for other in axis.seek.parent:
+                if other not in root:
+                    problems.append(f"{where}.{i}.seek.parent: {other!r} is not an axis of "
+                                    f"the root module ({', '.join(root) or 'it has none'})")
     return problems or None
 
 
@@ -183,7 +201,7 @@ class RegionGraph:
 
 
 def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
-    """The links inside a module's region, memoised per graph, step and modules.
+    """The links inside a module's region, memoised per graph, cells and kept links.
 
     Args:
         ctx: the stage context.
@@ -192,46 +210,57 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     """
     graph = ctx.graph
     touching = _contacts(ctx) if contact else None
-    key = ("region", module_index, hash(ctx.module.tobytes()),
-           None if touching is None else hash(touching.tobytes()))
-    cached = graph.cache.get(key)
-    if cached is not None:
-        return cached
     inside = ctx.module == module_index
-    cells = np.flatnonzero(inside)
-    local = np.full(ctx.n_cells, -1, dtype=np.int64)
-    local[cells] = np.arange(len(cells))
     i, j = graph.links[:, 0], graph.links[:, 1]
     both = inside[i] & inside[j]
     if touching is not None:
         both &= touching
+    # the region depends only on its cells and the links kept inside it (so that
+    # contacts changing elsewhere keep it); the latest one is kept per module
+    key = (hash(inside.tobytes()), hash(both.tobytes()))
+    slot = ("region", module_index, contact)
+    cached = graph.cache.get(slot)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    cells = np.flatnonzero(inside)
+    local = np.full(ctx.n_cells, -1, dtype=np.int64)
+    local[cells] = np.arange(len(cells))
     li, lj = local[i[both]], local[j[both]]
     n = len(cells)
-    matrix = sp.csr_matrix((np.ones(2 * len(li)), (np.concatenate([li, lj]),
-                                                   np.concatenate([lj, li]))), shape=(n, n))
-    matrix.sort_indices()
+    # links are sorted by (i, j) with i < j and local indices keep that order, so
+    # a stable sort by row of [lower neighbours..., upper neighbours...] gives
+    # each row's neighbours sorted: the CSR scipy would build, without its overhead
+    rows = np.concatenate([lj, li])
+    order = np.argsort(rows, kind="stable")
+    indices = np.concatenate([li, lj])[order].astype(np.int32)
+    degree = np.bincount(rows, minlength=n)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(degree, out=indptr[1:])
+    matrix = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
     leaving = inside[i] ^ inside[j]
-    outside = (np.bincount(i[leaving & inside[i]], minlength=ctx.n_cells)
-               + np.bincount(j[leaving & inside[j]], minlength=ctx.n_cells))[cells]
-    _, component = connected_components(matrix, directed=False)
-    region = RegionGraph(cells, matrix.indptr, matrix.indices, np.diff(matrix.indptr),
-                         outside, matrix, component)
-    graph.cache[key] = region
+    if leaving.any():
+        outside = (np.bincount(i[leaving & inside[i]], minlength=ctx.n_cells)
+                   + np.bincount(j[leaving & inside[j]], minlength=ctx.n_cells))[cells]
+    else:
+        outside = np.zeros(n, dtype=np.int64)
+    # the matrix is symmetric: its strong components are its connected pieces
+    # (labels serve only to group cells), found without scipy's symmetrising copy
+    _, component = connected_components(matrix, directed=True, connection="strong")
+    region = RegionGraph(cells, indptr, indices, degree, outside, matrix, component)
+    graph.cache[slot] = (key, region)
     return region
 
 
 def _contacts(ctx) -> np.ndarray:
     """(E,) bool: links no longer than their r_0 at the current positions (once per step)."""
     graph = ctx.graph
-    key = ("contacts", ctx.step)
-    found = graph.cache.get(key)
-    if found is None:
-        for old in [k for k in graph.cache if isinstance(k, tuple) and k[:1] == ("contacts",)]:
-            del graph.cache[old]
-        v = graph.vectors(ctx.positions)
+    found = graph.cache.get("contacts")
+    if found is None or found[0] != ctx.step:
+        v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
         r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
-        found = graph.cache[key] = np.einsum("ij,ij->i", v, v) <= np.square(r_0)
-    return found
+        found = graph.cache["contacts"] = (ctx.step, np.einsum("ij,ij->i", v, v)
+                                           <= np.square(r_0))
+    return found[1]
 
 
 def neighbour_min(region: RegionGraph, values: np.ndarray) -> np.ndarray:
@@ -293,26 +322,86 @@ def spread(region: RegionGraph, flags: np.ndarray, hops: int | str) -> np.ndarra
     return out
 
 
-def _scores(axes: list[Axis], letters: list[str], g: np.ndarray, region: RegionGraph,
-            equator_weight: float) -> np.ndarray:
-    """(n, A) seek score of every region cell for every axis' source (−inf if unknown)."""
-    valid = g < UNREACHED
-    gf = np.where(valid, g, 0).astype(np.float64)
-    scores = np.zeros(g.shape, dtype=np.float64)
+_PLANS: dict[tuple[int, tuple[str, ...]], tuple[list[Axis], tuple]] = {}
+
+
+def _score_plan(axes: list[Axis], letters: tuple[str, ...]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Index tables of the seek rules, padded with a column that is always 0 and known.
+
+    Memoised per axes list (kept alive with its plan, so its id is not reused).
+
+    Returns:
+        far (A, F) axis indices summed, p and q (A, E) equator pairs, border (A,).
+    """
+    found = _PLANS.get((id(axes), letters))
+    if found is not None and found[0] is axes:
+        return found[1]
+    if len(_PLANS) > 64:
+        _PLANS.clear()
+    plan = _make_plan(axes, letters)
+    _PLANS[(id(axes), letters)] = (axes, plan)
+    return plan
+
+
+def _make_plan(axes: list[Axis], letters: tuple[str, ...]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    pad = len(letters)
+    width_f = max([len(a.seek.far_from) for a in axes] + [0])
+    width_e = max([len(a.seek.equator) for a in axes] + [0])
+    far = np.full((len(axes), width_f), pad)
+    p = np.full((len(axes), width_e), pad)
+    q = np.full((len(axes), width_e), pad)
     for a, axis in enumerate(axes):
-        s = np.zeros(len(g))
-        known = np.ones(len(g), dtype=bool)
-        for other in axis.seek.far_from:
-            b = letters.index(other)
-            s += gf[:, b]
-            known &= valid[:, b]
-        for p, q in axis.seek.equator:
-            ip, iq = letters.index(p), letters.index(q)
-            s -= equator_weight * np.maximum(np.abs(gf[:, ip] - gf[:, iq]) - 1, 0)
-            known &= valid[:, ip] & valid[:, iq]
-        s += axis.seek.border * region.outside
-        scores[:, a] = np.where(known, s, -np.inf)
-    return scores
+        for t, other in enumerate(axis.seek.far_from):
+            far[a, t] = letters.index(other)
+        for t, (x, y) in enumerate(axis.seek.equator):
+            p[a, t], q[a, t] = letters.index(x), letters.index(y)
+    return far, p, q, np.array([a.seek.border for a in axes], dtype=np.float64)
+
+
+def _scores(axes: list[Axis], letters: list[str], g: np.ndarray, region: RegionGraph,
+            equator_weight: float, rows: np.ndarray | None = None) -> np.ndarray:
+    """(n, A) seek score of every region cell for every axis' source (−inf if unknown).
+
+    A source's score is the sum of the counters it must stay far from, minus
+    ``equator_weight`` × (|g_a − g_b| − 1)⁺ per equator it keeps to, plus
+    ``border`` × its links leaving the region; the terms are added in that
+    order for all axes at once (padding terms add exactly 0). With ``rows``,
+    only those cells' scores, (len(rows), A): the same values.
+    """
+    if rows is not None:
+        g = g[rows]
+    far, p, q, border = _score_plan(axes, tuple(letters))
+    valid = np.ones((len(g), g.shape[1] + 1), dtype=bool)
+    valid[:, :-1] = g < UNREACHED
+    gf = np.zeros(valid.shape)
+    gf[:, :-1] = np.where(valid[:, :-1], g, 0)
+    outside = region.outside if rows is None else region.outside[rows]
+    s = np.zeros((len(g), len(axes)))
+    known = np.ones(s.shape, dtype=bool)
+    for t in range(far.shape[1]):
+        s += gf[:, far[:, t]]
+        known &= valid[:, far[:, t]]
+    for t in range(p.shape[1]):
+        s -= equator_weight * np.maximum(np.abs(gf[:, p[:, t]] - gf[:, q[:, t]]) - 1, 0)
+        known &= valid[:, p[:, t]] & valid[:, q[:, t]]
+    s += border[None, :] * outside[:, None]
+    return np.where(known, s, -np.inf)
+
+
+def _near_sources(region: RegionGraph, sources: np.ndarray, hops: int) -> np.ndarray:
+    """(k,) sorted region cells within ``hops`` links of a source: all a hop may visit."""
+    near = np.asarray(sources.any(axis=1))
+    if hops == 1:
+        rows = np.flatnonzero(near)
+        lens = region.degree[rows]
+        first = np.repeat(region.indptr[rows] - (np.cumsum(lens) - lens), lens)
+        near[region.indices[first + np.arange(int(lens.sum()))]] = True
+    else:
+        for _ in range(hops):
+            near |= (region.matrix @ near.astype(np.float64)) > 0
+    return np.flatnonzero(near)
 
 
 def _one_source_per_component(region: RegionGraph, sources: np.ndarray) -> np.ndarray:
@@ -330,6 +419,10 @@ def _one_source_per_component(region: RegionGraph, sources: np.ndarray) -> np.nd
     """
     comp = region.component
     n_comp = int(comp.max()) + 1 if len(comp) else 0
+    rows, cols = np.nonzero(sources)
+    per = np.bincount(comp[rows] * sources.shape[1] + cols, minlength=n_comp * sources.shape[1])
+    if (per == 1).all():
+        return sources.copy()  # the usual case: every piece has one source per axis
     first_cell = np.full(n_comp, len(comp))
     np.minimum.at(first_cell, comp, np.arange(len(comp)))
     out = np.zeros_like(sources)
@@ -353,23 +446,26 @@ def _hop_sources(region: RegionGraph, sources: np.ndarray, scores: np.ndarray,
     another source, which is what splits sources that start together.
     """
     occupied: np.ndarray = np.asarray(sources.any(axis=1))
-    for a in range(sources.shape[1]):
-        for start in np.flatnonzero(sources[:, a]):
-            s = int(start)
-            for _ in range(hops):
-                nb = region.indices[region.indptr[s]:region.indptr[s + 1]]
-                nb = nb[~occupied[nb]]
-                if not len(nb):
-                    break
-                best = int(nb[np.argmax(scores[nb, a])])
-                if scores[best, a] <= scores[s, a]:
-                    break
-                s = best
-            if s != start:
-                sources[start, a] = False
-                sources[s, a] = True
-                occupied[start] = sources[start].any()
-                occupied[s] = True
+    indptr, indices = region.indptr, region.indices
+    # (axis, cell) of every source, by axis then cell, as the loops over them run
+    axis_of, start_of = np.nonzero(sources.T)
+    for a, start in zip(axis_of.tolist(), start_of.tolist(), strict=True):
+        s = start
+        for _ in range(hops):
+            nb = indices[indptr[s]:indptr[s + 1]]
+            nb = nb[~occupied[nb]]
+            if not len(nb):
+                break
+            column = scores[nb, a]
+            k = int(np.argmax(column))
+            if column[k] <= scores[s, a]:
+                break
+            s = int(nb[k])
+        if s != start:
+            sources[start, a] = False
+            sources[s, a] = True
+            occupied[start] = sources[start].any()
+            occupied[s] = True
 
 
 def needed(genome: Any, module: str, recording: bool = False) -> bool:
@@ -385,42 +481,152 @@ def needed(genome: Any, module: str, recording: bool = False) -> bool:
     return any(getattr(m.division, "column", None) in names for m in genome.modules.values())
 
 
+def quorum_stop(region: RegionGraph, g: np.ndarray, stopped: np.ndarray,
+                params: GradientParams) -> np.ndarray:
+    """(n,) bool: the region's cells stopped after this step (quorum sensing).
+
+    Args:
+        region: the region's links.
+        g: (n, A) counters (UNREACHED where unknown).
+        stopped: (n,) bool, stopped before this step.
+        params: the module's gradient parameters (``g_max`` set).
+    """
+    reached = ((g >= params.g_max) & (g < UNREACHED)).any(axis=1)
+    local = stopped | reached
+    hops = params.stop_hops
+    return spread(region, local, hops) if hops != 0 else local
+
+
 @hookimpl
 def compute_signals(ctx) -> None:
     genome = ctx.genome
     recording = ctx.recording
     for m, module in enumerate(genome.module_names):
         params = ctx.module_params[m]
-        if params is None or not needed(genome, module, recording):
+        if params is None:
             continue
-        axes = axes_of(genome, module)
-        names = [axis_name(genome, module, a.source) for a in axes]
-        letters = [a.source for a in axes]
+        plan = ctx.memo.get(("gradients plan", m, recording))
+        if plan is None:
+            axes = axes_of(genome, module)
+            names = [axis_name(genome, module, a.source) for a in axes]
+            plan = ctx.memo[("gradients plan", m, recording)] = (
+                needed(genome, module, recording), axes, names,
+                [a.source for a in axes], [source_column(n) for n in names])
+        wanted, axes, names, letters, src_names = plan
+        if not wanted:
+            continue
         region = region_graph(ctx, m, contact=params.links == "contact")
         cells = region.cells
         outside = ctx.module != m
-        for name in names:
+        for name, src in zip(names, src_names, strict=True):
             ctx.column(name)[outside] = -1
-            ctx.column(source_column(name))[outside] = False
+            ctx.column(src)[outside] = False
         if not len(cells):
             continue
-        g = np.stack([ctx.column(n)[cells] for n in names], axis=1).astype(np.int64)
-        g[g < 0] = UNREACHED
-        sources = _one_source_per_component(
-            region, np.stack([ctx.column(source_column(n))[cells] for n in names], axis=1))
-        g = relax(region, g, sources, params.hops_per_step)
-        if params.source_hops_per_step:
-            scores = _scores(axes, letters, g, region, params.equator_weight)
-            _hop_sources(region, sources, scores, params.source_hops_per_step)
-        for a, name in enumerate(names):
-            ctx.column(name)[cells] = np.where(g[:, a] < UNREACHED, g[:, a], -1)
-            ctx.column(source_column(name))[cells] = sources[:, a]
-        if params.g_max is not None:
-            stopped = ctx.column("stopped")
-            reached = ((g >= params.g_max) & (g < UNREACHED)).any(axis=1)
-            local = stopped[cells] | reached
-            hops = params.stop_hops
-            stopped[cells] = spread(region, local, hops) if hops != 0 else local
+        g_in = np.stack([ctx.column(n)[cells] for n in names], axis=1)
+        src_in = np.stack([ctx.column(n)[cells] for n in src_names], axis=1)
+        stopped = ctx.column("stopped") if params.g_max is not None else None
+        stop_in = stopped[cells] if stopped is not None else None
+        # a module's step is a pure function of its links, counters, sources and
+        # stops: when none changed since last step (a module that has stopped
+        # growing and moving), last step's results are this step's
+        # a module that has triggered its sub-modules keeps its sources where they
+        # are: its positional information is determined (the triggered cells'
+        # departure must not re-pattern it)
+        frozen = (params.freeze_sources == "triggered" and ctx.has_column("triggered")
+                  and bool(ctx.column("triggered")[cells].all()))
+        bias = _parent_bias(ctx, m, cells, axes) if m and any(
+            a.seek.parent for a in axes) else None
+        memo = ctx.memo.get(("gradients", m))
+        if memo is not None and bias is None and memo[8] == frozen and _same_region(
+                memo[0], region) and all(
+                np.array_equal(a, b) for a, b in zip(memo[1:4], (g_in, src_in, stop_in),
+                                                     strict=True)):
+            if memo[7]:
+                continue  # a fixed point: the columns hold the results already
+            g_out, sources, stop_out = memo[4:7]
+        else:
+            g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
+                                                    letters, params, move_sources=not frozen,
+                                                    bias=bias)
+            fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
+                     and np.array_equal(stop_out, stop_in))
+            ctx.memo[("gradients", m)] = (region, g_in, src_in, stop_in, g_out, sources,
+                                          stop_out, fixed, frozen)
+        for a, (name, src) in enumerate(zip(names, src_names, strict=True)):
+            ctx.column(name)[cells] = g_out[:, a]
+            ctx.column(src)[cells] = sources[:, a]
+        if stopped is not None:
+            stopped[cells] = stop_out
+
+
+def _parent_bias(ctx, m: int, cells: np.ndarray, axes: list[Axis]) -> np.ndarray:
+    """(n, A) ``Seek.parent`` score term of module ``m``'s region cells for each axis."""
+    genome = ctx.genome
+    root = genome.module_names[0]
+    module = ctx.module
+    i, j = ctx.links[:, 0], ctx.links[:, 1]
+    local = np.full(ctx.n_cells, -1, dtype=np.int64)
+    local[cells] = np.arange(len(cells))
+    bias = np.zeros((len(cells), len(axes)))
+    for a, axis in enumerate(axes):
+        if not axis.seek.parent:
+            continue
+        counters = [ctx.column(axis_name(genome, root, letter)) for letter in axis.seek.parent]
+        valid = (module == 0) & np.all(np.stack(counters) >= 0, axis=0)
+        value = sum(w * c.astype(np.float64) for w, c in zip(axis.seek.parent.values(),
+                                                              counters, strict=True))
+        ends = np.concatenate([local[i[(local[i] >= 0) & valid[j]]],
+                               local[j[(local[j] >= 0) & valid[i]]]])
+        vals = np.concatenate([value[j[(local[i] >= 0) & valid[j]]],
+                               value[i[(local[j] >= 0) & valid[i]]]])
+        total = np.bincount(ends, vals, minlength=len(cells))
+        count = np.bincount(ends, minlength=len(cells))
+        touching = count > 0
+        if touching.any():
+            mean = total[touching] / count[touching]
+            bias[:, a] = mean.min()
+            bias[touching, a] = mean
+    return bias
+
+
+def _same_region(a: RegionGraph, b: RegionGraph) -> bool:
+    return a is b or (np.array_equal(a.cells, b.cells) and np.array_equal(a.indptr, b.indptr)
+                      and np.array_equal(a.indices, b.indices)
+                      and np.array_equal(a.outside, b.outside))
+
+
+def _module_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
+                 stop_in: np.ndarray | None, axes: list[Axis], letters: list[str],
+                 params: GradientParams, move_sources: bool = True,
+                 bias: np.ndarray | None = None,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """One step of a module's counters, sources and quorum stop.
+
+    Args:
+        region: the region's links.
+        g_in: (n, A) counters (−1 where unreached). src_in: (n, A) source flags.
+        stop_in: (n,) stopped flags, or None without ``g_max``.
+        move_sources: False keeps the sources where they are.
+        bias: (n, A) added to the sources' seek scores (see ``Seek.parent``).
+
+    Returns:
+        (n, A) new counters (−1 where unreached), (n, A) sources, (n,) stops or None.
+    """
+    g = g_in.astype(np.int64)
+    g[g < 0] = UNREACHED
+    sources = _one_source_per_component(region, src_in)
+    g = relax(region, g, sources, params.hops_per_step)
+    if params.source_hops_per_step and move_sources:
+        hops = params.source_hops_per_step
+        rows = _near_sources(region, sources, hops)
+        scores = np.full(sources.shape, -np.inf)   # only cells a hop may visit
+        scores[rows] = _scores(axes, letters, g, region, params.equator_weight, rows)
+        if bias is not None:
+            scores[rows] += bias[rows]
+        _hop_sources(region, sources, scores, hops)
+    stop_out = None if stop_in is None else quorum_stop(region, g, stop_in, params)
+    return np.where(g < UNREACHED, g, -1), sources, stop_out
 
 
 @hookimpl

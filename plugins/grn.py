@@ -215,17 +215,27 @@ def express_genes(ctx) -> None:
         grad = genome.modules[name].behaviours.gradients
         letters = [a.source for a in axes_of(genome, name)]
         g = np.stack([ctx.column(axis_name(genome, name, a))[cells] for a in letters], axis=1)
-        reached = g >= 0
-        inputs = (concentration(g, grad.kappa) if params.input == "concentration"
-                  else g.astype(np.float64))
-        seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
-        ctx.column(expression_column(name))[cells] = np.concatenate([seg, ident], axis=1)
-        top = np.argmax(ident, axis=1)
-        on = ident[np.arange(len(cells)), top] >= params.min_expression
-        codes = np.array([ctx.type_index[f"{name}.{g.name}"] for g in params.identity])
-        cell_type[cells] = np.where(on, codes[top], ctx.module_type[m])
+        # the network is a pure function of the counters: same cells, same counters
+        # as last step (common once a module stops growing) give the same outputs
+        memo = ctx.memo.get(("grn", m))
+        if memo is not None and np.array_equal(memo[0], cells) and np.array_equal(memo[1], g):
+            expression, types, identity = memo[2:]
+        else:
+            reached = g >= 0
+            inputs = (concentration(g, grad.kappa) if params.input == "concentration"
+                      else g.astype(np.float64))
+            seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
+            expression = np.concatenate([seg, ident], axis=1)
+            top = np.argmax(ident, axis=1)
+            on = ident[np.arange(len(cells)), top] >= params.min_expression
+            codes = np.array([ctx.type_index[f"{name}.{g.name}"] for g in params.identity])
+            types = np.where(on, codes[top], ctx.module_type[m])
+            identity = np.where(on, top, -1)
+            ctx.memo[("grn", m)] = (cells, g, expression, types, identity)
+        ctx.column(expression_column(name))[cells] = expression
+        cell_type[cells] = types
         if params.triggers:
-            _trigger(ctx, m, cells, params, np.where(on, top, -1))
+            _trigger(ctx, m, cells, params, identity)
 
 
 def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:

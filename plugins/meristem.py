@@ -38,8 +38,13 @@ def compute_fields(ctx) -> None:
             pieces = ctx.graph.cache.get(key)
             if pieces is None:
                 pieces = ctx.graph.cache[key] = _pieces(ctx.links, module == index, ctx.n_cells)
-            can_divide &= (module != index) | tip_cells(ctx.column(field.column),
-                                                        module == index, field.width, pieces)
+            if field.around is not None:
+                tip = widen(ctx.column(f"source:{field.around}") & (module == index),
+                            ctx.links, module == index, field.radius)
+            else:
+                tip = tip_cells(ctx.column(field.column), module == index, field.width,
+                                pieces)
+            can_divide &= (module != index) | tip
 
 
 def _pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
@@ -49,6 +54,20 @@ def _pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
     adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
                               shape=(n, n))
     return connected_components(adjacency, directed=False)[1]
+
+
+def widen(tip: np.ndarray, links: np.ndarray, region: np.ndarray, radius: int) -> np.ndarray:
+    """(N,) bool: ``tip`` grown by ``radius`` hops over the links inside ``region``."""
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    i, j = i[inside], j[inside]
+    out = tip.copy()
+    for _ in range(radius):
+        grown = out.copy()
+        grown[j[out[i]]] = True
+        grown[i[out[j]]] = True
+        out = grown
+    return out
 
 
 def tip_cells(counter: np.ndarray, region: np.ndarray, width: int,

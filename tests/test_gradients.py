@@ -118,6 +118,33 @@ def test_quorum_sensing_size_rises_with_g_max_and_stops_growth():
     assert max(max(v) for v in sizes.values()) < 5000, "growth must stop by itself"
 
 
+def _quorum_size(args):
+    """Final size of the README's quorum scene (tools/patterning_report.py) for one seed."""
+    g_max, seed = args
+    genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
+    genome["run"] = {"max_steps": 3000, "max_cells": 20000, "settle_speed": 100.0}
+    genome["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max,
+                                                            "links": "contact"}
+    embryo = morphogen.develop(genome, seed=seed)
+    return embryo.n_cells, embryo.stop_reason
+
+
+def test_quorum_size_is_reproducible_over_16_seeds():
+    """CV of the final size <= 5% over 16 seeds at g_max 8, the smallest value of the
+    README table (tools/patterning_report.py measures all four, 8-11; 32 seeds gave
+    3.4% at g_max 8 and 9). Smaller g_max are not reproducible enough: the hop
+    counters are a ruler one cell long (CV 9%, 5.5%, 5.5%, 5.2% at g_max 4-7 over 32
+    seeds)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
+        runs = list(pool.map(_quorum_size, [(8, seed) for seed in range(16)]))
+    assert all(reason == "settled" for _, reason in runs), "growth must stop by itself"
+    sizes = np.array([n for n, _ in runs])
+    assert sizes.std() / sizes.mean() <= 0.05, sizes
+
+
 def test_gradients_nobody_reads_are_not_computed(monkeypatch):
     """With compute: auto, a module's counters are computed only for a reader."""
     from morphogen.plugins import gradients

@@ -75,3 +75,15 @@ def test_legs_and_body_stay_sorted(grown):
     assert cross.mean() < 0.12
     f = body.mean()
     assert 2 * f * (1 - f) > 0.3
+
+
+def test_legs_run_straight_along_the_body_s_n_axis(grown):
+    """Limb polarity starts as the body's S-N gradient (heading) and persists, so
+    every leg is a straight column parallel to the body's S-N axis."""
+    from morphogen.physics.from_embryo import upright
+
+    embryo, _ = grown
+    x = upright(embryo)   # +z: the body's S -> N axis
+    for cells in [p for p in _pieces(embryo, embryo.module > 0) if len(p) >= 5]:
+        axis = np.linalg.svd(x[cells] - x[cells].mean(axis=0), full_matrices=False)[2][0]
+        assert abs(axis[2]) >= 0.6, "a leg runs along the body's S-N axis"

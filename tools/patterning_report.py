@@ -14,6 +14,7 @@ Writes ``DIR/patterning.json`` and prints Markdown tables.
 
     .venv/bin/python tools/patterning_report.py --out out/patterning
     .venv/bin/python tools/patterning_report.py --quick          # 4 seeds, 3 g_max
+    .venv/bin/python tools/patterning_report.py --only quadruped # growth time, per stage
 """
 
 from __future__ import annotations
@@ -36,14 +37,27 @@ sys.path.insert(0, str(ROOT))
 import morphogen  # noqa: E402
 
 
-def quorum_size(args: tuple[int, int, str]) -> int:
-    """Final cell count of the gradients genome with ``g_max`` for one seed."""
-    g_max, seed, links = args
+def quorum_genome(g_max: int, links: str = "contact") -> dict[str, Any]:
+    """genomes/gradients.yaml with ``g_max`` set, grown until no cell may divide."""
     genome = morphogen.load_genome(ROOT / "genomes" / "gradients.yaml").model_dump(
         exclude_unset=True)
     genome["run"] = {"max_steps": 3000, "max_cells": 20000, "settle_speed": 100.0}
     genome["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max, "links": links}
-    return morphogen.develop(genome, seed=seed).n_cells
+    return genome
+
+
+def quorum_size(args: tuple[int, int, str]) -> int:
+    """Final cell count of the gradients genome with ``g_max`` for one seed.
+
+    Raises:
+        RuntimeError: growth did not stop by itself (max_steps or max_cells hit).
+    """
+    g_max, seed, links = args
+    embryo = morphogen.develop(quorum_genome(g_max, links), seed=seed)
+    if embryo.stop_reason != "settled":
+        raise RuntimeError(f"g_max {g_max}, seed {seed}: growth did not stop "
+                           f"({embryo.stop_reason}, {embryo.n_cells} cells)")
+    return embryo.n_cells
 
 
 def quadruped(seed: int) -> dict[str, Any]:
@@ -73,9 +87,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out/patterning"))
     parser.add_argument("--seeds", type=int, default=16)
-    parser.add_argument("--g-max", type=int, nargs="+", default=[4, 5, 6, 7])
+    parser.add_argument("--g-max", type=int, nargs="+", default=[8, 9, 10, 11])
     parser.add_argument("--links", default="contact", choices=["contact", "all"])
     parser.add_argument("--quick", action="store_true", help="4 seeds, g_max 4 5 6")
+    parser.add_argument("--only", choices=["quorum", "quadruped"],
+                        help="run only one of the two measurements")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     if args.quick:
@@ -83,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"seeds": args.seeds, "quorum": [], "quadruped": []}
     with ProcessPoolExecutor(args.workers) as pool:
-        for g_max in args.g_max:
+        for g_max in args.g_max if args.only != "quadruped" else []:
             sizes = list(pool.map(quorum_size, [(g_max, s, args.links)
                                                 for s in range(args.seeds)]))
             row = {"g_max": g_max, "mean": float(np.mean(sizes)),
@@ -91,14 +107,19 @@ def main(argv: list[str] | None = None) -> int:
             report["quorum"].append(row)
             print(f"g_max {g_max}: {row['mean']:.0f} cells, CV {100 * row['cv']:.1f}%",
                   file=sys.stderr)
-        report["quadruped"] = list(pool.map(quadruped, range(args.seeds)))
+        if args.only != "quorum":
+            report["quadruped"] = list(pool.map(quadruped, range(args.seeds)))
     (args.out / "patterning.json").write_text(json.dumps(report, indent=1) + "\n")
 
-    print(f"Quorum sensing (genomes/gradients.yaml, links: {args.links}, {args.seeds} seeds)\n")
-    print("| g_max | mean cells | CV |\n|---:|---:|---:|")
-    for row in report["quorum"]:
-        print(f"| {row['g_max']} | {row['mean']:.0f} | {100 * row['cv']:.1f}% |")
+    if report["quorum"]:
+        print(f"Quorum sensing (genomes/gradients.yaml, links: {args.links}, "
+              f"{args.seeds} seeds)\n")
+        print("| g_max | mean cells | CV |\n|---:|---:|---:|")
+        for row in report["quorum"]:
+            print(f"| {row['g_max']} | {row['mean']:.0f} | {100 * row['cv']:.1f}% |")
     runs = report["quadruped"]
+    if not runs:
+        return 0
     fractions = np.array([r["fractions"] for r in runs])
     names = runs[0]["type_names"]
     mean = fractions.mean(axis=0)

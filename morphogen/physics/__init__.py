@@ -1,0 +1,38 @@
+"""The physical phase: a born body in a PyBullet world (floor, stairs, ball, boxes).
+
+``import morphogen.physics`` does not import pybullet: the backend
+(``morphogen.physics.bullet``) is imported only when :func:`behave` runs, and
+``import morphogen`` does not import this package at all. Public names, each
+imported on first use (so that the genome schema can use
+:class:`PhysicsSettings` without a cycle)::
+
+    behave, BehaviourResult, PhysicalBody, MuscleSchedule, Scene, load_scene,
+    PhysicsSettings, body_from_embryo
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_HOMES = {
+    "behave": "morphogen.physics.embryo_run",
+    "BehaviourResult": "morphogen.physics.simulate",
+    "MuscleSchedule": "morphogen.physics.body",
+    "PhysicalBody": "morphogen.physics.body",
+    "Scene": "morphogen.physics.scene",
+    "load_scene": "morphogen.physics.scene",
+    "PhysicsSettings": "morphogen.physics.settings",
+    "body_from_embryo": "morphogen.physics.from_embryo",
+}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'morphogen.physics' has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value

@@ -1,0 +1,47 @@
+"""``morphogen.behave``: the physical phase of a grown embryo (or of a body)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from morphogen.physics.body import PhysicalBody
+from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.scene import Scene
+from morphogen.physics.settings import PhysicsSettings
+from morphogen.physics.simulate import BehaviourResult
+from morphogen.physics.simulate import behave as behave_body
+
+
+def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
+           settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
+           bone: bool = True, muscles: bool = True, progress: bool = False) -> BehaviourResult:
+    """Put a born creature into a physics world and let it behave.
+
+    Args:
+        creature: a grown :class:`morphogen.embryo.Embryo` (its genome enables
+            the structure plugin; see :func:`body_from_embryo`) or a
+            :class:`PhysicalBody`.
+        scene: ``"floor"``, ``"stairs"``, ``"ball"``, a scene file or a
+            :class:`Scene`.
+        seconds: simulated time, s.
+        seed: seeds the run's one random generator.
+        settings: default: the embryo genome's ``physics`` block (or the
+            defaults for a bare body).
+        dissolve_flesh: remove every link that is not bone or joint at birth
+            (the naked-skeleton control).
+        bone: False turns bone differentiation off (the starfish control).
+        muscles: False keeps the muscles relaxed.
+        progress: a progress line on stderr.
+
+    Returns:
+        The :class:`BehaviourResult`: times (T,), com (T, 3), footprints
+        (K, 3), final positions (N, 3), metrics.
+    """
+    if isinstance(creature, PhysicalBody):
+        body = creature if bone else creature.without_bone()
+    else:
+        body = body_from_embryo(creature, bone=bone)
+        if settings is None and getattr(creature, "genome", None) is not None:
+            settings = creature.genome.physics
+    return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,
+                       dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress)

@@ -1,0 +1,82 @@
+"""Numerical and material settings of the physical phase (no pybullet here)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class PhysicsSettings(BaseModel):
+    """How a body is turned into a PyBullet world and stepped.
+
+    Units: metres, kilograms, seconds. Stiffnesses are per link (N/m),
+    damping coefficients act on the relative velocity along a link (N·s/m).
+    The elastic links (flesh, muscle, hoof) are springs computed with numpy
+    and applied as forces every step (explicit, so ``k·dt²/m`` must stay
+    small: raise ``substeps`` for stiffer springs); bone is rigid, and joints
+    are stiff springs between two parts' skeletons.
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
+
+    backend: Literal["constraints", "softbody"] = Field(default="constraints",
+        description="constraints: every connected bone component is one compound rigid "
+        "body (bone exactly rigid), other cells are spheres, joints are point-to-point "
+        "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
+        "(bone slightly elastic, slower). Elastic links are the same springs in both.")
+    placement: Literal["upright", "stable", "tall"] = Field(default="stable",
+        description="upright: the body as turned (its lowest cell on the floor); stable: "
+        "set down on the stable face of its convex hull closest to upright (see "
+        "morphogen.physics.placement), so a creature with uneven limbs does not start by "
+        "toppling; tall: the stable face farthest below the centre of mass")
+    dt: float = Field(default=1 / 240, gt=0, le=0.05, description="time step of a frame, s")
+    substeps: int = Field(default=2, ge=1, le=32, description="PyBullet steps (and spring "
+                          "evaluations) per frame; the PyBullet step is dt/substeps")
+    solver_iterations: int = Field(default=10, ge=1, le=500, description="constraint solver "
+                                   "iterations per PyBullet step (joints, contacts)")
+    cell_size: float = Field(default=0.05, gt=0, description="metres per development length unit")
+    cell_radius: float = Field(default=0.5, gt=0, le=1.0, description="collision sphere radius of "
+                               "a cell, development units")
+    cell_mass: float = Field(default=0.1, gt=0, description="mass of one cell, kg")
+    flesh_stiffness: float = Field(default=600.0, ge=0, description="spring constant of a flesh "
+                                   "link, N/m")
+    flesh_damping: float = Field(default=1.0, ge=0, description="damping of a flesh link, N·s/m")
+    muscle_stiffness: float = Field(default=2500.0, ge=0, description="spring constant of a muscle "
+                                    "link (its strength: force = k·amplitude·L0), N/m")
+    muscle_damping: float = Field(default=1.0, ge=0, description="damping of a muscle link, N·s/m")
+    muscle_ramp: float = Field(default=0.1, gt=0, le=0.5,
+        description="raised-cosine on/off ramp of a "
+                               "contraction, fraction of the period")
+    hoof_stiffness: float = Field(default=2500.0, ge=0,
+        description="spring constant of a hoof link "
+                                  "(hardened feet), N/m")
+    hoof_damping: float = Field(default=1.0, ge=0, description="damping of a hoof link, N·s/m")
+    joint_stiffness: float = Field(default=20000.0, ge=0, description="spring constant of a joint "
+                                   "link (between the skeletons of two parts: the hip), "
+                                   "N/m; the joint's bending stiffness comes from its links "
+                                   "spread over the contact patch")
+    joint_damping: float = Field(default=10.0, ge=0, description="damping of a joint link, N·s/m")
+    cell_friction: float = Field(default=0.8, ge=0, description="lateral friction of a cell sphere "
+                                 "(combined with the surface's by multiplication)")
+    hoof_friction: float = Field(default=1.2, ge=0, description="lateral friction of hoof cells")
+    bone_rolling_friction: float = Field(default=0.05, ge=0, description="rolling and spinning "
+                                         "friction of bone bodies, m: a bone end touching the "
+                                         "floor resists tipping like a flat foot of about this "
+                                         "half-width (a point foot under a hinged leg would "
+                                         "let the skeleton fold like a parallelogram)")
+    linear_damping: float = Field(default=0.1, ge=0, le=1, description="PyBullet linear damping of "
+                                  "every cell body (air drag, fraction per second)")
+    angular_damping: float = Field(default=0.1, ge=0, le=1, description="PyBullet angular damping")
+    gravity_ramp: float = Field(default=0.5, ge=0,
+        description="gravity grows smoothly from 0 to its "
+                                "full value over this many seconds at the start, so the "
+                                "soft body settles instead of being dropped, s")
+    jitter: float = Field(default=1e-4, ge=0, description="standard deviation of the seeded random "
+                          "displacement of every cell at the start, development units")
+    sample_dt: float = Field(default=1 / 60, gt=0, description="interval of the recorded samples "
+                             "(times, com, kinetic energy), s; rounded to whole frames")
+    footprint_dt: float = Field(default=0.05, gt=0, description="interval at which floor contacts "
+                                "are collected as footprints, s")
+    explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
+                                   "flags nan_or_explosion and ends the run")

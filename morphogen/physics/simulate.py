@@ -1,0 +1,165 @@
+"""``behave``: put a body into a scene, run the physics, measure what it did."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from morphogen.physics.body import PhysicalBody
+from morphogen.physics.metrics import summarize
+from morphogen.physics.plan import make_plan
+from morphogen.physics.scene import Scene, load_scene
+from morphogen.physics.settings import PhysicsSettings
+
+
+@dataclass
+class BehaviourResult:
+    """What a body did in a scene.
+
+    Attributes:
+        times: (T,) sample times, s (every ``settings.sample_dt``, from 0).
+        com: (T, 3) centre of mass of the simulated cells, m (all cells weigh
+            the same).
+        footprints: (K, 3) points where cells touched the floor plane, m,
+            collected every ``settings.footprint_dt`` (stairs, boxes and the
+            ball are not floor).
+        final_positions: (N, 3) cell centres at the end, m; NaN for cells not
+            simulated (the flesh removed by ``dissolve_flesh``).
+        ball_track: (T, 3) ball centre, m, or None without a ball.
+        kinetic_energy: (T,) translational kinetic energy of the cells, J.
+        metrics: the summary (see :func:`behave`).
+        start_positions: (N, 3) cell centres at the start, m (NaN as above).
+        tissue: (N,) tissue codes, for pictures.
+    """
+
+    times: np.ndarray
+    com: np.ndarray
+    footprints: np.ndarray
+    final_positions: np.ndarray
+    ball_track: np.ndarray | None
+    kinetic_energy: np.ndarray
+    metrics: dict[str, Any]
+    start_positions: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
+    tissue: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, np.int8))
+
+
+def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int = 0,
+           settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
+           muscles: bool = True, progress: bool = False) -> BehaviourResult:
+    """Simulate ``body`` in ``scene`` for ``seconds`` of simulated time.
+
+    The body is placed with its lowest cell touching the floor and its centre
+    of mass above the origin, at rest; all links start at their rest length.
+
+    Args:
+        body: cells, links, tissues and muscle schedules (development units;
+            ``settings.cell_size`` metres per unit).
+        scene: a :class:`Scene`, a preset name or a scene file.
+        seconds: simulated time, s.
+        seed: seeds the one random generator (the start jitter,
+            ``settings.jitter``); same inputs give a bit-identical run.
+        settings: numerics and materials; default :class:`PhysicsSettings()`.
+        dissolve_flesh: remove every link that is not bone or joint, and the
+            cells left without a link (the naked skeleton).
+        muscles: False keeps every muscle at its rest length.
+        progress: a progress line on stderr.
+
+    Returns:
+        A :class:`BehaviourResult`; ``metrics`` holds scene, backend,
+        sim_seconds, wall_seconds, steps, cells, body_length (largest
+        horizontal distance between two cell centres at the start, m),
+        com_start, com_end, distance (net horizontal COM displacement, m),
+        path_length, straightness, com_min_height, com_final_height,
+        footprint_area (m², convex hull of the footprints),
+        bone_max_strain (largest relative change of a bone link's length over
+        the samples), ball_displacement (m, or None) and nan_or_explosion.
+    """
+    from morphogen.physics.bullet import World
+
+    settings = settings or PhysicsSettings()
+    scene = load_scene(scene)
+    if not seconds > 0:
+        raise ValueError(f"behave: seconds must be > 0, got {seconds!r}")
+    rng = np.random.default_rng(seed)
+    plan = make_plan(body, settings, dissolve_flesh=dissolve_flesh, rng=rng)
+    frames = round(seconds / settings.dt)
+    every = max(1, round(settings.sample_dt / settings.dt))
+    fp_every = max(1, round(settings.footprint_dt / settings.dt))
+    sub = settings.substeps
+    h = settings.dt / sub
+    ramp = settings.muscle_ramp
+    muscle = plan.spring_group >= 0
+    mgroup = plan.spring_group[muscle]
+    amps = np.array([s.amplitude for s in body.schedules] or [0.0])
+    bone = plan.bone_pairs
+    bone_l0 = np.linalg.norm(plan.x0[bone[:, 1]] - plan.x0[bone[:, 0]], axis=1)
+    mass = settings.cell_mass
+
+    times, com, ke, ball, prints = [], [], [], [], []
+    strain, bad = 0.0, False
+    t0 = time.perf_counter()
+    shown = 0.0
+    with World(plan, scene, settings) as world:
+        x_prev = plan.x0.copy()
+        x, v = plan.x0.copy(), np.zeros_like(plan.x0)
+        rest = plan.rest.copy()
+        for frame in range(frames + 1):
+            t = frame * settings.dt
+            if frame % every == 0 or frame == frames:
+                if not np.all(np.isfinite(x)) or \
+                        np.max(np.einsum("ij,ij->i", v, v)) > settings.explosion_speed**2:
+                    bad = True
+                    break
+                times.append(t)
+                com.append(x.mean(axis=0))
+                ke.append(0.5 * mass * float(np.einsum("ij,ij->", v, v)))
+                if world.ball is not None:
+                    ball.append(world.ball_position())
+                if len(bone):
+                    lb = np.linalg.norm(x[bone[:, 1]] - x[bone[:, 0]], axis=1)
+                    strain = max(strain, float(np.max(np.abs(lb / bone_l0 - 1.0))))
+            if frame % fp_every == 0:
+                prints.append(world.floor_contacts())
+            if frame == frames:
+                break
+            if t < settings.gravity_ramp + settings.dt:
+                u = min(t / settings.gravity_ramp, 1.0) if settings.gravity_ramp > 0 else 1.0
+                world.set_gravity(0.5 - 0.5 * np.cos(np.pi * u))
+            if muscles and muscle.any():
+                act = np.array([s.activation(t, ramp) for s in body.schedules])
+                rest[muscle] = plan.rest[muscle] * (1.0 - amps[mgroup] * act[mgroup])
+            for _ in range(sub):
+                world.step(x, v, rest)
+                x_prev, x = x, world.positions()
+                v = (x - x_prev) / h
+            if progress and time.perf_counter() - shown > 0.2:
+                shown = time.perf_counter()
+                sys.stderr.write(f"\rphysics {t:7.2f}/{seconds:g} s")
+                sys.stderr.flush()
+    wall = time.perf_counter() - t0
+    if progress:
+        sys.stderr.write("\n")
+    if not times:
+        times, com, ke = [0.0], [plan.x0.mean(axis=0)], [0.0]
+    com_a = np.array(com)
+    ball_a = np.array(ball) if ball else None
+    fp = np.concatenate(prints) if prints else np.zeros((0, 3))
+    metrics: dict[str, Any] = {"scene": scene.name, "backend": settings.backend,
+                               "sim_seconds": float(times[-1]), "wall_seconds": wall,
+                               "steps": round(times[-1] / settings.dt),
+                               "cells": len(plan.active)}
+    metrics.update(summarize(com=com_a, footprints=fp, x_start=plan.x0, ball=ball_a))
+    metrics["bone_max_strain"] = strain
+    metrics["nan_or_explosion"] = bad
+    final = np.full((body.n, 3), np.nan)
+    final[plan.active] = x if np.all(np.isfinite(x)) else x_prev
+    start = np.full((body.n, 3), np.nan)
+    start[plan.active] = plan.x0
+    return BehaviourResult(times=np.array(times), com=com_a, footprints=fp,
+                           final_positions=final, ball_track=ball_a,
+                           kinetic_energy=np.array(ke), metrics=metrics,
+                           start_positions=start, tissue=body.tissue.copy())

@@ -1,0 +1,453 @@
+"""Structural differentiation: bone, muscle, joint and hoof fields, and the gait.
+
+Like the division and type fields, each structural field of a module is a
+Boolean function of the module's local gradients, evaluated at birth (when
+development has stopped) in every cell of the module's region:
+
+- ``bone``: rigid tissue (e.g. a thin S–N path along each limb and a cluster
+  in the body);
+- ``joint``: the articulations (e.g. the limb–body junction);
+- ``muscle``: contractile tissue (e.g. the base section of a limb, g_S ≤ 5);
+- ``hoof``: hardened flesh (e.g. the feet).
+
+A field is a list of terms and holds where any term holds; a term holds where
+all of its parts hold:
+
+- ``weights`` with ``min``/``max``: min ≤ Σ_a w_a g_a ≤ max over the module's
+  counters (a cell not reached by one of them is outside);
+- ``path: [a, b]`` with ``width``: g_a + g_b ≤ d_ab + width, where d_ab is the
+  hop distance between the two sources in the cell's connected piece of the
+  region: the cells on a shortest a–b path (width 0), or near one;
+- ``types``: the cell's identity is one of these (names of the module's
+  identity genes);
+- ``borders``: the cell is linked to a cell of one of these modules (e.g. the
+  body cells a limb is attached to).
+
+With ``connected: true`` the bone of each connected piece of the module is
+made one piece: every other bone piece is joined to the largest by the cells
+of a shortest hop path between them (ossification along the links), so a
+skeleton of plate, column and hip sockets is one rigid whole.
+
+Where fields overlap, joint wins over bone, bone over hoof, hoof over muscle.
+
+Link types follow from cell types (see :mod:`morphogen.physics.body`): a
+link between two bone cells is bone, between two muscle cells of one muscle
+group muscle, and so on; all others are flesh.
+
+Muscle groups and the gait: the muscle cells of each connected piece of a
+module (each limb) are split into the *region* the piece grew from and a
+*side*. The region is named by the parent module's gradients read across the
+piece's border: for each opposite pair of the parent's axes (W/E, N/S, F/B),
+the letter whose counter is smaller there (``WSF``: the west-south-front
+corner). The side is the half of the piece's muscle facing one source of the
+``sides`` pair of the parent's axes (``F`` or ``B``), split through the
+piece's own axis at birth. Group ``WSF.F`` is the front half of the muscle of
+the leg grown from region WSF. Each group contracts on its own clock (period,
+phase, amplitude, duty from ``gait``): no central controller.
+
+The plugin writes, at birth, the embryo columns ``tissue`` ((N,) int8 codes
+0 flesh, 1 bone, 2 muscle, 3 joint, 4 hoof), ``muscle_group`` ((N,) int64,
+−1 outside muscles) and ``Embryo.structure`` (group names and schedules).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from morphogen.plugins.gradients import axes_of, axis_name
+from pydantic import Field, model_validator
+from scipy.sparse.csgraph import connected_components
+
+from morphogen import Behaviour, hookimpl
+from morphogen.genome import StrictModel
+
+FLESH, BONE, MUSCLE, JOINT, HOOF = 0, 1, 2, 3, 4
+TISSUES = ("flesh", "bone", "muscle", "joint", "hoof")
+OPPOSITE_PAIRS = (("W", "E"), ("S", "N"), ("F", "B"))
+
+
+class Term(StrictModel):
+    """One term of a structural field: every part given must hold."""
+
+    weights: dict[str, float] = Field(default_factory=dict, description="Gradient letter of "
+                                      "this module -> weight of its counter in the sum.")
+    min: float | None = Field(default=None, description="Least value of the weighted sum.")
+    max: float | None = Field(default=None, description="Largest value of the weighted sum.")
+    path: tuple[str, str] | None = Field(default=None, description="Two gradient letters a, "
+                                         "b: the cells with g_a + g_b <= d_ab + width.")
+    width: int = Field(default=0, ge=0, description="Hops a path term may stray from a "
+                       "shortest path.")
+    types: list[str] | None = Field(default=None, min_length=1, description="Identity names "
+                                    "(this module's identity genes) the cell must have.")
+    borders: list[str] | None = Field(default=None, min_length=1, description="Module names: "
+                                      "the cell must be linked to a cell of one of them.")
+
+    @model_validator(mode="after")
+    def _some_part(self) -> Term:
+        if self.weights and self.min is None and self.max is None:
+            raise ValueError("weights need a min or a max")
+        if not self.weights and (self.min is not None or self.max is not None):
+            raise ValueError("min/max bound the weighted sum: give weights")
+        if not self.weights and self.path is None and self.types is None \
+                and self.borders is None:
+            raise ValueError("a term needs weights with min/max, a path, types or borders")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"min {self.min} is above max {self.max}")
+        return self
+
+    def letters(self) -> set[str]:
+        return set(self.weights) | set(self.path or ())
+
+
+class GroupSchedule(StrictModel):
+    """Overrides of the gait for one muscle group."""
+
+    period: float | None = Field(default=None, gt=0, description="Seconds per cycle.")
+    phase: float | None = Field(default=None, ge=0, lt=1, description="Start of the "
+                                "contraction, as a fraction of the period.")
+    amplitude: float | None = Field(default=None, ge=0, le=0.9, description="Fractional "
+                                    "shortening of the muscle links' rest length.")
+    duty: float | None = Field(default=None, gt=0, le=1, description="Fraction of the "
+                               "period contracted.")
+
+
+class Gait(StrictModel):
+    """When each muscle group contracts."""
+
+    period: float = Field(default=1.0, gt=0, description="Seconds per cycle.")
+    phase: float = Field(default=0.0, ge=0, lt=1, description="Default phase (fraction of "
+                         "the period).")
+    amplitude: float = Field(default=0.3, ge=0, le=0.9, description="Fractional shortening "
+                             "of a contracted muscle link's rest length.")
+    duty: float = Field(default=0.5, gt=0, le=1, description="Fraction of the period "
+                        "contracted.")
+    groups: dict[str, GroupSchedule] = Field(default_factory=dict, description="Group name "
+                                             "(REGION.SIDE, e.g. 'WSF.F') -> overrides.")
+
+    def schedule(self, group: str) -> dict[str, float]:
+        own = self.groups.get(group, GroupSchedule())
+        return {key: float(getattr(own, key) if getattr(own, key) is not None
+                           else getattr(self, key))
+                for key in ("period", "phase", "amplitude", "duty")}
+
+
+class StructureParams(StrictModel):
+    """Structural fields of a module (evaluated at birth)."""
+
+    bone: list[Term] = Field(default_factory=list, description="Bone field (rigid tissue).")
+    joint: list[Term] = Field(default_factory=list, description="Joint field (articulations).")
+    muscle: list[Term] = Field(default_factory=list, description="Muscle field "
+                               "(contractile tissue).")
+    hoof: list[Term] = Field(default_factory=list, description="Hoof field (hardened flesh).")
+    connected: bool = Field(default=False, description="Join the bone pieces of each "
+                            "connected piece of the module to its largest by shortest "
+                            "paths over the links.")
+    sides: tuple[str, str] = Field(default=("F", "B"), description="Pair of the parent "
+                                   "module's axes that splits each piece's muscle in two "
+                                   "sides.")
+    gait: Gait = Field(default_factory=Gait, description="Contraction schedule of the "
+                       "muscle groups.")
+
+
+@hookimpl
+def declare_behaviour() -> Behaviour:
+    return Behaviour(name="structure", params=StructureParams,
+                     description="Bone, joint, muscle and hoof fields from local gradients, "
+                     "muscle groups and their gait (evaluated at birth).")
+
+
+def _params(genome: Any, module: str) -> StructureParams | None:
+    return getattr(genome.modules[module].behaviours, "structure", None)
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    problems = []
+    for index, module in enumerate(genome.module_names):
+        params = _params(genome, module)
+        if params is None:
+            continue
+        where = f"modules.{module}.behaviours.structure"
+        letters = [a.source for a in axes_of(genome, module)]
+        grn = genome.modules[module].behaviours.grn
+        identities = [g.name for g in grn.identity] if grn is not None else []
+        for field in ("bone", "joint", "muscle", "hoof"):
+            for i, term in enumerate(getattr(params, field)):
+                for letter in sorted(term.letters()):
+                    if letter not in letters:
+                        problems.append(f"{where}.{field}.{i}: {letter!r} is not a gradient "
+                                        f"of module {module} "
+                                        f"({', '.join(letters) or 'it has none'})")
+                for name in term.borders or ():
+                    if name not in genome.module_names:
+                        problems.append(f"{where}.{field}.{i}.borders: {name!r} is not a "
+                                        f"module ({', '.join(genome.module_names)})")
+                for name in term.types or ():
+                    if name not in identities:
+                        problems.append(f"{where}.{field}.{i}.types: {name!r} is not an "
+                                        f"identity gene of module {module} "
+                                        f"({', '.join(identities) or 'it has no GRN'})")
+        if params.muscle and index > 0:
+            parent = [a.source for a in axes_of(genome, genome.module_names[0])]
+            for side in params.sides:
+                if side not in parent:
+                    problems.append(f"{where}.sides: {side!r} is not a gradient of the root "
+                                    f"module ({', '.join(parent) or 'it has none'})")
+    return problems or None
+
+
+def pieces(links: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """(N,) label of each cell's connected piece over the links inside ``region``."""
+    n = len(region)
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
+                              shape=(n, n))
+    return connected_components(adjacency, directed=False)[1]
+
+
+def evaluate_field(terms: list[Term], counters: dict[str, np.ndarray], identity: np.ndarray,
+                   piece: np.ndarray, borders: dict[str, np.ndarray] | None = None
+                   ) -> np.ndarray:
+    """(n,) bool: where a structural field holds, over one module's n cells.
+
+    Args:
+        terms: the field.
+        counters: gradient letter -> (n,) hop counters (−1 where unreached).
+        identity: (n,) identity names of the cells ('' where none).
+        piece: (n,) connected-piece label of each cell.
+        borders: module name -> (n,) bool, the cells linked to a cell of that
+            module (needed by ``borders`` terms).
+    """
+    n = len(identity)
+    out = np.zeros(n, dtype=bool)
+    for term in terms:
+        holds = np.ones(n, dtype=bool)
+        if term.weights:
+            total = np.zeros(n)
+            for letter, weight in term.weights.items():
+                g = counters[letter]
+                holds &= g >= 0
+                total += weight * g
+            if term.min is not None:
+                holds &= total >= term.min
+            if term.max is not None:
+                holds &= total <= term.max
+        if term.path is not None:
+            a, b = counters[term.path[0]], counters[term.path[1]]
+            reached = (a >= 0) & (b >= 0)
+            through = np.where(reached, a.astype(np.int64) + b, np.iinfo(np.int64).max)
+            shortest = np.full(piece.max() + 1 if n else 0, np.iinfo(np.int64).max)
+            np.minimum.at(shortest, piece, through)
+            holds &= reached & (through <= shortest[piece] + term.width)
+        if term.types is not None:
+            holds &= np.isin(identity, term.types)
+        if term.borders is not None:
+            touching = np.zeros(n, dtype=bool)
+            for name in term.borders:
+                touching |= (borders or {}).get(name, np.zeros(n, dtype=bool))
+            holds &= touching
+        out |= holds
+    return out
+
+
+def tissues(embryo: Any) -> np.ndarray:
+    """(N,) int8 tissue code of every cell, from the modules' structural fields."""
+    genome = embryo.genome
+    tissue = np.zeros(embryo.n_cells, dtype=np.int8)
+    names = np.array([t.rpartition(".")[2] if "." in t else "" for t in embryo.type_names])
+    for index, module in enumerate(genome.module_names):
+        params = _params(genome, module)
+        region = embryo.module == index
+        if params is None or not region.any():
+            continue
+        cells = np.flatnonzero(region)
+        counters = {a.source: embryo.gradients[axis_name(genome, module, a.source)][cells]
+                    for a in axes_of(genome, module)}
+        identity = names[embryo.cell_type[cells]]
+        full_piece = pieces(embryo.links, region)
+        piece = full_piece[cells]
+        borders = _borders(embryo, genome, cells)
+        for code, field in ((MUSCLE, params.muscle), (HOOF, params.hoof),
+                            (BONE, params.bone), (JOINT, params.joint)):
+            if field:
+                holds = evaluate_field(field, counters, identity, piece, borders)
+                tissue[cells[holds]] = code
+                if code == BONE and params.connected:
+                    tissue[_connect(embryo.links, region, tissue == BONE)] = BONE
+    return tissue
+
+
+def _borders(embryo: Any, genome: Any, cells: np.ndarray) -> dict[str, np.ndarray]:
+    """Module name -> (n,) bool over ``cells``: linked to a cell of that module."""
+    i, j = embryo.links[:, 0], embryo.links[:, 1]
+    out = {}
+    for index, name in enumerate(genome.module_names):
+        mine = np.zeros(embryo.n_cells, dtype=bool)
+        other = embryo.module == index
+        mine[i[other[j]]] = True
+        mine[j[other[i]]] = True
+        out[name] = mine[cells]
+    return out
+
+
+def _connect(links: np.ndarray, region: np.ndarray, bone: np.ndarray) -> np.ndarray:
+    """(N,) bool: ``bone`` inside ``region`` plus the cells that join its pieces.
+
+    In every connected piece of the region, each bone piece (over the links
+    between bone cells) other than the largest is joined to the growing
+    skeleton by the cells of one shortest hop path (breadth-first, visiting
+    neighbours in index order: deterministic).
+    """
+    n = len(region)
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    adjacency = sp.csr_matrix((np.ones(2 * int(inside.sum())),
+                               (np.r_[i[inside], j[inside]], np.r_[j[inside], i[inside]])),
+                              shape=(n, n))
+    adjacency.sort_indices()
+    out = bone & region
+    region_piece = connected_components(adjacency, directed=False)[1]
+    for rp in np.unique(region_piece[out]):
+        while True:
+            bone_piece = pieces(links, out & (region_piece == rp))
+            labels, counts = np.unique(bone_piece[out & (region_piece == rp)],
+                                       return_counts=True)
+            if len(labels) < 2:
+                break
+            main = out & (bone_piece == labels[np.argmax(counts)])
+            path = _nearest_path(adjacency, main, out & ~main)
+            if path is None:
+                break
+            out[path] = True
+    return out
+
+
+def _nearest_path(adjacency: sp.csr_matrix, sources: np.ndarray,
+                  targets: np.ndarray) -> list[int] | None:
+    """Cells of a shortest hop path from any source cell to the nearest target."""
+    parent = np.full(adjacency.shape[0], -2, dtype=np.int64)
+    frontier = list(np.flatnonzero(sources))
+    parent[frontier] = -1
+    ptr, ind = adjacency.indptr, adjacency.indices
+    while frontier:
+        following = []
+        for c in frontier:
+            for d in ind[ptr[c]:ptr[c + 1]]:
+                if parent[d] != -2:
+                    continue
+                parent[d] = c
+                if targets[d]:
+                    path, k = [], int(c)
+                    while parent[k] != -1:
+                        path.append(k)
+                        k = int(parent[k])
+                    return path
+                following.append(d)
+        frontier = following
+    return None
+
+
+def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str],
+                                                             list[dict[str, float]]]:
+    """Muscle group of every muscle cell, the group names and their schedules.
+
+    Returns:
+        (N,) int64 group index (−1 outside muscles), the names
+        (``REGION.SIDE``, in order of first appearance over the modules and
+        pieces) and one schedule dict (period, phase, amplitude, duty) per
+        group.
+    """
+    genome = embryo.genome
+    root = genome.module_names[0]
+    group = np.full(embryo.n_cells, -1, dtype=np.int64)
+    names: list[str] = []
+    schedules: list[dict[str, float]] = []
+    root_letters = [a.source for a in axes_of(genome, root)]
+    source_of = {a: np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
+                 for a in root_letters}
+    i, j = embryo.links[:, 0], embryo.links[:, 1]
+    for index, module in enumerate(genome.module_names):
+        params = _params(genome, module)
+        region = embryo.module == index
+        if params is None or not region.any():
+            continue
+        piece = pieces(embryo.links, region)
+        for label in np.unique(piece[region]):
+            members = region & (piece == label)
+            muscle = members & (tissue == MUSCLE)
+            if not muscle.any():
+                continue
+            region_name = _region_name(embryo, members, i, j, root_letters) if index else root
+            side = _sides(embryo, members, muscle, params.sides, source_of)
+            for s in params.sides:
+                chosen = np.flatnonzero(muscle & (side == s))
+                if not len(chosen):
+                    continue
+                name = f"{region_name}.{s}"
+                if name in names:  # a second piece from the same region shares the group
+                    group[chosen] = names.index(name)
+                    continue
+                group[chosen] = len(names)
+                names.append(name)
+                schedules.append(params.gait.schedule(name))
+    return group, names, schedules
+
+
+def _region_name(embryo: Any, members: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 letters: list[str]) -> str:
+    """The root-module region a piece borders, e.g. ``WSF``, from the root's counters."""
+    root_cells = embryo.module == 0
+    across = np.concatenate([j[members[i] & root_cells[j]], i[members[j] & root_cells[i]]])
+    if not len(across):
+        return "detached"
+    name = ""
+    for low, high in OPPOSITE_PAIRS:
+        if low in letters and high in letters:
+            g_low = embryo.gradients[low][across].astype(float)
+            g_high = embryo.gradients[high][across].astype(float)
+            name += low if g_low.mean() <= g_high.mean() else high
+    return name or "root"
+
+
+def _sides(embryo: Any, members: np.ndarray, muscle: np.ndarray, sides: tuple[str, str],
+           source_of: dict[str, np.ndarray]) -> np.ndarray:
+    """(N,) side letter of each muscle cell of one piece ('' elsewhere).
+
+    The muscle is cut by the plane through the piece's principal axis whose
+    normal is the root module's ``sides[0]`` → ``sides[1]`` direction with
+    the axis projected out.
+    """
+    side = np.full(embryo.n_cells, "", dtype=object)
+    first, second = (source_of.get(s, np.zeros(0, np.int64)) for s in sides)
+    x = embryo.positions
+    cells = np.flatnonzero(members)
+    centre = x[cells].mean(axis=0)
+    if len(cells) > 1:
+        axis = np.linalg.svd(x[cells] - centre, full_matrices=False)[2][0]
+    else:
+        axis = np.zeros(embryo.dim)
+    if not len(first) or not len(second):
+        normal = np.zeros(embryo.dim)
+    else:
+        normal = x[first[0]] - x[second[0]]
+        normal -= (normal @ axis) * axis
+    chosen = np.flatnonzero(muscle)
+    toward_first = (x[chosen] - x[chosen].mean(axis=0)) @ normal >= 0
+    side[chosen] = np.where(toward_first, sides[0], sides[1])
+    return side
+
+
+@hookimpl
+def on_finish(ctx, embryo) -> None:
+    tissue = tissues(embryo)
+    group, names, schedules = muscle_groups(embryo, tissue)
+    embryo.columns["tissue"] = tissue
+    embryo.columns["muscle_group"] = group
+    embryo.structure = {
+        "tissues": {name: int((tissue == code).sum()) for code, name in enumerate(TISSUES)},
+        "muscle_groups": names,
+        "schedules": schedules,
+    }

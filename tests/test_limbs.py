@@ -1,0 +1,74 @@
+"""Limb growth fields: the tip of bounded width, polarity memory and heading."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from morphogen.plugins.division import _persist
+from morphogen.plugins.meristem import widen
+
+from morphogen import GenomeError
+from morphogen.genome import TipDivision
+
+QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
+
+
+def test_widen_grows_a_tip_by_hops_inside_its_region_only():
+    chain = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]])
+    region = np.array([True, True, True, True, True, False])
+    tip = np.zeros(6, bool)
+    tip[2] = True
+    assert np.flatnonzero(widen(tip, chain, region, 0)).tolist() == [2]
+    assert np.flatnonzero(widen(tip, chain, region, 1)).tolist() == [1, 2, 3]
+    assert np.flatnonzero(widen(tip, chain, region, 5)).tolist() == [0, 1, 2, 3, 4]
+
+
+def test_polarity_blends_memory_with_the_local_axis():
+    polarity = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    axis = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    kept = _persist(polarity.copy(), np.array([0, 1]), axis, 1.0)
+    assert np.allclose(kept, [[1, 0, 0], [0, 1, 0]]), "no memory yet: the axis"
+    half = _persist(polarity.copy(), np.array([0, 1]), axis, 0.5)
+    assert np.allclose(half[0], [np.sqrt(0.5), np.sqrt(0.5), 0])
+    assert np.allclose(np.linalg.norm(half, axis=1), 1.0)
+
+
+def test_polarity_is_remembered_for_the_daughters():
+    polarity = np.zeros((3, 3))
+    _persist(polarity, np.array([2]), np.array([[0.0, 0.0, 2.0]]), 0.7)
+    assert np.allclose(polarity[2], [0, 0, 1])
+
+
+def test_heading_needs_persistence():
+    with pytest.raises(ValueError, match="persistence"):
+        TipDivision(kind="tip", column="limb.S", heading={"N": 1, "S": -1})
+    with pytest.raises(ValueError, match="at least one"):
+        TipDivision(kind="tip", column="limb.S", persistence=0.5, heading={})
+
+
+def test_a_genome_with_a_bad_heading_is_a_genome_error(tmp_path):
+    import yaml
+
+    from morphogen.genome import load_genome
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome["modules"]["short_limb"]["division"].pop("persistence")
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(genome))
+    with pytest.raises(GenomeError, match="persistence"):
+        load_genome(path)
+
+
+def test_a_heading_must_name_root_gradients(tmp_path):
+    import yaml
+
+    from morphogen.genome import load_genome
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome["modules"]["short_limb"]["division"]["heading"] = {"Q": 1}
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(genome))
+    with pytest.raises(GenomeError, match=r"modules\.short_limb\.division\.heading.*'Q'"):
+        load_genome(path)

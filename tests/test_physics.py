@@ -1,0 +1,206 @@
+"""The physical phase: unit checks, then the grown quadruped in the world.
+
+The quadruped (``genomes/quadruped.yaml``, seed 0) is grown once per module.
+Standing, walking and the ball are measured by ``tools/bench_physics.py``,
+which prints every acceptance check of the physical phase with its value.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+import morphogen
+from morphogen.errors import GenomeError
+from morphogen.physics import MuscleSchedule, PhysicalBody, PhysicsSettings, load_scene
+from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE
+from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.placement import stable_rotation
+from morphogen.physics.testing import quadruped
+
+GENOME = str(Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml")
+
+
+@pytest.fixture(scope="module")
+def embryo():
+    return morphogen.develop(GENOME, seed=0)
+
+
+@pytest.fixture(scope="module")
+def standing(embryo):
+    return morphogen.behave(embryo, "floor", seconds=2.0, muscles=False)
+
+
+def test_link_kinds():
+    tissue = np.array([BONE, BONE, MUSCLE, MUSCLE, JOINT, HOOF, HOOF, MUSCLE, BONE], np.int8)
+    links = [[0, 1], [2, 3], [4, 0], [5, 6], [0, 2], [2, 7], [4, 5], [1, 8]]
+    b = PhysicalBody(np.zeros((9, 3)), links, tissue, [-1, -1, 0, 0, -1, -1, -1, 1, -1],
+                     (MuscleSchedule(1.0), MuscleSchedule(1.0)),
+                     module=[0, 0, 0, 0, 0, 0, 0, 0, 1]).validate()
+    # bone-bone and joint-bone within a part are rigid, across parts a joint;
+    # a muscle pulls on the bone it touches
+    assert b.link_kind().tolist() == [BONE, MUSCLE, BONE, HOOF, MUSCLE, FLESH, FLESH, JOINT]
+    assert b.link_group().tolist() == [-1, 0, -1, -1, 0, 1, -1, -1]
+
+
+def test_bad_body_fields():
+    with pytest.raises(ValueError, match="positions"):
+        PhysicalBody(np.zeros((3, 2)), [], np.zeros(3, np.int8)).validate()
+    with pytest.raises(ValueError, match="tissue"):
+        PhysicalBody(np.zeros((2, 3)), [[0, 1]], [0, 7]).validate()
+    with pytest.raises(ValueError, match="muscle_group"):
+        PhysicalBody(np.zeros((2, 3)), [[0, 1]], [MUSCLE, MUSCLE], [0, 3],
+                     (MuscleSchedule(1.0),)).validate()
+    with pytest.raises(ValueError, match="module"):
+        PhysicalBody(np.zeros((2, 3)), [[0, 1]], [0, 0], module=[0]).validate()
+    with pytest.raises(ValueError, match="duty"):
+        MuscleSchedule(1.0, duty=0.0)
+
+
+def test_activation_is_smooth():
+    s = MuscleSchedule(period=1.0, phase=0.25, amplitude=0.3, duty=0.5)
+    t = np.linspace(0, 2, 4001)
+    a = np.array([s.activation(v) for v in t])
+    assert a.min() == 0.0 and a.max() == 1.0
+    assert np.max(np.abs(np.diff(a))) < 0.02  # no jumps
+    assert s.activation(0.5) == 1.0 and s.activation(0.1) == 0.0
+
+
+def test_bad_scene_files(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("floor:\n  friction: -1\nball:\n  radius: 0.1\n  colour: red\n")
+    with pytest.raises(GenomeError) as err:
+        load_scene(bad)
+    text = str(err.value)
+    assert "bad.yaml:2: floor.friction" in text and "ball.colour: unknown key" in text
+    (tmp_path / "tabs.yaml").write_text("floor: [1, 2\n")
+    with pytest.raises(GenomeError, match=r"tabs\.yaml: line"):
+        load_scene(tmp_path / "tabs.yaml")
+    (tmp_path / "evil.yaml").write_text("!!python/object/apply:os.system ['true']\n")
+    with pytest.raises(GenomeError):
+        load_scene(tmp_path / "evil.yaml")
+    with pytest.raises(GenomeError, match="no such scene file"):
+        load_scene("nowhere")
+    assert load_scene("stairs").stairs is not None and load_scene("ball").ball is not None
+
+
+def test_stable_placement():
+    # a tetrahedron with a long spike: it must rest on a face, COM inside it
+    x = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [3, 3, 3.0]])
+    y = x @ stable_rotation(x, "tall").T
+    assert np.isclose(np.linalg.det(stable_rotation(x)), 1.0)
+    low = np.isclose(y[:, 2], y[:, 2].min(), atol=1e-9)
+    assert low.sum() >= 3
+
+
+def test_skeleton_is_one_piece(embryo):
+    """The structural fields make bone + joint one connected skeleton."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    body = body_from_embryo(embryo)
+    sk = (body.tissue == BONE) | (body.tissue == JOINT)
+    i, j = body.links[:, 0], body.links[:, 1]
+    inside = sk[i] & sk[j]
+    adj = coo_matrix((np.ones(inside.sum()), (i[inside], j[inside])), shape=(body.n,) * 2)
+    label = connected_components(adj, directed=False)[1]
+    assert len(np.unique(label[sk])) == 1
+    kind = body.link_kind()
+    assert (kind == JOINT).sum() >= 4  # the hips: links between body and leg skeletons
+
+
+def test_starfish(embryo, standing):
+    m = standing.metrics
+    s = morphogen.behave(embryo, "floor", seconds=2.0, bone=False, muscles=False).metrics
+    assert not m["nan_or_explosion"] and not s["nan_or_explosion"]
+    assert s["com_final_height"] <= 0.5 * m["com_final_height"]
+    spread = s["footprint_area"] / m["footprint_area"]
+    assert spread >= 1.5, f"starfish footprint only {spread:.2f}x the standing one"
+
+
+def test_energy_decays_without_muscles(embryo):
+    """Set down with its muscles relaxed, the body settles: its kinetic energy
+    falls from the landing peak (gravity is ramped in over 0.5 s) and keeps
+    falling (measured: peak 9.6 J at 0.75 s, 0.18 J at 3 s, 0.08 J at 6 s)."""
+    r = morphogen.behave(embryo, "floor", seconds=4.0, muscles=False)
+    ke, t = r.kinetic_energy, r.times
+    last, before = ke[t > 3.0], ke[(t > 2.0) & (t <= 3.0)]
+    assert last.max() < 0.05 * ke.max()
+    assert last.mean() < before.mean()
+
+
+def test_deterministic(embryo):
+    a = morphogen.behave(embryo, "floor", seconds=1.0, seed=3)
+    b = morphogen.behave(embryo, "floor", seconds=1.0, seed=3)
+    assert np.array_equal(a.com, b.com)
+    assert np.array_equal(a.final_positions, b.final_positions, equal_nan=True)
+    c = morphogen.behave(embryo, "floor", seconds=1.0, seed=4)
+    assert not np.array_equal(a.com, c.com)
+
+
+def test_long_run_is_sane(embryo):
+    """10 s of the gait without NaN or explosion (60 s in tools/bench_physics.py)."""
+    m = morphogen.behave(embryo, "floor", seconds=10.0).metrics
+    assert not m["nan_or_explosion"]
+    assert m["com_final_height"] > 0.0
+
+
+def test_softbody_backend_runs(embryo):
+    m = morphogen.behave(embryo, "floor", seconds=0.5, muscles=False,
+                         settings=PhysicsSettings(backend="softbody", solver_iterations=50,
+                                                  placement="tall")).metrics
+    assert m["backend"] == "softbody" and not m["nan_or_explosion"]
+    assert 0 < m["bone_max_strain"] < 0.1
+
+
+def test_synthetic_body_builds():
+    body = quadruped()
+    assert (body.link_kind() == JOINT).sum() > 0
+    m = morphogen.behave(body, "floor", seconds=0.3, muscles=False).metrics
+    assert not m["nan_or_explosion"]
+
+
+def test_bone_stays_rigid_when_the_flesh_dissolves(embryo):
+    r = morphogen.behave(embryo, "floor", seconds=2.0, dissolve_flesh=True, muscles=False)
+    m = r.metrics
+    assert not m["nan_or_explosion"]
+    assert m["bone_max_strain"] <= 0.01
+    assert np.isnan(r.final_positions[body_from_embryo(embryo).tissue == FLESH]).all()
+
+
+def test_cli_physics_writes_its_summary_and_pictures(tmp_path, capsys):
+    from morphogen.cli import main
+
+    out = tmp_path / "walk"
+    assert main(["run", GENOME, "--physics", "floor", "--seconds", "0.5", "--out", str(out),
+                 "--quiet"]) == 0
+    physics = json.loads((out / "summary.json").read_text())["physics"]
+    for key in ("scene", "sim_seconds", "wall_seconds", "body_length", "com_start",
+                "com_end", "distance", "path_length", "straightness", "com_min_height",
+                "com_final_height", "footprint_area", "bone_max_strain", "ball_displacement"):
+        assert key in physics, key
+    assert physics["scene"] == "floor" and physics["sim_seconds"] == 0.5
+    assert (out / "track.png").stat().st_size > 0 and (out / "pose.png").stat().st_size > 0
+    assert "physics     floor" in capsys.readouterr().out
+
+
+def test_cli_physics_bad_input_exits_2_before_developing(tmp_path, capsys):
+    from morphogen.cli import main
+
+    bad = tmp_path / "scene.yaml"
+    bad.write_text("floor: {friction: -1}\n")
+    assert main(["run", GENOME, "--physics", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "floor.friction" in capsys.readouterr().err
+    assert main(["run", GENOME, "--no-bone"]) == 2
+    assert "need --physics" in capsys.readouterr().err
+    assert main(["run", GENOME, "--physics", "floor"]) == 2
+    assert "needs --out" in capsys.readouterr().err
+    assert main(["run", GENOME.replace("quadruped", "blob"), "--physics", "floor", "--out",
+                 str(tmp_path / "b")]) == 2
+    assert "structural fields" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
