@@ -17,7 +17,7 @@ demo: $(STAMP)
 	$(BIN)/morphogen run genomes/blob.yaml --seed 0 --out out/blob --png out/blob/blob.png \
 	  --rerun out/blob/blob.rrd
 	$(BIN)/morphogen run genomes/quadruped.yaml --seed 0 --out out/quadruped \
-	  --png out/quadruped/quadruped.png --color-by module
+	  --png out/quadruped/quadruped.png --color-by tissue --physics floor --seconds 10
 
 # The browser test (tests/test_viewer_browser.py) drives Debian's chromium: installed
 # here when missing, as root (CI); elsewhere that test is skipped with a note.

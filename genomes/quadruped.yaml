@@ -81,7 +81,8 @@ modules:
         connected: true
   short_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: short_limb.S, persistence: 1.0, heading: {N: 1, S: -1}}
+    division: {kind: tip, column: short_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
+               leading: true, radius: 1, outward: 1.0}
     behaviours:
       gradients:
         g_max: 10
@@ -92,10 +93,10 @@ modules:
       adhesion:
         heterotypic: [{with: long_limb, r_e: 1.5, r_0: 1.5}]   # neighbouring legs keep apart
       structure: &limb_structure
-        bone: [{path: [S, N]}]                            # a rod from base to tip
-        joint: [{path: [S, N], weights: {S: 1}, max: 1}]  # its end at the body: the hip
-        muscle: [{weights: {S: 1}, max: 5}]               # the trunk (bone inside stays bone)
-        hoof: [{weights: {N: 1}, max: 1}]                 # the foot
+        bone: [{path: [S, S.tip]}]                            # a rod from base to far end
+        joint: [{path: [S, S.tip], weights: {S: 1}, max: 1}]  # its end at the body: the hip
+        muscle: [{weights: {S: 1}, max: 5}]                   # the trunk (bone stays bone)
+        hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
         # a wave gait: each leg swings forward (its front muscle) in turn, then all
         # four push back together (their back muscles)
@@ -119,7 +120,8 @@ modules:
           - {name: tip, all_of: ['!proximal']}
   long_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
-    division: {kind: tip, column: long_limb.S, persistence: 1.0, heading: {N: 1, S: -1}}
+    division: {kind: tip, column: long_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
+               leading: true, radius: 1, outward: 1.0}
     behaviours:
       gradients:
         g_max: 14

@@ -127,6 +127,16 @@ class TipDivision(StrictModel):
                                "width, so a limb grows about 2 radius + 1 cells thick.")
     radius: int = Field(default=1, ge=0, description="Hops from the `around` source (links "
                         "inside the region) within which cells divide.")
+    leading: bool = Field(default=False, description="The tip is on the leading face along "
+                          "the cells' polarity: of the region's cells with no linked region "
+                          "cell ahead of them (within 60 degrees of their polarity), those with "
+                          "the piece's largest `column` counter, widened by `radius` hops over "
+                          "the face. Needs heading; a limb then grows where its polarity "
+                          "points, whichever end of its patch its base source sits at.")
+    outward: float = Field(default=0.0, ge=0, description="Weight of the direction away "
+                           "from the cell's linked root-module cells, added to the heading "
+                           "when a cell joins the module (limbs splay out from the body "
+                           "instead of hanging close enough to fuse).")
     persistence: float = Field(default=0.0, ge=0, le=1, description="Cell polarity memory: "
                                "a tip cell divides along persistence x its polarity (the "
                                "direction its mother divided along) + (1 - persistence) x the "
@@ -145,6 +155,9 @@ class TipDivision(StrictModel):
                              "uses: give persistence too")
         if self.heading is not None and not self.heading:
             raise ValueError("heading needs at least one gradient letter")
+        if (self.leading or self.outward) and self.heading is None:
+            raise ValueError("leading and outward act on the polarity that heading starts: "
+                             "give heading too")
         return self
     jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
                           "perturbation added to the unit vector.")

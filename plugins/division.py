@@ -67,7 +67,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
         if isinstance(field, TipDivision) and field.heading:
-            _initial_heading(ctx, index, field.heading)
+            _initial_heading(ctx, index, field.heading, field.outward)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
@@ -114,12 +114,15 @@ def _persist(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
     return unit
 
 
-def _initial_heading(ctx, index: int, heading: dict[str, float]) -> None:
+def _initial_heading(ctx, index: int, heading: dict[str, float],
+                     outward: float = 0.0) -> None:
     """Give the cells that just joined module ``index`` their first polarity.
 
     The cells of the module with no polarity yet whose root-module counters
     are still set (the step they switched) take the least-squares gradient of
-    Σ_a w_a g_a over their links to cells where those counters are set too.
+    Σ_a w_a g_a over their links to cells where those counters are set too,
+    as a unit vector, plus ``outward`` × the unit vector away from their
+    linked root-module cells (the sum of the link vectors to them, negated).
     """
     from morphogen.plugins.gradients import axis_name
 
@@ -150,5 +153,21 @@ def _initial_heading(ctx, index: int, heading: dict[str, float]) -> None:
     np.add.at(rhs, j, dx * dc[:, None])
     cells = np.flatnonzero(fresh)
     grad = np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
-    norm = np.linalg.norm(grad, axis=1, keepdims=True)
-    polarity[cells] = np.where(norm > 0, grad / np.where(norm > 0, norm, 1), 0.0)
+    grad = _unit(grad)
+    if outward:
+        links_i, links_j = ctx.links[:, 0], ctx.links[:, 1]
+        root = ctx.module == 0
+        away = np.zeros((n, dim))
+        first = fresh[links_i] & root[links_j]
+        second = fresh[links_j] & root[links_i]
+        vec = ctx.positions[links_j] - ctx.positions[links_i]
+        np.add.at(away, links_i[first], -vec[first])
+        np.add.at(away, links_j[second], vec[second])
+        grad = grad + outward * _unit(away[cells])
+    polarity[cells] = _unit(grad)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """(M, dim) rows scaled to length 1 (zero rows stay zero)."""
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(norm > 0, v / np.where(norm > 0, norm, 1), 0.0)

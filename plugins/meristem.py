@@ -38,7 +38,11 @@ def compute_fields(ctx) -> None:
             pieces = ctx.graph.cache.get(key)
             if pieces is None:
                 pieces = ctx.graph.cache[key] = _pieces(ctx.links, module == index, ctx.n_cells)
-            if field.around is not None:
+            if field.leading:
+                tip = leading_tip(ctx.positions, ctx.links, module == index,
+                                  ctx.column("polarity"), ctx.column(field.column),
+                                  field.width, field.radius, pieces)
+            elif field.around is not None:
                 tip = widen(ctx.column(f"source:{field.around}") & (module == index),
                             ctx.links, module == index, field.radius)
             else:
@@ -88,3 +92,36 @@ def tip_cells(counter: np.ndarray, region: np.ndarray, width: int,
     top = np.full(piece.max() + 1, -1, dtype=np.int64)
     np.maximum.at(top, piece, values)
     return (values >= 0) & (values >= top[piece] - width)
+
+
+#: cos of the cone (60 degrees) around a cell's polarity in which a linked cell is "ahead".
+AHEAD_COS = 0.5
+
+
+def leading_tip(positions: np.ndarray, links: np.ndarray, region: np.ndarray,
+                polarity: np.ndarray, counter: np.ndarray, width: int, radius: int,
+                piece: np.ndarray) -> np.ndarray:
+    """(N,) bool: the tip on the leading face of each piece of a region.
+
+    The leading face: region cells with a polarity and no linked region cell
+    ahead of them (the unit vector to it within 60 degrees of the polarity).
+    On it, the cells within ``width`` of their piece's largest ``counter``,
+    widened by ``radius`` hops over the face.
+
+    Args:
+        positions: (N, dim). links: (E, 2). region: (N,) bool.
+        polarity: (N, dim) unit polarity (zero rows: none).
+        counter: (N,) int counter (−1 where unreached), e.g. a limb's ``limb.S``.
+        width, radius: see :class:`morphogen.genome.TipDivision`.
+        piece: (N,) connected-piece labels of the region.
+    """
+    i, j = links[:, 0], links[:, 1]
+    inside = region[i] & region[j]
+    i, j = i[inside], j[inside]
+    d = positions[j] - positions[i]
+    length = np.linalg.norm(d, axis=1) + 1e-12
+    blocked = np.zeros(len(region), dtype=bool)
+    blocked[i[np.einsum("ij,ij->i", d, polarity[i]) > AHEAD_COS * length]] = True
+    blocked[j[np.einsum("ij,ij->i", -d, polarity[j]) > AHEAD_COS * length]] = True
+    face = region & np.any(polarity != 0, axis=1) & ~blocked
+    return widen(tip_cells(counter, face, width, piece), links, face, radius)

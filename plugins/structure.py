@@ -20,6 +20,11 @@ all of its parts hold:
   region: the cells on a shortest a–b path (width 0), or near one;
 - ``types``: the cell's identity is one of these (names of the module's
   identity genes);
+- any letter ``a`` may also be written ``a.tip``: the hop counter from the
+  cells with their piece's largest g_a (a limb's far end, signalling like a
+  source), so ``path: [S, S.tip]`` is a rod from a limb's base to its end
+  and ``{weights: {S.tip: 1}, max: 1}`` its foot, wherever the limb's own
+  tip source ended up;
 - ``borders``: the cell is linked to a cell of one of these modules (e.g. the
   body cells a limb is attached to).
 
@@ -58,12 +63,14 @@ import numpy as np
 import scipy.sparse as sp
 from morphogen.plugins.gradients import axes_of, axis_name
 from pydantic import Field, model_validator
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, hookimpl
 from morphogen.genome import StrictModel
 
 FLESH, BONE, MUSCLE, JOINT, HOOF = 0, 1, 2, 3, 4
+#: suffix of a letter naming the counter from its piece's far end (see the docstring)
+TIP = ".tip"
 TISSUES = ("flesh", "bone", "muscle", "joint", "hoof")
 OPPOSITE_PAIRS = (("W", "E"), ("S", "N"), ("F", "B"))
 
@@ -176,7 +183,7 @@ def check_genome(genome) -> list[str] | None:
         for field in ("bone", "joint", "muscle", "hoof"):
             for i, term in enumerate(getattr(params, field)):
                 for letter in sorted(term.letters()):
-                    if letter not in letters:
+                    if letter.removesuffix(TIP) not in letters:
                         problems.append(f"{where}.{field}.{i}: {letter!r} is not a gradient "
                                         f"of module {module} "
                                         f"({', '.join(letters) or 'it has none'})")
@@ -269,6 +276,11 @@ def tissues(embryo: Any) -> np.ndarray:
         identity = names[embryo.cell_type[cells]]
         full_piece = pieces(embryo.links, region)
         piece = full_piece[cells]
+        wanted = {letter for f in (params.muscle, params.hoof, params.bone, params.joint)
+                  for term in f for letter in term.letters() if letter.endswith(TIP)}
+        for letter in wanted:
+            counters[letter] = tip_counter(embryo.links, cells, counters[letter[:-len(TIP)]],
+                                           piece)
         borders = _borders(embryo, genome, cells)
         for code, field in ((MUSCLE, params.muscle), (HOOF, params.hoof),
                             (BONE, params.bone), (JOINT, params.joint)):
@@ -278,6 +290,32 @@ def tissues(embryo: Any) -> np.ndarray:
                 if code == BONE and params.connected:
                     tissue[_connect(embryo.links, region, tissue == BONE)] = BONE
     return tissue
+
+
+def tip_counter(links: np.ndarray, cells: np.ndarray, counter: np.ndarray,
+                piece: np.ndarray) -> np.ndarray:
+    """(n,) hops from the cells with their piece's largest ``counter`` (−1: unreached).
+
+    Args:
+        links: (E, 2) the embryo's links. cells: (n,) the module's cells.
+        counter: (n,) a hop counter over those cells (−1 where unreached).
+        piece: (n,) connected-piece label of each cell.
+    """
+    n = len(cells)
+    top = np.full(piece.max() + 1 if n else 0, -1, dtype=np.int64)
+    np.maximum.at(top, piece, counter.astype(np.int64))
+    far = (counter >= 0) & (counter == top[piece])
+    local = np.full(int(links.max()) + 1 if len(links) else 0, -1, dtype=np.int64)
+    local[cells] = np.arange(n)
+    i, j = local[links[:, 0]], local[links[:, 1]]
+    inside = (i >= 0) & (j >= 0)
+    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
+                              shape=(n, n))
+    if not far.any():
+        return np.full(n, -1, dtype=np.int64)
+    hops = shortest_path(adjacency, unweighted=True, directed=False,
+                         indices=np.flatnonzero(far)).min(axis=0)
+    return np.where(np.isfinite(hops), hops, -1).astype(np.int64)
 
 
 def _borders(embryo: Any, genome: Any, cells: np.ndarray) -> dict[str, np.ndarray]:

@@ -12,6 +12,8 @@ import numpy as np
 from morphogen.cli import main
 from morphogen.genome import genome_schema
 
+QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -89,3 +91,23 @@ def test_console_script_is_installed(disc_path):
     result = subprocess.run([str(script), "validate", str(disc_path)], capture_output=True,
                             text=True)
     assert result.returncode == 0 and "ok" in result.stdout
+
+
+def test_the_physical_phase_is_skipped_without_physics(tmp_path):
+    """A run that asks for no physical phase loads no physics engine, even for a
+    genome with structural fields and a physics block, and writes no physics."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from morphogen.cli import main\n"
+        f"assert main(['run', {str(QUADRUPED)!r}, '--out', {str(tmp_path)!r}, '--quiet']) == 0\n"
+        "print([m for m in ('pybullet', 'morphogen.physics.bullet', 'morphogen.physics.simulate')"
+        " if m in sys.modules])\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip().splitlines()[-1] == "[]"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "physics" not in summary and "structure" in summary

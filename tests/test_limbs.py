@@ -72,3 +72,41 @@ def test_a_heading_must_name_root_gradients(tmp_path):
     path.write_text(yaml.safe_dump(genome))
     with pytest.raises(GenomeError, match=r"modules\.short_limb\.division\.heading.*'Q'"):
         load_genome(path)
+
+
+def test_the_leading_face_is_where_the_polarity_points():
+    from morphogen.plugins.meristem import leading_tip
+
+    # a column of five cells along z, polarity pointing down (-z), plus a
+    # side cell next to the bottom one
+    x = np.array([[0, 0, 4.0], [0, 0, 3], [0, 0, 2], [0, 0, 1], [0, 0, 0], [1, 0, 0]])
+    links = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [3, 5]])
+    region = np.ones(6, bool)
+    down = np.tile([0.0, 0.0, -1.0], (6, 1))
+    counter = np.array([0, 1, 2, 3, 4, 4])
+    piece = np.zeros(6, np.int64)
+    tip = leading_tip(x, links, region, down, counter, 0, 0, piece)
+    assert np.flatnonzero(tip).tolist() == [4, 5], "the bottom face, top of the counter"
+    up = -down
+    tip = leading_tip(x, links, region, up, counter, 0, 0, piece)
+    assert np.flatnonzero(tip).tolist() == [0], "polarity up: the top cell leads"
+    none = leading_tip(x, links, region, np.zeros((6, 3)), counter, 0, 0, piece)
+    assert not none.any(), "cells without polarity never lead"
+
+
+def test_outward_and_leading_need_a_heading():
+    with pytest.raises(ValueError, match="heading"):
+        TipDivision(kind="tip", column="limb.S", persistence=1.0, leading=True)
+    with pytest.raises(ValueError, match="heading"):
+        TipDivision(kind="tip", column="limb.S", persistence=1.0, outward=1.0)
+
+
+def test_tip_counter_counts_hops_from_each_pieces_far_end():
+    from morphogen.plugins.structure import tip_counter
+
+    # two pieces: cells 0-1-2-3 (counter from cell 0) and 4-5 (counter from 4)
+    links = np.array([[0, 1], [1, 2], [2, 3], [4, 5]])
+    cells = np.arange(6)
+    counter = np.array([0, 1, 2, 3, 0, 1])
+    piece = np.array([0, 0, 0, 0, 1, 1])
+    assert tip_counter(links, cells, counter, piece).tolist() == [3, 2, 1, 0, 1, 0]

@@ -204,3 +204,4 @@ def test_cli_physics_bad_input_exits_2_before_developing(tmp_path, capsys):
                  str(tmp_path / "b")]) == 2
     assert "structural fields" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
