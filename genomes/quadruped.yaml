@@ -94,7 +94,9 @@ modules:
         heterotypic: [{with: long_limb, r_e: 1.5, r_0: 1.5}]   # neighbouring legs keep apart
       structure: &limb_structure
         bone: [{path: [S, S.tip]}]                            # a rod from base to far end
-        joint: [{path: [S, S.tip], weights: {S: 1}, max: 1}]  # its end at the body: the hip
+        # the hip: the rod's end at the body and the whole layer of leg cells touching
+        # the body (a wide patch of joint links, so the hip resists bending)
+        joint: [{path: [S, S.tip], weights: {S: 1}, max: 1}, {borders: [body]}]
         muscle: [{weights: {S: 1}, max: 5}]                   # the trunk (bone stays bone)
         hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
@@ -132,7 +134,7 @@ modules:
       structure: *limb_structure
       grn: *limb_grn
 physics:
-  # set the born creature down on the stable face of its hull farthest below its centre
-  # of mass (its tallest resting stance), not on its lowest cell
-  placement: tall
+  # set the born creature down on the stable face of its hull closest to upright (its
+  # legs differ in length, so on its lowest cell it would start by toppling)
+  placement: stable
   joint_stiffness: 20000.0

@@ -125,13 +125,14 @@ def test_starfish(embryo, standing):
 
 def test_energy_decays_without_muscles(embryo):
     """Set down with its muscles relaxed, the body settles: its kinetic energy
-    falls from the landing peak (gravity is ramped in over 0.5 s) and keeps
-    falling (measured: peak 9.6 J at 0.75 s, 0.18 J at 3 s, 0.08 J at 6 s)."""
+    keeps falling (gravity is ramped in over 0.5 s; the body now stands, so
+    there is no big landing, measured means per second: 0.083, 0.069, 0.053,
+    0.041 J, and 0.026 J in the 6th second)."""
     r = morphogen.behave(embryo, "floor", seconds=4.0, muscles=False)
     ke, t = r.kinetic_energy, r.times
-    last, before = ke[t > 3.0], ke[(t > 2.0) & (t <= 3.0)]
-    assert last.max() < 0.05 * ke.max()
-    assert last.mean() < before.mean()
+    first, before, last = ke[t <= 1.0], ke[(t > 2.0) & (t <= 3.0)], ke[t > 3.0]
+    assert last.mean() < before.mean() < first.mean()
+    assert last.mean() < 0.6 * first.mean()
 
 
 def test_deterministic(embryo):
@@ -171,6 +172,26 @@ def test_bone_stays_rigid_when_the_flesh_dissolves(embryo):
     assert not m["nan_or_explosion"]
     assert m["bone_max_strain"] <= 0.01
     assert np.isnan(r.final_positions[body_from_embryo(embryo).tissue == FLESH]).all()
+    # the naked skeleton stands (acceptance: final COM height >= 80% of the start)
+    assert m["com_final_height"] >= 0.8 * m["com_start"][2]
+
+
+def test_long_bone_bodies_collide_at_every_end():
+    """PyBullet keeps only 16 children of a compound shape: a rod of 30 bone cells
+    (more than 16) must still rest on its ends, not sink through the floor."""
+    from morphogen.physics.bullet import MAX_COMPOUND_CHILDREN, collision_cells
+
+    rod = np.zeros((30, 3))
+    rod[:, 0] = np.arange(30.0)
+    hit = collision_cells(rod)
+    assert len(hit) == MAX_COMPOUND_CHILDREN and {0, 29} <= set(hit.tolist())
+    tilted = rod @ np.array([[0.8, 0, -0.6], [0, 1, 0], [0.6, 0, 0.8]]).T
+    body = PhysicalBody(positions=tilted, links=np.array([[k, k + 1] for k in range(29)]),
+                        tissue=np.full(30, BONE, np.int8))
+    r = morphogen.behave(body, "floor", seconds=1.5, muscles=False,
+                         settings=PhysicsSettings(placement="upright"))
+    radius = 0.5 * 0.05
+    assert np.nanmin(r.final_positions[:, 2]) >= radius - 0.01
 
 
 def test_cli_physics_writes_its_summary_and_pictures(tmp_path, capsys):

@@ -27,6 +27,30 @@ from morphogen.physics.settings import PhysicsSettings
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 
+#: PyBullet (3.2.x) keeps at most this many children of a compound collision shape made
+#: by ``createCollisionShapeArray`` and silently drops the rest (a leg of 26 bone cells
+#: kept only 16 spheres and its foot sank through the floor).
+MAX_COMPOUND_CHILDREN = 16
+
+
+def collision_cells(local: np.ndarray, limit: int = MAX_COMPOUND_CHILDREN) -> np.ndarray:
+    """Indices of at most ``limit`` of the (n, 3) cell centres ``local`` that carry the
+    collision spheres of a compound body: all of them when they fit, else a farthest-
+    point sample (deterministic, from the first cell farthest from the centre), so the
+    ends of a rod and the rim of a plate always collide. All cells keep their mass."""
+    n = len(local)
+    if n <= limit:
+        return np.arange(n)
+    centre = local.mean(axis=0)
+    first = int(np.argmax(np.einsum("ij,ij->i", local - centre, local - centre)))
+    chosen = [first]
+    dist = np.linalg.norm(local - local[first], axis=1)
+    for _ in range(limit - 1):
+        nxt = int(np.argmax(dist))
+        chosen.append(nxt)
+        dist = np.minimum(dist, np.linalg.norm(local - local[nxt], axis=1))
+    return np.sort(np.array(chosen))
+
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(B, 4) quaternions (x, y, z, w) to (B, 3, 3) rotation matrices."""
@@ -126,9 +150,10 @@ class World:
             if len(rb.cells) == 1:
                 shape = sphere
             else:
+                hit = collision_cells(rb.local)
                 shape = p.createCollisionShapeArray(
-                    [p.GEOM_SPHERE] * len(rb.cells), radii=[plan.radius] * len(rb.cells),
-                    collisionFramePositions=rb.local.tolist(), physicsClientId=cid)
+                    [p.GEOM_SPHERE] * len(hit), radii=[plan.radius] * len(hit),
+                    collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
             bid = p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
                                     baseOrientation=matrix_to_quat(rb.rotation),
                                     useMaximalCoordinates=1, physicsClientId=cid)
