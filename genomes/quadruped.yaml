@@ -93,27 +93,28 @@ modules:
       adhesion:
         heterotypic: [{with: long_limb, r_e: 1.5, r_0: 1.5}]   # neighbouring legs keep apart
       structure: &limb_structure
-        bone: [{path: [S, S.tip]}]                            # a rod from base to far end
-        # the hip: the rod's end at the body and the whole layer of leg cells touching
-        # the body (a wide patch of joint links, so the hip resists bending)
-        joint: [{path: [S, S.tip], weights: {S: 1}, max: 1}, {borders: [body]}]
+        # a rod from base to far end, all but its last cell (the foot stays hoof)
+        bone: [{path: [S, S.tip], weights: {S.tip: 1}, min: 1}]
+        # the hip: the rod's end at the body and its neighbours (the muscle around it
+        # stays muscle, so it crosses the hip and swings the leg)
+        joint: [{path: [S, S.tip], width: 1, weights: {S: 1}, max: 1}]
         muscle: [{weights: {S: 1}, max: 5}]                   # the trunk (bone stays bone)
         hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
-        # a wave gait: each leg swings forward (its front muscle) in turn, then all
-        # four push back together (their back muscles)
+        # a trot: the diagonal pairs (WSF + ESB, WSB + ESF) swing in antiphase, each
+        # leg's front and back muscles alternating
         gait:
-          period: 1.2
-          amplitude: 0.4
+          period: 0.55
+          amplitude: 0.45
           groups:
-            WSB.F: {phase: 0.0, duty: 0.75}
-            WSF.F: {phase: 0.1875, duty: 0.5625}
-            ESB.F: {phase: 0.375, duty: 0.375}
-            ESF.F: {phase: 0.5625, duty: 0.1875}
-            WSB.B: {phase: 0.75, duty: 0.25}
-            WSF.B: {phase: 0.75, duty: 0.25}
-            ESB.B: {phase: 0.75, duty: 0.25}
-            ESF.B: {phase: 0.75, duty: 0.25}
+            WSF.F: {phase: 0.0, duty: 0.5}
+            WSF.B: {phase: 0.5, duty: 0.5}
+            ESB.F: {phase: 0.0, duty: 0.5}
+            ESB.B: {phase: 0.5, duty: 0.5}
+            WSB.F: {phase: 0.5, duty: 0.5}
+            WSB.B: {phase: 0.0, duty: 0.5}
+            ESF.F: {phase: 0.5, duty: 0.5}
+            ESF.B: {phase: 0.0, duty: 0.5}
       grn: &limb_grn
         segmentation:
           - {name: proximal, weights: {S: -1}, threshold: -4.5}   # g_S <= 4
@@ -137,4 +138,10 @@ physics:
   # set the born creature down on the stable face of its hull closest to upright (its
   # legs differ in length, so on its lowest cell it would start by toppling)
   placement: stable
-  joint_stiffness: 20000.0
+  # light cells, strong muscles and soft hips: the legs swing yet hold the body up;
+  # four substeps keep the stiff springs stable
+  substeps: 4
+  cell_mass: 0.03
+  muscle_stiffness: 20000.0
+  joint_stiffness: 8000.0
+  flesh_stiffness: 1200.0

@@ -540,8 +540,8 @@ def compute_signals(ctx) -> None:
         memo = ctx.memo.get(("gradients", m))
         if memo is not None and bias is None and memo[8] == frozen and _same_region(
                 memo[0], region) and all(
-                np.array_equal(a, b) for a, b in zip(memo[1:4], (g_in, src_in, stop_in),
-                                                     strict=True)):
+                _same(a, b) for a, b in zip(memo[1:4], (g_in, src_in, stop_in),
+                                            strict=True)):
             if memo[7]:
                 continue  # a fixed point: the columns hold the results already
             g_out, sources, stop_out = memo[4:7]
@@ -550,7 +550,7 @@ def compute_signals(ctx) -> None:
                                                     letters, params, move_sources=not frozen,
                                                     bias=bias)
             fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
-                     and np.array_equal(stop_out, stop_in))
+                     and _same(stop_out, stop_in))
             ctx.memo[("gradients", m)] = (region, g_in, src_in, stop_in, g_out, sources,
                                           stop_out, fixed, frozen)
         for a, (name, src) in enumerate(zip(names, src_names, strict=True)):
@@ -558,6 +558,13 @@ def compute_signals(ctx) -> None:
             ctx.column(src)[cells] = sources[:, a]
         if stopped is not None:
             stopped[cells] = stop_out
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Equal arrays, or both None."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
 
 
 def _parent_bias(ctx, m: int, cells: np.ndarray, axes: list[Axis]) -> np.ndarray:

@@ -110,3 +110,46 @@ def test_tip_counter_counts_hops_from_each_pieces_far_end():
     counter = np.array([0, 1, 2, 3, 0, 1])
     piece = np.array([0, 0, 0, 0, 1, 1])
     assert tip_counter(links, cells, counter, piece).tolist() == [3, 2, 1, 0, 1, 0]
+
+
+def test_a_sources_parent_bias_must_name_root_gradients(tmp_path):
+    import yaml
+
+    from morphogen.genome import load_genome
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    axes = genome["modules"]["short_limb"]["behaviours"]["gradients"]["axes"]
+    axes[0]["seek"]["parent"] = {"Q": -2}
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(genome))
+    with pytest.raises(GenomeError, match=r"seek\.parent: 'Q' is not an axis of the root"):
+        load_genome(path)
+
+
+def test_a_parent_bias_draws_a_limb_base_toward_the_parent_pole():
+    """Seek.parent {N: -2}: the limb's base source sits where the body cells it
+    touches are nearest the body's N pole; the embryo still grows four legs."""
+    import yaml
+
+    import morphogen
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    for limb in ("short_limb", "long_limb"):
+        genome["modules"][limb]["behaviours"]["gradients"]["axes"][0]["seek"]["parent"] = \
+            {"N": -2}
+    embryo = morphogen.develop(genome, seed=0)
+    assert embryo.n_cells > 300
+    g_n, body = embryo.gradients["N"], embryo.module == 0
+    i, j = embryo.links[:, 0], embryo.links[:, 1]
+
+    def parent_reading(cell: int) -> float:
+        across = np.concatenate([j[(i == cell) & body[j]], i[(j == cell) & body[i]]])
+        return float(g_n[across].mean()) if len(across) else np.inf
+
+    for limb in ("short_limb", "long_limb"):
+        bases = np.flatnonzero(embryo.columns[f"source:{limb}.S"])
+        assert len(bases) == 2, "one base per leg"
+        junction = [parent_reading(c) for c in np.flatnonzero(embryo.module > 0)]
+        junction = [v for v in junction if np.isfinite(v)]
+        for base in bases:
+            assert parent_reading(base) <= np.median(junction), "the base keeps to the N side"

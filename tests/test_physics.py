@@ -145,10 +145,12 @@ def test_deterministic(embryo):
 
 
 def test_long_run_is_sane(embryo):
-    """10 s of the gait without NaN or explosion (60 s in tools/bench_physics.py)."""
+    """10 s of the gait without NaN or explosion (60 s in tools/bench_physics.py): the
+    trot carries it a body length (0.77 m of 0.70 m at seed 0) and it stays up."""
     m = morphogen.behave(embryo, "floor", seconds=10.0).metrics
     assert not m["nan_or_explosion"]
-    assert m["com_final_height"] > 0.0
+    assert m["distance"] >= m["body_length"], f"walked {m['distance']:.3f} m"
+    assert m["com_final_height"] >= 0.8 * m["com_start"][2]
 
 
 def test_softbody_backend_runs(embryo):
@@ -226,3 +228,12 @@ def test_cli_physics_bad_input_exits_2_before_developing(tmp_path, capsys):
     assert "structural fields" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
+
+
+def test_walks_into_the_ball_and_moves_it(embryo):
+    """The ball preset (radius 0.2 m, 2 kg, just ahead) is pushed along by the
+    walking creature, which stays on its legs (measured: 0.70 m, COM 0.48 m)."""
+    r = morphogen.behave(embryo, "ball", seconds=10.0)
+    m = r.metrics
+    assert m["ball_displacement"] >= 2 * load_scene("ball").ball.radius
+    assert m["com_final_height"] >= 0.8 * m["com_start"][2]

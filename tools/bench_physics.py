@@ -25,8 +25,8 @@ import morphogen
 from morphogen.physics import behave, load_scene
 
 ROWS = {
-    "constraints (default, 2 substeps)": {},
-    "constraints, 1 substep": {"substeps": 1},
+    "constraints (the genome's settings: 4 substeps)": {},
+    "constraints, 2 substeps": {"substeps": 2},
     "softbody (spheres + FIXED bone, 50 it.)": {"backend": "softbody",
                                                 "solver_iterations": 50},
 }
@@ -51,8 +51,9 @@ def main() -> None:
         frames = walk["steps"]
         rows.append({
             "representation": name, "cells": walk["cells"],
-            "ms_per_frame": 1000 * walk["wall_seconds"] / frames,
-            "sim_s_per_wall_s": walk["sim_seconds"] / walk["wall_seconds"],
+            "ms_per_frame": 1000 * walk["wall_seconds"] / frames if frames else float("nan"),
+            "sim_s_per_wall_s": walk["sim_seconds"] / walk["wall_seconds"]
+            if walk["wall_seconds"] > 0 else float("nan"),
             "bone_max_strain": rest["bone_max_strain"],
             "height_retention_at_rest": rest["com_final_height"] / rest["com_start"][2],
             "walk_distance_m": walk["distance"],

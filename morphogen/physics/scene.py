@@ -48,8 +48,10 @@ class Stairs(_Strict):
 class Ball(_Strict):
     """A dynamic sphere to be kicked."""
 
-    radius: float = Field(default=0.08, gt=0, description="m")
-    mass: float = Field(default=0.2, gt=0, description="kg")
+    # the default is a ball as tall as a standing quadruped's belly: a smaller one
+    # rolls between its legs untouched
+    radius: float = Field(default=0.2, gt=0, description="m")
+    mass: float = Field(default=2.0, gt=0, description="kg")
     position: Vec3 = Field(default=(0.03, 0.0, 0.0),
         description="centre, m. With relative_to=front, "
                            "x is the gap between the creature's front-most cell surface and "
