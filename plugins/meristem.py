@@ -37,7 +37,8 @@ def compute_fields(ctx) -> None:
             key = ("meristem", index, hash(module.tobytes()))
             pieces = ctx.graph.cache.get(key)
             if pieces is None:
-                pieces = ctx.graph.cache[key] = _pieces(ctx.links, module == index, ctx.n_cells)
+                pieces = region_pieces(ctx.links, module == index, ctx.n_cells)
+                ctx.graph.cache[key] = pieces
             if field.leading:
                 tip = leading_tip(ctx.positions, ctx.links, module == index,
                                   ctx.column("polarity"), ctx.column(field.column),
@@ -51,7 +52,7 @@ def compute_fields(ctx) -> None:
             can_divide &= (module != index) | tip
 
 
-def _pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
+def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
     """(N,) connected-piece label of every cell over the links inside ``region``."""
     i, j = links[:, 0], links[:, 1]
     inside = region[i] & region[j]
@@ -86,7 +87,7 @@ def tip_cells(counter: np.ndarray, region: np.ndarray, width: int,
         counter: (N,) int counter (−1 where unreached).
         region: (N,) bool, the module's cells.
         width: allowed shortfall below the piece's top.
-        piece: (N,) connected-piece labels (see :func:`_pieces`).
+        piece: (N,) connected-piece labels (see :func:`region_pieces`).
     """
     values = np.where(region & (counter >= 0), counter, -1).astype(np.int64)
     top = np.full(piece.max() + 1, -1, dtype=np.int64)

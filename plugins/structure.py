@@ -62,6 +62,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 from morphogen.plugins.gradients import axes_of, axis_name
+from morphogen.plugins.meristem import region_pieces
 from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
@@ -207,12 +208,7 @@ def check_genome(genome) -> list[str] | None:
 
 def pieces(links: np.ndarray, region: np.ndarray) -> np.ndarray:
     """(N,) label of each cell's connected piece over the links inside ``region``."""
-    n = len(region)
-    i, j = links[:, 0], links[:, 1]
-    inside = region[i] & region[j]
-    adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
-                              shape=(n, n))
-    return connected_components(adjacency, directed=False)[1]
+    return region_pieces(links, region, len(region))
 
 
 def evaluate_field(terms: list[Term], counters: dict[str, np.ndarray], identity: np.ndarray,
