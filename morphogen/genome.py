@@ -121,12 +121,9 @@ class TipDivision(StrictModel):
                         "along its gradient.")
     width: int = Field(default=0, ge=0, description="How far below its piece's largest "
                        "counter a cell may be and still divide.")
-    around: str | None = Field(default=None, description="Instead of the top cells: the "
-                               "cells within `radius` hops of this axis' source cells (e.g. "
-                               "'limb.N', a source that keeps to the tip): a tip of bounded "
-                               "width, so a limb grows about 2 radius + 1 cells thick.")
-    radius: int = Field(default=1, ge=0, description="Hops from the `around` source (links "
-                        "inside the region) within which cells divide.")
+    radius: int = Field(default=1, ge=0, description="With `leading`: hops over the leading "
+                        "face (links inside the region) by which the top cells are widened "
+                        "into the tip.")
     leading: bool = Field(default=False, description="The tip is on the leading face along "
                           "the cells' polarity: of the region's cells with no linked region "
                           "cell ahead of them (within 60 degrees of their polarity), those with "

@@ -43,9 +43,6 @@ def compute_fields(ctx) -> None:
                 tip = leading_tip(ctx.positions, ctx.links, module == index,
                                   ctx.column("polarity"), ctx.column(field.column),
                                   field.width, field.radius, pieces)
-            elif field.around is not None:
-                tip = widen(ctx.column(f"source:{field.around}") & (module == index),
-                            ctx.links, module == index, field.radius)
             else:
                 tip = tip_cells(ctx.column(field.column), module == index, field.width,
                                 pieces)
