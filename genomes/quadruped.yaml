@@ -102,19 +102,22 @@ modules:
         hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
         # a trot: the diagonal pairs (WSF + ESB, WSB + ESF) swing in antiphase, each
-        # leg's front and back muscles alternating
+        # leg's front and back muscles alternating, each on for 40% of the cycle (a
+        # pause between the strokes). Chosen on the seed-0 quadruped, where every
+        # behave seed and the neighbouring gaits walk too (tools/bench_physics.py);
+        # stronger or longer strokes topple it
         gait:
-          period: 0.55
-          amplitude: 0.45
+          period: 0.45
+          amplitude: 0.35
           groups:
-            WSF.F: {phase: 0.0, duty: 0.5}
-            WSF.B: {phase: 0.5, duty: 0.5}
-            ESB.F: {phase: 0.0, duty: 0.5}
-            ESB.B: {phase: 0.5, duty: 0.5}
-            WSB.F: {phase: 0.5, duty: 0.5}
-            WSB.B: {phase: 0.0, duty: 0.5}
-            ESF.F: {phase: 0.5, duty: 0.5}
-            ESF.B: {phase: 0.0, duty: 0.5}
+            WSF.F: {phase: 0.0, duty: 0.4}
+            WSF.B: {phase: 0.5, duty: 0.4}
+            ESB.F: {phase: 0.0, duty: 0.4}
+            ESB.B: {phase: 0.5, duty: 0.4}
+            WSB.F: {phase: 0.5, duty: 0.4}
+            WSB.B: {phase: 0.0, duty: 0.4}
+            ESF.F: {phase: 0.5, duty: 0.4}
+            ESF.B: {phase: 0.0, duty: 0.4}
       grn: &limb_grn
         segmentation:
           - {name: proximal, weights: {S: -1}, threshold: -4.5}   # g_S <= 4
@@ -139,7 +142,7 @@ physics:
   # legs differ in length, so on its lowest cell it would start by toppling)
   placement: stable
   # light cells, strong muscles and soft hips: the legs swing yet hold the body up;
-  # four substeps keep the stiff springs stable
+  # four substeps keep the stiff springs stable (free cells cost nothing: bench_physics)
   substeps: 4
   cell_mass: 0.03
   muscle_stiffness: 20000.0

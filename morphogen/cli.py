@@ -231,7 +231,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         files = embryo.save(args.out)
         lines.append(f"wrote       {files['npz']}  {files['summary']}")
     if scene is not None:
-        lines += _physical_phase(embryo, scene, args)
+        lines += _physical_phase(embryo, scene, args,
+                                 getattr(recorder, "id", None) if recorder is not None else None)
     if recorder is not None:
         lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
     if args.png is not None:
@@ -242,14 +243,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace) -> list[str]:
-    """Run ``morphogen.behave`` and add its metrics to DIR/summary.json; summary lines."""
+def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
+                    recording_id: str | None = None) -> list[str]:
+    """Run ``morphogen.behave`` and add its metrics to DIR/summary.json; summary lines.
+    With ``--rerun FILE`` the poses go to FILE's companion ``.physics.rrd`` file, in
+    the development recording ``recording_id``."""
     from morphogen.physics.embryo_run import behave
+    from morphogen.physics.from_embryo import body_from_embryo
     from morphogen.physics.pictures import pose_png, track_png
 
-    result = behave(embryo, scene, seconds=args.seconds, seed=args.seed,
-                    dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
-                    muscles=not args.no_muscles, progress=not args.quiet)
+    poses = None
+    if args.rerun is not None and recording_id is not None:
+        from morphogen.record.physics import PoseRecorder, companion_path
+
+        body = body_from_embryo(embryo, bone=not args.no_bone)
+        s = embryo.genome.physics
+        poses = PoseRecorder(companion_path(args.rerun), recording_id=recording_id,
+                             tissue=body.tissue, radius=s.cell_radius * s.cell_size)
+    try:
+        result = behave(embryo, scene, seconds=args.seconds, seed=args.seed,
+                        dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
+                        muscles=not args.no_muscles, progress=not args.quiet,
+                        on_sample=poses)
+    finally:
+        if poses is not None:
+            poses.close()
     metrics = dict(result.metrics)
     metrics["scene"] = args.physics
     metrics["controls"] = {"dissolve": args.dissolve, "bone": not args.no_bone,
@@ -273,7 +291,8 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace) -> list[s
             f"            COM height {m['com_start'][2]:.3f} -> {m['com_final_height']:.3f} m, "
             f"footprint area {m['footprint_area']:.4f} m2, bone strain "
             f"{m['bone_max_strain']:.2e}",
-            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"]
+            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"
+            + (f"  {poses.path} ({poses.samples} poses)" if poses is not None else "")]
 
 
 def _jsonable(value: Any) -> Any:

@@ -237,3 +237,25 @@ def test_walks_into_the_ball_and_moves_it(embryo):
     m = r.metrics
     assert m["ball_displacement"] >= 2 * load_scene("ball").ball.radius
     assert m["com_final_height"] >= 0.8 * m["com_start"][2]
+
+
+def test_cli_rerun_records_the_behaviour_pose_by_pose(tmp_path, capsys):
+    """``--rerun FILE --physics``: the poses go to FILE's ``.physics.rrd`` companion,
+    in the development recording, one Points3D of every cell per sample."""
+    pytest.importorskip("rerun")
+    from morphogen.cli import main
+    from morphogen.record.physics import companion_path
+    from morphogen.record.readback import read_recording
+
+    rrd = tmp_path / "q.rrd"
+    assert main(["run", GENOME, "--out", str(tmp_path), "--physics", "floor", "--seconds",
+                 "0.5", "--rerun", str(rrd), "--quiet"]) == 0
+    dev, phys = read_recording(rrd), read_recording(companion_path(rrd))
+    assert phys.recording_id == dev.recording_id
+    cells = phys.series[("/physics/cells", "Points3D:positions")].values
+    assert len(cells) == 31  # 0.5 s at 60 samples a second, both ends included
+    n = json.loads((tmp_path / "summary.json").read_text())["physics"]["cells"]
+    assert {len(v) for v in cells} == {n}
+    final = np.load(tmp_path / "physics.npz")["final_positions"]
+    assert np.allclose(np.asarray(cells[-1].to_numpy(zero_copy_only=False).tolist()),
+                       final[np.all(np.isfinite(final), axis=1)])

@@ -19,13 +19,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
+
+import numpy as np
 
 import morphogen
 from morphogen.physics import behave, load_scene
 
 ROWS = {
-    "constraints (the genome's settings: 4 substeps)": {},
+    "constraints, free cells parked (the genome's settings)": {},
+    "constraints, every cell in PyBullet (exact_reads)": {"exact_reads": True},
+    "constraints, 8 substeps": {"substeps": 8},
     "constraints, 2 substeps": {"substeps": 2},
     "softbody (spheres + FIXED bone, 50 it.)": {"backend": "softbody",
                                                 "solver_iterations": 50},
@@ -38,16 +43,28 @@ def main() -> None:
     ap.add_argument("--walk", type=float, default=10.0, help="seconds of walking per row")
     ap.add_argument("--long", type=float, default=60.0, help="seconds of the long run")
     ap.add_argument("--seed", type=int, default=0, help="development seed")
+    ap.add_argument("--seeds", type=int, default=8, help="behave seeds of the walk's "
+                    "robustness table")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     body = morphogen.develop(Path(__file__).resolve().parents[1] / "genomes" /
                              "quadruped.yaml", seed=args.seed)
     rows = []
+    base = body.genome.physics
+    reference = behave(body, "floor", seconds=args.walk,
+                       settings=base.model_copy(update={"exact_reads": True}))
+    nudged = behave(body, "floor", seconds=args.walk, settings=base.model_copy(
+        update={"exact_reads": True, "jitter": base.jitter * (1 + 1e-9)}))
+    chaos = float(np.abs(nudged.com - reference.com).max())
     for index, (name, over) in enumerate(ROWS.items()):
-        s = body.genome.physics.model_copy(update=over)
+        print(f"[{index + 1}/{len(ROWS)}] {name}", file=sys.stderr, flush=True)
+        s = base.model_copy(update=over)
         rest = behave(body, "floor", seconds=2.0, muscles=False, settings=s).metrics
-        walk = behave(body, "floor", seconds=args.walk, settings=s).metrics
+        run = behave(body, "floor", seconds=args.walk, settings=s)
+        walk = run.metrics
+        same = len(run.com) == len(reference.com)
+        deviation = float(np.abs(run.com - reference.com).max()) if same else float("nan")
         frames = walk["steps"]
         rows.append({
             "representation": name, "cells": walk["cells"],
@@ -59,21 +76,37 @@ def main() -> None:
             "walk_distance_m": walk["distance"],
             "walk_final_height_ratio": walk["com_final_height"] / walk["com_start"][2],
             "nan_or_explosion": walk["nan_or_explosion"] or rest["nan_or_explosion"],
+            "walk_com_deviation_from_exact_m": deviation,
         })
         if index == 0 and args.long > 0:
             long = behave(body, "floor", seconds=args.long, settings=s).metrics
             rows[-1]["long_run_s"] = long["sim_seconds"]
             rows[-1]["long_run_nan_or_explosion"] = long["nan_or_explosion"]
     checks = acceptance(body, rows[0])
-    (out / "bench_physics.json").write_text(json.dumps({"seed": args.seed, "rows": rows,
-                                                        "acceptance": checks}, indent=2))
-    head = f"{'representation':42s} {'ms/frame':>8s} {'sim s/wall s':>12s} " \
-           f"{'bone strain':>11s} {'height kept':>11s} {'walk m':>7s}"
+    walks = [behave(body, "floor", seconds=10.0, seed=k).metrics for k in range(args.seeds)]
+    robust = [{"behave_seed": k, "distance_m": m["distance"], "body_length_m": m["body_length"],
+               "height_kept": m["com_final_height"] / m["com_start"][2],
+               "holds": m["distance"] >= m["body_length"]
+               and m["com_final_height"] >= 0.8 * m["com_start"][2]}
+              for k, m in enumerate(walks)]
+    (out / "bench_physics.json").write_text(json.dumps(
+        {"seed": args.seed, "rows": rows, "acceptance": checks, "walk_seeds": robust,
+         "chaos_floor_m": chaos}, indent=2))
+    head = f"{'representation':56s} {'ms/frame':>8s} {'sim s/wall s':>12s} " \
+           f"{'bone strain':>11s} {'height kept':>11s} {'walk m':>7s} {'COM dev m':>9s}"
     print(head)
     for r in rows:
-        print(f"{r['representation']:42s} {r['ms_per_frame']:8.2f} "
+        print(f"{r['representation']:56s} {r['ms_per_frame']:8.2f} "
               f"{r['sim_s_per_wall_s']:12.2f} {r['bone_max_strain']:11.2e} "
-              f"{r['height_retention_at_rest']:11.2f} {r['walk_distance_m']:7.3f}")
+              f"{r['height_retention_at_rest']:11.2f} {r['walk_distance_m']:7.3f} "
+              f"{r['walk_com_deviation_from_exact_m']:9.3f}")
+    print(f"(COM dev: largest distance of the walk's COM from the exact_reads run's; "
+          f"a 1e-9 change of the start jitter alone moves it {chaos:.3f} m)")
+    print(f"\nthe walk over behave seeds 0-{args.seeds - 1} (development seed {args.seed}):")
+    for r in robust:
+        print(f"  seed {r['behave_seed']}: {r['distance_m']:.3f} m "
+              f"(body {r['body_length_m']:.3f} m), height kept {r['height_kept']:.0%}"
+              f"{'' if r['holds'] else '  (below a body length or fell)'}")
     print(f"\nacceptance (seed {args.seed}, default representation)")
     for c in checks:
         print(f"  {'holds' if c['holds'] else 'FAILS':5s}  {c['check']:58s} {c['value']}")

@@ -17,6 +17,8 @@ of the ``softbody`` backend are FIXED constraints.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pybullet as p
 
@@ -24,6 +26,7 @@ from morphogen.physics.body import BONE, HOOF, JOINT
 from morphogen.physics.plan import Plan
 from morphogen.physics.scene import Scene
 from morphogen.physics.settings import PhysicsSettings
+from morphogen.physics.springs import body_wrench, free_flight, spring_forces
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 
@@ -100,7 +103,9 @@ class World:
         p.setGravity(0, 0, -sc.gravity, physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=self.h, numSubSteps=1,
                                     numSolverIterations=s.solver_iterations,
-                                    deterministicOverlappingPairs=1, physicsClientId=cid)
+                                    deterministicOverlappingPairs=1,
+                                    contactBreakingThreshold=s.contact_threshold,
+                                    physicsClientId=cid)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
         self.floor = p.createMultiBody(0, plane, physicsClientId=cid)
         p.changeDynamics(self.floor, -1, lateralFriction=sc.floor.friction,
@@ -174,19 +179,80 @@ class World:
             p.createConstraint(self.ids[ba], -1, self.ids[bb], -1, p.JOINT_FIXED, [0, 0, 0],
                                (plan.x0[b] - plan.x0[a]).tolist(), [0, 0, 0],
                                physicsClientId=cid)
-        mask = np.zeros(len(plan.x0), bool)
-        mask[plan.springs.ravel()] = True
-        self._loaded = np.flatnonzero(mask)  # cells with at least one spring
-        self._loaded_ids = [self.ids[plan.cell_body[c]] for c in self._loaded]
+        for hinge in plan.hinges:
+            a, b = hinge.bodies
+            for pa, pb in zip(hinge.pivots_a.tolist(), hinge.pivots_b.tolist(), strict=True):
+                c = p.createConstraint(self.ids[a], -1, self.ids[b], -1, p.JOINT_POINT2POINT,
+                                       [0, 0, 0], pa, pb, physicsClientId=cid)
+                p.changeConstraint(c, maxForce=s.hinge_max_force, physicsClientId=cid)
+        self._stepping()
+
+    def _stepping(self) -> None:
+        """Index arrays of the per-step work (see :meth:`advance`)."""
+        plan, s = self.plan, self.settings
+        nb = len(plan.bodies)
         self.compound = np.array([len(rb.cells) > 1 for rb in plan.bodies])
-        self.x_prev = plan.x0.copy()
+        sphere_bodies = np.flatnonzero(~self.compound)
+        # one cell per sphere body: its index, and whether pybullet moves it by more
+        # than gravity and our forces (a FIXED constraint of the softbody backend)
+        self._sphere_body = sphere_bodies
+        self._sphere_cell = np.array([plan.bodies[b].cells[0] for b in sphere_bodies],
+                                     np.int64)
+        tied = np.zeros(nb, bool)
+        if len(plan.fixed):
+            tied[plan.cell_body[plan.fixed.ravel()]] = True
+        for hinge in plan.hinges:
+            tied[list(hinge.bodies)] = True
+        self._sphere_tied = tied[sphere_bodies]
+        self._compound_body = np.flatnonzero(self.compound)
+        compound_cells = [plan.bodies[b].cells for b in self._compound_body]
+        self._compound_all = np.concatenate(compound_cells).astype(np.int64) \
+            if compound_cells else np.zeros(0, np.int64)
+        self._compound_owner = np.repeat(np.arange(len(compound_cells)),
+                                         [len(c) for c in compound_cells]).astype(np.int64)
+        self._wrench_f = np.zeros((len(compound_cells), 3))
+        self._wrench_t = np.zeros((len(compound_cells), 3))
+        loaded = np.zeros(len(plan.x0), bool)
+        loaded[plan.springs.ravel()] = True
+        self._loaded_sphere = loaded[self._sphere_cell]
+        self._loaded_sphere_ids = [self.ids[b] for b in sphere_bodies[self._loaded_sphere]]
+        self._loaded_sphere_cells = self._sphere_cell[self._loaded_sphere]
+        self._compound_ids = [self.ids[b] for b in self._compound_body]
+        self._sphere_ids = np.array([self.ids[b] for b in sphere_bodies], np.int64)
+        self._sphere_inv_mass = 1.0 / np.array([plan.bodies[b].mass for b in sphere_bodies])
+        self._damp = (1.0 - s.linear_damping) ** self.h
+        self._gravity = np.array([0.0, 0.0, -self.scene.gravity])
+        self._com = np.array([plan.bodies[b].com for b in self._compound_body]).reshape(-1, 3)
+        self._fixed_boxes: list[Any] | None = None
+        self._no_box = np.zeros((0, 3))
+        self._movable: list[int] = []
+        n = len(sphere_bodies)
+        self._near = np.zeros(n, bool)
+        self._near_before = np.ones(n, bool)
+        self._always = self._sphere_tied | s.exact_reads
+        # PyBullet keeps contact points up to contact_threshold apart: a sphere goes
+        # back into PyBullet well before (1.5 radii + the threshold + 2 steps' travel)
+        self._reach = 1.5 * plan.radius + s.contact_threshold
+        self._in_world = np.ones(n, bool)
+        # parked cells: far above the scene, apart (no broadphase pairs), colliding
+        # with nothing; they fall freely there until they are put back
+        self._parking = np.stack([1e4 + 2.0 * np.arange(n), np.full(n, 1e4),
+                                  np.full(n, 1e5)], axis=1)
+        for bid in self.ids:  # a parked body must not fall asleep
+            p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                             physicsClientId=self.cid)
+        self.x = plan.x0.copy()
+        self.v = np.zeros_like(plan.x0)
+        self.force = np.zeros_like(plan.x0)
+        self.reads = 0
 
     # --- stepping ---------------------------------------------------------
 
     def positions(self) -> np.ndarray:
-        """(M, 3) current centres of the active cells, m."""
+        """(M, 3) current centres of the active cells, m, read from PyBullet."""
         cid, plan = self.cid, self.plan
-        states = [p.getBasePositionAndOrientation(b, physicsClientId=cid) for b in self.ids]
+        get = p.getBasePositionAndOrientation
+        states = [get(b, cid) for b in self.ids]
         pos = np.array([st[0] for st in states])
         x = pos[plan.cell_body]
         if self.compound.any():
@@ -197,35 +263,110 @@ class World:
 
     def set_gravity(self, fraction: float) -> None:
         """Gravity at ``fraction`` of the scene's (the settling ramp)."""
-        p.setGravity(0, 0, -self.scene.gravity * fraction, physicsClientId=self.cid)
+        g = self.scene.gravity * fraction
+        self._gravity = np.array([0.0, 0.0, -g])
+        p.setGravity(0, 0, -g, physicsClientId=self.cid)
 
     def ball_position(self) -> np.ndarray | None:
         if self.ball is None:
             return None
         return np.array(p.getBasePositionAndOrientation(self.ball, physicsClientId=self.cid)[0])
 
-    def step(self, x: np.ndarray, v: np.ndarray, rest: np.ndarray) -> None:
-        """Apply the spring forces for positions ``x`` and velocities ``v``
-        ((M, 3), m and m/s) with the springs' current ``rest`` lengths (S,),
-        then advance one PyBullet step."""
-        plan, cid = self.plan, self.cid
-        if len(plan.springs):
-            a, b = plan.springs[:, 0], plan.springs[:, 1]
-            d = x[b] - x[a]
-            length = np.sqrt(np.einsum("ij,ij->i", d, d))
-            u = d / np.maximum(length, 1e-12)[:, None]
-            vrel = np.einsum("ij,ij->i", v[b] - v[a], u)
-            f = plan.stiffness * (length - rest) + plan.damping * vrel
-            fu = f[:, None] * u
-            m = len(x)
-            force = np.stack([np.bincount(a, fu[:, k], m) - np.bincount(b, fu[:, k], m)
-                              for k in range(3)], axis=1)
-            loaded = self._loaded
-            apply, frame = p.applyExternalForce, p.WORLD_FRAME
-            for bid, fc, xc in zip(self._loaded_ids, force[loaded].tolist(),
-                                   x[loaded].tolist(), strict=True):
-                apply(bid, -1, fc, xc, frame, physicsClientId=cid)
+    def _world_boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(B, 3) lower and upper corners of the axis-aligned bounding boxes of the
+        world bodies but the floor, m (static ones measured once, movable ones every
+        call)."""
+        cid = self.cid
+        if self._fixed_boxes is None:
+            self._fixed_boxes, self._movable = [], []
+            for wb in self.world_bodies[1:]:
+                if p.getDynamicsInfo(wb, -1, physicsClientId=cid)[0] > 0:
+                    self._movable.append(wb)
+                else:
+                    self._fixed_boxes.append(p.getAABB(wb, physicsClientId=cid))
+        boxes = self._fixed_boxes + [p.getAABB(wb, physicsClientId=cid) for wb in self._movable]
+        if not boxes:
+            return self._no_box, self._no_box
+        arr = np.array(boxes, float)
+        return np.ascontiguousarray(arr[:, 0]), np.ascontiguousarray(arr[:, 1])
+
+    def advance(self, rest: np.ndarray) -> None:
+        """One step of ``h`` s with the spring forces of the current state and the
+        springs' ``rest`` lengths (S,), m; then ``x`` and ``v`` ((M, 3), m and m/s)
+        hold the new state.
+
+        PyBullet moves the bone bodies, the cells held by constraints and every cell
+        that could touch a world body during the step. The other cells are in free
+        flight under gravity and the spring force: they are advanced here with
+        PyBullet's own integrator, bit for bit (the velocity is damped, then the
+        accelerations added; symplectic Euler), and parked in PyBullet, out of every
+        collision, until they come near the world again; then they are put back at
+        their state. A free cell costs no PyBullet call and no broadphase work.
+        ``settings.exact_reads`` keeps every cell in PyBullet instead (the reference).
+        """
+        plan, cid, h = self.plan, self.cid, self.h
+        x, v = self.x, self.v
+        force = spring_forces(x, v, plan.springs, rest, plan.stiffness, plan.damping,
+                              self.force)
+        new, vel = x.copy(), v.copy()
+        sc = self._sphere_cell
+        lo, hi = self._world_boxes()
+        near = self._near
+        free_flight(x, v, force, sc, self._sphere_inv_mass, self._damp, self._gravity, h,
+                    self._reach, lo, hi, new, vel, near)
+        need = near | self._near_before | self._always
+        self._near_before = near.copy()
+        self._swap(need, x, v)
+
+        apply, frame = p.applyExternalForce, p.WORLD_FRAME
+        on = self._loaded_sphere & need
+        for bid, fc, xc in zip(self._sphere_ids[on].tolist(), force[sc[on]].tolist(),
+                               x[sc[on]].tolist(), strict=True):
+            apply(bid, -1, fc, xc, frame, cid)
+        if len(self._compound_ids):
+            body_wrench(x, force, self._compound_all, self._compound_owner, self._com,
+                        self._wrench_f, self._wrench_t)
+            torque = p.applyExternalTorque
+            for bid, fc, tc, xc in zip(self._compound_ids, self._wrench_f.tolist(),
+                                       self._wrench_t.tolist(), self._com.tolist(),
+                                       strict=True):
+                apply(bid, -1, fc, xc, frame, cid)
+                torque(bid, -1, tc, frame, cid)
         p.stepSimulation(physicsClientId=cid)
+
+        get = p.getBasePositionAndOrientation
+        cells = sc[need]
+        for cell, bid in zip(cells.tolist(), self._sphere_ids[need].tolist(), strict=True):
+            new[cell] = get(bid, cid)[0]
+        vel[cells] = (new[cells] - x[cells]) / h
+        self.reads += len(cells) + len(self._compound_ids)
+        if len(self._compound_ids):
+            states = [get(bid, cid) for bid in self._compound_ids]
+            self._com = np.array([st[0] for st in states])
+            rot = quat_to_matrix(np.array([st[1] for st in states]))
+            cc, owner = self._compound_all, self._compound_owner
+            new[cc] = self._com[owner] + np.einsum("nij,nj->ni", rot[owner], plan.local[cc])
+            vel[cc] = (new[cc] - x[cc]) / h
+        self.v = vel
+        self.x = new
+
+    def _swap(self, need: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
+        """Put the sphere cells that ``need`` (n,) PyBullet back at their state
+        ``x``, ``v`` ((M, 3), m and m/s) and park the others."""
+        cid, sc, ids = self.cid, self._sphere_cell, self._sphere_ids
+        mask = p.setCollisionFilterGroupMask
+        for i in np.flatnonzero(need & ~self._in_world).tolist():
+            bid, c = int(ids[i]), int(sc[i])
+            p.resetBasePositionAndOrientation(bid, x[c].tolist(), [0, 0, 0, 1], cid)
+            p.resetBaseVelocity(bid, v[c].tolist(), [0, 0, 0], cid)
+            mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
+        for i in np.flatnonzero(~need & self._in_world).tolist():
+            bid = int(ids[i])
+            mask(bid, -1, 0, 0, physicsClientId=cid)
+            p.resetBasePositionAndOrientation(bid, self._parking[i].tolist(), [0, 0, 0, 1],
+                                              cid)
+            p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
+        self._in_world = need.copy()
 
     def floor_contacts(self) -> np.ndarray:
         """(K, 3) points where cells touch the floor plane now, m."""

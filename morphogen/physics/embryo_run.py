@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.from_embryo import body_from_embryo
@@ -14,7 +17,8 @@ from morphogen.physics.simulate import behave as behave_body
 
 def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
-           bone: bool = True, muscles: bool = True, progress: bool = False) -> BehaviourResult:
+           bone: bool = True, muscles: bool = True, progress: bool = False,
+           on_sample: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
     """Put a born creature into a physics world and let it behave.
 
     Args:
@@ -32,6 +36,8 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         bone: False turns bone differentiation off (the starfish control).
         muscles: False keeps the muscles relaxed.
         progress: a progress line on stderr.
+        on_sample: called with (time s, (N, 3) cell centres m) at every sample,
+            e.g. a :class:`morphogen.record.physics.PoseRecorder`.
 
     Returns:
         The :class:`BehaviourResult`: times (T,), com (T, 3), footprints
@@ -44,4 +50,5 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         if settings is None and getattr(creature, "genome", None) is not None:
             settings = creature.genome.physics
     return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,
-                       dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress)
+                       dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
+                       on_sample=on_sample)

@@ -8,7 +8,7 @@ links (springs, joints included) with their rest lengths.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -44,6 +44,47 @@ class RigidBody:
 
 
 @dataclass
+class Hinge:
+    """An articulation between two rigid bodies, held by two ball joints on its axis.
+
+    Attributes:
+        bodies: (a, b) body indices.
+        pivots_a, pivots_b: (2, 3) the two pivots in the frames of ``a`` and
+            ``b``, m (the same world points at the start).
+        axis: (3,) unit hinge axis at the start, world frame.
+        centre: (3,) centre of the articulation at the start, m.
+    """
+
+    bodies: tuple[int, int]
+    pivots_a: np.ndarray
+    pivots_b: np.ndarray
+    axis: np.ndarray
+    centre: np.ndarray
+
+
+def _hinges(links: np.ndarray, x: np.ndarray, cell_body: np.ndarray,
+            bodies: list[RigidBody], axis: np.ndarray, radius: float) -> list[Hinge]:
+    """One hinge per pair of bodies joined by joint ``links`` (J, 2): centred on the
+    links' midpoints, about ``axis`` (3,), its two pivots as far apart as the
+    articulation is wide along the axis (at least a cell diameter)."""
+    out: list[Hinge] = []
+    if not len(links):
+        return out
+    pairs = np.sort(cell_body[links], axis=1)
+    for a, b in np.unique(pairs[pairs[:, 0] != pairs[:, 1]], axis=0).tolist():
+        mine = links[(pairs[:, 0] == a) & (pairs[:, 1] == b)]
+        mid = 0.5 * (x[mine[:, 0]] + x[mine[:, 1]])
+        centre = mid.mean(axis=0)
+        half = max(float(np.ptp(mid @ axis)) / 2, radius)
+        world = np.stack([centre - half * axis, centre + half * axis])
+        ra, rb = bodies[a], bodies[b]
+        out.append(Hinge(bodies=(a, b), pivots_a=(world - ra.com) @ ra.rotation,
+                         pivots_b=(world - rb.com) @ rb.rotation, axis=axis.copy(),
+                         centre=centre))
+    return out
+
+
+@dataclass
 class Plan:
     """A body laid out for a backend.
 
@@ -63,6 +104,8 @@ class Plan:
             of the one-sphere-per-cell backend).
         bone_pairs: (B, 2) active-cell pairs of the bone links (for strain).
         radius: sphere radius of a cell, m.
+        hinges: the articulations made hinges (``settings.joints == "hinge"``);
+            their joint links are not springs.
     """
 
     active: np.ndarray
@@ -79,6 +122,7 @@ class Plan:
     fixed: np.ndarray
     bone_pairs: np.ndarray
     radius: float
+    hinges: list[Hinge] = field(default_factory=list)
 
 
 def _rigid(cells: np.ndarray, x: np.ndarray, mass: float, radius: float) -> RigidBody:
@@ -147,9 +191,12 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
     group = body.muscle_group[active]
 
     x = body.positions[active] * settings.cell_size
+    lateral = np.array([0.0, 1.0, 0.0])  # the body's W-E axis (see from_embryo.upright)
     if settings.placement != "upright":  # the whole body's rest face, also when dissolved
         prefer = "tall" if settings.placement == "tall" else "upright"
-        x = x @ stable_rotation(body.positions, prefer).T
+        turn = stable_rotation(body.positions, prefer)
+        x = x @ turn.T
+        lateral = turn @ lateral
     if settings.jitter > 0:
         x = x + rng.normal(0.0, settings.jitter * settings.cell_size, x.shape)
     radius = settings.cell_radius * settings.cell_size
@@ -185,7 +232,10 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
             rb.inertia = np.full(3, ROLL_INERTIA * rb.mass * radius**2)
         bodies.append(rb)
 
-    elastic = np.isin(kind, (FLESH, MUSCLE, HOOF, JOINT))
+    hinges = _hinges(links[kind == JOINT], x, cell_body, bodies, lateral, radius) \
+        if settings.joints == "hinge" else []
+    elastic = np.isin(kind, (FLESH, MUSCLE, HOOF) if settings.joints == "hinge"
+                      else (FLESH, MUSCLE, HOOF, JOINT))
     springs = links[elastic]
     skind = kind[elastic]
     stiff = {FLESH: settings.flesh_stiffness, MUSCLE: settings.muscle_stiffness,
@@ -205,4 +255,4 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
                 local=local, springs=springs.reshape(-1, 2), rest=rest, stiffness=stiffness,
                 damping=damping, spring_group=spring_group.astype(np.int64),
                 fixed=fixed.reshape(-1, 2), bone_pairs=bone_links.reshape(-1, 2),
-                radius=radius)
+                radius=radius, hinges=hinges)

@@ -25,6 +25,12 @@ class PhysicsSettings(BaseModel):
         "body (bone exactly rigid), other cells are spheres, joints are point-to-point "
         "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
         "(bone slightly elastic, slower). Elastic links are the same springs in both.")
+    joints: Literal["spring", "hinge"] = Field(default="spring",
+        description="the articulations between two parts' skeletons (a limb at the "
+        "body): spring: their joint links are stiff springs (joint_stiffness), which "
+        "bend every way; hinge: two ball joints on the body's W-E axis through the "
+        "articulation (PyBullet constraints, solved implicitly), so a limb swings fore "
+        "and aft only and cannot splay")
     placement: Literal["upright", "stable", "tall"] = Field(default="stable",
         description="upright: the body as turned (its lowest cell on the floor); stable: "
         "set down on the stable face of its convex hull closest to upright (see "
@@ -33,6 +39,13 @@ class PhysicsSettings(BaseModel):
     dt: float = Field(default=1 / 240, gt=0, le=0.05, description="time step of a frame, s")
     substeps: int = Field(default=2, ge=1, le=32, description="PyBullet steps (and spring "
                           "evaluations) per frame; the PyBullet step is dt/substeps")
+    exact_reads: bool = Field(default=False, description="read every cell's position from "
+        "PyBullet after every step; by default only the cells PyBullet may move otherwise "
+        "than by free flight (bone bodies, constrained cells, cells near a world body) are "
+        "read, the others are advanced here exactly as PyBullet does, and every cell is "
+        "read at each sample (tools/bench_physics.py measures the difference)")
+    contact_threshold: float = Field(default=0.02, gt=0, description="PyBullet's contact "
+        "breaking threshold, m: contact points are kept while the surfaces are closer")
     solver_iterations: int = Field(default=10, ge=1, le=500, description="constraint solver "
                                    "iterations per PyBullet step (joints, contacts)")
     cell_size: float = Field(default=0.05, gt=0, description="metres per development length unit")
@@ -57,6 +70,8 @@ class PhysicsSettings(BaseModel):
                                    "N/m; the joint's bending stiffness comes from its links "
                                    "spread over the contact patch")
     joint_damping: float = Field(default=10.0, ge=0, description="damping of a joint link, N·s/m")
+    hinge_max_force: float = Field(default=1e4, gt=0, description="largest force a ball joint "
+                                   "of a hinge applies, N")
     cell_friction: float = Field(default=0.8, ge=0, description="lateral friction of a cell sphere "
                                  "(combined with the surface's by multiplication)")
     hoof_friction: float = Field(default=1.2, ge=0, description="lateral friction of hoof cells")

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from morphogen.physics import springs
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.metrics import summarize
 from morphogen.physics.plan import make_plan
@@ -49,7 +51,8 @@ class BehaviourResult:
 
 def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
-           muscles: bool = True, progress: bool = False) -> BehaviourResult:
+           muscles: bool = True, progress: bool = False,
+           on_sample: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
     """Simulate ``body`` in ``scene`` for ``seconds`` of simulated time.
 
     The body is placed with its lowest cell touching the floor and its centre
@@ -67,6 +70,10 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
             cells left without a link (the naked skeleton).
         muscles: False keeps every muscle at its rest length.
         progress: a progress line on stderr.
+        on_sample: called at every sample (``settings.sample_dt``; set it to
+            ``dt`` for every frame) with the time (s) and the (N, 3) cell
+            centres (m, NaN for cells not simulated), e.g. a
+            :class:`morphogen.record.physics.PoseRecorder`.
 
     Returns:
         A :class:`BehaviourResult`; ``metrics`` holds scene, backend,
@@ -90,7 +97,7 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     every = max(1, round(settings.sample_dt / settings.dt))
     fp_every = max(1, round(settings.footprint_dt / settings.dt))
     sub = settings.substeps
-    h = settings.dt / sub
+
     ramp = settings.muscle_ramp
     muscle = plan.spring_group >= 0
     mgroup = plan.spring_group[muscle]
@@ -101,11 +108,12 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
 
     times, com, ke, ball, prints = [], [], [], [], []
     strain, bad = 0.0, False
+    springs.load()  # numba's compilation (or cache load) is setup, not stepping
     t0 = time.perf_counter()
     shown = 0.0
     with World(plan, scene, settings) as world:
         x_prev = plan.x0.copy()
-        x, v = plan.x0.copy(), np.zeros_like(plan.x0)
+        x, v = world.x, world.v
         rest = plan.rest.copy()
         for frame in range(frames + 1):
             t = frame * settings.dt
@@ -116,6 +124,10 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
                     break
                 times.append(t)
                 com.append(x.mean(axis=0))
+                if on_sample is not None:
+                    pose = np.full((body.n, 3), np.nan)
+                    pose[plan.active] = x
+                    on_sample(t, pose)
                 ke.append(0.5 * mass * float(np.einsum("ij,ij->", v, v)))
                 if world.ball is not None:
                     ball.append(world.ball_position())
@@ -133,9 +145,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
                 act = np.array([s.activation(t, ramp) for s in body.schedules])
                 rest[muscle] = plan.rest[muscle] * (1.0 - amps[mgroup] * act[mgroup])
             for _ in range(sub):
-                world.step(x, v, rest)
-                x_prev, x = x, world.positions()
-                v = (x - x_prev) / h
+                world.advance(rest)
+            x_prev, x, v = x, world.x, world.v
             if progress and time.perf_counter() - shown > 0.2:
                 shown = time.perf_counter()
                 sys.stderr.write(f"\rphysics {t:7.2f}/{seconds:g} s")

@@ -104,8 +104,8 @@ class Recorder:
         if self._rec is not None:
             raise RuntimeError("a Recorder records one run; make a new one per run")
         self._rr = rr
-        rec = rr.RecordingStream("morphogen", recording_id=self.recording_id(ctx),
-                                 send_properties=False)
+        self.id: str = self.recording_id(ctx)
+        rec = rr.RecordingStream("morphogen", recording_id=self.id, send_properties=False)
         self._rec = rec
         self._on = rr.is_enabled(rec)  # RERUN=off: nothing converted, nothing written
         if not self._on:

@@ -1,0 +1,213 @@
+"""Spring forces of the elastic links and the net force and torque on a bone body.
+
+The hot loops of a physics step. They are compiled with numba when it is
+importable (a few seconds once, then cached in ``__pycache__``), else they run
+as numpy expressions; a process takes one path for all its runs, so results
+are bit-reproducible. With the environment variable ``MORPHOGEN_NUMBA=0`` the
+numpy path is used.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+
+def _forces_loop(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
+                 stiffness: np.ndarray, damping: np.ndarray,
+                 out: np.ndarray) -> None:  # pragma: no cover - compiled
+    out[:] = 0.0
+    for e in range(springs.shape[0]):
+        a = springs[e, 0]
+        b = springs[e, 1]
+        dx = x[b, 0] - x[a, 0]
+        dy = x[b, 1] - x[a, 1]
+        dz = x[b, 2] - x[a, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / max(length, 1e-12)
+        ux, uy, uz = dx * inv, dy * inv, dz * inv
+        vrel = (v[b, 0] - v[a, 0]) * ux + (v[b, 1] - v[a, 1]) * uy + (v[b, 2] - v[a, 2]) * uz
+        f = stiffness[e] * (length - rest[e]) + damping[e] * vrel
+        out[a, 0] += f * ux
+        out[a, 1] += f * uy
+        out[a, 2] += f * uz
+        out[b, 0] -= f * ux
+        out[b, 1] -= f * uy
+        out[b, 2] -= f * uz
+
+
+def _wrench_loop(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                 com: np.ndarray, f_out: np.ndarray,
+                 t_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    f_out[:] = 0.0
+    t_out[:] = 0.0
+    for i in range(cells.shape[0]):
+        c = cells[i]
+        o = owner[i]
+        rx = x[c, 0] - com[o, 0]
+        ry = x[c, 1] - com[o, 1]
+        rz = x[c, 2] - com[o, 2]
+        fx, fy, fz = force[c, 0], force[c, 1], force[c, 2]
+        f_out[o, 0] += fx
+        f_out[o, 1] += fy
+        f_out[o, 2] += fz
+        t_out[o, 0] += ry * fz - rz * fy
+        t_out[o, 1] += rz * fx - rx * fz
+        t_out[o, 2] += rx * fy - ry * fx
+
+
+def _predict_loop(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.ndarray,
+                  inv_mass: np.ndarray, damp: float, gravity: np.ndarray, h: float,
+                  margin: float, lo: np.ndarray, hi: np.ndarray, new: np.ndarray,
+                  vel: np.ndarray, near: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(cells.shape[0]):
+        c = cells[i]
+        speed2 = 0.0
+        for k in range(3):
+            vk = v[c, k] * damp + (force[c, k] + gravity[k] * (1.0 / inv_mass[i])) * inv_mass[i] * h
+            vel[c, k] = vk
+            new[c, k] = x[c, k] + h * vk
+            speed2 += vk * vk
+        reach = margin + 2.0 * h * np.sqrt(speed2)
+        hit = new[c, 2] < reach
+        for b in range(lo.shape[0]):
+            if hit:
+                break
+            inside = True
+            for k in range(3):
+                if not (lo[b, k] - reach < new[c, k] < hi[b, k] + reach):
+                    inside = False
+            hit = inside
+        near[i] = hit
+
+
+def _predict_numpy(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.ndarray,
+                   inv_mass: np.ndarray, damp: float, gravity: np.ndarray, h: float,
+                   margin: float, lo: np.ndarray, hi: np.ndarray, new: np.ndarray,
+                   vel: np.ndarray, near: np.ndarray) -> None:
+    im = inv_mass[:, None]
+    vs = v[cells] * damp + (force[cells] + gravity * (1.0 / im)) * im * h
+    xs = x[cells] + h * vs
+    vel[cells] = vs
+    new[cells] = xs
+    reach = margin + 2.0 * h * np.sqrt(np.einsum("ij,ij->i", vs, vs))
+    hit = xs[:, 2] < reach
+    for b in range(len(lo)):
+        hit |= np.all((xs > lo[b] - reach[:, None]) & (xs < hi[b] + reach[:, None]), axis=1)
+    near[:] = hit
+
+
+def _forces_numpy(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
+                  stiffness: np.ndarray, damping: np.ndarray, out: np.ndarray) -> None:
+    a, b = springs[:, 0], springs[:, 1]
+    d = x[b] - x[a]
+    length = np.sqrt(np.einsum("ij,ij->i", d, d))
+    u = d / np.maximum(length, 1e-12)[:, None]
+    vrel = np.einsum("ij,ij->i", v[b] - v[a], u)
+    fu = (stiffness * (length - rest) + damping * vrel)[:, None] * u
+    m = len(x)
+    for k in range(3):
+        out[:, k] = np.bincount(a, fu[:, k], m) - np.bincount(b, fu[:, k], m)
+
+
+def _wrench_numpy(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                  com: np.ndarray, f_out: np.ndarray, t_out: np.ndarray) -> None:
+    f = force[cells]
+    torque = np.cross(x[cells] - com[owner], f)
+    n = len(com)
+    for k in range(3):
+        f_out[:, k] = np.bincount(owner, f[:, k], n)
+        t_out[:, k] = np.bincount(owner, torque[:, k], n)
+
+
+_chosen: tuple[Callable[..., None], ...] | None = None
+
+
+def _kernels() -> tuple[Callable[..., None], ...]:
+    global _chosen
+    if _chosen is None:
+        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy)
+        if os.environ.get("MORPHOGEN_NUMBA", "").strip().lower() not in ("0", "no", "off",
+                                                                          "false"):
+            try:
+                from numba import njit
+            except Exception:  # not installed, or an installation numba refuses
+                pass
+            else:
+                chosen = tuple(njit(cache=True, nogil=True)(fn)
+                               for fn in (_forces_loop, _wrench_loop, _predict_loop))
+        _chosen = chosen
+    return _chosen
+
+
+def load() -> None:
+    """Choose the loops and compile them (or load them from numba's cache) now."""
+    kernels = _kernels()
+    if kernels[0] is not _forces_numpy:
+        x = np.zeros((2, 3))
+        pair = np.array([[0, 1]], np.int64)
+        one = np.ones(1)
+        kernels[0](x, x, pair, one, one, one, np.zeros((2, 3)))
+        kernels[1](x, x, np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros((1, 3)),
+                   np.zeros((1, 3)), np.zeros((1, 3)))
+        kernels[2](x, x, x, np.zeros(1, np.int64), one, 1.0, np.zeros(3), 1.0, 1.0,
+                   np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
+                   np.zeros(1, bool))
+
+
+def compiled() -> bool:
+    """Whether the compiled loops are in use."""
+    return _kernels()[0] is not _forces_numpy
+
+
+def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
+                  stiffness: np.ndarray, damping: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Net spring force on every cell, N, written into ``out`` (M, 3) and returned.
+
+    Args:
+        x, v: (M, 3) positions (m) and velocities (m/s).
+        springs: (S, 2) int64 cell pairs.
+        rest, stiffness, damping: (S,) rest lengths (m), N/m, N·s/m; a spring
+            pulls with stiffness·(length − rest) + damping·(relative velocity
+            along it).
+    """
+    _kernels()[0](x, v, springs, rest, stiffness, damping, out)
+    return out
+
+
+def body_wrench(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                com: np.ndarray, f_out: np.ndarray, t_out: np.ndarray) -> None:
+    """Net force (N) and torque about the centre of mass (N·m) on each rigid body.
+
+    Args:
+        x, force: (M, 3) cell positions (m) and forces on them (N).
+        cells: (K,) int64 cells of the bodies; ``owner`` (K,) their body index.
+        com: (B, 3) centres of mass, m.
+        f_out, t_out: (B, 3) outputs.
+    """
+    _kernels()[1](x, force, cells, owner, com, f_out, t_out)
+
+
+def free_flight(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.ndarray,
+                inv_mass: np.ndarray, damp: float, gravity: np.ndarray, h: float,
+                margin: float, lo: np.ndarray, hi: np.ndarray, new: np.ndarray,
+                vel: np.ndarray, near: np.ndarray) -> None:
+    """One PyBullet step of free spheres, as PyBullet takes it (bit for bit): the
+    velocity is damped, then the impulse of the forces added (v' = damp·v + (F + m·g)·h/m,
+    in PyBullet's order of operations),
+    then x' = x + h·v'. Also flags the spheres that could touch a world body.
+
+    Args:
+        x, v, force: (M, 3) positions (m), velocities (m/s), spring forces (N).
+        cells: (n,) int64 sphere cells; ``inv_mass`` (n,) their 1/kg.
+        damp: velocity factor per step; gravity: (3,) m/s²; h: step, s.
+        margin: contact reach, m: a sphere whose centre comes closer than
+            margin + 2·h·speed to the floor (z = 0) or to a box ``lo``/``hi``
+            ((B, 3) corners, m) is flagged.
+        new, vel: (M, 3) outputs, written at ``cells`` only; near: (n,) bool out.
+    """
+    _kernels()[2](x, v, force, cells, inv_mass, damp, gravity, h, margin, lo, hi, new,
+                  vel, near)

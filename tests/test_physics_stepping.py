@@ -1,0 +1,129 @@
+"""The physics step: free cells integrated as PyBullet does, parked out of it.
+
+A cell that cannot touch a world body moves by gravity and its springs only;
+``morphogen.physics.springs.free_flight`` advances it with PyBullet's own
+update and the cell is parked outside PyBullet until it comes near the world
+again (``World.advance``). These tests check the update bit for bit against
+PyBullet, that no cell near the floor is ever parked, and that the compiled
+and the numpy loops agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pybullet = pytest.importorskip("pybullet")
+
+from morphogen.physics import PhysicsSettings, behave, load_scene  # noqa: E402
+from morphogen.physics import springs as sp  # noqa: E402
+from morphogen.physics.bullet import World  # noqa: E402
+from morphogen.physics.plan import make_plan  # noqa: E402
+from morphogen.physics.testing import quadruped  # noqa: E402
+
+
+def test_free_flight_is_pybullets_own_step():
+    """200 steps of a damped sphere under gravity and a changing force: the
+    prediction equals PyBullet's state to the last bit."""
+    rng = np.random.default_rng(5)
+    h, mass, damping = 1 / 960, 0.03, 0.1
+    cid = pybullet.connect(pybullet.DIRECT)
+    try:
+        pybullet.setPhysicsEngineParameter(fixedTimeStep=h, numSubSteps=1, physicsClientId=cid)
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=cid)
+        shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.025,
+                                              physicsClientId=cid)
+        bid = pybullet.createMultiBody(mass, shape, basePosition=[0, 0, 5],
+                                       useMaximalCoordinates=1, physicsClientId=cid)
+        pybullet.changeDynamics(bid, -1, linearDamping=damping, physicsClientId=cid)
+        x, v = np.array([[0.0, 0.0, 5.0]]), np.zeros((1, 3))
+        new, vel, near = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, bool)
+        cells, inv_mass = np.zeros(1, np.int64), np.array([1 / mass])
+        box = np.zeros((0, 3))
+        for _ in range(200):
+            force = rng.normal(0.0, 0.3, (1, 3))
+            pybullet.applyExternalForce(bid, -1, force[0].tolist(), x[0].tolist(),
+                                        pybullet.WORLD_FRAME, physicsClientId=cid)
+            pybullet.stepSimulation(physicsClientId=cid)
+            sp.free_flight(x, v, force, cells, inv_mass, (1 - damping) ** h,
+                           np.array([0.0, 0.0, -9.81]), h, 0.0375, box, box, new, vel, near)
+            x, v = new.copy(), vel.copy()
+            pos = np.array(pybullet.getBasePositionAndOrientation(bid, cid)[0])
+            lin = np.array(pybullet.getBaseVelocity(bid, cid)[0])
+            assert np.array_equal(pos, x[0]), (pos - x[0], lin - v[0])
+            assert np.array_equal(lin, v[0]), (lin - v[0], lin)
+            assert not near[0]
+    finally:
+        pybullet.disconnect(cid)
+
+
+def test_no_cell_near_the_world_is_parked():
+    """The synthetic quadruped walking on the ball scene: at every step every
+    cell within two radii of the floor or of the ball's box is in PyBullet, and
+    most cells of the body (those up in the air) are parked."""
+    body = quadruped()
+    settings = PhysicsSettings()
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    scene = load_scene("ball")
+    parked_share = []
+    with World(plan, scene, settings) as world:
+        rest = plan.rest.copy()
+        sc = world._sphere_cell
+        for step in range(400):
+            world.advance(rest)
+            lo, hi = world._world_boxes()
+            xs = world.x[sc]
+            close = xs[:, 2] < 2 * plan.radius
+            for a, b in zip(lo, hi, strict=True):
+                close |= np.all((xs > a - 2 * plan.radius) & (xs < b + 2 * plan.radius), axis=1)
+            assert not np.any(close & ~world._in_world), f"step {step}"
+            parked_share.append(1.0 - world._in_world.mean())
+    assert np.mean(parked_share) > 0.5
+
+
+def test_parking_matches_the_all_in_pybullet_reference():
+    """The default stepping against ``exact_reads`` (every cell in PyBullet all the
+    time): 1 s of the synthetic quadruped's gait ends in the same place, within
+    what a perturbation of the start at the 1e-9 level changes (contacts make the
+    motion sensitive: both differences are of the order of a millimetre)."""
+    body = quadruped()
+    base = PhysicsSettings()
+    ref = behave(body, "floor", seconds=1.0, settings=base.model_copy(update={"exact_reads": True}))
+    fast = behave(body, "floor", seconds=1.0, settings=base)
+    nudged = behave(body, "floor", seconds=1.0, settings=base.model_copy(
+        update={"exact_reads": True, "jitter": base.jitter * (1 + 1e-9)}))
+    moved = np.abs(ref.com - fast.com).max()
+    chaos = np.abs(ref.com - nudged.com).max()
+    assert moved < 5e-3 and moved < 10 * max(chaos, 1e-6)
+    assert abs(ref.metrics["distance"] - fast.metrics["distance"]) < 0.01
+    assert fast.metrics["wall_seconds"] < ref.metrics["wall_seconds"]
+
+
+def test_compiled_and_numpy_loops_agree():
+    rng = np.random.default_rng(2)
+    m, s = 50, 200
+    x, v = rng.normal(size=(m, 3)), rng.normal(size=(m, 3))
+    springs = rng.integers(0, m, (s, 2)).astype(np.int64)
+    springs = springs[springs[:, 0] != springs[:, 1]]
+    rest = rng.uniform(0.5, 1.5, len(springs))
+    k, c = rng.uniform(1, 10, len(springs)), rng.uniform(0, 1, len(springs))
+    a, b = np.zeros((m, 3)), np.zeros((m, 3))
+    sp._forces_numpy(x, v, springs, rest, k, c, a)
+    sp.spring_forces(x, v, springs, rest, k, c, b)
+    assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
+    cells = np.arange(20, dtype=np.int64)
+    owner = (cells % 3).astype(np.int64)
+    com = rng.normal(size=(3, 3))
+    f1, t1, f2, t2 = (np.zeros((3, 3)) for _ in range(4))
+    sp._wrench_numpy(x, a, cells, owner, com, f1, t1)
+    sp.body_wrench(x, a, cells, owner, com, f2, t2)
+    assert np.allclose(f1, f2, atol=1e-12) and np.allclose(t1, t2, atol=1e-12)
+    lo, hi = np.array([[-0.5, -0.5, -0.5]]), np.array([[0.5, 0.5, 0.5]])
+    outs = [(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m, bool)) for _ in range(2)]
+    every = np.arange(m, dtype=np.int64)
+    sp._predict_numpy(x, v, a, every, np.full(m, 2.0), 0.99, np.array([0, 0, -9.81]), 1e-3,
+                      0.1, lo, hi, *outs[0])
+    sp.free_flight(x, v, a, every, np.full(m, 2.0), 0.99, np.array([0, 0, -9.81]), 1e-3,
+                   0.1, lo, hi, *outs[1])
+    assert np.allclose(outs[0][0], outs[1][0], atol=1e-14)
+    assert np.array_equal(outs[0][2], outs[1][2]) and outs[0][2].any() and not outs[0][2].all()
