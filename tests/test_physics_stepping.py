@@ -127,3 +127,33 @@ def test_compiled_and_numpy_loops_agree():
                    0.1, lo, hi, *outs[1])
     assert np.allclose(outs[0][0], outs[1][0], atol=1e-14)
     assert np.array_equal(outs[0][2], outs[1][2]) and outs[0][2].any() and not outs[0][2].all()
+
+
+def test_hinge_joints_hold_their_pivots():
+    """``joints: hinge``: each leg of the synthetic quadruped hangs on two ball joints
+    on the body's W-E axis; after 1 s of the gait both pivots of every hinge still
+    coincide on the two bodies (within a millimetre), and the legs swing."""
+    body = quadruped()
+    settings = PhysicsSettings(joints="hinge")
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    assert len(plan.hinges) >= 4  # every leg at least one (a leg may meet two body pieces)
+    assert all(np.allclose(np.abs(h.axis), [0, 1, 0]) for h in plan.hinges)
+    swing = []
+    with World(plan, load_scene("floor"), settings) as world:
+        rest = plan.rest.copy()
+        muscle = plan.spring_group >= 0
+        for frame in range(240):
+            t = frame * settings.dt
+            act = np.array([s.activation(t) for s in body.schedules])
+            rest[muscle] = plan.rest[muscle] * (1 - 0.4 * act[plan.spring_group[muscle]])
+            for _ in range(settings.substeps):
+                world.advance(rest)
+            swing.append(world.x[plan.bodies[plan.hinges[0].bodies[1]].cells].mean(axis=0))
+        for hinge in plan.hinges:
+            ends = []
+            for b, pivots in zip(hinge.bodies, (hinge.pivots_a, hinge.pivots_b), strict=True):
+                pos, quat = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
+                rot = np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
+                ends.append(np.asarray(pos) + pivots @ rot.T)
+            assert np.abs(ends[0] - ends[1]).max() < 1e-3
+    assert np.ptp(np.array(swing)[:, 0]) > 1e-3
