@@ -264,7 +264,7 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
         result = behave(embryo, scene, seconds=args.seconds, seed=args.seed,
                         dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
                         muscles=not args.no_muscles, progress=not args.quiet,
-                        on_sample=poses)
+                        on_frame=poses)
     finally:
         if poses is not None:
             poses.close()
@@ -292,7 +292,7 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
             f"footprint area {m['footprint_area']:.4f} m2, bone strain "
             f"{m['bone_max_strain']:.2e}",
             f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"
-            + (f"  {poses.path} ({poses.samples} poses)" if poses is not None else "")]
+            + (f"  {poses.path} ({poses.poses} poses)" if poses is not None else "")]
 
 
 def _jsonable(value: Any) -> Any:

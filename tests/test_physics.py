@@ -241,7 +241,7 @@ def test_walks_into_the_ball_and_moves_it(embryo):
 
 def test_cli_rerun_records_the_behaviour_pose_by_pose(tmp_path, capsys):
     """``--rerun FILE --physics``: the poses go to FILE's ``.physics.rrd`` companion,
-    in the development recording, one Points3D of every cell per sample."""
+    in the development recording, one Points3D of every cell per frame."""
     pytest.importorskip("rerun")
     from morphogen.cli import main
     from morphogen.record.physics import companion_path
@@ -253,7 +253,7 @@ def test_cli_rerun_records_the_behaviour_pose_by_pose(tmp_path, capsys):
     dev, phys = read_recording(rrd), read_recording(companion_path(rrd))
     assert phys.recording_id == dev.recording_id
     cells = phys.series[("/physics/cells", "Points3D:positions")].values
-    assert len(cells) == 31  # 0.5 s at 60 samples a second, both ends included
+    assert len(cells) == 121  # 0.5 s at 240 frames a second, both ends included
     n = json.loads((tmp_path / "summary.json").read_text())["physics"]["cells"]
     assert {len(v) for v in cells} == {n}
     final = np.load(tmp_path / "physics.npz")["final_positions"]

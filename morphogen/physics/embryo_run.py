@@ -18,7 +18,7 @@ from morphogen.physics.simulate import behave as behave_body
 def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
            bone: bool = True, muscles: bool = True, progress: bool = False,
-           on_sample: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
+           on_frame: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
     """Put a born creature into a physics world and let it behave.
 
     Args:
@@ -36,7 +36,7 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         bone: False turns bone differentiation off (the starfish control).
         muscles: False keeps the muscles relaxed.
         progress: a progress line on stderr.
-        on_sample: called with (time s, (N, 3) cell centres m) at every sample,
+        on_frame: called with (time s, (N, 3) cell centres m) at every frame,
             e.g. a :class:`morphogen.record.physics.PoseRecorder`.
 
     Returns:
@@ -51,4 +51,4 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
             settings = creature.genome.physics
     return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,
                        dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
-                       on_sample=on_sample)
+                       on_frame=on_frame)

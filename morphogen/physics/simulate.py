@@ -52,7 +52,7 @@ class BehaviourResult:
 def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
            muscles: bool = True, progress: bool = False,
-           on_sample: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
+           on_frame: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
     """Simulate ``body`` in ``scene`` for ``seconds`` of simulated time.
 
     The body is placed with its lowest cell touching the floor and its centre
@@ -70,10 +70,9 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
             cells left without a link (the naked skeleton).
         muscles: False keeps every muscle at its rest length.
         progress: a progress line on stderr.
-        on_sample: called at every sample (``settings.sample_dt``; set it to
-            ``dt`` for every frame) with the time (s) and the (N, 3) cell
-            centres (m, NaN for cells not simulated), e.g. a
-            :class:`morphogen.record.physics.PoseRecorder`.
+        on_frame: called at every frame (``settings.dt``, from t = 0) with the
+            time (s) and the (N, 3) cell centres (m, NaN for cells not
+            simulated), e.g. a :class:`morphogen.record.physics.PoseRecorder`.
 
     Returns:
         A :class:`BehaviourResult`; ``metrics`` holds scene, backend,
@@ -124,16 +123,16 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
                     break
                 times.append(t)
                 com.append(x.mean(axis=0))
-                if on_sample is not None:
-                    pose = np.full((body.n, 3), np.nan)
-                    pose[plan.active] = x
-                    on_sample(t, pose)
                 ke.append(0.5 * mass * float(np.einsum("ij,ij->", v, v)))
                 if world.ball is not None:
                     ball.append(world.ball_position())
                 if len(bone):
                     lb = np.linalg.norm(x[bone[:, 1]] - x[bone[:, 0]], axis=1)
                     strain = max(strain, float(np.max(np.abs(lb / bone_l0 - 1.0))))
+            if on_frame is not None:
+                pose = np.full((body.n, 3), np.nan)
+                pose[plan.active] = x
+                on_frame(t, pose)
             if frame % fp_every == 0:
                 prints.append(world.floor_contacts())
             if frame == frames:

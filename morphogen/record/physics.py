@@ -1,4 +1,4 @@
-"""Rerun recording of the physical phase: every cell's position at every sample.
+"""Rerun recording of the physical phase: every cell's position at every frame.
 
 The development recording (:class:`morphogen.record.recorder.Recorder`) ends
 when the embryo is born; the behaviour goes to a second ``.rrd`` file with the
@@ -31,7 +31,7 @@ def _rgb(colour: str) -> tuple[int, int, int]:
 
 
 class PoseRecorder:
-    """Logs cell positions of a behaving body; pass it as ``behave(on_sample=...)``.
+    """Logs cell positions of a behaving body; pass it as ``behave(on_frame=...)``.
 
     Args:
         path: the ``.rrd`` file (parent folders are created).
@@ -55,7 +55,7 @@ class PoseRecorder:
         palette = np.array([_rgb(c) for c in TISSUE_COLOURS], np.uint8)
         self._colours = palette[np.asarray(tissue, dtype=np.int64)]
         self._radius = float(radius)
-        self.samples = 0
+        self.poses = 0
 
     def __call__(self, t: float, positions: np.ndarray) -> None:
         """Log the (N, 3) cell centres (m; NaN rows: cells not simulated) at time ``t`` s."""
@@ -66,7 +66,7 @@ class PoseRecorder:
                                              radii=self._radius))
         rec.log("physics/com", rr.Points3D(positions[ok].mean(axis=0, keepdims=True),
                                            colors=[(255, 220, 0)], radii=2 * self._radius))
-        self.samples += 1
+        self.poses += 1
 
     def close(self) -> None:
         """Finish the file (idempotent)."""
