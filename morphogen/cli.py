@@ -132,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("options", nargs=argparse.REMAINDER,
                        help="options of the benchmark (e.g. --quick --out DIR; --help)")
 
+    _add_search_parsers(sub)
+
     view = sub.add_parser("view", help="open a recording in the Rerun viewer")
     view.add_argument("recording", type=Path, help=".rrd file (morphogen run --rerun)")
     view.add_argument("--web", action="store_true",
@@ -141,6 +143,149 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--grpc-port", type=_port, default=9876,
                       help="gRPC port serving the recording (default 9876; 0: a free one)")
     return parser
+
+
+def _scheduler_address(text: str) -> str:
+    if "://" not in text or not text.split("://", 1)[1]:
+        raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as "
+                                         f"tcp://HOST:PORT, got {text!r}")
+    return text
+
+
+def _add_search_options(p: argparse.ArgumentParser, default_task: str) -> None:
+    """Options shared by ``sweep`` and ``evolve``."""
+    p.add_argument("genome", help="genome YAML file")
+    p.add_argument("--task", default=default_task, metavar="TASK",
+                   help=f"a task (walk, stairs, kick, or a plugin's), a scene as for run "
+                   f"--physics (floor, stairs, ball, or a scene YAML file); default "
+                   f"{default_task}")
+    p.add_argument("--fitness", default=None, metavar="NAME",
+                   help="fitness function (straightness, distance, forward, climb, "
+                   "ball_displacement, or a plugin's); default: the task's")
+    p.add_argument("--seconds", type=_positive_float, default=10.0,
+                   help="simulated seconds of each evaluation's physical phase (default 10)")
+    p.add_argument("--seed", type=_non_negative_int, default=0,
+                   help="first seed (seeds seed, seed+1, ... per repeat; default 0)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="folder for results.csv (appended as evaluations finish) and the rest")
+    p.add_argument("--resume", action="store_true",
+                   help="go on with the run in --out: finished evaluations are not redone")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", type=_scheduler_address, default=None,
+                       metavar="tcp://HOST:PORT",
+                       help="run on this existing Dask cluster (default: an embedded "
+                       "LocalCluster)")
+    where.add_argument("--workers", type=_positive_int, default=None,
+                       help="worker processes of the embedded LocalCluster (default: one "
+                       "per core)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="write no PNG")
+
+
+def _add_search_parsers(sub: Any) -> None:
+    sweep = sub.add_parser("sweep", help="evaluate a grid of genome variants x seeds on Dask "
+                           "(the paper's Fig. 6)")
+    _add_search_options(sweep, "stairs")
+    sweep.add_argument("--vary", action="append", default=[], metavar="PATH=VALUES",
+                       help="a sweep axis: a dotted genome path (list items by index) and "
+                       "comma-separated values; PATH+PATH=a/b,c/d ties paths (one value "
+                       "each, or one for all); repeat for more axes")
+    sweep.add_argument("--repeats", type=_positive_int, default=16,
+                       help="evaluations (seeds) per grid point (default 16)")
+
+    evolve = sub.add_parser("evolve", help="evolutionary search (CMA-ES + body-plan "
+                            "mutations) on Dask")
+    _add_search_options(evolve, "walk")
+    evolve.add_argument("--budget", type=_positive_int, required=True,
+                        help="most evaluations (develop + behave runs)")
+    evolve.add_argument("--param", action="append", default=[], metavar="PATTERN[=LO:HI]",
+                        help="continuous genes to search: a dotted path or fnmatch pattern of "
+                        "floats in the genome file, with an optional range; default: the "
+                        "gait and tissue stiffnesses")
+    evolve.add_argument("--population", type=_positive_int, default=None,
+                        help="candidates per generation (default CMA-ES's 4 + 3 ln n)")
+    evolve.add_argument("--sigma", type=_positive_float, default=0.2,
+                        help="initial CMA-ES step as a fraction of each gene's range "
+                        "(default 0.2)")
+    evolve.add_argument("--repeats", type=_positive_int, default=1,
+                        help="evaluations (seeds) per candidate (default 1)")
+    evolve.add_argument("--structure-rate", type=float, default=0.25,
+                        help="probability that a candidate's body plan is mutated (limb "
+                        "triggers moved, added, removed, swapped; body or limb g_max +-1; "
+                        "default 0.25)")
+    evolve.add_argument("--keep", type=_positive_int, default=3,
+                        help="how many best genomes to save (default 3)")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from morphogen.search.paths import parse_vary
+    from morphogen.search.sweep import run_sweep
+
+    if not args.vary:
+        print("morphogen sweep: give at least one --vary PATH=VALUES (e.g. --vary "
+              "modules.body.behaviours.gradients.g_max=4,6,8)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    varies = [parse_vary(v) for v in args.vary]
+    outcome = _search_call(args, lambda: run_sweep(
+        args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,
+        seconds=args.seconds, seed=args.seed, fitness=args.fitness, scheduler=args.scheduler,
+        workers=args.workers, resume=args.resume, progress=not args.quiet,
+        plots=not args.no_plots))
+    if isinstance(outcome, int):
+        return outcome
+    lines = [f"sweep       {len(outcome.summary)} points x {args.repeats} seeds; "
+             f"{outcome.evaluated} evaluated now"]
+    for e in outcome.summary:
+        where = "  ".join(f"{v.label}={e[v.label]}".ljust(len(v.label) + 1 +
+                          max(map(len, v.texts))) for v in varies)
+        stat = ("failed" if e["n_ok"] == 0 else f"{e['mean']:.4g}" + (
+            f" ± {e['std']:.2g}" if e["n_ok"] > 1 else ""))
+        lines.append(f"            {where}  {stat}  ({e['n_ok']}/{e['n']} ok)")
+    lines.append("wrote       " + "  ".join(str(p) for p in outcome.files.values()))
+    print("\n".join(lines))
+    return 0
+
+
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    from morphogen.search.evolve import run_evolve
+    from morphogen.search.genes import parse_param
+
+    if not 0 <= args.structure_rate <= 1:
+        print(f"morphogen evolve: --structure-rate must be in [0, 1], got "
+              f"{args.structure_rate}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    params = [parse_param(p) for p in args.param]
+    outcome = _search_call(args, lambda: run_evolve(
+        args.genome, out=args.out, task=args.task, budget=args.budget,
+        population=args.population, sigma=args.sigma, repeats=args.repeats,
+        structure_rate=args.structure_rate, seed=args.seed, params=params,
+        fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,
+        workers=args.workers, resume=args.resume, progress=not args.quiet, keep=args.keep,
+        plots=not args.no_plots))
+    if isinstance(outcome, int):
+        return outcome
+    print(f"evolve      {outcome.generations} generations, {outcome.evaluations} evaluations "
+          f"({outcome.evaluated} now); best {outcome.best_score:.4g}\n"
+          f"best        {outcome.best_file}\n"
+          "wrote       " + "  ".join(str(p) for p in outcome.files.values()))
+    return 0
+
+
+def _search_call(args: argparse.Namespace, call: Any) -> Any:
+    """Run a sweep or search; bad folders and unreachable schedulers exit 2."""
+    try:
+        return call()
+    except (FileExistsError, ValueError) as exc:
+        if isinstance(exc, GenomeError):
+            raise
+        print(f"morphogen {args.command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:   # includes TimeoutError: no scheduler at --scheduler
+        if args.scheduler is None:
+            raise
+        print(f"morphogen {args.command}: --scheduler {args.scheduler}: cannot connect "
+              f"({exc})", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -422,7 +567,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema,
-            "plugins": _cmd_plugins, "view": _cmd_view, "bench": _cmd_bench}
+            "plugins": _cmd_plugins, "view": _cmd_view, "bench": _cmd_bench,
+            "sweep": _cmd_sweep, "evolve": _cmd_evolve}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,158 @@
+"""One evaluation: develop a genome, let it behave in a task's scene, score it.
+
+:func:`evaluate` is the whole unit of work of sweeps and searches, usable
+without Dask. Its inputs travel as plain data (:class:`EvalSpec`: the genome
+file's mapping, overrides, seed, scene mapping, fitness name) because the
+genome model is built dynamically and cannot be pickled; the worker
+validates the genome itself. A genome that fails to validate, develop or
+behave gives a recorded failure (``status`` ``failed`` or ``unstable`` and the
+error), never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+#: Metrics of the behaviour run copied into every result row (see BehaviourResult).
+METRICS = ("distance", "straightness", "path_length", "com_final_height", "body_length",
+           "ball_displacement", "nan_or_explosion")
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """Everything one evaluation needs, as plain (picklable) data.
+
+    Attributes:
+        key: unique name of the evaluation in its sweep or search.
+        genome: the genome file's data (a mapping, as ``yaml.safe_load`` gives).
+        overrides: ``(dotted path, value)`` pairs applied to ``genome`` in order.
+        seed: seed of development and of the physical phase.
+        scene: scene mapping (``Scene.model_dump()``) or preset name.
+        fitness: name of the fitness function (search registry).
+        seconds: simulated seconds of the physical phase, s.
+        source: the genome file's name, for error messages.
+    """
+
+    key: str
+    genome: Mapping[str, Any]
+    overrides: tuple[tuple[str, Any], ...] = ()
+    seed: int = 0
+    scene: Mapping[str, Any] | str = "floor"
+    fitness: str = "straightness"
+    seconds: float = 10.0
+    source: str = "<genome>"
+
+
+def _error_text(exc: BaseException) -> str:
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= 400 else text[:397] + "..."
+
+
+def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
+    """Run one evaluation; a plain dict row (never raises for a bad genome).
+
+    Returns:
+        ``key``, ``status`` (``ok``; ``unstable``: the physics blew up, NaN or
+        explosion; ``failed``: the genome did not validate, develop or
+        behave), ``fitness`` (float, NaN unless ok), the :data:`METRICS`
+        (m, dimensionless), ``n_cells``, ``error`` (one line, '' if none),
+        ``develop_s`` and ``behave_s`` (wall seconds), ``worker``
+        (host:pid).
+    """
+    from morphogen.search.paths import apply_overrides
+
+    row: dict[str, Any] = {"key": spec.key, "status": "failed", "fitness": math.nan,
+                           "n_cells": 0, "error": "", "develop_s": 0.0, "behave_s": 0.0,
+                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    row.update({m: None for m in METRICS})
+    stage = "genome"
+    try:
+        import morphogen
+        from morphogen.genome import load_genome
+        from morphogen.search.tasks import registry
+
+        fitness = registry().get_fitness(spec.fitness)
+        data = apply_overrides(spec.genome, list(spec.overrides))
+        genome = load_genome(data)
+        stage = "develop"
+        t0 = time.perf_counter()
+        embryo = morphogen.develop(genome, seed=spec.seed)
+        row["develop_s"] = time.perf_counter() - t0
+        row["n_cells"] = int(embryo.n_cells)
+        stage = "behave"
+        t0 = time.perf_counter()
+        scene: Any = dict(spec.scene) if isinstance(spec.scene, Mapping) else spec.scene
+        result = morphogen.behave(embryo, scene, seconds=spec.seconds, seed=spec.seed)
+        row["behave_s"] = time.perf_counter() - t0
+        metrics = result.metrics
+        for m in METRICS:
+            value = metrics.get(m)
+            row[m] = bool(value) if m == "nan_or_explosion" else (
+                None if value is None else float(value))
+        if metrics.get("nan_or_explosion"):
+            row["status"] = "unstable"
+            row["error"] = (f"physics: NaN or explosion before {spec.seconds:g} s "
+                            f"(stopped at {metrics.get('sim_seconds', 0):.3g} s)")
+            return row
+        stage = "fitness"
+        value = float(fitness.function(metrics, result))
+        if not math.isfinite(value):
+            raise ValueError(f"fitness {spec.fitness} is not finite ({value!r})")
+        row["fitness"] = value
+        row["status"] = "ok"
+    except Exception as exc:  # recorded, not raised: one bad genome must not stop a sweep
+        from morphogen.errors import GenomeError
+
+        if stage == "genome" and isinstance(exc, GenomeError):
+            text = str(exc).replace("\n  <genome mapping>: ", "; ").replace(
+                "<genome mapping>", f"{spec.source} with its overrides")
+            row["error"] = " ".join(text.split())[:400]
+        else:
+            row["error"] = f"{stage} (seed {spec.seed}): {_error_text(exc)}"
+    return row
+
+
+def evaluate(genome: Any, *, task: str = "walk", seconds: float = 10.0, seed: int = 0,
+             overrides: Sequence[tuple[str, Any]] = (), fitness: str | None = None,
+             key: str = "0") -> dict[str, Any]:
+    """Develop, behave and score one genome, without Dask.
+
+    Args:
+        genome: a genome file path or the file's data (a mapping).
+        task: a task name (``walk``, ``stairs``, ``kick``, a plugin's), a
+            scene preset (``floor``, ``stairs``, ``ball``) or a scene file.
+        seconds: simulated seconds of the physical phase, s.
+        seed: development and physics seed.
+        overrides: ``(dotted path, value)`` pairs set on the genome data.
+        fitness: fitness function name; default: the task's.
+        key: the row's key.
+
+    Returns:
+        The result row of :func:`evaluate_spec`, plus ``task`` and
+        ``fitness_name``.
+
+    Raises:
+        GenomeError: an unreadable genome file, an unknown task or fitness
+        (bad input; a genome that fails to validate after the overrides is a
+        failed row instead).
+    """
+    from morphogen.search.tasks import registry
+
+    source = "<genome mapping>"
+    if not isinstance(genome, Mapping):
+        from morphogen.search.paths import read_genome_data
+
+        source = str(genome)
+        genome, _ = read_genome_data(genome)
+    label, scene, fit = registry().resolve(task, fitness)
+    spec = EvalSpec(key=key, genome=genome, overrides=tuple(overrides), seed=seed,
+                    scene=scene, fitness=fit, seconds=seconds, source=source)
+    row = evaluate_spec(spec)
+    row["task"], row["fitness_name"] = label, fit
+    return row

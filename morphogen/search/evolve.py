@@ -1,0 +1,312 @@
+"""Evolutionary search: CMA-ES over a genome's continuous genes plus body-plan mutations.
+
+Each generation CMA-ES (the ``cma`` package, ask/tell) proposes
+``population`` points in the normalised gene space [0, 1]^n (see
+:mod:`morphogen.search.genes`). Candidate 0 keeps the current body plan; each
+other candidate gets, with probability ``structure_rate``, a mutated copy of
+it (one operator of :mod:`morphogen.search.bodyplan`). Every candidate is
+evaluated ``repeats`` times (seeds ``seed`` ... ``seed + repeats - 1``, the
+same for all candidates), on Dask; its score is the mean fitness when every
+repeat succeeded, else it has failed. CMA-ES is told the scores (failed
+candidates rank below the generation's worst). A mutated plan becomes the
+current plan when its candidate is the generation's best and beats every
+candidate before it. The search stops when ``budget`` evaluations are spent
+(whole generations only) or CMA-ES stops.
+
+All randomness comes from one ``numpy.random.Generator`` seeded by ``seed``:
+CMA-ES samples through it (option ``randn``), and so do the mutations. So a
+run is a deterministic function of its inputs and of the fitness values;
+``--resume`` replays the run from the start, taking every evaluation found in
+``results.csv`` (its fitness read back bit for bit) and running only the rest.
+Each row carries its candidate's genome hash, so a replay that diverged from
+the recorded run is detected instead of mixing two runs.
+
+Writes ``DIR/results.csv`` (one row per evaluation), ``DIR/generations.csv``,
+``DIR/best_1.yaml`` ... (the best genomes, valid genome files; ``best.yaml``
+is the first) and ``DIR/evolve.png``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import json
+import math
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from morphogen.errors import GenomeError
+from morphogen.search.bodyplan import BodyPlan
+from morphogen.search.evaluation import METRICS, EvalSpec
+from morphogen.search.genes import Gene, find_genes, set_genes
+from morphogen.search.paths import plain, read_genome_data
+from morphogen.search.sweep import check_same_run
+from morphogen.search.table import ResultsTable, parse_float
+
+
+@dataclass
+class Candidate:
+    """One genome of a generation.
+
+    Attributes:
+        generation, index: where it is.
+        x: normalised gene coordinates (CMA-ES's point).
+        plan: its body plan; ``operator``: the mutation that made it ('' if none).
+        data: the full genome data.
+        digest: first 16 hex digits of the SHA-256 of its canonical JSON.
+        score: mean fitness over the repeats (NaN: failed).
+    """
+
+    generation: int
+    index: int
+    x: np.ndarray
+    plan: BodyPlan
+    operator: str
+    data: dict[str, Any]
+    digest: str
+    score: float = math.nan
+    rows: list[dict[str, str]] = field(default_factory=list)
+
+
+@dataclass
+class EvolveOutcome:
+    """What a finished search wrote: best score, its file, every file, counts."""
+
+    best_score: float
+    best_file: Path | None
+    files: dict[str, Path]
+    generations: int
+    evaluations: int
+    evaluated: int
+
+
+def _digest(data: Any) -> str:
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def evolve_columns(genes: Sequence[Gene]) -> list[str]:
+    return ["key", "generation", "candidate", "repeat", "seed", "genome", "operator", "plan",
+            *[g.name for g in genes], "status", "fitness", *METRICS, "n_cells", "error"]
+
+
+def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budget: int = 64,
+               population: int | None = None, sigma: float = 0.2, repeats: int = 1,
+               structure_rate: float = 0.25, seed: int = 0,
+               params: Sequence[tuple[str, tuple[float, float] | None]] = (),
+               fitness: str | None = None, seconds: float = 10.0,
+               scheduler: str | None = None, workers: int | None = None, resume: bool = False,
+               progress: bool = True, client: Any = None, keep: int = 3,
+               plots: bool = True) -> EvolveOutcome:
+    """Run (or resume) a search; see the module docstring.
+
+    Args:
+        genome: the genome file (the starting point).
+        out: the output folder.
+        task, fitness, seconds: as for a sweep.
+        budget: most evaluations (develop + behave runs).
+        population: candidates per generation (default CMA-ES's 4 + 3 ln n,
+            at most budget // repeats).
+        sigma: initial CMA-ES step, as a fraction of each gene's range.
+        repeats: evaluations (seeds) per candidate.
+        structure_rate: probability that a candidate's body plan is mutated.
+        seed: seeds the run's one generator, and the first evaluation seed.
+        params: gene patterns and ranges (:func:`morphogen.search.genes.parse_param`).
+        scheduler, workers, client: where evaluations run (see the sweep).
+        resume: go on with the run in ``out``.
+        progress: the progress bar on stderr.
+        keep: how many best genomes to save.
+        plots: write ``evolve.png``.
+
+    Raises:
+        GenomeError: bad input.
+    """
+    import cma
+
+    from morphogen.genome import load_genome
+    from morphogen.search.progress import EvalProgress
+    from morphogen.search.runner import DaskRunner
+    from morphogen.search.tasks import registry
+
+    if repeats < 1:
+        raise GenomeError(f"--repeats must be >= 1, got {repeats}")
+    if not 0 <= structure_rate <= 1:
+        raise GenomeError(f"--structure-rate must be in [0, 1], got {structure_rate}")
+    if not sigma > 0:
+        raise GenomeError(f"--sigma must be > 0, got {sigma}")
+    if budget < 2 * repeats:
+        raise GenomeError(f"--budget {budget}: at least two candidates of {repeats} "
+                          "evaluations are needed")
+    folder = Path(out)
+    aliased, text = read_genome_data(genome)
+    genes = find_genes(aliased, params)
+    base = plain(aliased)
+    base_plan = BodyPlan.of(base)
+    label, scene, fit = registry().resolve(task, fitness)
+    lam = population or 4 + int(3 * math.log(len(genes)))
+    lam = max(2, min(lam, budget // repeats))
+    description = {"kind": "evolve", "genome_sha256": hashlib.sha256(text.encode()).hexdigest(),
+                   "genes": [[list(g.paths), g.lo, g.hi] for g in genes], "task": label,
+                   "scene": scene, "fitness": fit, "seconds": seconds, "budget": budget,
+                   "population": lam, "sigma": sigma, "repeats": repeats,
+                   "structure_rate": structure_rate, "seed": seed}
+    check_same_run(folder, "evolve.json", description, resume)
+    table = ResultsTable(folder, evolve_columns(genes), order_key="key")
+    table.open(resume=resume)
+
+    rng = np.random.default_rng(seed)
+    opts = {"popsize": lam, "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9,
+            "randn": lambda *shape: rng.standard_normal(shape)}
+    x0 = [g.coordinate() for g in genes]
+    if len(genes) == 1:   # cma needs n >= 2: a dummy coordinate nobody reads
+        x0 = [*x0, 0.5]
+    es = cma.CMAEvolutionStrategy(x0, sigma, opts)
+    generations = budget // (lam * repeats)
+    total = generations * lam * repeats
+    done_best = [parse_float(r["fitness"]) for r in table.rows.values() if r["status"] == "ok"]
+    bar = EvalProgress(total, done=min(len(table.rows), total),
+                       best=max(done_best) if done_best else math.nan, enabled=progress)
+    bar.draw(force=True)
+    plan, best_ever = base_plan, -math.inf
+    ranking: dict[str, Candidate] = {}
+    history: list[dict[str, Any]] = []
+    evaluated = 0
+    token = f"evolve-{uuid.uuid4().hex[:8]}"
+    with contextlib.ExitStack() as stack:
+        runner: DaskRunner | None = None
+        for gen in range(generations):
+            if es.stop():
+                break
+            xs = es.ask()
+            cands = []
+            for k, x in enumerate(xs):
+                cand_plan, op = plan, ""
+                if k > 0 and rng.random() < structure_rate:
+                    cand_plan, op = plan.mutate(rng)
+                data = plain(base)
+                cand_plan.apply(data, rename=False)
+                set_genes(data, genes, x[: len(genes)])
+                cand_plan.rename_groups(data)
+                cands.append(Candidate(gen, k, np.asarray(x), cand_plan, op, data,
+                                       _digest(data)))
+            specs, meta = [], {}
+            for c in cands:
+                for r in range(repeats):
+                    index = (gen * lam + c.index) * repeats + r
+                    key = str(index)
+                    meta[key] = {"generation": gen, "candidate": c.index, "repeat": r,
+                                 "seed": seed + r, "genome": c.digest, "operator": c.operator,
+                                 "plan": c.plan.text(),
+                                 **{g.name: g.value(float(xi))
+                                    for g, xi in zip(genes, c.x, strict=False)}}
+                    if table.done(key):
+                        if table.rows[key]["genome"] != c.digest:
+                            raise GenomeError(f"--resume {folder}: evaluation {key} of "
+                                              "results.csv is of another genome than this "
+                                              "replay proposes (the run is not the same)")
+                        continue
+                    specs.append(EvalSpec(key=key, genome=c.data, seed=seed + r, scene=scene,
+                                          fitness=fit, seconds=seconds, source=str(genome)))
+            if specs:
+                if runner is None:
+                    runner = stack.enter_context(DaskRunner(scheduler, workers, client=client))
+                for row in runner.run(specs, token=f"{token}-{gen}"):
+                    table.append({**meta[row["key"]], **row})
+                    bar.update(row)
+                    evaluated += 1
+            costs = []
+            for c in cands:
+                c.rows = [table.rows[str((gen * lam + c.index) * repeats + r)]
+                          for r in range(repeats)]
+                ok = all(r["status"] == "ok" for r in c.rows)
+                c.score = (float(np.mean([parse_float(r["fitness"]) for r in c.rows]))
+                           if ok else math.nan)
+            finite = [c.score for c in cands if not math.isnan(c.score)]
+            worst = min(finite) if finite else 0.0
+            costs = [-c.score if not math.isnan(c.score) else -worst + 1.0 for c in cands]
+            es.tell(xs, costs)
+            top = max(cands, key=lambda c: -math.inf if math.isnan(c.score) else c.score)
+            if not math.isnan(top.score) and top.score > best_ever:
+                if top.plan != plan:
+                    plan = top.plan
+                best_ever = top.score
+            for c in cands:
+                if not math.isnan(c.score) and (c.digest not in ranking
+                                                or ranking[c.digest].score < c.score):
+                    ranking[c.digest] = c
+            history.append({"generation": gen, "evaluations": (gen + 1) * lam * repeats,
+                            "best": max(finite) if finite else math.nan,
+                            "mean": float(np.mean(finite)) if finite else math.nan,
+                            "failed": lam - len(finite), "best_so_far": best_ever,
+                            "sigma": float(es.sigma), "plan": plan.text()})
+            _save_best(folder, ranking, keep, label, fit, repeats, load_genome)
+    bar.close()
+    table.finish()
+    files = {"results": table.path, "timings": table.timings, "evolve": folder / "evolve.json",
+             "generations": _write_history(history, folder / "generations.csv")}
+    best = _save_best(folder, ranking, keep, label, fit, repeats, load_genome)
+    files.update(best)
+    if plots and history:
+        files["plot"] = _plot(history, folder / "evolve.png", label, fit)
+    return EvolveOutcome(best_score=best_ever if best_ever > -math.inf else math.nan,
+                         best_file=best.get("best"), files=files, generations=len(history),
+                         evaluations=len(history) * lam * repeats, evaluated=evaluated)
+
+
+def _save_best(folder: Path, ranking: dict[str, Candidate], keep: int, task: str,
+               fitness: str, repeats: int, load_genome: Any) -> dict[str, Path]:
+    """Write the ``keep`` best distinct genomes as genome files (validated first)."""
+    order = sorted(ranking.values(), key=lambda c: (-c.score, c.generation, c.index))
+    files: dict[str, Path] = {}
+    for rank, c in enumerate(order[:keep], start=1):
+        load_genome(c.data)  # a saved genome is a valid genome
+        head = (f"# morphogen evolve: rank {rank}, {fitness} {c.score!r} on task {task} "
+                f"(mean of {repeats} seed{'s' if repeats > 1 else ''}),\n"
+                f"# generation {c.generation}, candidate {c.index}, genome {c.digest}; "
+                f"body plan: {c.plan.text()}\n")
+        path = folder / f"best_{rank}.yaml"
+        path.write_text(head + yaml.safe_dump(c.data, sort_keys=False, allow_unicode=True))
+        files[f"best_{rank}"] = path
+        if rank == 1:
+            (folder / "best.yaml").write_text(path.read_text())
+            files["best"] = folder / "best.yaml"
+    return files
+
+
+def _write_history(history: list[dict[str, Any]], path: Path) -> Path:
+    cols = ["generation", "evaluations", "best", "mean", "failed", "best_so_far", "sigma",
+            "plan"]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(cols)
+        for h in history:
+            w.writerow([repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols])
+    return path
+
+
+def _plot(history: list[dict[str, Any]], path: Path, task: str, fitness: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    ev = [h["evaluations"] for h in history]
+    ax.plot(ev, [h["best"] for h in history], "o-", label="generation best")
+    ax.plot(ev, [h["mean"] for h in history], "s--", label="generation mean (successes)")
+    ax.plot(ev, [h["best_so_far"] for h in history], "k-", label="best so far")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel(fitness)
+    ax.set_title(f"evolve on {task}", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,63 @@
+"""Built-in tasks and fitness functions of sweeps and searches.
+
+An ordinary search plugin (hooks of :mod:`morphogen.search.hookspecs`). Tasks:
+
+- ``walk``: the ``floor`` scene; fitness ``distance``.
+- ``stairs``: the ``stairs`` scene (three 5 cm steps from 0.6 m ahead); fitness
+  ``straightness``, the paper's Fig. 6 challenge.
+- ``kick``: the ``ball`` scene (0.2 m, 2 kg ball just ahead); fitness
+  ``ball_displacement``.
+
+Fitness functions read the behaviour run's metrics (metres, seconds); larger
+is better.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from morphogen.hookspecs import hookimpl
+from morphogen.search.tasks import Fitness, Task
+
+
+def straightness(metrics: Mapping[str, Any], result: Any) -> float:
+    """Net horizontal COM displacement / COM path length (dimensionless, 0 to 1)."""
+    return float(metrics["straightness"])
+
+
+def distance(metrics: Mapping[str, Any], result: Any) -> float:
+    """Net horizontal COM displacement, m."""
+    return float(metrics["distance"])
+
+
+def forward(metrics: Mapping[str, Any], result: Any) -> float:
+    """COM displacement along +x (ahead, toward the stairs), m; negative when it backs off."""
+    return float(metrics["com_end"][0] - metrics["com_start"][0])
+
+
+def climb(metrics: Mapping[str, Any], result: Any) -> float:
+    """Rise of the COM from start to end, m (on stairs: how far up it got)."""
+    return float(metrics["com_end"][2] - metrics["com_start"][2])
+
+
+def ball_displacement(metrics: Mapping[str, Any], result: Any) -> float:
+    """Horizontal displacement of the ball, m (0 without a ball)."""
+    value = metrics.get("ball_displacement")
+    return 0.0 if value is None else float(value)
+
+
+@hookimpl
+def search_fitness() -> list[Fitness]:
+    return [Fitness(f.__name__, f, (f.__doc__ or "").strip())
+            for f in (straightness, distance, forward, climb, ball_displacement)]
+
+
+@hookimpl
+def search_tasks() -> list[Task]:
+    return [
+        Task("walk", "floor", "distance", "walk on the flat floor: net distance, m"),
+        Task("stairs", "stairs", "straightness",
+             "stair climbing (the paper's Fig. 6 challenge): straightness of the walk"),
+        Task("kick", "ball", "ball_displacement", "kick the ball: its displacement, m"),
+    ]

@@ -1,0 +1,185 @@
+"""Evolutionary search (issue 7): genes, body-plan mutations, a seeded CMA-ES run on a
+LocalCluster, resume by replay, best genomes as valid genome files."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from morphogen.errors import GenomeError
+from morphogen.genome import load_genome
+from morphogen.search.bodyplan import BodyPlan
+from morphogen.search.genes import find_genes, parse_param
+from morphogen.search.paths import get_path, plain
+
+ROOT = Path(__file__).resolve().parents[1]
+QUADRUPED = ROOT / "genomes" / "quadruped.yaml"
+SECONDS = 0.3
+
+
+@pytest.fixture(scope="module")
+def quadruped_data():
+    return yaml.safe_load(QUADRUPED.read_text())
+
+
+@pytest.fixture(scope="module")
+def small_genome(tmp_path_factory) -> Path:
+    """The quadruped file with a 3-hop body (~30 cells), its anchors kept."""
+    text = QUADRUPED.read_text().replace("gradients: {g_max: 6}", "gradients: {g_max: 3}")
+    assert "g_max: 3" in text
+    path = tmp_path_factory.mktemp("genome") / "small.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def client():
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           scheduler_port=0, dashboard_address=":0", silence_logs=logging.ERROR)
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# --- genes ----------------------------------------------------------------------
+
+def test_default_genes_are_the_gait_and_stiffnesses_tied_through_anchors(quadruped_data):
+    genes = find_genes(quadruped_data)
+    names = [g.name for g in genes]
+    # period, amplitude, 8 groups x (phase, duty), 3 stiffnesses; the two limbs share
+    # their gait through the YAML anchor, so each is one gene written to both limbs
+    assert len(genes) == 2 + 16 + 3
+    period = genes[0]
+    assert period.paths == ("modules.short_limb.behaviours.structure.gait.period",
+                            "modules.long_limb.behaviours.structure.gait.period")
+    base = get_path(quadruped_data, period.paths[0])   # as the file has it
+    assert (period.base, period.lo, period.hi) == (base, base / 2, 2 * base)
+    phase = next(g for g in genes if g.name.endswith("[WSF.B].phase"))
+    assert (phase.base, phase.lo, phase.hi) == (0.5, 0.0, 0.99)
+    assert "physics.muscle_stiffness" in names
+    assert math.isclose(genes[0].value(genes[0].coordinate()), base)
+
+
+def test_param_patterns_and_ranges(quadruped_data):
+    genes = find_genes(quadruped_data, [parse_param("modules.body.sa.p=0.01:0.2"),
+                                        parse_param("physics.cell_mass")])
+    assert [(g.name, g.lo, g.hi) for g in genes] == [
+        ("modules.body.sa.p", 0.01, 0.2), ("physics.cell_mass", 0.015, 0.045)]
+    for bad, what in [("x=1:0", "LO < HI"), ("x=a:b", "LO < HI"), ("=1:2", "PATTERN")]:
+        with pytest.raises(GenomeError, match=what):
+            parse_param(bad)
+    with pytest.raises(GenomeError, match="matches no number written as a float"):
+        find_genes(quadruped_data, [parse_param("modules.body.behaviours.gradients.g_max")])
+
+
+# --- body-plan mutations --------------------------------------------------------
+
+def test_every_body_plan_operator_gives_a_valid_genome(quadruped_data):
+    base = plain(quadruped_data)
+    plan = BodyPlan.of(base)
+    assert plan.triggers == (("WSF", "short_limb"), ("WSB", "long_limb"),
+                             ("ESF", "long_limb"), ("ESB", "short_limb"))
+    assert dict(plan.g_max) == {"body": 6, "short_limb": 10, "long_limb": 14}
+    assert set(plan.applicable()) == {"move", "add", "remove", "swap", "limb_size",
+                                      "body_size"}
+    rng = np.random.default_rng(3)
+    seen: dict[str, BodyPlan] = {}
+    for _ in range(200):
+        new, op = plan.mutate(rng)
+        seen.setdefault(op, new)
+    assert set(seen) == set(plan.applicable())
+    for op, new in seen.items():
+        data = plain(base)
+        new.apply(data)
+        load_genome(data)   # valid
+        triggers = get_path(data, "modules.body.behaviours.grn.triggers")
+        if op == "add":
+            assert len(triggers) == 5
+        if op == "remove":
+            assert len(triggers) == 3
+        if op == "move":
+            (old, region), = new.renames
+            assert old not in triggers and region in triggers
+            assert sum(a != b for a, b in zip(old, region, strict=True)) == 1
+            groups = get_path(data, "modules.short_limb.behaviours.structure.gait.groups")
+            assert f"{region}.F" in groups and f"{old}.F" not in groups, \
+                "the moved leg keeps its gait"
+        if op in ("limb_size", "body_size"):
+            changed = [m for (m, g), (_, g0) in zip(new.g_max, plan.g_max, strict=True)
+                       if g != g0]
+            assert len(changed) == 1 and (changed[0] == "body") == (op == "body_size")
+    a = [plan.mutate(np.random.default_rng(7))[0] for _ in range(2)]
+    assert a[0] == a[1], "mutation is a function of the generator"
+
+
+# --- the search -----------------------------------------------------------------
+
+def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
+        small_genome, client, tmp_path):
+    from morphogen.search.evolve import run_evolve
+
+    kwargs = dict(task="walk", budget=12, population=4, seconds=SECONDS,
+                  structure_rate=0.5, seed=5, client=client, progress=False)
+    out = tmp_path / "run"
+    outcome = run_evolve(small_genome, out=out, **kwargs)
+    assert outcome.generations == 3 and outcome.evaluations == outcome.evaluated == 12
+    rows = _rows(out / "results.csv")
+    assert [int(r["key"]) for r in rows] == list(range(12))
+    assert {r["generation"] for r in rows} == {"0", "1", "2"}
+    assert any(r["operator"] for r in rows), "some candidates got a mutated body plan"
+    assert len({r["genome"] for r in rows}) == 12, "every candidate is a different genome"
+    ok = [float(r["fitness"]) for r in rows if r["status"] == "ok"]
+    assert ok and outcome.best_score == max(ok)
+    best = load_genome(out / "best.yaml")      # a valid genome file
+    assert best.modules["body"].behaviours.gradients.g_max >= 3
+    assert (out / "best_2.yaml").exists() and (out / "evolve.png").exists()
+    assert str(outcome.best_score) in (out / "best.yaml").read_text().splitlines()[0]
+    history = _rows(out / "generations.csv")
+    assert [float(h["best_so_far"]) for h in history] == sorted(
+        float(h["best_so_far"]) for h in history)
+
+    # the same seed gives the same search: kill it after 5 rows (a partial sixth line
+    # too), resume, and the table is the uninterrupted one, with 7 evaluations redone
+    again = tmp_path / "resumed"
+    again.mkdir()
+    (again / "evolve.json").write_bytes((out / "evolve.json").read_bytes())
+    lines = (out / "results.csv").read_text().splitlines(keepends=True)
+    (again / "results.csv").write_text("".join(lines[:6]) + lines[6][:20])
+    resumed = run_evolve(small_genome, out=again, resume=True, **kwargs)
+    assert resumed.evaluated == 7
+    assert (again / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
+    assert (again / "best.yaml").read_bytes() == (out / "best.yaml").read_bytes()
+
+    with pytest.raises(GenomeError, match="different run"):
+        run_evolve(small_genome, out=again, resume=True, **{**kwargs, "seed": 6})
+
+
+def test_cli_evolve_bad_input_exits_2(small_genome, tmp_path, capsys):
+    from morphogen.cli import main
+
+    cases = [(["--param", "physics.nothing_here"], "matches no number"),
+             (["--param", "physics.cell_mass=2:1"], "LO < HI"),
+             (["--structure-rate", "1.5"], "--structure-rate must be in [0, 1]"),
+             (["--task", "fly"], "not a task"),
+             (["--budget", "1"], "at least two candidates")]
+    for extra, message in cases:
+        args = ["evolve", str(small_genome), "--out", str(tmp_path / "x"), "--seconds", "0.2"]
+        if "--budget" not in extra:
+            args += ["--budget", "4"]
+        assert main([*args, *extra]) == 2, extra
+        assert message in capsys.readouterr().err, extra

@@ -1,0 +1,54 @@
+"""The paper's Fig. 6 sweep: body size x limb size of the quadruped on the stairs, 16 seeds.
+
+    .venv/bin/python tools/fig6_sweep.py --out out/fig6                 # 5 x 5 x 16 = 400
+    .venv/bin/python tools/fig6_sweep.py --out out/fig6 --resume        # after a kill
+    .venv/bin/python tools/fig6_sweep.py --print                        # the command only
+
+It runs ``morphogen sweep genomes/quadruped.yaml`` with
+
+- body size: ``modules.body.behaviours.gradients.g_max`` = 4, 5, 6, 7, 8
+  (the quadruped's is 6);
+- limb size: both limb modules' ``g_max`` tied, the long limb 4 hops longer
+  than the short one as in the quadruped (10/14): 6/10, 8/12, 10/14, 12/16,
+  14/18 (the paper varies one limb g_max, optimum near 12);
+- task ``stairs`` (the paper's challenge), fitness ``straightness``, 16 seeds
+  (0-15) per pair, ``--seconds`` of physics (default 10).
+
+Extra options (``--seconds``, ``--workers``, ``--scheduler``, ``--resume``,
+``--repeats``, ``--quiet``) are passed on.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+BODY = "modules.body.behaviours.gradients.g_max=4,5,6,7,8"
+LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
+         "modules.long_limb.behaviours.gradients.g_max=6/10,8/12,10/14,12/16,14/18")
+
+
+def command(extra: list[str]) -> list[str]:
+    """The ``morphogen sweep`` argument list of the Fig. 6 sweep."""
+    args = ["sweep", "genomes/quadruped.yaml", "--vary", BODY, "--vary", LIMBS,
+            "--task", "stairs", "--fitness", "straightness"]
+    if "--repeats" not in extra:
+        args += ["--repeats", "16"]
+    if "--out" not in extra:
+        args += ["--out", "out/fig6"]
+    return args + extra
+
+
+def main(argv: list[str] | None = None) -> int:
+    extra = list(sys.argv[1:] if argv is None else argv)
+    if "--print" in extra:
+        extra.remove("--print")
+        print(".venv/bin/morphogen " + shlex.join(command(extra)))
+        return 0
+    from morphogen.cli import main as cli
+
+    return cli(command(extra))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
