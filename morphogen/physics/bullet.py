@@ -195,7 +195,6 @@ class World:
         sphere_bodies = np.flatnonzero(~self.compound)
         # one cell per sphere body: its index, and whether pybullet moves it by more
         # than gravity and our forces (a FIXED constraint of the softbody backend)
-        self._sphere_body = sphere_bodies
         self._sphere_cell = np.array([plan.bodies[b].cells[0] for b in sphere_bodies],
                                      np.int64)
         tied = np.zeros(nb, bool)
@@ -215,8 +214,6 @@ class World:
         loaded = np.zeros(len(plan.x0), bool)
         loaded[plan.springs.ravel()] = True
         self._loaded_sphere = loaded[self._sphere_cell]
-        self._loaded_sphere_ids = [self.ids[b] for b in sphere_bodies[self._loaded_sphere]]
-        self._loaded_sphere_cells = self._sphere_cell[self._loaded_sphere]
         self._compound_ids = [self.ids[b] for b in self._compound_body]
         self._sphere_ids = np.array([self.ids[b] for b in sphere_bodies], np.int64)
         self._sphere_inv_mass = 1.0 / np.array([plan.bodies[b].mass for b in sphere_bodies])
@@ -244,22 +241,8 @@ class World:
         self.x = plan.x0.copy()
         self.v = np.zeros_like(plan.x0)
         self.force = np.zeros_like(plan.x0)
-        self.reads = 0
 
     # --- stepping ---------------------------------------------------------
-
-    def positions(self) -> np.ndarray:
-        """(M, 3) current centres of the active cells, m, read from PyBullet."""
-        cid, plan = self.cid, self.plan
-        get = p.getBasePositionAndOrientation
-        states = [get(b, cid) for b in self.ids]
-        pos = np.array([st[0] for st in states])
-        x = pos[plan.cell_body]
-        if self.compound.any():
-            quat = np.array([st[1] for st in states])
-            rot = quat_to_matrix(quat)
-            x = x + np.einsum("nij,nj->ni", rot[plan.cell_body], plan.local)
-        return x
 
     def set_gravity(self, fraction: float) -> None:
         """Gravity at ``fraction`` of the scene's (the settling ramp)."""
@@ -339,7 +322,6 @@ class World:
         for cell, bid in zip(cells.tolist(), self._sphere_ids[need].tolist(), strict=True):
             new[cell] = get(bid, cid)[0]
         vel[cells] = (new[cells] - x[cells]) / h
-        self.reads += len(cells) + len(self._compound_ids)
         if len(self._compound_ids):
             states = [get(bid, cid) for bid in self._compound_ids]
             self._com = np.array([st[0] for st in states])

@@ -39,11 +39,11 @@ class PhysicsSettings(BaseModel):
     dt: float = Field(default=1 / 240, gt=0, le=0.05, description="time step of a frame, s")
     substeps: int = Field(default=2, ge=1, le=32, description="PyBullet steps (and spring "
                           "evaluations) per frame; the PyBullet step is dt/substeps")
-    exact_reads: bool = Field(default=False, description="read every cell's position from "
-        "PyBullet after every step; by default only the cells PyBullet may move otherwise "
-        "than by free flight (bone bodies, constrained cells, cells near a world body) are "
-        "read, the others are advanced here exactly as PyBullet does, and every cell is "
-        "read at each sample (tools/bench_physics.py measures the difference)")
+    exact_reads: bool = Field(default=False, description="keep every cell in PyBullet at "
+        "every step (the reference); by default a cell that cannot touch a world body in "
+        "the next step is advanced here exactly as PyBullet would (free flight under "
+        "gravity and its springs) and parked outside PyBullet until it comes near the "
+        "world again (tools/bench_physics.py measures both)")
     contact_threshold: float = Field(default=0.02, gt=0, description="PyBullet's contact "
         "breaking threshold, m: contact points are kept while the surfaces are closer")
     solver_iterations: int = Field(default=10, ge=1, le=500, description="constraint solver "
