@@ -6,13 +6,21 @@ one sphere per cell for ``softbody``). Every body is created with maximal
 coordinates (a plain rigid body, the fast path of PyBullet); cells collide
 with the world (floor, stairs, ball, boxes) but not with each other.
 
-Elastic links are springs evaluated with numpy every PyBullet step from the
-cell positions (velocities are finite differences of the positions, which is
-exact for PyBullet's symplectic Euler step) and applied with
-``applyExternalForce`` at the cell centres. Joints (the articulations
-between the skeletons of two parts) are stiff springs too, spread over the
-contact patch, so they resist bending yet muscles can bend them; bone links
-of the ``softbody`` backend are FIXED constraints.
+Elastic links are springs evaluated every PyBullet step from the cell
+positions (:mod:`morphogen.physics.springs`; velocities are finite
+differences of the positions, exact for PyBullet's symplectic Euler step) and
+applied with ``applyExternalForce``. Joints (the articulations between the
+skeletons of two parts) are stiff springs too, spread over the contact patch,
+so they resist bending yet muscles can bend them, or hinges of two ball-joint
+constraints (``joints: hinge``); bone links of the ``softbody`` backend are
+FIXED constraints.
+
+A cell that cannot touch a world body during the next step (nothing but
+gravity and its springs act on it) is advanced with PyBullet's own update,
+bit for bit (:func:`morphogen.physics.springs.free_flight`), and parked in
+PyBullet, far away and colliding with nothing, until it comes near the world
+again (:meth:`World.advance`): PyBullet steps only the bone bodies and the
+cells at the world.
 """
 
 from __future__ import annotations
