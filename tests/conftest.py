@@ -30,3 +30,13 @@ def blob(blob_path):
 @pytest.fixture(scope="session")
 def disc(disc_path):
     return morphogen.develop(disc_path, seed=0)
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask client of an embedded 2-worker LocalCluster, as sweeps make it
+    (``morphogen.search.runner.DaskRunner``), one per test module."""
+    from morphogen.search.runner import DaskRunner
+
+    with DaskRunner(workers=2) as runner:
+        yield runner.client

@@ -46,20 +46,6 @@ def small_genome(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def client():
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           scheduler_port=0, dashboard_address=":0", silence_logs=logging.ERROR)
-    c = Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
-
-
-@pytest.fixture(scope="module")
 def reference(small_genome, client, tmp_path_factory):
     """The reduced Fig. 6 sweep, uninterrupted: 3 body x 3 limb sizes x 4 seeds."""
     from morphogen.search.sweep import run_sweep
