@@ -12,8 +12,7 @@ imported on first use (so that the genome schema can use
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from morphogen._lazy import lazy_exports
 
 _HOMES = {
     "behave": "morphogen.physics.embryo_run",
@@ -29,10 +28,4 @@ _HOMES = {
 __all__ = sorted(_HOMES)
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module 'morphogen.physics' has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _HOMES)

@@ -17,8 +17,7 @@ Modules, one job each: ``paths`` (dotted genome paths, ``--vary``),
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from morphogen._lazy import lazy_exports
 
 _HOMES = {
     "evaluate": "morphogen.search.evaluation",
@@ -39,10 +38,4 @@ _HOMES = {
 __all__ = sorted(_HOMES)
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module 'morphogen.search' has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _HOMES)
