@@ -33,11 +33,16 @@ _compiled: Any = None  # None: not tried yet; False: unavailable; else the modul
 load_seconds: float | None = None
 
 
+def disabled_by_env() -> bool:
+    """Whether the environment variable ``MORPHOGEN_NUMBA`` turns numba off (0/no/off/false)."""
+    return os.environ.get("MORPHOGEN_NUMBA", "").strip().lower() in ("0", "no", "off", "false")
+
+
 def _load() -> Any:
     global _compiled, load_seconds
     if _compiled is None:
         t0 = time.perf_counter()
-        if os.environ.get("MORPHOGEN_NUMBA", "").strip().lower() in ("0", "no", "off", "false"):
+        if disabled_by_env():
             _compiled = False
         else:
             try:

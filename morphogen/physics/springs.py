@@ -9,11 +9,12 @@ numpy path is used.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from morphogen import kernels
 
 
 def _forces_loop(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -130,8 +131,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
         chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy)
-        if os.environ.get("MORPHOGEN_NUMBA", "").strip().lower() not in ("0", "no", "off",
-                                                                          "false"):
+        if not kernels.disabled_by_env():
             try:
                 from numba import njit
             except Exception:  # not installed, or an installation numba refuses
@@ -156,11 +156,6 @@ def load() -> None:
         kernels[2](x, x, x, np.zeros(1, np.int64), one, 1.0, np.zeros(3), 1.0, 1.0,
                    np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
                    np.zeros(1, bool))
-
-
-def compiled() -> bool:
-    """Whether the compiled loops are in use."""
-    return _kernels()[0] is not _forces_numpy
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
