@@ -44,6 +44,7 @@ class StageContext:
         self.module_params = module_params
         #: per-run scratch space of the plugin (e.g. memoised results between steps)
         self.memo: dict[Any, Any] = {}
+        self._enabled_modules: np.ndarray | None = None  # (M,) bool, for enabled_cells
 
     @property
     def positions(self) -> np.ndarray:
@@ -128,7 +129,8 @@ class StageContext:
     @property
     def recording(self) -> bool:
         """Whether a recorder is enabled in this run (it reads every column)."""
-        return any(name in ("rerun", "recorder") for name in self._sim.enabled_plugins)
+        contexts = self._sim._contexts  # one per enabled plugin, by name
+        return "rerun" in contexts or "recorder" in contexts
 
     def has_column(self, name: str) -> bool:
         """Whether the run has a per-cell column of that name."""
@@ -163,7 +165,10 @@ class StageContext:
 
     def enabled_cells(self) -> np.ndarray:
         """(N,) bool: cells whose module enables this plugin."""
-        on = np.array([p is not None for p in self.module_params], dtype=bool)
+        on = self._enabled_modules
+        if on is None:
+            on = self._enabled_modules = np.array([p is not None for p in self.module_params],
+                                                  dtype=bool)
         if not len(on):
             return np.ones(self.n_cells, dtype=bool)
         return on[self.module]

@@ -138,7 +138,20 @@ class LinkGraph:
         """(E, dim) link vectors x[j] − x[i] (a new array)."""
         if self.compiled:
             return kernels.link_vectors(positions, self.links)[0]
-        return np.asarray(self.gather @ positions)
+        return self._differences(positions)
+
+    def _differences(self, positions: np.ndarray) -> np.ndarray:
+        """(E, dim) x[j] − x[i]: the values of ``gather @ x``, bit for bit.
+
+        Each row of the sparse product is 0 + (−1)·x[i] + 1·x[j], which rounds
+        as x[j] − x[i] does; two row gathers are cheaper than the product.
+        """
+        x = np.asarray(positions, dtype=np.float64)  # the product's dtype
+        ends = self.cache.get("ends")
+        if ends is None:
+            ends = self.cache["ends"] = (np.ascontiguousarray(self.links[:, 0]),
+                                         np.ascontiguousarray(self.links[:, 1]))
+        return x.take(ends[1], axis=0) - x.take(ends[0], axis=0)
 
     def measure(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(E, dim) link vectors x[j] − x[i] and (E,) their lengths, memoised.
@@ -157,7 +170,7 @@ class LinkGraph:
         if self.compiled:
             vec, r = kernels.link_vectors(x, self.links)
         else:
-            vec = np.asarray(self.gather @ x)
+            vec = self._differences(x)
             r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
         vec.flags.writeable = False
         r.flags.writeable = False
@@ -214,7 +227,8 @@ def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.nd
                      built_step=step)
 
 
-def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -> np.ndarray:
+def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray,
+                  cells: np.ndarray | None = None) -> np.ndarray:
     """Local gradient of a per-cell scalar, by least squares over each cell's links.
 
     Solves (Σ_j Δx Δxᵀ) ∇c_i = Σ_j Δc Δx over the links of cell i, with
@@ -225,9 +239,12 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -
         graph: the link graph.
         positions: (N, dim).
         values: (N,) per-cell values.
+        cells: (K,) indices of the cells wanted, or None for all. Each cell's
+            gradient is its own small solve: the same values either way.
 
     Returns:
-        (N, dim) gradient estimates; zero rows for cells without links.
+        (N, dim) gradient estimates, or (K, dim) with ``cells``; zero rows for
+        cells without links.
     """
     n, dim = positions.shape
     vec = graph.measure(positions)[0]
@@ -236,6 +253,8 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray) -
     outer = (vec[:, :, None] * vec[:, None, :]).reshape(len(vec), dim * dim)
     moment = np.asarray(inc @ outer).reshape(n, dim, dim)
     rhs = np.asarray(inc @ (vec * dc[:, None]))
+    if cells is not None:
+        moment, rhs = moment[cells], rhs[cells]
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment, hermitian=True), rhs)
 
 

@@ -76,6 +76,10 @@ class Simulation:
         self.sa_table = {f: np.array([getattr(m.sa, f) for m in self.genome.modules.values()],
                                      dtype=np.float64) for f in SA_FIELDS}
         self._mobility_table = 1.0 / self.sa_table["gamma"]
+        # scalars of the (constant) table that every step's mechanics reads
+        self._k_max = float(np.max(self.sa_table["k"]))
+        self._r_e_min = float(np.min(self.sa_table["r_e"]))
+        self._r_c_min = float(np.min(self.sa_table["r_c"]))
         self.integrator = make_integrator(self.genome.numerics)
         self._energy_memo: tuple[Any, float, np.ndarray] | None = None  # (graph, E, x)
         self._enable_plugins()
@@ -330,7 +334,7 @@ class Simulation:
         mobility = self._mobility_table[self.state.column("module")]
         return System(force=self.total_force, mobility=mobility,
                       jacobian=self.total_jacobian if self._has_jacobian else None,
-                      length=float(np.min(self.sa_table["r_e"])), key=self.graph)
+                      length=self._r_e_min, key=self.graph)
 
     def stability(self) -> dict[str, Any]:
         """Largest stable dt estimates at the current positions (see ``stability_estimate``)."""
@@ -375,8 +379,7 @@ class Simulation:
             if check_energy and np.isfinite(new).all():
                 e1 = self._energy_at(new)
                 self._energy_memo = (self.graph, e1, new)
-                slack = self.integrator.energy_slack(
-                    len(x), float(np.max(self.sa_table["k"])), float(np.min(self.sa_table["r_e"])))
+                slack = self.integrator.energy_slack(len(x), self._k_max, self._r_e_min)
                 if not e1 <= e0 + 1e-9 * max(abs(e0), abs(e1), 1e-300) + slack:
                     moved = cell_error(new - x)
                     raise self._unstable(f"the mechanics step raised the potential energy "
@@ -404,13 +407,14 @@ class Simulation:
             raise self._unstable(f"non-finite positions in {int((~finite).sum())} cells", worst)
         if guard and constrained and self.graph is not None and self.graph.n_links:
             r = self.graph.measure(new)[1]  # memoised: the next step's forces reuse it
-            limit = 0.5 * float(np.min(self.sa_table["r_c"]))
+            limit = 0.5 * self._r_c_min
             if r.min() < limit:
                 close = self.graph.links[worst_cells(-r, 5)].reshape(-1)
                 raise self._unstable(f"linked cells closer than r_c/2 = {limit:g} "
                                      f"(closest {r.min():.3g})",
                                      list(dict.fromkeys(close.tolist())))
-        self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", new - x, new - x)))
+        moved = new - x
+        self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved)))
                                 ) / self.dt if len(x) else 0.0
         self.state.positions = new
         if constrained and self._impls["constrain_positions"]:

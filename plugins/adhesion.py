@@ -113,15 +113,21 @@ def pair_tables(ctx) -> dict[str, np.ndarray]:
 
 
 def link_parameters(ctx, graph) -> dict[str, float | np.ndarray]:
-    """Potential parameters seen by every link: a float each, or (E,) arrays."""
+    """Potential parameters seen by every link: a float each, or (E,) arrays.
+
+    Besides ``PARAMETERS``: ``half_k`` = 0.5 k and ``floor`` = (r_0 − r_e)², the
+    constant parts of the energy.
+    """
     key = ("adhesion_link_parameters", hash(ctx.module.tobytes()))
     found = graph.cache.get(key)
     if found is None:
-        tables = graph.cache.get("adhesion_tables")
+        tables = ctx.memo.get("adhesion_tables")  # a function of the genome: once per run
         if tables is None:
-            tables = graph.cache["adhesion_tables"] = pair_tables(ctx)
-        found = graph.cache[key] = {p: pair_values(graph, ctx.module, tables[p], p)
-                                    for p in PARAMETERS}
+            tables = ctx.memo["adhesion_tables"] = pair_tables(ctx)
+        found = {p: pair_values(graph, ctx.module, tables[p], p) for p in PARAMETERS}
+        found["half_k"] = 0.5 * found["k"]
+        found["floor"] = (found["r_0"] - found["r_e"]) ** 2
+        graph.cache[key] = found
     return found
 
 
@@ -151,8 +157,8 @@ def potential_energy(ctx) -> float | None:
     if graph is None or graph.n_links == 0:
         return 0.0
     graph, _, r = _link_state(ctx)
-    k, r_e, r_0 = _params(ctx, graph, "k", "r_e", "r_0")
-    v = 0.5 * k * ((np.minimum(r, r_0) - r_e) ** 2 - (r_0 - r_e) ** 2)
+    half_k, r_e, r_0, floor = _params(ctx, graph, "half_k", "r_e", "r_0", "floor")
+    v = half_k * ((np.minimum(r, r_0) - r_e) ** 2 - floor)
     return float(np.sum(v))
 
 
@@ -253,39 +259,73 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
         (N, dim) corrected positions.
     """
     x = x.copy()
-    n, dim = x.shape
     links = graph.links
-    axis = np.arange(dim)
     sweeps = 0
     while sweeps < max_sweeps:
-        vec = graph.vectors(x)
-        r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        r = _lengths(graph, x)
         close = r < r_c
         if not close.any():
             break
         margin = float(np.max(r_c[close] - r[close]))
         cand = np.flatnonzero(r < r_c + 2.0 * margin)
-        i, j, rc = links[cand, 0], links[cand, 1], r_c[cand]
-        target = rc * (1 + 1e-9)
-        # flat indices cell·dim + axis of both ends, for one bincount per end
-        at_j, at_i = j[:, None] * dim + axis, i[:, None] * dim + axis
-        for _ in range(min(sweeps_per_pass, max_sweeps - sweeps)):
-            sweeps += 1
-            v = x[j] - x[i]
-            rr = np.sqrt(np.einsum("ij,ij->i", v, v))
-            b = np.flatnonzero(rr < rc)
-            if not len(b):
-                break
-            u, rr_b = v[b], rr[b]
-            zero = rr_b == 0
-            if zero.any():
-                rr_b = rr_b.copy()
-                u[zero] = rng.standard_normal((int(zero.sum()), dim))
-                rr_b[zero] = np.linalg.norm(u[zero], axis=1)
-            push = (0.5 * (target[b] - rr[b]) / rr_b)[:, None] * u
-            # per cell and axis, the pushes summed in link order (as a bincount per
-            # axis would), all axes in one bincount over cell·dim + axis
-            flat = push.ravel()
-            x += (np.bincount(at_j[b].ravel(), flat, n * dim)
-                  - np.bincount(at_i[b].ravel(), flat, n * dim)).reshape(n, dim)
+        # a pass moves only the candidates' ends: sweep a copy of just those cells
+        cells, ends = np.unique(links[cand], return_inverse=True)
+        local = x[cells]
+        sweeps += _core_sweeps(local, ends.reshape(-1, 2), r_c[cand],
+                               min(sweeps_per_pass, max_sweeps - sweeps), rng)
+        x[cells] = local
     return x
+
+
+def _lengths(graph, x: np.ndarray) -> np.ndarray:
+    """(E,) link lengths at ``x`` as √(einsum) of the link vectors.
+
+    Through the graph's memo where that measures so (numpy path): the first
+    pass reuses the trial positions' measure and the last one is the measure
+    the step's core check and the next forces reuse.
+    """
+    if graph.compiled:  # the memo's lengths come from the compiled loop there
+        vec = graph.vectors(x)
+        return np.sqrt(np.einsum("ij,ij->i", vec, vec))
+    return graph.measure(x)[1]
+
+
+def _core_sweeps(x: np.ndarray, pairs: np.ndarray, rc: np.ndarray, sweeps: int,
+                 rng: np.random.Generator) -> int:
+    """Up to ``sweeps`` Jacobi sweeps over some links, moving ``x`` in place.
+
+    Args:
+        x: (K, dim) positions of the links' ends (modified).
+        pairs: (L, 2) indices into ``x`` of each link's ends (i, j).
+        rc: (L,) core radius per link.
+        sweeps: most sweeps.
+        rng: generator for the direction of exactly coincident pairs.
+
+    Returns:
+        The number of sweeps run (the last one may have found nothing to do).
+    """
+    k, dim = x.shape
+    i, j = pairs[:, 0], pairs[:, 1]
+    target = rc * (1 + 1e-9)
+    # flat indices cell·dim + axis of both ends, for one bincount per end
+    axis = np.arange(dim)
+    at_j, at_i = (j[:, None] * dim + axis).ravel(), (i[:, None] * dim + axis).ravel()
+    for done in range(1, sweeps + 1):
+        v = x.take(j, axis=0) - x.take(i, axis=0)
+        rr = np.sqrt(np.einsum("ij,ij->i", v, v))
+        violated = rr < rc
+        if not violated.any():
+            return done
+        length = rr
+        if not rr.all():  # coincident ends (always violated): a random direction
+            zero = rr == 0
+            length = rr.copy()
+            v[zero] = rng.standard_normal((int(zero.sum()), dim))
+            length[zero] = np.linalg.norm(v[zero], axis=1)
+        # links not violated push by exactly ±0, which leaves every sum below as it
+        # would be without them: the pushes summed in link order per cell and axis
+        # (as a bincount per axis would), all axes in one bincount over cell·dim + axis
+        push = (np.where(violated, 0.5 * (target - rr) / length, 0.0)[:, None] * v).ravel()
+        x += (np.bincount(at_j, push, k * dim) - np.bincount(at_i, push, k * dim)
+              ).reshape(k, dim)
+    return sweeps

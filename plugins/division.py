@@ -88,7 +88,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
         else:
             assert isinstance(field, GradientDivision | TipDivision)
             grad = link_gradient(ctx.graph, ctx.positions,
-                                 ctx.column(field.column).astype(np.float64))[mothers[sel]]
+                                 ctx.column(field.column).astype(np.float64), mothers[sel])
             norm = np.linalg.norm(grad, axis=1, keepdims=True)
             base = np.where(norm > 0, grad / np.where(norm > 0, norm, 1), noise[sel])
             if isinstance(field, TipDivision) and field.persistence > 0:
@@ -127,7 +127,10 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
     from morphogen.plugins.gradients import axis_name
 
     polarity = ctx.column(POLARITY)
-    fresh = (ctx.module == index) & ~np.any(polarity != 0, axis=1)
+    in_module = ctx.module == index
+    if not in_module.any():
+        return
+    fresh = in_module & ~_nonzero_rows(polarity)
     if not fresh.any():
         return
     root = ctx.genome.module_names[0]
@@ -165,6 +168,14 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
         np.add.at(away, links_j[second], vec[second])
         grad = grad + outward * _unit(away[cells])
     polarity[cells] = _unit(grad)
+
+
+def _nonzero_rows(v: np.ndarray) -> np.ndarray:
+    """(M,) bool: rows of (M, dim) ``v`` with a non-zero entry (``np.any(v != 0, axis=1)``)."""
+    out = v[:, 0] != 0
+    for a in range(1, v.shape[1]):
+        out |= v[:, a] != 0
+    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ Axis names end in the source letter; the root module's axes are bare
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -198,6 +198,8 @@ class RegionGraph:
     outside: np.ndarray    # (n,) links leaving the region per cell
     matrix: sp.csr_matrix  # (n, n) adjacency
     component: np.ndarray  # (n,) connected component label per cell
+    #: (D, n) the neighbour table of :func:`neighbour_min` (built on first use)
+    padded: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
@@ -211,44 +213,83 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     graph = ctx.graph
     touching = _contacts(ctx) if contact else None
     inside = ctx.module == module_index
-    i, j = graph.links[:, 0], graph.links[:, 1]
-    both = inside[i] & inside[j]
-    if touching is not None:
-        both &= touching
+    base = _region_base(graph, module_index, inside)
+    kept = None if touching is None else touching[base.entry_link]
     # the region depends only on its cells and the links kept inside it (so that
     # contacts changing elsewhere keep it); the latest one is kept per module
-    key = (hash(inside.tobytes()), hash(both.tobytes()))
+    key = (base.key, None if kept is None else hash(kept.tobytes()))
     slot = ("region", module_index, contact)
     cached = graph.cache.get(slot)
     if cached is not None and cached[0] == key:
         return cached[1]
-    cells = np.flatnonzero(inside)
-    local = np.full(ctx.n_cells, -1, dtype=np.int64)
-    local[cells] = np.arange(len(cells))
-    li, lj = local[i[both]], local[j[both]]
-    n = len(cells)
-    # links are sorted by (i, j) with i < j and local indices keep that order, so
-    # a stable sort by row of [lower neighbours..., upper neighbours...] gives
-    # each row's neighbours sorted: the CSR scipy would build, without its overhead
-    rows = np.concatenate([lj, li])
-    order = np.argsort(rows, kind="stable")
-    indices = np.concatenate([li, lj])[order].astype(np.int32)
-    degree = np.bincount(rows, minlength=n)
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(degree, out=indptr[1:])
-    matrix = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
-    leaving = inside[i] ^ inside[j]
-    if leaving.any():
-        outside = (np.bincount(i[leaving & inside[i]], minlength=ctx.n_cells)
-                   + np.bincount(j[leaving & inside[j]], minlength=ctx.n_cells))[cells]
-    else:
-        outside = np.zeros(n, dtype=np.int64)
-    # the matrix is symmetric: its strong components are its connected pieces
-    # (labels serve only to group cells), found without scipy's symmetrising copy
-    _, component = connected_components(matrix, directed=True, connection="strong")
-    region = RegionGraph(cells, indptr, indices, degree, outside, matrix, component)
+    region = base.region(kept)
     graph.cache[slot] = (key, region)
     return region
+
+
+@dataclass
+class _RegionBase:
+    """Every link inside a region of a graph, as CSR entries to filter by the links kept.
+
+    Links are sorted by (i, j) with i < j and local indices keep that order, so
+    the entries of a row, lower neighbours then upper ones each in link order,
+    are sorted; dropping entries keeps them sorted: the CSR of any subset of the
+    links is the subset of these entries.
+    """
+
+    key: int               # hash of the (N,) region mask it was built for
+    cells: np.ndarray      # (n,) global indices of the region's cells
+    entry_link: np.ndarray  # (2L,) link index of each CSR entry (two per inner link)
+    entry_row: np.ndarray  # (2L,) local row of each entry
+    indices: np.ndarray    # (2L,) int32 local neighbour of each entry
+    outside: np.ndarray    # (n,) links leaving the region per cell
+
+    def region(self, kept: np.ndarray | None) -> RegionGraph:
+        """The region over the entries ``kept`` (2L,) bool, or over every link (None)."""
+        n = len(self.cells)
+        rows, indices = self.entry_row, self.indices
+        if kept is not None:
+            rows, indices = rows[kept], indices[kept]
+        degree = np.bincount(rows, minlength=n)
+        indptr = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(degree, out=indptr[1:])
+        matrix = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+        # the matrix is symmetric: its strong components are its connected pieces
+        # (labels serve only to group cells), found without scipy's symmetrising copy
+        _, component = connected_components(matrix, directed=True, connection="strong")
+        return RegionGraph(self.cells, indptr, indices, degree, self.outside, matrix,
+                           component)
+
+
+def _region_base(graph, module_index: int, inside: np.ndarray) -> _RegionBase:
+    """The :class:`_RegionBase` of the cells ``inside`` (N,) bool, memoised per graph."""
+    key = hash(inside.tobytes())
+    slot = ("region base", module_index)
+    cached = graph.cache.get(slot)
+    if cached is not None and cached.key == key:
+        return cached
+    i, j = graph.links[:, 0], graph.links[:, 1]
+    in_i, in_j = inside[i], inside[j]
+    cells = np.flatnonzero(inside)
+    n = len(cells)
+    local = np.full(len(inside), -1, dtype=np.int64)
+    local[cells] = np.arange(n)
+    inner = np.flatnonzero(in_i & in_j)
+    li, lj = local[i[inner]], local[j[inner]]
+    rows = np.concatenate([lj, li])
+    # a stable sort by row (as int16 where the rows fit: numpy sorts those by radix)
+    order = np.argsort(rows.astype(np.int16) if n <= np.iinfo(np.int16).max else rows,
+                       kind="stable")
+    leaving = in_i ^ in_j
+    if leaving.any():
+        outside = (np.bincount(i[leaving & in_i], minlength=len(inside))
+                   + np.bincount(j[leaving & in_j], minlength=len(inside)))[cells]
+    else:
+        outside = np.zeros(n, dtype=np.int64)
+    base = _RegionBase(key, cells, np.concatenate([inner, inner])[order], rows[order],
+                       np.concatenate([li, lj])[order].astype(np.int32), outside)
+    graph.cache[slot] = base
+    return base
 
 
 def _contacts(ctx) -> np.ndarray:
@@ -264,17 +305,34 @@ def _contacts(ctx) -> np.ndarray:
 
 
 def neighbour_min(region: RegionGraph, values: np.ndarray) -> np.ndarray:
-    """(n, A) smallest value over each cell's region neighbours (UNREACHED if none)."""
-    n = len(region.cells)
-    out = np.full(values.shape, UNREACHED, dtype=values.dtype)
+    """(n, A) smallest value over each cell's region neighbours (UNREACHED if none).
+
+    One minimum over a padded (D, n) neighbour table (:func:`_neighbour_table`).
+    """
     if not len(region.indices):
-        return out
-    gathered = values[region.indices]
-    starts = np.minimum(region.indptr[:-1], len(region.indices) - 1)
-    reduced = np.minimum.reduceat(gathered, starts, axis=0)
+        return np.full(values.shape, UNREACHED, dtype=values.dtype)
+    table = _neighbour_table(region)
+    # padding points at an extra row holding the largest value: it never wins a minimum
+    top = np.iinfo(values.dtype).max if values.dtype.kind in "iu" else np.inf
+    extended = np.concatenate([values, np.full((1, *values.shape[1:]), top, values.dtype)])
+    reduced = extended.take(table, axis=0).min(axis=0)
     has = region.degree > 0
-    out[has] = reduced[has]
-    return out[:n]
+    if not has.all():
+        reduced[~has] = UNREACHED
+    return reduced
+
+
+def _neighbour_table(region: RegionGraph) -> np.ndarray:
+    """(D, n) row d: each cell's d-th region neighbour, or n (padding) past its degree."""
+    if region.padded is None:
+        n = len(region.cells)
+        degree = np.asarray(region.degree)
+        table = np.full((int(degree.max()) if n else 0, n), n, dtype=np.intp)
+        rows = np.repeat(np.arange(n), degree)
+        slot = np.arange(len(region.indices)) - np.repeat(region.indptr[:-1], degree)
+        table[slot, rows] = region.indices
+        region.padded = table
+    return region.padded
 
 
 def relax(region: RegionGraph, counters: np.ndarray, sources: np.ndarray,
@@ -390,9 +448,17 @@ def _scores(axes: list[Axis], letters: list[str], g: np.ndarray, region: RegionG
     return np.where(known, s, -np.inf)
 
 
+def _any_column(flags: np.ndarray) -> np.ndarray:
+    """(n,) bool: ``flags.any(axis=1)`` of (n, A) bool, as A column ORs (faster for small A)."""
+    out = np.zeros(len(flags), dtype=bool)
+    for a in range(flags.shape[1]):
+        out |= flags[:, a]
+    return out
+
+
 def _near_sources(region: RegionGraph, sources: np.ndarray, hops: int) -> np.ndarray:
     """(k,) sorted region cells within ``hops`` links of a source: all a hop may visit."""
-    near = np.asarray(sources.any(axis=1))
+    near = _any_column(sources)
     if hops == 1:
         rows = np.flatnonzero(near)
         lens = region.degree[rows]
@@ -445,7 +511,7 @@ def _hop_sources(region: RegionGraph, sources: np.ndarray, scores: np.ndarray,
     Sources move in axis order; a source never steps onto a cell holding
     another source, which is what splits sources that start together.
     """
-    occupied: np.ndarray = np.asarray(sources.any(axis=1))
+    occupied = _any_column(sources)
     indptr, indices = region.indptr, region.indices
     # (axis, cell) of every source, by axis then cell, as the loops over them run
     axis_of, start_of = np.nonzero(sources.T)
@@ -457,7 +523,7 @@ def _hop_sources(region: RegionGraph, sources: np.ndarray, scores: np.ndarray,
             if not len(nb):
                 break
             column = scores[nb, a]
-            k = int(np.argmax(column))
+            k = int(column.argmax())
             if column[k] <= scores[s, a]:
                 break
             s = int(nb[k])
@@ -491,7 +557,7 @@ def quorum_stop(region: RegionGraph, g: np.ndarray, stopped: np.ndarray,
         stopped: (n,) bool, stopped before this step.
         params: the module's gradient parameters (``g_max`` set).
     """
-    reached = ((g >= params.g_max) & (g < UNREACHED)).any(axis=1)
+    reached = _any_column((g >= params.g_max) & (g < UNREACHED))
     local = stopped | reached
     hops = params.stop_hops
     return spread(region, local, hops) if hops != 0 else local
@@ -515,16 +581,19 @@ def compute_signals(ctx) -> None:
         wanted, axes, names, letters, src_names = plan
         if not wanted:
             continue
+        outside = ctx.module != m
+        g_cols = [ctx.column(n) for n in names]  # views, valid while no cell is born
+        src_cols = [ctx.column(n) for n in src_names]
+        for g_col, src_col in zip(g_cols, src_cols, strict=True):
+            np.copyto(g_col, -1, where=outside)
+            np.copyto(src_col, False, where=outside)
+        if outside.all():
+            continue  # no cells, no region
         region = region_graph(ctx, m, contact=params.links == "contact")
         cells = region.cells
-        outside = ctx.module != m
-        for name, src in zip(names, src_names, strict=True):
-            ctx.column(name)[outside] = -1
-            ctx.column(src)[outside] = False
-        if not len(cells):
-            continue
-        g_in = np.stack([ctx.column(n)[cells] for n in names], axis=1)
-        src_in = np.stack([ctx.column(n)[cells] for n in src_names], axis=1)
+        # (A, N) counters and source flags of every cell (−1 / False outside)
+        g_all = np.array(g_cols)
+        src_all = np.array(src_cols)
         stopped = ctx.column("stopped") if params.g_max is not None else None
         stop_in = stopped[cells] if stopped is not None else None
         # a module's step is a pure function of its links, counters, sources and
@@ -538,24 +607,27 @@ def compute_signals(ctx) -> None:
         bias = _parent_bias(ctx, m, cells, axes) if m and any(
             a.seek.parent for a in axes) else None
         memo = ctx.memo.get(("gradients", m))
-        if memo is not None and bias is None and memo[8] == frozen and _same_region(
-                memo[0], region) and all(
-                _same(a, b) for a, b in zip(memo[1:4], (g_in, src_in, stop_in),
-                                            strict=True)):
+        if (memo is not None and bias is None and memo[8] == frozen
+                and _same_region(memo[0], region) and np.array_equal(memo[1], g_all)
+                and np.array_equal(memo[2], src_all) and _same(memo[3], stop_in)):
+            if memo[0] is not region:  # equal: compare by identity from now on
+                ctx.memo[("gradients", m)] = (region, *memo[1:])
             if memo[7]:
                 continue  # a fixed point: the columns hold the results already
             g_out, sources, stop_out = memo[4:7]
         else:
+            g_in = np.ascontiguousarray(g_all[:, cells].T)
+            src_in = np.ascontiguousarray(src_all[:, cells].T)
             g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
                                                     letters, params, move_sources=not frozen,
                                                     bias=bias)
             fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
                      and _same(stop_out, stop_in))
-            ctx.memo[("gradients", m)] = (region, g_in, src_in, stop_in, g_out, sources,
+            ctx.memo[("gradients", m)] = (region, g_all, src_all, stop_in, g_out, sources,
                                           stop_out, fixed, frozen)
-        for a, (name, src) in enumerate(zip(names, src_names, strict=True)):
-            ctx.column(name)[cells] = g_out[:, a]
-            ctx.column(src)[cells] = sources[:, a]
+        for a, (g_col, src_col) in enumerate(zip(g_cols, src_cols, strict=True)):
+            g_col[cells] = g_out[:, a]
+            src_col[cells] = sources[:, a]
         if stopped is not None:
             stopped[cells] = stop_out
 

@@ -209,33 +209,63 @@ def express_genes(ctx) -> None:
         params = ctx.module_params[m]
         if params is None:
             continue
-        cells = np.flatnonzero(module == m)
-        if not len(cells):
-            continue
-        grad = genome.modules[name].behaviours.gradients
-        letters = [a.source for a in axes_of(genome, name)]
-        g = np.stack([ctx.column(axis_name(genome, name, a))[cells] for a in letters], axis=1)
-        # the network is a pure function of the counters: same cells, same counters
-        # as last step (common once a module stops growing) give the same outputs
+        letters, columns = _inputs_of(ctx, m)
+        g_all = np.array([ctx.column(c) for c in columns])  # (A, N) every cell's counters
+        # the network is a pure function of the counters: the same modules and
+        # counters as last step (common once a module stops growing) give the
+        # same outputs
         memo = ctx.memo.get(("grn", m))
-        if memo is not None and np.array_equal(memo[0], cells) and np.array_equal(memo[1], g):
-            expression, types, identity = memo[2:]
+        if memo is not None and np.array_equal(memo[0], module) and np.array_equal(
+                memo[1], g_all):
+            cells, expression, types, identity = memo[2:]
         else:
-            reached = g >= 0
-            inputs = (concentration(g, grad.kappa) if params.input == "concentration"
-                      else g.astype(np.float64))
-            seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
-            expression = np.concatenate([seg, ident], axis=1)
-            top = np.argmax(ident, axis=1)
-            on = ident[np.arange(len(cells)), top] >= params.min_expression
-            codes = np.array([ctx.type_index[f"{name}.{g.name}"] for g in params.identity])
-            types = np.where(on, codes[top], ctx.module_type[m])
-            identity = np.where(on, top, -1)
-            ctx.memo[("grn", m)] = (cells, g, expression, types, identity)
+            cells = np.flatnonzero(module == m)
+            if not len(cells):
+                continue
+            g = np.ascontiguousarray(g_all[:, cells].T)
+            expression, types, identity = _express(ctx, m, params, letters, g)
+            ctx.memo[("grn", m)] = (module.copy(), g_all, cells, expression, types, identity)
         ctx.column(expression_column(name))[cells] = expression
         cell_type[cells] = types
         if params.triggers:
             _trigger(ctx, m, cells, params, identity)
+
+
+def _inputs_of(ctx, m: int) -> tuple[list[str], list[str]]:
+    """Gradient letters of module ``m`` and the names of their columns (memoised)."""
+    found = ctx.memo.get(("grn inputs", m))
+    if found is None:
+        genome = ctx.genome
+        name = genome.module_names[m]
+        letters = [a.source for a in axes_of(genome, name)]
+        found = ctx.memo[("grn inputs", m)] = (
+            letters, [axis_name(genome, name, a) for a in letters])
+    return found
+
+
+def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Expression levels, cell types and identities of module ``m``'s cells.
+
+    Args:
+        g: (n, A) the cells' counters (−1 where unreached).
+
+    Returns:
+        (n, n_B + n_I) expression, (n,) cell types, (n,) identity gene index (−1: none).
+    """
+    name = ctx.genome.module_names[m]
+    grad = ctx.genome.modules[name].behaviours.gradients
+    reached = g >= 0
+    inputs = (concentration(g, grad.kappa) if params.input == "concentration"
+              else g.astype(np.float64))
+    seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
+    expression = np.concatenate([seg, ident], axis=1)
+    top = np.argmax(ident, axis=1)
+    on = ident[np.arange(len(g)), top] >= params.min_expression
+    codes = np.array([ctx.type_index[f"{name}.{gene.name}"] for gene in params.identity])
+    types = np.where(on, codes[top], ctx.module_type[m])
+    identity = np.where(on, top, -1)
+    return expression, types, identity
 
 
 def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:

@@ -33,20 +33,30 @@ def compute_fields(ctx) -> None:
     module = ctx.module
     can_divide = ctx.column("can_divide")
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
-        if isinstance(field, TipDivision) and (module == index).any():
-            key = ("meristem", index, hash(module.tobytes()))
-            pieces = ctx.graph.cache.get(key)
-            if pieces is None:
-                pieces = region_pieces(ctx.links, module == index, ctx.n_cells)
-                ctx.graph.cache[key] = pieces
-            if field.leading:
-                tip = leading_tip(ctx.positions, ctx.links, module == index,
-                                  ctx.column("polarity"), ctx.column(field.column),
-                                  field.width, field.radius, pieces)
-            else:
-                tip = tip_cells(ctx.column(field.column), module == index, field.width,
-                                pieces)
-            can_divide &= (module != index) | tip
+        if not isinstance(field, TipDivision):
+            continue
+        region = module == index
+        if not can_divide[region].any():   # no cell left to choose from (or none at all)
+            continue
+        pieces, inner = _region_links(ctx, index, region)
+        if field.leading:
+            tip = leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
+                              ctx.column(field.column), field.width, field.radius, pieces)
+        else:
+            tip = tip_cells(ctx.column(field.column), region, field.width, pieces)
+        can_divide &= ~region | tip
+
+
+def _region_links(ctx, index: int, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) piece labels and (E_r, 2) links inside module ``index``'s region (memoised per
+    graph and module assignment)."""
+    key = ("meristem", index, hash(ctx.module.tobytes()))
+    found = ctx.graph.cache.get(key)
+    if found is None:
+        links = ctx.links
+        inner = links[region[links[:, 0]] & region[links[:, 1]]]
+        found = ctx.graph.cache[key] = (region_pieces(inner, region, ctx.n_cells), inner)
+    return found
 
 
 def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
@@ -56,6 +66,14 @@ def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
     adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),
                               shape=(n, n))
     return connected_components(adjacency, directed=False)[1]
+
+
+def _nonzero_rows(v: np.ndarray) -> np.ndarray:
+    """(N,) bool: rows of (N, dim) ``v`` with a non-zero entry (``np.any(v != 0, axis=1)``)."""
+    out = v[:, 0] != 0
+    for a in range(1, v.shape[1]):
+        out |= v[:, a] != 0
+    return out
 
 
 def widen(tip: np.ndarray, links: np.ndarray, region: np.ndarray, radius: int) -> np.ndarray:
@@ -116,10 +134,11 @@ def leading_tip(positions: np.ndarray, links: np.ndarray, region: np.ndarray,
     i, j = links[:, 0], links[:, 1]
     inside = region[i] & region[j]
     i, j = i[inside], j[inside]
-    d = positions[j] - positions[i]
-    length = np.linalg.norm(d, axis=1) + 1e-12
+    d = positions.take(j, axis=0) - positions.take(i, axis=0)
+    # |d| + 1e-12 as np.linalg.norm(d, axis=1) computes it, without its overhead
+    ahead = AHEAD_COS * (np.sqrt(np.add.reduce(d * d, axis=1)) + 1e-12)
     blocked = np.zeros(len(region), dtype=bool)
-    blocked[i[np.einsum("ij,ij->i", d, polarity[i]) > AHEAD_COS * length]] = True
-    blocked[j[np.einsum("ij,ij->i", -d, polarity[j]) > AHEAD_COS * length]] = True
-    face = region & np.any(polarity != 0, axis=1) & ~blocked
-    return widen(tip_cells(counter, face, width, piece), links, face, radius)
+    blocked[i[np.einsum("ij,ij->i", d, polarity.take(i, axis=0)) > ahead]] = True
+    blocked[j[np.einsum("ij,ij->i", -d, polarity.take(j, axis=0)) > ahead]] = True
+    face = region & _nonzero_rows(polarity) & ~blocked
+    return widen(tip_cells(counter, face, width, piece), np.stack([i, j], axis=1), face, radius)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from morphogen.plugins.gradients import region_graph
+from morphogen.plugins.gradients import UNREACHED, RegionGraph, neighbour_min, region_graph
 from scipy.sparse.csgraph import shortest_path
 from scipy.spatial.distance import pdist
 
@@ -29,6 +29,31 @@ def _bfs(sim, source_cell):
     region = region_graph(ctx, 0, contact=ctx.params.links == "contact")
     dist = shortest_path(region.matrix, unweighted=True, indices=[source_cell])[0]
     return np.where(np.isfinite(dist), dist, -1).astype(int)
+
+
+def _region(n, pairs):
+    """A RegionGraph over n cells with the undirected links ``pairs``."""
+    i, j = np.array(pairs, dtype=np.int64).T if pairs else (np.empty(0, int),) * 2
+    matrix = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+    matrix.sort_indices()
+    return RegionGraph(np.arange(n), matrix.indptr, matrix.indices, np.diff(matrix.indptr),
+                       np.zeros(n, np.int64), matrix, np.zeros(n, np.int64))
+
+
+@pytest.mark.parametrize("pairs", [
+    [(0, 1), (1, 2), (0, 2), (3, 4), (4, 5)],  # no isolated cell
+    [(0, 1), (1, 2), (0, 2), (2, 3), (1, 3)],  # the last cells (4, 5) are isolated
+    [(2, 3), (3, 4)],                        # isolated cells first and last
+])
+def test_neighbour_min_is_the_minimum_over_every_neighbour(pairs):
+    rng = np.random.default_rng(1)
+    region = _region(6, pairs)
+    values = rng.integers(0, 50, size=(6, 3))
+    got = neighbour_min(region, values)
+    for cell in range(6):
+        nbrs = region.indices[region.indptr[cell]:region.indptr[cell + 1]]
+        want = values[nbrs].min(axis=0) if len(nbrs) else np.full(3, UNREACHED)
+        assert np.array_equal(got[cell], want), cell
 
 
 def test_one_hop_per_step_reaches_exactly_k_hops_after_k_steps():
