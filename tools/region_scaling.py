@@ -144,11 +144,26 @@ def summarise(runs: list[dict[str, Any]]) -> dict[str, Any]:
         f = np.array([r[readout] for r in runs])
         mean = f.mean(axis=0)
         cv = np.where(mean > 0, f.std(axis=0) / np.where(mean > 0, mean, 1.0), np.inf)
+        thirds = third_fractions(f)
+        thirds_cv = thirds.std(axis=0) / thirds.mean(axis=0)
         row[readout] = {"cv": cv.tolist(), "mean_cells": (mean * cells.mean()).tolist(),
                         "cv_median": float(np.median(cv)), "cv_max": float(cv.max()),
                         "within_10pct": int((cv <= 0.10).sum()),
-                        "smallest_region_cells": float(mean.min() * cells.mean())}
+                        "smallest_region_cells": float(mean.min() * cells.mean()),
+                        "thirds_cv": thirds_cv.tolist(), "thirds_cv_max": float(thirds_cv.max())}
     return row
+
+
+def third_fractions(fractions: np.ndarray) -> np.ndarray:
+    """(runs, 9) fraction in each third of each axis, from (runs, 27) region fractions.
+
+    Columns: W, middle, E of the W–E axis, then N–S, then F–B (the domains of
+    the segmentation genes and their middles).
+    """
+    index = np.arange(27)
+    digits = (index // 9, (index // 3) % 3, index % 3)
+    return np.stack([fractions[:, digits[a] == v].sum(axis=1)
+                     for a in range(3) for v in range(3)], axis=1)
 
 
 def plot(rows: list[dict[str, Any]], path: Path) -> None:
@@ -219,9 +234,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     if args.replot is not None:
         try:
-            rows = json.loads(args.replot.read_text())
-        except (OSError, ValueError) as exc:
-            parser.error(f"--replot {args.replot}: {exc}")
+            rows = [summarise(row["runs"]) | {"runs": row["runs"]}
+                    for row in json.loads(args.replot.read_text())]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            parser.error(f"--replot {args.replot}: not a region_scaling JSON ({exc})")
     else:
         rows = measure(args.g_max, args.seeds, args.workers)
         (args.out / "region_scaling.json").write_text(json.dumps(rows, indent=1) + "\n")
@@ -229,15 +245,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Quadruped body, 27 regions, {rows[0]['seeds']} seeds per size "
           "(CV of each region's fraction of the body cells)\n")
     print("| g_max | cells (CV) | growth s | smallest region, cells | GRN: median / worst CV "
-          "| GRN regions <= 10% | planes: median / worst CV |")
-    print("|---:|---:|---:|---:|---:|---:|---:|")
+          "| GRN regions <= 10% | planes: median / worst CV | axis thirds, worst CV: "
+          "GRN / planes |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         g, p = r["grn"], r["planes"]
         print(f"| {r['g_max']} | {r['cells']:.0f} ({100 * r['cells_cv']:.1f}%) | "
               f"{r['seconds']:.1f} | {g['smallest_region_cells']:.1f} | "
               f"{100 * g['cv_median']:.0f}% / {100 * g['cv_max']:.0f}% | "
               f"{g['within_10pct']} / 27 | "
-              f"{100 * p['cv_median']:.0f}% / {100 * p['cv_max']:.0f}% |")
+              f"{100 * p['cv_median']:.0f}% / {100 * p['cv_max']:.0f}% | "
+              f"{100 * g['thirds_cv_max']:.1f}% / {100 * p['thirds_cv_max']:.1f}% |")
     written = [args.out / "region_scaling.png"]
     if args.replot is None:
         written.insert(0, args.out / "region_scaling.json")
