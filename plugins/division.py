@@ -17,6 +17,7 @@ import numpy as np
 from morphogen import Behaviour, Column, DivisionPlan, hookimpl
 from morphogen.genome import FixedDivision, GradientDivision, TipDivision
 from morphogen.neighbors import link_gradient
+from morphogen.rows import any_nonzero
 
 
 @hookimpl
@@ -130,7 +131,7 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
     in_module = ctx.module == index
     if not in_module.any():
         return
-    fresh = in_module & ~_nonzero_rows(polarity)
+    fresh = in_module & ~any_nonzero(polarity)
     if not fresh.any():
         return
     root = ctx.genome.module_names[0]
@@ -169,13 +170,6 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
         grad = grad + outward * _unit(away[cells])
     polarity[cells] = _unit(grad)
 
-
-def _nonzero_rows(v: np.ndarray) -> np.ndarray:
-    """(M,) bool: rows of (M, dim) ``v`` with a non-zero entry (``np.any(v != 0, axis=1)``)."""
-    out = v[:, 0] != 0
-    for a in range(1, v.shape[1]):
-        out |= v[:, a] != 0
-    return out
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -41,6 +41,7 @@ from scipy.sparse.csgraph import connected_components, shortest_path
 from morphogen import Behaviour, Column, hookimpl
 from morphogen.genome import StrictModel
 from morphogen.neighbors import mean_table, pair_values
+from morphogen.rows import any_nonzero
 
 UNREACHED = np.iinfo(np.int32).max // 2
 OPPOSITE = {"W": "E", "E": "W", "N": "S", "S": "N", "F": "B", "B": "F"}
@@ -448,17 +449,10 @@ def _scores(axes: list[Axis], letters: list[str], g: np.ndarray, region: RegionG
     return np.where(known, s, -np.inf)
 
 
-def _any_column(flags: np.ndarray) -> np.ndarray:
-    """(n,) bool: ``flags.any(axis=1)`` of (n, A) bool, as A column ORs (faster for small A)."""
-    out = np.zeros(len(flags), dtype=bool)
-    for a in range(flags.shape[1]):
-        out |= flags[:, a]
-    return out
-
 
 def _near_sources(region: RegionGraph, sources: np.ndarray, hops: int) -> np.ndarray:
     """(k,) sorted region cells within ``hops`` links of a source: all a hop may visit."""
-    near = _any_column(sources)
+    near = any_nonzero(sources)
     if hops == 1:
         rows = np.flatnonzero(near)
         lens = region.degree[rows]
@@ -511,7 +505,7 @@ def _hop_sources(region: RegionGraph, sources: np.ndarray, scores: np.ndarray,
     Sources move in axis order; a source never steps onto a cell holding
     another source, which is what splits sources that start together.
     """
-    occupied = _any_column(sources)
+    occupied = any_nonzero(sources)
     indptr, indices = region.indptr, region.indices
     # (axis, cell) of every source, by axis then cell, as the loops over them run
     axis_of, start_of = np.nonzero(sources.T)
@@ -557,7 +551,7 @@ def quorum_stop(region: RegionGraph, g: np.ndarray, stopped: np.ndarray,
         stopped: (n,) bool, stopped before this step.
         params: the module's gradient parameters (``g_max`` set).
     """
-    reached = _any_column((g >= params.g_max) & (g < UNREACHED))
+    reached = any_nonzero((g >= params.g_max) & (g < UNREACHED))
     local = stopped | reached
     hops = params.stop_hops
     return spread(region, local, hops) if hops != 0 else local

@@ -15,6 +15,7 @@ from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, hookimpl
 from morphogen.genome import TipDivision
+from morphogen.rows import any_nonzero
 
 
 def _has_tip_field(genome) -> bool:
@@ -67,13 +68,6 @@ def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
                               shape=(n, n))
     return connected_components(adjacency, directed=False)[1]
 
-
-def _nonzero_rows(v: np.ndarray) -> np.ndarray:
-    """(N,) bool: rows of (N, dim) ``v`` with a non-zero entry (``np.any(v != 0, axis=1)``)."""
-    out = v[:, 0] != 0
-    for a in range(1, v.shape[1]):
-        out |= v[:, a] != 0
-    return out
 
 
 def widen(tip: np.ndarray, links: np.ndarray, region: np.ndarray, radius: int) -> np.ndarray:
@@ -140,5 +134,5 @@ def leading_tip(positions: np.ndarray, links: np.ndarray, region: np.ndarray,
     blocked = np.zeros(len(region), dtype=bool)
     blocked[i[np.einsum("ij,ij->i", d, polarity.take(i, axis=0)) > ahead]] = True
     blocked[j[np.einsum("ij,ij->i", -d, polarity.take(j, axis=0)) > ahead]] = True
-    face = region & _nonzero_rows(polarity) & ~blocked
+    face = region & any_nonzero(polarity) & ~blocked
     return widen(tip_cells(counter, face, width, piece), np.stack([i, j], axis=1), face, radius)
