@@ -20,7 +20,7 @@ from morphogen.errors import GenomeError
 from morphogen.physics import MuscleSchedule, PhysicalBody, PhysicsSettings, load_scene
 from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE
 from morphogen.physics.from_embryo import body_from_embryo
-from morphogen.physics.placement import stable_rotation
+from morphogen.physics.placement import rest_face, stable_rotation
 from morphogen.physics.testing import quadruped
 
 GENOME = str(Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml")
@@ -96,6 +96,23 @@ def test_stable_placement():
     assert np.isclose(np.linalg.det(stable_rotation(x)), 1.0)
     low = np.isclose(y[:, 2], y[:, 2].min(), atol=1e-9)
     assert low.sum() >= 3
+
+
+def test_rest_face_names_its_corners_and_its_tilt_from_upright():
+    # a squat pyramid on a triangle: it rests on the triangle, whatever way it is turned
+    base = np.array([[0.0, 0, 0], [2, 0, 0], [1, 2, 0]])
+    x = np.vstack([base, [[1.0, 0.7, 0.6]]])
+    face = rest_face(x)
+    assert face.found and sorted(face.vertices.tolist()) == [0, 1, 2]
+    assert face.tilt_deg == pytest.approx(0.0, abs=1e-9)
+    a = np.radians(30.0)
+    tilted = x @ np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]).T
+    face = rest_face(tilted)
+    assert sorted(face.vertices.tolist()) == [0, 1, 2]
+    assert face.tilt_deg == pytest.approx(30.0)
+    y = tilted @ face.rotation.T
+    assert np.allclose(y[:3, 2], y[:3, 2].min()) and y[3, 2] > y[0, 2]
+    assert not rest_face(x[:3]).found
 
 
 def test_skeleton_is_one_piece(embryo):
@@ -209,7 +226,12 @@ def test_cli_physics_writes_its_summary_and_pictures(tmp_path, capsys):
         assert key in physics, key
     assert physics["scene"] == "floor" and physics["sim_seconds"] == 0.5
     assert (out / "track.png").stat().st_size > 0 and (out / "pose.png").stat().st_size > 0
-    assert "physics     floor" in capsys.readouterr().out
+    # the seed-0 quadruped stands on three hooves, tilted by its uneven legs
+    placement = physics["placement"]
+    assert placement["mode"] == "stable" and placement["stable_face"] is True
+    assert placement["face_tissues"] == ["hoof"] * 3 and 0 < placement["tilt_deg"] < 45
+    printed = capsys.readouterr().out
+    assert "physics     floor" in printed and "placement   stable: rests on three hooves" in printed
 
 
 def test_cli_physics_bad_input_exits_2_before_developing(tmp_path, capsys):

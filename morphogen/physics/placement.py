@@ -12,6 +12,8 @@ that its forward direction (+x) stays as close to +x as it can.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
@@ -31,25 +33,58 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
+@dataclass(frozen=True)
+class RestFace:
+    """The hull face a body is set down on.
+
+    Attributes:
+        rotation: (3, 3) R; ``x @ R.T`` rests on the face (see :func:`rest_face`).
+        vertices: (3,) indices of the face's corners among the points, or (0,)
+            when no stable face was found (``rotation`` is then the identity).
+        tilt_deg: angle between the face's outward normal and −z of the
+            points' own frame, degrees: 0 for a body resting on its own
+            underside, 90 for one lying on its side.
+    """
+
+    rotation: np.ndarray
+    vertices: np.ndarray
+    tilt_deg: float
+
+    @property
+    def found(self) -> bool:
+        """Whether a stable face exists (else the body is set down as it is)."""
+        return len(self.vertices) == 3
+
+
 def stable_rotation(x: np.ndarray, prefer: str = "upright") -> np.ndarray:
     """(3, 3) rotation R that sets the (N, 3) points ``x`` on a stable face.
+
+    The rotation of :func:`rest_face`.
+    """
+    return rest_face(x, prefer).rotation
+
+
+def rest_face(x: np.ndarray, prefer: str = "upright") -> RestFace:
+    """The stable hull face the (N, 3) points ``x`` rest on, and the turn onto it.
 
     ``x @ R.T`` rests on the chosen face (outward normal −z), with the old +x
     turned as close to +x as possible. ``prefer``: "upright" takes the stable
     face whose normal is closest to −z, "tall" the one farthest from the
-    centre of mass (the tallest stance). The identity when there is no hull
-    (fewer than 4 points, or all in a plane) or no stable face.
+    centre of mass (the tallest stance). No face (identity rotation, tilt 0)
+    when there is no hull (fewer than 4 points, or all in a plane) or no
+    stable face.
     """
     from scipy.spatial import ConvexHull, QhullError
 
+    none = RestFace(np.eye(3), np.zeros(0, np.int64), 0.0)
     if len(x) < 4:
-        return np.eye(3)
+        return none
     try:
         hull = ConvexHull(x)
     except QhullError:
-        return np.eye(3)
+        return none
     com = x.mean(axis=0)
-    best, best_score = None, -np.inf
+    best, best_score, corners = None, -np.inf, None
     for simplex, eq in zip(hull.simplices, hull.equations, strict=True):
         n = eq[:3]  # outward unit normal
         tri = x[simplex]
@@ -67,12 +102,13 @@ def stable_rotation(x: np.ndarray, prefer: str = "upright") -> np.ndarray:
             continue
         score = -n[2] if prefer == "upright" else float((tri[0] - com) @ n)
         if score > best_score:
-            best, best_score = n, score
-    if best is None:
-        return np.eye(3)
+            best, best_score, corners = n, score, simplex
+    if best is None or corners is None:
+        return none
     r = _rotation_between(best, np.array([0.0, 0.0, -1.0]))
     ahead = r @ np.array([1.0, 0.0, 0.0])
     yaw = -np.arctan2(ahead[1], ahead[0]) if np.hypot(ahead[0], ahead[1]) > 1e-9 else 0.0
     cz, sz = np.cos(yaw), np.sin(yaw)
     turn = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    return turn @ r
+    tilt = float(np.degrees(np.arccos(np.clip(-best[2], -1.0, 1.0))))
+    return RestFace(turn @ r, np.asarray(corners, dtype=np.int64), tilt)

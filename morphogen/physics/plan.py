@@ -9,13 +9,14 @@ links (springs, joints included) with their rest lengths.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE, PhysicalBody
-from morphogen.physics.placement import stable_rotation
+from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE, TISSUE_NAMES, PhysicalBody
+from morphogen.physics.placement import rest_face
 from morphogen.physics.settings import PhysicsSettings
 
 #: Moment of inertia of a non-bone cell sphere, in units of m·r² (0.4 for a ball).
@@ -106,6 +107,11 @@ class Plan:
         radius: sphere radius of a cell, m.
         hinges: the articulations made hinges (``settings.joints == "hinge"``);
             their joint links are not springs.
+        placement: how the body was set down: ``mode`` (``settings.placement``),
+            ``tilt_deg`` (the rest face's normal from straight down in the
+            upright frame: 0 upright, 90 on its side), ``face_tissues`` (the
+            tissues of the face's three corner cells) and ``stable_face``
+            (False: none found, set down as grown; None in upright mode).
     """
 
     active: np.ndarray
@@ -123,6 +129,7 @@ class Plan:
     bone_pairs: np.ndarray
     radius: float
     hinges: list[Hinge] = field(default_factory=list)
+    placement: dict[str, Any] = field(default_factory=dict)
 
 
 def _rigid(cells: np.ndarray, x: np.ndarray, mass: float, radius: float) -> RigidBody:
@@ -192,11 +199,15 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
 
     x = body.positions[active] * settings.cell_size
     lateral = np.array([0.0, 1.0, 0.0])  # the body's W-E axis (see from_embryo.upright)
+    placement: dict[str, Any] = {"mode": settings.placement, "tilt_deg": 0.0,
+                                 "face_tissues": [], "stable_face": None}
     if settings.placement != "upright":  # the whole body's rest face, also when dissolved
         prefer = "tall" if settings.placement == "tall" else "upright"
-        turn = stable_rotation(body.positions, prefer)
-        x = x @ turn.T
-        lateral = turn @ lateral
+        face = rest_face(body.positions, prefer)
+        x = x @ face.rotation.T
+        lateral = face.rotation @ lateral
+        placement.update(tilt_deg=face.tilt_deg, face_tissues=[
+            TISSUE_NAMES[t] for t in body.tissue[face.vertices]], stable_face=face.found)
     if settings.jitter > 0:
         x = x + rng.normal(0.0, settings.jitter * settings.cell_size, x.shape)
     radius = settings.cell_radius * settings.cell_size
@@ -255,4 +266,4 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
                 local=local, springs=springs.reshape(-1, 2), rest=rest, stiffness=stiffness,
                 damping=damping, spring_group=spring_group.astype(np.int64),
                 fixed=fixed.reshape(-1, 2), bone_pairs=bone_links.reshape(-1, 2),
-                radius=radius, hinges=hinges)
+                radius=radius, hinges=hinges, placement=placement)

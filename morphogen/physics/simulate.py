@@ -82,7 +82,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         path_length, straightness, com_min_height, com_final_height,
         footprint_area (m², convex hull of the footprints),
         bone_max_strain (largest relative change of a bone link's length over
-        the samples), ball_displacement (m, or None) and nan_or_explosion.
+        the samples), ball_displacement (m, or None), nan_or_explosion and
+        placement (how the body was set down: :class:`Plan`'s ``placement``).
     """
     from morphogen.physics.bullet import World
 
@@ -165,6 +166,7 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     metrics.update(summarize(com=com_a, footprints=fp, x_start=plan.x0, ball=ball_a))
     metrics["bone_max_strain"] = strain
     metrics["nan_or_explosion"] = bad
+    metrics["placement"] = dict(plan.placement)
     final = np.full((body.n, 3), np.nan)
     final[plan.active] = x if np.all(np.isfinite(x)) else x_prev
     start = np.full((body.n, 3), np.nan)
