@@ -78,9 +78,31 @@ def quadruped(seed: int) -> dict[str, Any]:
             ev = np.linalg.eigvalsh(np.cov(embryo.positions[cells].T))
             ratios.append(float(np.sqrt(ev[-1] / ev[-2])))
     counts = np.bincount(embryo.cell_type, minlength=len(embryo.type_names))
+    module_cells = np.bincount(embryo.module, minlength=len(embryo.module_names))
+    of_module = [module_cells[embryo.module_names.index(t.split(".")[0])]
+                 for t in embryo.type_names]
     return {"seed": seed, "seconds": seconds, "steps": embryo.step, "cells": n,
             "legs": len(ratios), "ratios": ratios, "fractions": (counts / n).tolist(),
+            "module_fractions": (counts / np.maximum(of_module, 1)).tolist(),
             "type_names": list(embryo.type_names), "timings": embryo.timings}
+
+
+def triggered_types(genome_path: Path) -> set[str]:
+    """Cell types ("module.identity") whose regions leave for a sub-module."""
+    genome = morphogen.load_genome(genome_path)
+    out = set()
+    for name, module in genome.modules.items():
+        grn = getattr(module.behaviours, "grn", None)
+        for identity in (grn.triggers if grn is not None else {}):
+            out.add(f"{name}.{identity}")
+    return out
+
+
+def cv_over_seeds(fractions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T,) CV over the runs of (runs, T) fractions, and (T,) bool: present (mean > 0)."""
+    mean = fractions.mean(axis=0)
+    present = mean > 0
+    return np.where(present, fractions.std(axis=0) / np.where(present, mean, 1), 0), present
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,9 +144,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     fractions = np.array([r["fractions"] for r in runs])
     names = runs[0]["type_names"]
-    mean = fractions.mean(axis=0)
-    cv = np.where(mean > 0, fractions.std(axis=0) / np.where(mean > 0, mean, 1), 0)
-    present = mean > 0
+    cv, present = cv_over_seeds(fractions)
+    # regions as parts of their own module, leaving out those that became sub-modules
+    left = triggered_types(ROOT / "genomes" / "quadruped.yaml")
+    kept = present & np.array([t not in left for t in names])
+    cv_module, _ = cv_over_seeds(np.array([r["module_fractions"] for r in runs]))
     legs = [r["legs"] for r in runs]
     ratios = [min(r["ratios"]) if r["ratios"] else 0 for r in runs]
     secs = [r["seconds"] for r in runs]
@@ -139,6 +163,11 @@ def main(argv: list[str] | None = None) -> int:
           f"({names[int(np.argmax(np.where(present, cv, 0)))]}) |")
     print(f"| regions with CV <= 10% | {int((cv[present] <= 0.10).sum())} / "
           f"{int(present.sum())} |")
+    print(f"| as fractions of their module, without the {len(left)} that became limbs: "
+          f"median / max CV over {int(kept.sum())} types | "
+          f"{100 * np.median(cv_module[kept]):.1f}% / {100 * cv_module[kept].max():.1f}% "
+          f"({names[int(np.argmax(np.where(kept, cv_module, 0)))]}), "
+          f"{int((cv_module[kept] <= 0.10).sum())} within 10% |")
     print(f"| growth time, median (min) | {np.median(secs):.2f} s ({min(secs):.2f} s) |")
     stages = {k: np.median([r["timings"][k] for r in runs]) for k in runs[0]["timings"]}
     print("| median seconds per stage | " + ", ".join(f"{k} {v:.2f}" for k, v in
