@@ -1,0 +1,215 @@
+"""Do two versions of the code grow the same embryos, bit for bit, and which is faster?
+
+Grows genomes at seeds with the working tree's code and with the code of a
+git revision, each in fresh processes, from the same genome files (the
+working tree's), and compares every array of the embryos: positions, links,
+cell types, modules, every column and gradient, the step count, stop reason
+and energy. With ``--time N`` it also times the quadruped (seed 0) N times
+per version, alternating the two so that both see the same machine load, and
+prints the medians with the per-stage times. Writes ``DIR/same_embryos.json``.
+
+    .venv/bin/python tools/same_embryos.py --against e77968a
+    .venv/bin/python tools/same_embryos.py --against HEAD~1 --time 4 --cases quadruped:0
+
+Exit status 1 when an embryo differs (or a version fails to grow one), 2 on
+bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CASES = ([f"quadruped:{s}" for s in range(4)]
+                 + [f"{g}:{s}" for g in ("gradients", "regions", "blob", "disc2d",
+                                         "disc2d_regions") for s in (0, 1)])
+
+#: Run in a fresh interpreter: grow the cases and save each embryo's arrays.
+GROW = r"""
+import json, sys, numpy as np, morphogen
+out, cases = sys.argv[1], json.loads(sys.argv[2])
+for genome, seed in cases:
+    e = morphogen.develop(genome, seed=seed)
+    arrays = {"positions": e.positions, "links": e.links, "cell_type": e.cell_type,
+              "module": e.module, "step": np.array(e.step),
+              "stop_reason": np.array(e.stop_reason), "energy": np.array(e.energy)}
+    arrays.update({f"column {k}": v for k, v in e.columns.items()})
+    arrays.update({f"gradient {k}": v for k, v in e.gradients.items()})
+    name = genome.rsplit("/", 1)[-1].removesuffix(".yaml")
+    np.savez(f"{out}/{name}_{seed}.npz", **arrays)
+"""
+
+#: Run in a fresh interpreter: one timed growth after a short warm-up.
+TIME = r"""
+import json, sys, time, morphogen
+genome = sys.argv[1]
+morphogen.develop(genome, seed=1, steps=50)
+t0 = time.perf_counter()
+e = morphogen.develop(genome, seed=0)
+print(json.dumps({"wall": time.perf_counter() - t0, **e.timings}))
+"""
+
+
+def log(message: str) -> None:
+    """One progress line on stderr."""
+    print(f"[same_embryos {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def export_revision(revision: str, into: Path) -> Path:
+    """The revision's source tree under ``into``, laid out to import as ``morphogen``.
+
+    ``plugins/`` is installed as ``morphogen.plugins`` (pyproject's package
+    map), so it is moved there. Returns the folder to put on ``PYTHONPATH``.
+
+    Raises:
+        ValueError: git does not know the revision.
+    """
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", revision],
+                          capture_output=True, check=False)
+    if done.returncode != 0:
+        raise ValueError(f"--against {revision!r}: {done.stderr.decode().strip()}")
+    with tarfile.open(fileobj=io.BytesIO(done.stdout)) as tar:
+        tar.extractall(into, filter="data")
+    if (into / "plugins").is_dir():
+        shutil.move(str(into / "plugins"), str(into / "morphogen" / "plugins"))
+    return into
+
+
+def python_env(source: Path | None) -> dict[str, str]:
+    """The environment of a child interpreter: ``source`` first on its path, or as is."""
+    env = dict(os.environ)
+    if source is not None:
+        env["PYTHONPATH"] = str(source) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def run_child(code: str, args: list[str], source: Path | None, cwd: Path) -> str:
+    """Stdout of ``python -c code args`` with ``source``'s morphogen.
+
+    Raises:
+        RuntimeError: the child failed (its stderr's last lines in the message).
+    """
+    done = subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, env=python_env(source),
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        tail = "\n".join(done.stderr.strip().splitlines()[-5:])
+        raise RuntimeError(tail)
+    return done.stdout
+
+
+def parse_cases(specs: list[str]) -> list[tuple[str, int]]:
+    """``genome:seed`` specs as (genome file path, seed); genome names are genomes/NAME.yaml.
+
+    Raises:
+        ValueError: a malformed spec or a missing genome file.
+    """
+    cases = []
+    for spec in specs:
+        name, _, seed = spec.rpartition(":")
+        if not name or not seed.lstrip("-").isdigit():
+            raise ValueError(f"--cases {spec!r}: expected GENOME:SEED, e.g. quadruped:0")
+        path = Path(name) if name.endswith((".yaml", ".yml")) else ROOT / "genomes" / f"{name}.yaml"
+        if not path.is_file():
+            raise ValueError(f"--cases {spec!r}: no genome file {path}")
+        cases.append((str(path.resolve()), int(seed)))
+    return cases
+
+
+def differing_arrays(a: Path, b: Path) -> list[str]:
+    """Names of the arrays that differ between two saved embryos (value, dtype or presence)."""
+    with np.load(a) as x, np.load(b) as y:
+        names = sorted(set(x.files) | set(y.files))
+        return [n for n in names if n not in x.files or n not in y.files
+                or x[n].dtype != y[n].dtype
+                or not np.array_equal(x[n], y[n], equal_nan=x[n].dtype.kind == "f")]
+
+
+def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[str, Any]]:
+    """Grow every case with both versions; one row per case."""
+    dirs = {"revision": work / "revision", "working tree": work / "tree"}
+    for label, source in (("revision", old), ("working tree", None)):
+        dirs[label].mkdir()
+        log(f"growing {len(cases)} embryos with the {label}'s code")
+        run_child(GROW, [str(dirs[label]), json.dumps(cases)], source, work)
+    rows = []
+    for genome, seed in cases:
+        name = f"{Path(genome).stem}_{seed}.npz"
+        diff = differing_arrays(dirs["revision"] / name, dirs["working tree"] / name)
+        rows.append({"genome": Path(genome).stem, "seed": seed, "same": not diff,
+                     "differing": diff})
+    return rows
+
+
+def timing(genome: str, repeats: int, old: Path, work: Path) -> dict[str, dict[str, float]]:
+    """Median wall and stage seconds per version, runs alternating between the two."""
+    runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
+    for k in range(repeats):
+        for label, source in (("revision", old), ("working tree", None)):
+            runs[label].append(json.loads(run_child(TIME, [genome], source, work)))
+        log(f"timing: {k + 1}/{repeats} pairs")
+    return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
+            for label, rs in runs.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--against", required=True, metavar="REV",
+                        help="git revision whose code is compared with the working tree's")
+    parser.add_argument("--cases", nargs="+", default=DEFAULT_CASES, metavar="GENOME:SEED",
+                        help="genomes (names in genomes/ or YAML paths) and seeds to grow")
+    parser.add_argument("--time", type=int, default=0, metavar="N",
+                        help="also time genomes/quadruped.yaml, seed 0, N times per version")
+    parser.add_argument("--out", type=Path, default=Path("out/same_embryos"))
+    args = parser.parse_args(argv)
+    if args.time < 0:
+        parser.error("--time must be >= 0")
+    try:
+        cases = parse_cases(args.cases)
+    except ValueError as exc:
+        parser.error(str(exc))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="same_embryos_") as tmp:
+        work = Path(tmp)
+        try:
+            old = export_revision(args.against, work / "src")
+        except ValueError as exc:
+            parser.error(str(exc))
+        try:
+            rows = compare(cases, old, work)
+            times = (timing(str(ROOT / "genomes" / "quadruped.yaml"), args.time, old, work)
+                     if args.time else {})
+        except RuntimeError as exc:
+            print(f"same_embryos: a version failed to grow an embryo:\n{exc}", file=sys.stderr)
+            return 1
+    report = {"against": args.against, "cases": rows, "timing": times, "repeats": args.time}
+    (args.out / "same_embryos.json").write_text(json.dumps(report, indent=1) + "\n")
+    print(f"Embryos of the working tree against {args.against}\n")
+    print("| genome | seed | bit for bit | differing arrays |\n|---|---:|---|---|")
+    for r in rows:
+        print(f"| {r['genome']} | {r['seed']} | {'yes' if r['same'] else 'NO'} | "
+              f"{', '.join(r['differing']) or '–'} |")
+    if times:
+        print(f"\nQuadruped, seed 0: medians of {args.time} alternating runs, s\n")
+        print(f"| | {args.against} | working tree |\n|---|---:|---:|")
+        for key in times["revision"]:
+            print(f"| {key} | {times['revision'][key]:.3f} | {times['working tree'][key]:.3f} |")
+    print(f"\nwrote {args.out / 'same_embryos.json'}")
+    return 0 if all(r["same"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
