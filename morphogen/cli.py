@@ -436,12 +436,12 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
             f"            COM height {m['com_start'][2]:.3f} -> {m['com_final_height']:.3f} m, "
             f"footprint area {m['footprint_area']:.4f} m2, bone strain "
             f"{m['bone_max_strain']:.2e}",
-            f"placement   {placement_line(m['placement'])}",
+            f"placement   {_placement_line(m['placement'])}",
             f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"
             + (f"  {poses.path} ({poses.poses} poses)" if poses is not None else "")]
 
 
-def placement_line(placement: dict[str, Any]) -> str:
+def _placement_line(placement: dict[str, Any]) -> str:
     """One line on how the body was set down (``behave``'s ``placement`` metric)."""
     mode = placement["mode"]
     if placement["stable_face"] is None:

@@ -171,7 +171,6 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
     polarity[cells] = _unit(grad)
 
 
-
 def _unit(v: np.ndarray) -> np.ndarray:
     """(M, dim) rows scaled to length 1 (zero rows stay zero)."""
     norm = np.linalg.norm(v, axis=1, keepdims=True)

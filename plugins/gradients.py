@@ -449,7 +449,6 @@ def _scores(axes: list[Axis], letters: list[str], g: np.ndarray, region: RegionG
     return np.where(known, s, -np.inf)
 
 
-
 def _near_sources(region: RegionGraph, sources: np.ndarray, hops: int) -> np.ndarray:
     """(k,) sorted region cells within ``hops`` links of a source: all a hop may visit."""
     near = any_nonzero(sources)

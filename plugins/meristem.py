@@ -69,7 +69,6 @@ def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
     return connected_components(adjacency, directed=False)[1]
 
 
-
 def widen(tip: np.ndarray, links: np.ndarray, region: np.ndarray, radius: int) -> np.ndarray:
     """(N,) bool: ``tip`` grown by ``radius`` hops over the links inside ``region``."""
     i, j = links[:, 0], links[:, 1]

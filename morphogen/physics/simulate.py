@@ -97,7 +97,6 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     every = max(1, round(settings.sample_dt / settings.dt))
     fp_every = max(1, round(settings.footprint_dt / settings.dt))
     sub = settings.substeps
-
     ramp = settings.muscle_ramp
     muscle = plan.spring_group >= 0
     mgroup = plan.spring_group[muscle]
