@@ -56,3 +56,48 @@ def spring_forces(vec, r, links, n_cells, k, r_e, r_0):  # pragma: no cover - co
                 f[j, a] -= w
     return f
 
+
+
+@njit(cache=True, nogil=True)
+def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover - compiled
+    """Whether some face-neighbour's opposite vertex nearly lies on a tetrahedron's sphere.
+
+    ``points`` scaled into the unit ball; the lifted distance test.
+    The loop of :func:`morphogen.delaunay._nearly_cospherical`: the same test,
+    not the same rounding (a tolerance test, so the answer agrees).
+    """
+    for t in range(tets.shape[0]):
+        ax, ay, az = points[tets[t, 0], 0], points[tets[t, 0], 1], points[tets[t, 0], 2]
+        bx, by, bz = (points[tets[t, 1], 0] - ax, points[tets[t, 1], 1] - ay,
+                      points[tets[t, 1], 2] - az)
+        cx, cy, cz = (points[tets[t, 2], 0] - ax, points[tets[t, 2], 1] - ay,
+                      points[tets[t, 2], 2] - az)
+        dx, dy, dz = (points[tets[t, 3], 0] - ax, points[tets[t, 3], 1] - ay,
+                      points[tets[t, 3], 2] - az)
+        cdx, cdy, cdz = cy * dz - cz * dy, cz * dx - cx * dz, cx * dy - cy * dx
+        dbx, dby, dbz = dy * bz - dz * by, dz * bx - dx * bz, dx * by - dy * bx
+        bcx, bcy, bcz = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
+        volume6 = bx * cdx + by * cdy + bz * cdz
+        if volume6 == 0.0:
+            return True
+        b2 = bx * bx + by * by + bz * bz
+        c2 = cx * cx + cy * cy + cz * cz
+        d2 = dx * dx + dy * dy + dz * dz
+        ox = (b2 * cdx + c2 * dbx + d2 * bcx) / (2.0 * volume6)
+        oy = (b2 * cdy + c2 * dby + d2 * bcy) / (2.0 * volume6)
+        oz = (b2 * cdz + c2 * dbz + d2 * bcz) / (2.0 * volume6)
+        radius2 = ox * ox + oy * oy + oz * oz
+        total = tets[t, 0] + tets[t, 1] + tets[t, 2] + tets[t, 3]
+        for f in range(4):
+            u = neighbours[t, f]
+            if u <= t:
+                continue
+            opposite = (tets[u, 0] + tets[u, 1] + tets[u, 2] + tets[u, 3]) - total + tets[t, f]
+            gx = points[opposite, 0] - (ax + ox)
+            gy = points[opposite, 1] - (ay + oy)
+            gz = points[opposite, 2] - (az + oz)
+            cx_, cy_, cz_ = ax + ox, ay + oy, az + oz
+            lift = np.sqrt(1.0 + 4.0 * (cx_ * cx_ + cy_ * cy_ + cz_ * cz_))
+            if abs(gx * gx + gy * gy + gz * gz - radius2) <= tolerance * lift:
+                return True
+    return False

@@ -97,3 +97,13 @@ def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: in
                              np.ascontiguousarray(links, dtype=np.int64), int(n_cells),
                              _params(k), _params(r_e), _params(r_0))
 
+
+
+def nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
+                       tolerance: float) -> bool:
+    """Compiled :func:`morphogen.delaunay._nearly_cospherical` (same arguments, tolerance)."""
+    mod = _load()
+    return bool(mod.nearly_cospherical(np.ascontiguousarray(points, dtype=np.float64),
+                                       np.ascontiguousarray(tets, dtype=np.int64),
+                                       np.ascontiguousarray(neighbours, dtype=np.int64),
+                                       float(tolerance)))

@@ -1,5 +1,7 @@
 """Neighbour links: Delaunay triangulation with a cut-off, and the link graph.
 
+The triangulation itself is :mod:`morphogen.delaunay` (Qhull or TetGen).
+
 The graph keeps sparse incidence matrices so that per-link quantities are
 gathered and scattered with one sparse product each (no Python loops, no
 ``np.add.at``); from ``kernels.MIN_CELLS`` cells on, link vectors are measured
@@ -13,65 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import Delaunay, QhullError
 
 from morphogen import kernels
+from morphogen.delaunay import delaunay_edges
 
-
-def delaunay_edges(points: np.ndarray) -> np.ndarray:
-    """All edges of the Delaunay triangulation of ``points``.
-
-    Args:
-        points: (N, dim) positions, dim 2 or 3.
-
-    Returns:
-        (E, 2) int64 array of index pairs with ``i < j``, sorted by (i, j).
-        With N ≤ dim + 1, or points in a degenerate (flat) configuration that
-        Qhull cannot triangulate even jiggled, every pair is an edge. Points
-        Qhull drops as coincident are linked to their nearest vertex.
-    """
-    points = np.asarray(points, dtype=np.float64)
-    n, dim = points.shape
-    if n < 2:
-        return np.empty((0, 2), dtype=np.int64)
-    if n <= dim + 1:
-        return _all_pairs(n)
-    tri = None
-    for options in ("Qbb Qc Qz Q12", "QJ Qbb Q12"):
-        try:
-            tri = Delaunay(points, qhull_options=options)
-            break
-        except QhullError:
-            continue
-    if tri is None:
-        return _all_pairs(n)
-    # vertex_neighbor_vertices is a CSR adjacency: rows grouped and each row's
-    # neighbours unique (unsorted), so keeping i < j and sorting the keys
-    # i·n + j gives every edge once, in order, without np.unique.
-    indptr, indices = tri.vertex_neighbor_vertices
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
-    cols = indices.astype(np.int64)
-    upper = rows < cols
-    key = rows[upper] * np.int64(n) + cols[upper]
-    if len(tri.coplanar):
-        extra = np.sort(tri.coplanar[:, [0, 2]].astype(np.int64), axis=1)
-        extra = extra[extra[:, 0] < extra[:, 1]]
-        key = np.sort(np.concatenate([key, extra[:, 0] * np.int64(n) + extra[:, 1]]))
-        return _from_keys(key[np.concatenate([[True], key[1:] != key[:-1]])], n)
-    return _from_keys(np.sort(key), n)
-
-
-def _all_pairs(n: int) -> np.ndarray:
-    i, j = np.triu_indices(n, k=1)
-    return np.stack([i, j], axis=1).astype(np.int64)
-
-
-def _from_keys(key: np.ndarray, n: int) -> np.ndarray:
-    """(E, 2) pairs from sorted keys i·n + j."""
-    pairs = np.empty((len(key), 2), dtype=np.int64)
-    np.floor_divide(key, n, out=pairs[:, 0])
-    np.subtract(key, pairs[:, 0] * np.int64(n), out=pairs[:, 1])
-    return pairs
+__all__ = ["LinkGraph", "build_graph", "delaunay_edges", "link_gradient", "mean_table",
+           "pair_values"]
 
 
 @dataclass
@@ -202,7 +151,7 @@ class LinkGraph:
 
 
 def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.ndarray,
-                step: int) -> LinkGraph:
+                step: int, backend: str = "auto") -> LinkGraph:
     """Delaunay links of ``positions`` with links longer than the cut-off removed.
 
     Args:
@@ -210,8 +159,9 @@ def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.nd
         cutoff: scalar d, or (M, M) table of d per pair of module indices.
         module: (N,) module index of each cell (used with a table).
         step: the current step (stored in the graph).
+        backend: Delaunay backend (:mod:`morphogen.delaunay`).
     """
-    edges = delaunay_edges(positions)
+    edges = delaunay_edges(positions, backend)
     if len(edges):
         if kernels.enabled(len(positions)):
             length = kernels.link_vectors(positions, edges)[1]

@@ -26,17 +26,45 @@ the largest displacement grows, so it needed a threshold of 0.3 for the same
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
+from pydantic import Field
 
 from morphogen import Behaviour, hookimpl
+from morphogen.genome import StrictModel
 from morphogen.neighbors import LinkGraph, build_graph, mean_table
+
+
+class LinksParams(StrictModel):
+    """How the neighbour links are triangulated."""
+
+    backend: Literal["auto", "qhull", "tetgen"] = Field(
+        default="auto",
+        description="Delaunay backend: qhull (the reference), tetgen (3D, 3-5x faster, "
+        "the optional extra morphogen[fast]) or auto (tetgen for 3D when installed). Both "
+        "give the same links, so embryos do not depend on the choice.")
 
 
 @hookimpl
 def declare_behaviour() -> Behaviour:
-    return Behaviour(name="links", scope="genome", default=True,
+    return Behaviour(name="links", scope="genome", default=True, params=LinksParams,
                      description="Delaunay neighbour links with cut-off d, rebuilt when cells "
                      "are born or move beyond the skin distance.")
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    params = getattr(genome.plugins, "links", None)
+    if params is None or params.backend == "auto":
+        return None
+    from morphogen.delaunay import resolve
+
+    try:
+        resolve(params.backend, genome.dimensions)
+    except ValueError as exc:
+        return [f"plugins.links.backend: {exc}"]
+    return None
 
 
 def _cutoff(ctx) -> float | np.ndarray:
@@ -51,5 +79,5 @@ def update_links(ctx) -> LinkGraph | None:
     skin = ctx.genome.numerics.skin
     if (graph is None or ctx.born or graph.n_cells != ctx.n_cells or skin == 0
             or graph.max_displacement(x, relative=True) > skin):
-        return build_graph(x, _cutoff(ctx), ctx.module, ctx.step)
+        return build_graph(x, _cutoff(ctx), ctx.module, ctx.step, ctx.params.backend)
     return None

@@ -1,0 +1,122 @@
+"""Delaunay backends: TetGen gives Qhull's edges on generic and degenerate inputs alike."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from morphogen import delaunay
+from morphogen.delaunay import delaunay_edges, qhull_edges, resolve, tetgen_edges
+
+needs_tetgen = pytest.mark.skipif(not delaunay.tetgen_available(),
+                                  reason="tetgenpy (morphogen[fast]) not installed")
+
+
+def _lattice(side: int) -> np.ndarray:
+    axes = [np.arange(side, dtype=float)] * 3
+    return np.stack(np.meshgrid(*axes), -1).reshape(-1, 3)
+
+
+def _sphere(n: int, seed: int) -> np.ndarray:
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1)[:, None]
+
+
+@needs_tetgen
+@pytest.mark.parametrize("n", [5, 40, 443, 3000])
+@pytest.mark.parametrize("seed", range(3))
+def test_tetgen_gives_qhulls_edges_on_random_points(n, seed):
+    points = np.random.default_rng(seed).uniform(0, n ** (1 / 3), (n, 3))
+    edges = tetgen_edges(points)
+    assert edges is not None, "points in general position are TetGen's to triangulate"
+    np.testing.assert_array_equal(edges, qhull_edges(points))
+
+
+@needs_tetgen
+def test_tetgen_gives_qhulls_edges_on_a_grown_embryo():
+    import morphogen
+
+    embryo = morphogen.develop("genomes/blob.yaml", seed=2, steps=120)
+    np.testing.assert_array_equal(tetgen_edges(embryo.positions),
+                                  qhull_edges(embryo.positions))
+
+
+@needs_tetgen
+def test_tetgen_gives_qhulls_edges_on_a_jittered_lattice():
+    grid = _lattice(7)
+    points = grid + np.random.default_rng(4).normal(0, 1e-3, grid.shape)
+    edges = tetgen_edges(points)
+    assert edges is not None
+    np.testing.assert_array_equal(edges, qhull_edges(points))
+
+
+DEGENERATE = {
+    "exact cubic lattice (cospherical cubes)": lambda: _lattice(5),
+    "points on one sphere": lambda: _sphere(200, 0),
+    "a cube's corners and its centre": lambda: np.concatenate([_lattice(2), [[0.5, 0.5, 0.5]]]),
+    "a flat layer in 3D": lambda: np.concatenate(
+        [np.random.default_rng(1).uniform(0, 3, (60, 2)), np.zeros((60, 1))], axis=1),
+    "coincident points": lambda: np.concatenate(
+        [pts := np.random.default_rng(2).uniform(0, 4, (80, 3)), pts[[3, 17, 17]]]),
+}
+
+
+@needs_tetgen
+@pytest.mark.parametrize("case", list(DEGENERATE))
+def test_degenerate_inputs_are_handed_to_qhull(case):
+    points = DEGENERATE[case]()
+    assert tetgen_edges(points) is None, "TetGen's tie-break must not be used here"
+    np.testing.assert_array_equal(delaunay_edges(points, "tetgen"), qhull_edges(points))
+    np.testing.assert_array_equal(delaunay_edges(points, "auto"), qhull_edges(points))
+
+
+@needs_tetgen
+def test_one_cospherical_face_among_random_points_is_detected():
+    rng = np.random.default_rng(5)
+    points = rng.uniform(0, 6, (300, 3))
+    square = np.array([[3, 3, 3], [3.5, 3, 3], [3, 3.5, 3], [3.5, 3.5, 3], [3, 3, 3.5]])
+    points = np.concatenate([points[np.min(np.abs(points - 3.25), axis=1) > 1.0], square,
+                             [[3.5, 3.5, 3.5]]])
+    assert tetgen_edges(points) is None
+
+
+def test_backend_names_and_dimensions_are_checked(monkeypatch):
+    monkeypatch.delenv("MORPHOGEN_DELAUNAY", raising=False)
+    with pytest.raises(ValueError, match="expected one of"):
+        resolve("cgal", 3)
+    assert resolve("qhull", 3) == "qhull"
+    assert resolve("auto", 2) == "qhull"
+    if delaunay.tetgen_available():
+        assert resolve("auto", 3) == "tetgen"
+        with pytest.raises(ValueError, match="3D only"):
+            resolve("tetgen", 2)
+    monkeypatch.setenv("MORPHOGEN_DELAUNAY", "qhull")
+    assert resolve("auto", 3) == "qhull"
+    monkeypatch.setenv("MORPHOGEN_DELAUNAY", "fastest")
+    with pytest.raises(ValueError, match="MORPHOGEN_DELAUNAY"):
+        resolve("auto", 3)
+
+
+def test_a_2d_genome_asking_for_tetgen_is_refused():
+    from morphogen.errors import GenomeError
+    from morphogen.genome import load_genome
+
+    with pytest.raises(GenomeError, match=r"plugins\.links\.backend"):
+        load_genome({"dimensions": 2, "modules": {"body": {"sa": {
+            "d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5,
+            "k": 1.0, "gamma": 1.0}}}, "plugins": {"links": {"backend": "tetgen"}}})
+
+
+@needs_tetgen
+def test_both_backends_grow_the_same_embryo():
+    import yaml
+
+    import morphogen
+
+    with open("genomes/blob.yaml") as f:
+        genome = yaml.safe_load(f)
+    grown = {backend: morphogen.develop({**genome, "plugins": {"links": {"backend": backend}}},
+                                        seed=1, steps=150)
+             for backend in ("qhull", "tetgen")}
+    np.testing.assert_array_equal(grown["qhull"].positions, grown["tetgen"].positions)
+    np.testing.assert_array_equal(grown["qhull"].links, grown["tetgen"].links)
