@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -101,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
                      help="record every stage to this Rerun file (with the genome's "
                      "plugins.recorder settings, if any)")
+    run.add_argument("--allow-outside-paths", action="store_true",
+                     help="let the genome name output paths outside the --out folder "
+                     "(absolute or with '..'); refused by default, as a genome is data")
 
     phys = run.add_argument_group("physical phase (after development)")
     phys.add_argument("--physics", default=None, metavar="SCENE",
@@ -289,21 +293,44 @@ def _search_call(args: argparse.Namespace, call: Any) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    if not args.allow_outside_paths:
+        return _run(args)
+    from morphogen.plugins.recorder import ALLOW_ENV
+
+    previous = os.environ.get(ALLOW_ENV)
+    os.environ[ALLOW_ENV] = "1"
+    try:
+        return _run(args)
+    finally:
+        if previous is None:
+            del os.environ[ALLOW_ENV]
+        else:
+            os.environ[ALLOW_ENV] = previous
+
+
+def _run(args: argparse.Namespace) -> int:
     from morphogen.progress import StepProgress
     from morphogen.scheduler import Simulation
 
     genome: Any = Path(args.genome)
     recorder = None
-    if args.rerun is not None:
+    rerun_to = args.rerun
+    if rerun_to is None and args.out is not None:
+        from morphogen.genome import load_genome
+
+        block = getattr(load_genome(genome).plugins, "recorder", None)
+        if block is not None:  # the genome's own recording goes inside the run's folder
+            rerun_to = Path(args.out) / block.path
+    if rerun_to is not None:
         from morphogen.record.recorder import recording_setup
         from morphogen.record.viewer import rerun_missing
 
         if (missing := rerun_missing()) is not None:
             raise PluginError(f"--rerun {missing}")
         try:
-            genome, recorder = recording_setup(genome, args.rerun)
+            genome, recorder = recording_setup(genome, rerun_to)
         except OSError as exc:
-            print(f"morphogen run: --rerun {args.rerun}: {exc.strerror or exc}", file=sys.stderr)
+            print(f"morphogen run: --rerun {rerun_to}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
     sim = Simulation(genome, seed=args.seed, recorder=recorder)
     if args.color_by == "tissue" and "structure" not in sim.enabled_plugins:
@@ -375,6 +402,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.out is not None:
         files = embryo.save(args.out)
         lines.append(f"wrote       {files['npz']}  {files['summary']}")
+    if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
+        print("\n".join(line for line in lines if line))
+        print(f"morphogen run: the embryo ended with no link between its {embryo.n_cells} "
+              "cells (stopped: disconnected): its cells flew apart or never met. Outputs are "
+              "written; set run.expect_disconnected: true if that is intended.",
+              file=sys.stderr)
+        return EXIT_UNSTABLE
     if scene is not None:
         lines += _physical_phase(embryo, scene, args,
                                  getattr(recorder, "id", None) if recorder is not None else None)
@@ -428,8 +462,15 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
     if result.ball_track is not None:
         arrays["ball_track"] = result.ball_track
     np.savez_compressed(out / "physics.npz", **arrays)  # type: ignore[arg-type]
-    track, pose = track_png(result, out / "track.png"), pose_png(result, out / "pose.png")
     m = metrics
+    if m["nan_or_explosion"]:
+        raise SimulationError(
+            f"physical phase: the body exploded at t = {m['sim_seconds']:g} s (a cell faster "
+            f"than physics.explosion_speed = {embryo.genome.physics.explosion_speed:g} or a "
+            f"non-finite position); fastest cells {m['exploded_cells']}. {summary_path} and "
+            f"{out / 'physics.npz'} hold the run up to then; try a smaller physics.dt or "
+            "stiffer solver settings", step=m["steps"], cells=m["exploded_cells"])
+    track, pose = track_png(result, out / "track.png"), pose_png(result, out / "pose.png")
     return [f"physics     {args.physics}: {m['sim_seconds']:g} s simulated in "
             f"{m['wall_seconds']:.1f} s; distance {m['distance']:.3f} m "
             f"(body length {m['body_length']:.3f} m), straightness {m['straightness']:.2f}",

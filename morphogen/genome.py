@@ -185,6 +185,9 @@ class RunLimits(StrictModel):
         default=None, ge=0,
         description="Stop once no cell can divide any more and the fastest cell moves slower "
         "than this (length per time unit); null: run to max_steps.")
+    expect_disconnected: bool = Field(
+        default=False, description="A run that settles with no link left stops as "
+        "'disconnected', which the CLI reports as a failure (exit 2) unless this is true.")
 
 
 class Numerics(StrictModel):
@@ -211,14 +214,23 @@ class Numerics(StrictModel):
                             "step and is counted in the run summary).")
     guard: bool = Field(default=True, description="Stop with a SimulationError (naming the "
                         "step, the worst cells and a suggested dt; last good state saved) when "
-                        "a mechanics step makes positions non-finite, puts a linked pair "
-                        "closer than r_c/2 or, for conservative forces, raises the energy.")
+                        "a mechanics step makes positions non-finite, moves a cell farther "
+                        "than the smallest r_e, puts a linked pair closer than r_c/2 or, for "
+                        "conservative forces, raises the energy, or when a rebuild of the links "
+                        "loses more than half the links per cell (the embryo flew apart).")
     skin: float = Field(default=0.2, ge=0, description="Links are rebuilt when a cell has "
                         "moved more than this since the last rebuild, relative to the mean "
                         "displacement of all cells (drift is ignored; length units); 0 "
                         "rebuilds every step.")
     core_iterations: int = Field(default=200, ge=1, description="Most projection sweeps per "
                                  "step that push apart linked cells closer than r_c.")
+    settle: Literal["dynamics", "fire"] = Field(
+        default="dynamics", description="How the embryo relaxes once no cell can divide: "
+        "dynamics (the overdamped motion of method, as while growing) or fire (FIRE "
+        "minimisation of the same energy, one force evaluation per step, far fewer steps to "
+        "settle; see morphogen/relax.py).")
+    fire_dt_max: float = Field(default=3.0, gt=0, le=100, description="settle fire: largest "
+                               "FIRE step as a multiple of dt.")
 
 
 class ModuleBase(StrictModel):
@@ -426,7 +438,40 @@ def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
     if data is None:
         raise GenomeError(f"{where}: the file is empty; a genome needs at least "
                           "`dimensions` and `modules`")
+    size = _expanded_size(root)
+    if size > MAX_YAML_VALUES:
+        raise GenomeError(f"{where}: expands to more than {MAX_YAML_VALUES:,} values through "
+                          "YAML aliases (*name) of anchors (&name); refused (an alias bomb?)")
     return data, root
+
+
+#: Most values (scalars, lists, mappings) a genome file may expand to through its aliases.
+MAX_YAML_VALUES = 1_000_000
+
+
+def _expanded_size(root: yaml.Node | None) -> int:
+    """Number of values the YAML tree stands for once every alias is expanded.
+
+    Aliases compose to the same node object, so sizes are memoised per node: the
+    count costs one visit per distinct node however large the expansion.
+    """
+    sizes: dict[int, int] = {}
+
+    def size(node: yaml.Node) -> int:
+        known = sizes.get(id(node))
+        if known is not None:
+            return known
+        sizes[id(node)] = MAX_YAML_VALUES + 1  # a cycle counts as too large
+        if isinstance(node, yaml.MappingNode):
+            total = 1 + sum(size(k) + size(v) for k, v in node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            total = 1 + sum(size(v) for v in node.value)
+        else:
+            total = 1
+        sizes[id(node)] = total = min(total, MAX_YAML_VALUES + 1)
+        return total
+
+    return 0 if root is None else size(root)
 
 
 def _data_loc(data: Any, loc: tuple) -> tuple:

@@ -33,6 +33,7 @@ from morphogen.integrate import (
 )
 from morphogen.neighbors import LinkGraph
 from morphogen.registry import PluginRegistry, new_manager
+from morphogen.relax import Fire
 from morphogen.state import CellState
 
 #: Hooks called with a run's ``ctx`` (the others take the genome, at set-up).
@@ -40,6 +41,11 @@ RUN_HOOKS = tuple(h for h in ALL_HOOKS if h not in (
     "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome"))
 
 SA_FIELDS = ("d", "r_c", "r_e", "r_0", "p", "delta", "k", "gamma")
+
+#: The guard's bounds: the largest move of a cell in one mechanics step, in units of the
+#: smallest r_e, and the smallest fraction of the links per cell a rebuild may keep.
+MAX_STEP_MOVE = 1.0
+MIN_LINKS_KEPT = 0.5
 
 
 class Simulation:
@@ -81,6 +87,9 @@ class Simulation:
         self._r_e_min = float(np.min(self.sa_table["r_e"]))
         self._r_c_min = float(np.min(self.sa_table["r_c"]))
         self.integrator = make_integrator(self.genome.numerics)
+        numerics = self.genome.numerics
+        self._fire = (Fire(self.dt, numerics.fire_dt_max * self.dt)
+                      if numerics.settle == "fire" else None)
         self._energy_memo: tuple[Any, float, np.ndarray] | None = None  # (graph, E, x)
         self._enable_plugins()
         self._check_jacobians()
@@ -199,12 +208,26 @@ class Simulation:
                 if not isinstance(graph, LinkGraph) or graph.n_cells != self.state.n:
                     raise PluginError(f"plugin {ctx.name!r}: update_links must return a "
                                       f"LinkGraph for {self.state.n} cells or None")
+                if self.genome.numerics.guard and self.graph is not None:
+                    self._check_links_kept(self.graph, graph)
                 self.graph = graph
                 self.born = False
                 break
         if self.graph is None or self.graph.n_cells != self.state.n:
             raise PluginError("no plugin built the neighbour links for the current cells "
                               "(update_links)")
+
+    def _check_links_kept(self, old: LinkGraph, new: LinkGraph) -> None:
+        """Raise when a rebuild keeps under MIN_LINKS_KEPT of the links per cell."""
+        if old.n_links < 2 * old.n_cells or not old.n_cells:
+            return  # too few links to tell a loss from a rearrangement
+        before, after = old.n_links / old.n_cells, new.n_links / max(new.n_cells, 1)
+        if after < MIN_LINKS_KEPT * before:
+            lonely = np.flatnonzero(new.degree() == 0)
+            cells = lonely[:10].tolist() if len(lonely) else worst_cells(-new.degree())
+            raise self._unstable(f"the link graph lost {1 - after / before:.0%} of its links "
+                                 f"per cell in one rebuild ({before:.2f} -> {after:.2f}): the "
+                                 "embryo flew apart", cells)
 
     def _divide(self) -> None:
         plans = self._call_each("plan_divisions")
@@ -369,7 +392,18 @@ class Simulation:
         if not (self._impls["cell_forces"] or self._impls["constrain_positions"]):
             return
         guard = self.genome.numerics.guard
-        if self._impls["cell_forces"]:
+        speed = None
+        if self._impls["cell_forces"] and self._fire is not None and not self._may_divide():
+            force = self.total_force(x)
+            mobility = self._mobility_table[self.state.column("module")]
+            self.integrator.stats.force_evals += 1
+            speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", force, force)) if len(x)
+                                  else 0.0) * (np.max(mobility) if len(x) else 0.0))
+            new = self._fire.advance(x, force, mobility)
+            self._energy_memo = None
+        elif self._impls["cell_forces"]:
+            if self._fire is not None and self._fire.iterations:
+                self._fire.reset()
             check_energy = guard and self._conservative and self._impls["potential_energy"]
             e0 = self._energy_before(x) if check_energy else 0.0
             try:
@@ -405,6 +439,13 @@ class Simulation:
             finite = np.isfinite(new).all(axis=1)
             worst = np.flatnonzero(~finite)[:10].tolist()
             raise self._unstable(f"non-finite positions in {int((~finite).sum())} cells", worst)
+        if guard and len(x):
+            move = np.einsum("ij,ij->i", new - x, new - x)
+            bound = MAX_STEP_MOVE * self._r_e_min
+            if move.max() > bound * bound:
+                raise self._unstable(f"a cell moved {np.sqrt(move.max()):.3g} in one mechanics "
+                                     f"step, more than the smallest r_e = {bound:g} (an "
+                                     "explosion)", worst_cells(move))
         if guard and constrained and self.graph is not None and self.graph.n_links:
             r = self.graph.measure(new)[1]  # memoised: the next step's forces reuse it
             limit = 0.5 * self._r_c_min
@@ -414,20 +455,30 @@ class Simulation:
                                      f"(closest {r.min():.3g})",
                                      list(dict.fromkeys(close.tolist())))
         moved = new - x
-        self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved)))
-                                ) / self.dt if len(x) else 0.0
+        if speed is not None:  # FIRE: the overdamped speed at the step's start
+            self.last_speed = speed
+        else:
+            self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved)))
+                                    ) / self.dt if len(x) else 0.0
         self.state.positions = new
         if constrained and self._impls["constrain_positions"]:
             self._energy_memo = None  # the projection moved cells: energy changed
+
+    def _may_divide(self) -> bool:
+        """Whether some cell may still divide (else the embryo only settles)."""
+        return (self.state.n < self.genome.run.max_cells
+                and bool(self.state.column("can_divide").any())
+                and self.implemented("plan_divisions"))
 
     def _settled(self) -> bool:
         limit = self.genome.run.settle_speed
         if limit is None:
             return False
-        may_divide = (self.state.n < self.genome.run.max_cells
-                      and bool(self.state.column("can_divide").any())
-                      and self.implemented("plan_divisions"))
-        return not may_divide and self.last_speed < limit
+        return not self._may_divide() and self.last_speed < limit
+
+    def _disconnected(self) -> bool:
+        """Whether two or more cells have no link at all (they flew apart or never met)."""
+        return self.state.n >= 2 and (self.graph is None or self.graph.n_links == 0)
 
     # --- running --------------------------------------------------------------
 
@@ -474,6 +525,8 @@ class Simulation:
             reason = "settled"
         if not reason and self.step >= self._max_steps:
             reason = "max_steps"
+        if reason in ("settled", "max_steps") and self._disconnected():
+            reason = "disconnected"
         return reason
 
     def run(self, steps: int | None = None,

@@ -6,11 +6,19 @@ parameters are :class:`morphogen.record.params.RecorderParams`. Off unless the
 genome names it: then none of these hooks is registered and rerun is never
 imported. Each run gets its own :class:`morphogen.record.Recorder`, kept with
 the run's ``ctx``.
+
+A genome's ``path`` is relative and stays inside the run's folder: an
+absolute path or one with ``..`` is refused (GenomeError naming
+``plugins.recorder.path``) unless ``morphogen run --allow-outside-paths`` (or
+``MORPHOGEN_ALLOW_OUTSIDE_PATHS=1``) permits it; ``morphogen run --out DIR``
+writes it under DIR.
 """
 
 from __future__ import annotations
 
+import os
 import weakref
+from pathlib import PurePath, PureWindowsPath
 from typing import Any
 
 import numpy as np
@@ -28,6 +36,28 @@ def declare_behaviour() -> Behaviour:
     return Behaviour(name="recorder", params=RecorderParams, scope="genome",
                      description="Record every stage of the run to a Rerun .rrd file "
                      "(view it with `morphogen view FILE.rrd`).")
+
+
+@hookimpl
+def check_genome(genome: Any) -> list[str] | None:
+    """A genome is data from anyone: its output path stays inside the run's folder."""
+    params = getattr(genome.plugins, "recorder", None)
+    if params is None or outside_paths_allowed():
+        return None
+    path = PurePath(params.path)
+    if path.is_absolute() or PureWindowsPath(params.path).is_absolute() or ".." in path.parts:
+        return [f"plugins.recorder.path: {params.path!r} leaves the run's folder (an absolute "
+                "path or '..'); a genome may only name paths inside the run's --out folder "
+                f"(run with --allow-outside-paths, or set {ALLOW_ENV}=1, to permit it)"]
+    return None
+
+
+#: Environment variable that lets genomes name absolute or '..' paths (``--allow-outside-paths``).
+ALLOW_ENV = "MORPHOGEN_ALLOW_OUTSIDE_PATHS"
+
+
+def outside_paths_allowed() -> bool:
+    return os.environ.get(ALLOW_ENV, "").strip().lower() in ("1", "yes", "true", "on")
 
 
 @hookimpl

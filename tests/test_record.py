@@ -213,12 +213,14 @@ def test_without_timings_every_logged_value_is_identical(tmp_path, disc_path):
 
 # --- switches, parameters, the hook -----------------------------------------------
 
-def test_genome_switch_and_links_every(tmp_path, blob_path):
+def test_genome_switch_and_links_every(tmp_path, blob_path, monkeypatch):
     import yaml
 
     genome = yaml.safe_load(blob_path.read_text())
+    monkeypatch.chdir(tmp_path)  # a genome's path is relative (tests/test_guard.py)
     path = tmp_path / "sub" / "switch.rrd"
-    genome["plugins"] = {"recorder": {"path": str(path), "links_every": 5, "energy_every": 0}}
+    genome["plugins"] = {"recorder": {"path": "sub/switch.rrd", "links_every": 5,
+                                      "energy_every": 0}}
     embryo = morphogen.develop(genome, seed=0, steps=42)
     rec = read_recording(path)
     assert rec.steps("/links", "LineStrips3D:strips") == [*range(0, 41, 5), 42]
@@ -282,7 +284,7 @@ def test_run_with_rerun_records_and_the_cli_path_wins(tmp_path, disc_path, capsy
     import yaml
 
     genome = yaml.safe_load(disc_path.read_text())
-    genome["plugins"] = {"recorder": {"path": str(tmp_path / "genome.rrd"), "links_every": 4}}
+    genome["plugins"] = {"recorder": {"path": "genome.rrd", "links_every": 4}}
     gpath = tmp_path / "disc.yaml"
     gpath.write_text(yaml.safe_dump(genome))
     out = tmp_path / "deep" / "cli.rrd"

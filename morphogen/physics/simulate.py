@@ -82,8 +82,11 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         path_length, straightness, com_min_height, com_final_height,
         footprint_area (m², convex hull of the footprints),
         bone_max_strain (largest relative change of a bone link's length over
-        the samples), ball_displacement (m, or None), nan_or_explosion and
-        placement (how the body was set down: :class:`Plan`'s ``placement``).
+        the samples), ball_displacement (m, or None), nan_or_explosion
+        (the run was ended early by a non-finite position or a cell faster than
+        ``settings.explosion_speed``), exploded_cells (the ten fastest cells
+        then, body indices; empty otherwise) and placement (how the body was
+        set down: :class:`Plan`'s ``placement``).
     """
     from morphogen.physics.bullet import World
 
@@ -106,7 +109,7 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     mass = settings.cell_mass
 
     times, com, ke, ball, prints = [], [], [], [], []
-    strain, bad = 0.0, False
+    strain, bad, exploded = 0.0, False, []
     springs.load()  # numba's compilation (or cache load) is setup, not stepping
     t0 = time.perf_counter()
     shown = 0.0
@@ -117,9 +120,12 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         for frame in range(frames + 1):
             t = frame * settings.dt
             if frame % every == 0 or frame == frames:
-                if not np.all(np.isfinite(x)) or \
-                        np.max(np.einsum("ij,ij->i", v, v)) > settings.explosion_speed**2:
+                speed2 = np.einsum("ij,ij->i", v, v)
+                if not np.all(np.isfinite(x)) or np.max(speed2) > settings.explosion_speed**2:
                     bad = True
+                    worst = np.where(np.isfinite(x).all(axis=1) & np.isfinite(speed2), speed2,
+                                     np.inf)
+                    exploded = plan.active[np.argsort(-worst, kind="stable")[:10]].tolist()
                     break
                 times.append(t)
                 com.append(x.mean(axis=0))
@@ -165,6 +171,7 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     metrics.update(summarize(com=com_a, footprints=fp, x_start=plan.x0, ball=ball_a))
     metrics["bone_max_strain"] = strain
     metrics["nan_or_explosion"] = bad
+    metrics["exploded_cells"] = exploded
     metrics["placement"] = dict(plan.placement)
     final = np.full((body.n, 3), np.nan)
     final[plan.active] = x if np.all(np.isfinite(x)) else x_prev

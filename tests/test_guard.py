@@ -1,0 +1,152 @@
+"""Nothing silent: explosions, lost links, disconnected embryos and exploding bodies are errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+import morphogen
+from morphogen import Behaviour, hookimpl
+from morphogen.cli import main
+from morphogen.neighbors import LinkGraph
+from morphogen.testing import small_genome
+
+SA = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5, "k": 1.0,
+      "gamma": 1.0}
+
+
+def _blob(**sa) -> dict:
+    return {"dimensions": 3, "run": {"max_steps": 3000, "max_cells": 600, "settle_speed": 1e-3},
+            "numerics": {"method": "euler", "dt": 0.1, "skin": 0.2},
+            "modules": {"body": {"sa": {**SA, **sa}, "division": {"kind": "random"}}}}
+
+
+def test_the_stiff_euler_blob_exits_2_naming_the_step_and_a_dt(tmp_path, capsys):
+    path = tmp_path / "stiff.yaml"
+    path.write_text(yaml.safe_dump(_blob(k=1e4)))
+    code = main(["run", str(path), "--seed", "0", "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "step " in err and "explosion" in err and "try dt" in err
+    assert (tmp_path / "out" / "last_good.npz").exists()
+
+
+def test_a_cell_moving_farther_than_r_e_in_one_step_is_an_explosion():
+    with pytest.raises(morphogen.SimulationError, match=r"moved .* in one mechanics step") as e:
+        morphogen.develop(_blob(k=1e4), seed=1)
+    assert e.value.cells and e.value.suggested_dt < 0.1
+    assert e.value.last_good is not None
+
+
+class _LinkThief:
+    """Returns a graph without links at step 3 (a plugin that loses the tissue)."""
+
+    @hookimpl
+    def declare_behaviour(self) -> Behaviour:
+        return Behaviour(name="link_thief", scope="genome")
+
+    @hookimpl
+    def update_links(self, ctx) -> LinkGraph | None:
+        if ctx.step != 3:
+            return None
+        return LinkGraph(links=np.empty((0, 2), np.int64), n_cells=ctx.n_cells,
+                         reference=ctx.positions.copy(), built_step=ctx.step)
+
+
+def test_a_rebuild_that_loses_most_links_stops_the_run():
+    genome = small_genome(n_cells=60)
+    genome["run"]["max_steps"] = 10
+    with pytest.raises(morphogen.SimulationError, match="lost 100% of its links") as e:
+        morphogen.develop(genome, seed=0, plugins=[_LinkThief()])
+    assert e.value.step == 3 and len(e.value.cells) == 10
+
+
+def _apart(expect: bool) -> dict:
+    genome = _blob()
+    genome["initial_cells"] = {"positions": [[0, 0, 0], [5, 0, 0]]}
+    genome["modules"]["body"]["sa"]["p"] = 0.0
+    genome["run"]["expect_disconnected"] = expect
+    return genome
+
+
+def test_an_embryo_without_links_stops_as_disconnected_not_settled():
+    embryo = morphogen.develop(_apart(False), seed=0)
+    assert embryo.stop_reason == "disconnected"
+    assert morphogen.develop(small_genome(n_cells=30) | {
+        "run": {"max_steps": 400, "max_cells": 30, "settle_speed": 1e-3}}).stop_reason \
+        == "settled"
+
+
+@pytest.mark.parametrize("expect, code", [(False, 2), (True, 0)])
+def test_the_cli_fails_a_disconnected_run_unless_the_genome_expects_it(tmp_path, capsys,
+                                                                        expect, code):
+    path = tmp_path / "apart.yaml"
+    path.write_text(yaml.safe_dump(_apart(expect)))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == code
+    assert (out / "summary.json").exists(), "outputs are written either way"
+    if not expect:
+        assert "disconnected" in capsys.readouterr().err
+
+
+def test_an_exploding_body_is_flagged_with_its_fastest_cells():
+    pytest.importorskip("pybullet")
+    from morphogen.physics import PhysicsSettings
+    from morphogen.physics.testing import quadruped
+
+    settings = PhysicsSettings(explosion_speed=1e-3)
+    m = morphogen.behave(quadruped(), "floor", seconds=0.5, settings=settings).metrics
+    assert m["nan_or_explosion"] and m["sim_seconds"] < 0.5
+    assert len(m["exploded_cells"]) == 10
+    assert np.isfinite(m["com_final_height"])
+
+
+# --- genomes are data: no paths out of the run's folder, no alias bombs ------------------
+
+def _recording(path: str) -> dict:
+    genome = small_genome(n_cells=10)
+    genome["plugins"] = {"recorder": {"path": path}}
+    return genome
+
+
+@pytest.mark.parametrize("path", ["../x.rrd", "/tmp/x.rrd", "a/../../x.rrd"])
+def test_a_genome_naming_an_output_outside_its_run_is_refused(path, monkeypatch):
+    from morphogen.genome import load_genome
+
+    monkeypatch.delenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", raising=False)
+    with pytest.raises(morphogen.GenomeError, match=r"plugins\.recorder\.path.*leaves"):
+        load_genome(_recording(path))
+    monkeypatch.setenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", "1")
+    load_genome(_recording(path))
+
+
+def test_the_cli_refuses_an_outside_path_and_writes_an_inside_one_under_out(tmp_path, capsys):
+    pytest.importorskip("rerun")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_recording("../escape.rrd")))
+    assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "plugins.recorder.path" in capsys.readouterr().err
+    assert not (tmp_path / "escape.rrd").exists()
+    good = tmp_path / "good.yaml"
+    good.write_text(yaml.safe_dump(_recording("rec/run.rrd")))
+    assert main(["run", str(good), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert (tmp_path / "o" / "rec" / "run.rrd").exists()
+
+
+def test_a_billion_laughs_genome_is_refused_in_under_a_second(tmp_path):
+    import time
+
+    from morphogen.genome import load_genome
+
+    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for prev, name in zip("abcdefgh", "bcdefghi", strict=True):
+        lines.append(f"{name}: &{name} [{', '.join([f'*{prev}'] * 9)}]")
+    lines += ["dimensions: 3", "modules: {body: {sa: {d: 1.4, r_c: 0.6, r_e: 1.0, "
+              "r_0: 1.15, p: 0.05, delta: 0.5}}}"]
+    path = tmp_path / "lol.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    t0 = time.perf_counter()
+    with pytest.raises(morphogen.GenomeError, match="aliases"):
+        load_genome(path)
+    assert time.perf_counter() - t0 < 1.0

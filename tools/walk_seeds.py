@@ -1,0 +1,134 @@
+"""Does a genome's creature stand and walk for every development seed? One table.
+
+For each development seed: grows the genome, then
+
+- **stands**: 2 s on the floor with bone but relaxed muscles; it stands when
+  the centre of mass keeps ≥ 80% of its start height and the body rests on
+  three hooves;
+- **walks**: 10 s of its gait on the floor (behave seed ``--behave-seed``);
+  it walks when it covers ≥ 1 body length and keeps the centre of mass at
+  ≥ 70% of its start height.
+
+Prints a markdown table (cells, growth steps and seconds, distance in body
+lengths, COM start → end, what it rests on) and the counts, and writes
+DIR/walk_seeds.json. ``--set KEY=VALUE`` overrides a genome field (dotted
+path, YAML value) for every seed, e.g. ``--set numerics.settle=fire``.
+
+    .venv/bin/python tools/walk_seeds.py --seeds 0-15 --out out/walk_seeds
+    .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set numerics.settle=fire
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+STAND_HEIGHT = 0.8   # of the start COM height, after 2 s with relaxed muscles
+WALK_HEIGHT = 0.7    # of the start COM height, kept over the 10 s walk
+WALK_LENGTHS = 1.0   # body lengths in 10 s
+
+
+def seed_list(text: str) -> list[int]:
+    """'0-15' or '0,3,5' → seeds."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        seeds.extend(range(int(lo), int(hi or lo) + 1))
+    if not seeds or min(seeds) < 0:
+        raise ValueError(f"--seeds {text!r}: expected e.g. 0-15 or 0,3,5")
+    return seeds
+
+
+def apply_override(genome: dict[str, Any], assignment: str) -> None:
+    """Set a dotted genome field from ``KEY=VALUE`` (VALUE read as YAML)."""
+    key, sep, value = assignment.partition("=")
+    if not sep or not key:
+        raise ValueError(f"--set {assignment!r}: expected KEY=VALUE")
+    node = genome
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+    node[parts[-1]] = yaml.safe_load(value)
+
+
+def on_hooves(placement: dict[str, Any]) -> bool:
+    return list(placement.get("face_tissues", [])) == ["hoof"] * 3
+
+
+def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
+    import morphogen
+    from morphogen.physics import behave
+
+    t0 = time.perf_counter()
+    embryo = morphogen.develop(genome, seed=seed)
+    grow_s = time.perf_counter() - t0
+    stand = behave(embryo, "floor", seconds=2.0, seed=behave_seed, muscles=False).metrics
+    walk = behave(embryo, "floor", seconds=10.0, seed=behave_seed).metrics
+    h0, h_stand = stand["com_start"][2], stand["com_final_height"]
+    w0 = walk["com_start"][2]
+    lengths = walk["distance"] / walk["body_length"]
+    return {
+        "seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
+        "stand_height": h_stand / h0, "rests_on": stand["placement"].get("face_tissues", []),
+        "stands": bool(h_stand >= STAND_HEIGHT * h0 and on_hooves(stand["placement"])),
+        "distance_m": walk["distance"], "body_lengths": lengths,
+        "com_start": w0, "com_end": walk["com_final_height"],
+        "com_min": walk["com_min_height"],
+        "walks": bool(lengths >= WALK_LENGTHS and walk["com_min_height"] >= WALK_HEIGHT * w0),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--genome", default="genomes/quadruped.yaml")
+    parser.add_argument("--seeds", default="0-15")
+    parser.add_argument("--behave-seed", type=int, default=0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--out", type=Path, default=Path("out/walk_seeds"))
+    args = parser.parse_args(argv)
+    try:
+        seeds = seed_list(args.seeds)
+        with open(args.genome) as f:
+            genome = yaml.safe_load(f)
+        for assignment in args.set:
+            apply_override(genome, assignment)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
+    rows = []
+    for seed in seeds:
+        row = one_seed(genome, seed, args.behave_seed)
+        rows.append(row)
+        print(json.dumps(row), file=sys.stderr, flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    summary = {"genome": args.genome, "set": args.set, "behave_seed": args.behave_seed,
+               "rows": rows, "stand": sum(r["stands"] for r in rows),
+               "walk": sum(r["walks"] for r in rows), "seeds": len(rows),
+               "median_distance_m": statistics.median(r["distance_m"] for r in rows),
+               "median_grow_s": statistics.median(r["grow_s"] for r in rows)}
+    (args.out / "walk_seeds.json").write_text(json.dumps(summary, indent=2))
+    print("| seed | cells | steps | grow s | stands (height kept) | distance m (body lengths) "
+          "| COM start → end (min) | rests on | walks |")
+    print("|---:|---:|---:|---:|---|---:|---|---|---|")
+    for r in rows:
+        print(f"| {r['seed']} | {r['cells']} | {r['steps']} | {r['grow_s']:.1f} | "
+              f"{'yes' if r['stands'] else 'no'} ({r['stand_height']:.0%}) | "
+              f"{r['distance_m']:.2f} ({r['body_lengths']:.2f}) | {r['com_start']:.2f} → "
+              f"{r['com_end']:.2f} ({r['com_min']:.2f}) | {', '.join(r['rests_on'])} | "
+              f"{'yes' if r['walks'] else 'no'} |")
+    print(f"\nstand {summary['stand']}/{len(rows)}, walk {summary['walk']}/{len(rows)}, "
+          f"median distance {summary['median_distance_m']:.2f} m, median growth "
+          f"{summary['median_grow_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
