@@ -44,6 +44,14 @@ class LinksParams(StrictModel):
         description="Delaunay backend: qhull (the reference), tetgen (3D, 3-5x faster, "
         "the optional extra morphogen[fast]) or auto (tetgen for 3D when installed). Both "
         "give the same links, so embryos do not depend on the choice.")
+    births: Literal["rebuild", "insert"] = Field(
+        default="rebuild",
+        description="After divisions: rebuild the whole triangulation (exact), or insert "
+        "the daughters by re-triangulating the mothers' neighbourhood only (faster from a "
+        "few thousand cells; the links may differ slightly from a full build: see "
+        "morphogen/births.py).")
+    insert_rings: int = Field(default=2, ge=1, le=6, description="births insert: link rings "
+                              "around each mother that are re-triangulated.")
 
 
 @hookimpl
@@ -79,5 +87,43 @@ def update_links(ctx) -> LinkGraph | None:
     skin = ctx.genome.numerics.skin
     if (graph is None or ctx.born or graph.n_cells != ctx.n_cells or skin == 0
             or graph.max_displacement(x, relative=True) > skin):
-        return build_graph(x, _cutoff(ctx), ctx.module, ctx.step, ctx.params.backend)
+        inserted = _insert(ctx, graph, x, skin) if ctx.params.births == "insert" else None
+        new = inserted or build_graph(x, _cutoff(ctx), ctx.module, ctx.step,
+                                      ctx.params.backend)
+        new.cache["links.module"] = ctx.module.copy()
+        return new
     return None
+
+
+def _insert(ctx, graph: LinkGraph | None, x: np.ndarray, skin: float) -> LinkGraph | None:
+    """The graph with this step's daughters inserted locally, or None (rebuild instead)."""
+    from morphogen.births import insert_births
+
+    if graph is None or skin == 0 or ctx.n_cells <= graph.n_cells:
+        return None
+    n_old = graph.n_cells
+    module = ctx.module
+    built_with = graph.cache.get("links.module")
+    if built_with is None or not np.array_equal(built_with, module[:n_old]):
+        return None  # modules switched (a trigger): every cut-off may have changed
+    ids = ctx.column("id")
+    mothers = np.searchsorted(ids[:n_old], ctx.column("parent")[n_old:])
+    if np.any(mothers >= n_old) or np.any(ids[mothers] != ctx.column("parent")[n_old:]):
+        return None
+    others = np.ones(n_old, dtype=bool)
+    others[mothers] = False
+    moved = x[:n_old][others] - graph.reference[others]
+    if not len(moved):
+        return None
+    moved -= moved.mean(axis=0)
+    if np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved))) > skin:
+        return None
+    cutoff = _cutoff(ctx)
+
+    def limit_of(edges: np.ndarray) -> np.ndarray | float:
+        if np.ndim(cutoff) == 0:
+            return float(cutoff)
+        return np.asarray(cutoff)[module[edges[:, 0]], module[edges[:, 1]]]
+
+    return insert_births(graph, x, mothers, limit_of, ctx.step, ctx.params.backend,
+                         rings=ctx.params.insert_rings)
