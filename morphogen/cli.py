@@ -20,6 +20,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from morphogen.checkpoint import CheckpointError, atomic_savez, atomic_write_text
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 
 EXIT_BAD_INPUT = 2
@@ -102,6 +103,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
                      help="record every stage to this Rerun file (with the genome's "
                      "plugins.recorder settings, if any)")
+    run.add_argument("--checkpoint-every", type=_positive_int, default=0, metavar="N",
+                     help="write the whole development state to OUT/checkpoint.npz every N "
+                     "steps (atomically), for --resume")
+    run.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                     help="continue the run whose --out was DIR from its last checkpoint "
+                     "(same genome and --seed; the outputs go to DIR)")
     run.add_argument("--allow-outside-paths", action="store_true",
                      help="let the genome name output paths outside the --out folder "
                      "(absolute or with '..'); refused by default, as a genome is data")
@@ -314,8 +321,23 @@ def _run(args: argparse.Namespace) -> int:
 
     genome: Any = Path(args.genome)
     recorder = None
+    if args.resume is not None:
+        if args.out is not None and Path(args.out) != args.resume:
+            print(f"morphogen run: --resume {args.resume}: the outputs go to that folder; "
+                  f"drop --out {args.out}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if args.rerun is not None:
+            print("morphogen run: --resume with --rerun: a recording cannot be continued; "
+                  "record the resumed run's outputs with morphogen run again",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        args.out = args.resume
+    if args.checkpoint_every and args.out is None:
+        print("morphogen run: --checkpoint-every needs --out DIR (the checkpoint is "
+              "DIR/checkpoint.npz)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     rerun_to = args.rerun
-    if rerun_to is None and args.out is not None:
+    if rerun_to is None and args.out is not None and args.resume is None:
         from morphogen.genome import load_genome
 
         block = getattr(load_genome(genome).plugins, "recorder", None)
@@ -367,9 +389,17 @@ def _run(args: argparse.Namespace) -> int:
                   "behaviours.structure in a module)", file=sys.stderr)
             return EXIT_BAD_INPUT
         scene = load_scene(args.physics)   # a bad scene fails now, not after development
+    checkpoint_path = None
+    if args.out is not None and (args.checkpoint_every or args.resume is not None):
+        from morphogen import checkpoint
+
+        checkpoint_path = Path(args.out) / checkpoint.FILE_NAME
+        if args.resume is not None:
+            checkpoint.restore(sim, checkpoint_path)
     progress = None if args.quiet else StepProgress(sim, args.steps)
     try:
-        embryo = sim.run(args.steps, progress=progress)
+        embryo = sim.run(args.steps, progress=progress, checkpoint_every=args.checkpoint_every,
+                         checkpoint_path=checkpoint_path)
     except SimulationError as exc:
         exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[attr-defined]
         raise
@@ -455,13 +485,13 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
     summary_path = out / "summary.json"
     summary = json.loads(summary_path.read_text())
     summary["physics"] = metrics
-    summary_path.write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+    atomic_write_text(summary_path, json.dumps(summary, indent=2, default=_jsonable) + "\n")
     arrays = {"times": result.times, "com": result.com, "footprints": result.footprints,
               "final_positions": result.final_positions,
               "kinetic_energy": result.kinetic_energy}
     if result.ball_track is not None:
         arrays["ball_track"] = result.ball_track
-    np.savez_compressed(out / "physics.npz", **arrays)  # type: ignore[arg-type]
+    atomic_savez(out / "physics.npz", **arrays)
     m = metrics
     if m["nan_or_explosion"]:
         raise SimulationError(
@@ -631,7 +661,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (GenomeError, PluginError) as exc:
+    except (GenomeError, PluginError, CheckpointError) as exc:
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as exc:

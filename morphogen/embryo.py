@@ -102,8 +102,9 @@ class Embryo:
                   "module_names": np.array(self.module_names)}
         arrays.update({f"column_{k}": v for k, v in self.columns.items()})
         arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
-        npz = out / "embryo.npz"
-        np.savez_compressed(npz, **arrays)  # type: ignore[arg-type]
-        summary = out / "summary.json"
-        summary.write_text(json.dumps(self.summary(), indent=2) + "\n")
+        from morphogen.checkpoint import atomic_savez, atomic_write_text
+
+        npz = atomic_savez(out / "embryo.npz", **arrays)
+        summary = atomic_write_text(out / "summary.json",
+                                    json.dumps(self.summary(), indent=2) + "\n")
         return {"npz": npz, "summary": summary}

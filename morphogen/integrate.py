@@ -285,6 +285,35 @@ class Integrator:
         """Positions after one development step of length ``dt`` from (N, dim) ``x``."""
         raise NotImplementedError
 
+    def memory(self, key: Any = None) -> dict[str, Any]:
+        """What the next steps depend on besides positions: counters, step-size memory.
+
+        Scalars and arrays of the integrator's own state (attributes named
+        ``_...``), ``stats``, and whether the cached estimate belongs to ``key``
+        (the current link graph). For checkpoints (:mod:`morphogen.checkpoint`).
+        """
+        scalars: dict[str, Any] = {}
+        arrays: dict[str, Any] = {}
+        for name, value in vars(self).items():
+            if name == "_rho_key":
+                scalars[name] = value is key
+            elif isinstance(value, bool | int | float) or value is None:
+                scalars[name] = value
+            elif isinstance(value, np.ndarray):
+                arrays[name] = value.tolist()
+        return {"scalars": scalars, "arrays": arrays, "stats": asdict(self.stats)}
+
+    def restore_memory(self, memory: dict[str, Any], key: Any = None) -> None:
+        """Undo :meth:`memory`: the same state, with the cache tied to ``key`` again."""
+        for name, value in memory["scalars"].items():
+            if name == "_rho_key":
+                setattr(self, name, key if value else object())
+            elif name in vars(self):
+                setattr(self, name, value)
+        for name, value in memory["arrays"].items():
+            setattr(self, name, np.array(value, dtype=np.float64))
+        self.stats = Stats(**memory["stats"])
+
     def energy_slack(self, n_cells: int, stiffness: float, length: float) -> float:
         """Energy rise one step may show without being unstable (k · length²).
 

@@ -530,14 +530,29 @@ class Simulation:
         return reason
 
     def run(self, steps: int | None = None,
-            progress: Callable[[Simulation], None] | None = None) -> Embryo:
-        """Develop until a stop condition holds; returns the embryo."""
+            progress: Callable[[Simulation], None] | None = None,
+            checkpoint_every: int = 0, checkpoint_path: str | None = None) -> Embryo:
+        """Develop until a stop condition holds; returns the embryo.
+
+        Args:
+            steps: override ``run.max_steps``.
+            progress: called after every step.
+            checkpoint_every: write the whole state to ``checkpoint_path`` every
+                this many steps (0: never); :func:`morphogen.checkpoint.restore`
+                continues from it, bit for bit.
+        """
         self._max_steps = int(steps) if steps is not None else self.genome.run.max_steps
+        if checkpoint_every and checkpoint_path is None:
+            raise ValueError("checkpoint_every needs a checkpoint_path")
         if self.step == 0 and self.graph is None:
             self.start()
         reason = ""
         while not reason:
             reason = self.step_once()
+            if checkpoint_every and not reason and self.step % checkpoint_every == 0:
+                from morphogen import checkpoint
+
+                checkpoint.save(self, checkpoint_path)
             if progress is not None:
                 progress(self)
         self.stop_reason = reason

@@ -1,0 +1,175 @@
+"""Checkpoints of a development run: the whole state, written atomically, read safely.
+
+A checkpoint holds everything a run's future depends on: positions and
+every per-cell column, the link graph (links, the skin reference, its build
+step), the random generator's state, the step, the integrator's counters and
+step-size memory, and the FIRE state when settling by minimisation. Caches
+(link lengths, adhesion tables, gradient and GRN memos) are not saved: they
+are recomputed from the state to the same values. So a run resumed from a
+checkpoint grows the same embryo, bit for bit, as the run never stopped.
+
+The file is one ``.npz`` (no pickles: ``allow_pickle=False``) with a JSON
+``meta`` entry, written to a temporary file in the same folder and renamed
+over the old checkpoint, so a run killed while writing leaves the previous
+checkpoint whole.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from morphogen.errors import MorphogenError
+
+if TYPE_CHECKING:
+    from morphogen.scheduler import Simulation
+
+FORMAT = 1
+FILE_NAME = "checkpoint.npz"
+
+
+class CheckpointError(MorphogenError):
+    """A checkpoint file is missing, damaged, or of another run."""
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_savez(path: str | os.PathLike[str], compressed: bool = True,
+                 **arrays: np.ndarray) -> Path:
+    """``np.savez(_compressed)`` to ``path``, atomically."""
+    buffer = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buffer, **arrays)  # type: ignore[arg-type]
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def genome_digest(genome: Any) -> str:
+    """SHA-256 of the loaded genome's canonical JSON (what a checkpoint belongs to)."""
+    return hashlib.sha256(genome.model_dump_json().encode("utf-8")).hexdigest()
+
+
+def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
+    """Write the run's whole state to ``path`` (see the module)."""
+    state = sim.state
+    arrays: dict[str, np.ndarray] = {"positions": state.positions.copy()}
+    arrays.update({f"column {name}": state.column(name).copy() for name in state.columns})
+    graph = sim.graph
+    if graph is not None:
+        arrays["graph links"] = graph.links
+        arrays["graph reference"] = graph.reference
+        built_with = graph.cache.get("links.module")
+        if built_with is not None:
+            arrays["graph module"] = built_with
+    fire = sim._fire
+    if fire is not None and fire.velocity is not None:
+        arrays["fire velocity"] = fire.velocity
+    meta = {
+        "format": FORMAT, "genome": genome_digest(sim.genome), "seed": sim.seed,
+        "step": sim.step, "born": sim.born, "last_speed": sim.last_speed,
+        "n": state.n, "next_id": state.next_id,
+        "columns": list(state.columns),
+        "rng": sim.rng.bit_generator.state,
+        "graph": None if graph is None else {"n_cells": graph.n_cells,
+                                             "built_step": graph.built_step},
+        "integrator": sim.integrator.memory(graph),
+        "fire": None if fire is None else {"step": fire.step, "alpha": fire.alpha,
+                                           "downhill": fire.downhill,
+                                           "iterations": fire.iterations},
+    }
+    arrays["meta"] = np.array(json.dumps(meta))
+    return atomic_savez(path, compressed=False, **arrays)
+
+
+def load(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The arrays and meta of a checkpoint file.
+
+    Raises:
+        CheckpointError: missing, truncated or not a checkpoint (the file named).
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("meta")))
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: no checkpoint (run with --checkpoint-every N "
+                              "to write one)") from None
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a morphogen checkpoint of format {FORMAT}")
+    return arrays, meta
+
+
+def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
+    """Put the state of the checkpoint at ``path`` into a new run of the same genome and seed.
+
+    Raises:
+        CheckpointError: the file is bad, or belongs to another genome or seed.
+    """
+    from morphogen.neighbors import LinkGraph
+
+    arrays, meta = load(path)
+    if meta["genome"] != genome_digest(sim.genome) or meta["seed"] != sim.seed:
+        raise CheckpointError(f"{path}: the checkpoint is of another genome or seed "
+                              f"(seed {meta['seed']}); resume with the run's own genome file "
+                              "and --seed")
+    state = sim.state
+    if meta["columns"] != list(state.columns):
+        raise CheckpointError(f"{path}: its columns differ from this run's plugins' "
+                              "(a plugin was added or removed since)")
+    n = int(meta["n"])
+    try:
+        state._reserve(n)
+        state.n = n
+        state.next_id = int(meta["next_id"])
+        state.positions = arrays["positions"]
+        for name in state.columns:
+            state.column(name)[...] = arrays[f"column {name}"]
+    except (KeyError, ValueError) as exc:
+        raise CheckpointError(f"{path}: damaged cell state ({exc})") from None
+    sim.step = int(meta["step"])
+    sim.born = bool(meta["born"])
+    sim.last_speed = float(meta["last_speed"])
+    sim.rng.bit_generator.state = meta["rng"]
+    sim.graph = None
+    if meta["graph"] is not None:
+        sim.graph = LinkGraph(links=arrays["graph links"], n_cells=int(meta["graph"]["n_cells"]),
+                              reference=arrays["graph reference"],
+                              built_step=int(meta["graph"]["built_step"]))
+        if "graph module" in arrays:
+            sim.graph.cache["links.module"] = arrays["graph module"]
+    sim.integrator.restore_memory(meta["integrator"], sim.graph)
+    if sim._fire is not None and meta["fire"] is not None:
+        fire = sim._fire
+        fire.velocity = arrays.get("fire velocity")
+        fire.step, fire.alpha = float(meta["fire"]["step"]), float(meta["fire"]["alpha"])
+        fire.downhill, fire.iterations = int(meta["fire"]["downhill"]), int(
+            meta["fire"]["iterations"])
+    sim._energy_memo = None
