@@ -27,8 +27,9 @@ chromium:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
 	else echo "note: $(CHROMIUM) missing and not root: the browser test will be skipped"; fi
 
+# The suite runs on every core (pytest-xdist); each test is deterministic on its own.
 test: $(STAMP) chromium
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

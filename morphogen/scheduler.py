@@ -294,6 +294,11 @@ class Simulation:
                 if not np.issubdtype(f.dtype, np.floating):
                     raise PluginError(f"plugin {name!r}: cell_forces returned dtype "
                                       f"{f.dtype}, expected float")
+                if not np.isfinite(f).all():
+                    bad = np.flatnonzero(~np.isfinite(f).all(axis=1))
+                    raise PluginError(f"plugin {name!r}: cell_forces at step {self.step} "
+                                      f"returned non-finite forces for {len(bad)} cells "
+                                      f"(first: {bad[:10].tolist()})")
                 total += f
             return total
         finally:

@@ -40,3 +40,26 @@ def client():
 
     with DaskRunner(workers=2) as runner:
         yield runner.client
+
+
+# --- the fuzz count (tests/test_fuzz_genomes.py), summed over xdist workers -----------
+
+_FUZZED: dict[str, int] = {}
+
+
+def pytest_runtest_logreport(report):
+    if report.when != "teardown":  # the fixture records its counts as it tears down
+        return
+    for name, value in getattr(report, "user_properties", ()):
+        if name == "fuzzed_genomes":
+            _FUZZED["genomes"] = _FUZZED.get("genomes", 0) + int(value)
+        elif name == "fuzz_outcomes":
+            for outcome, count in dict(value).items():
+                _FUZZED[outcome] = _FUZZED.get(outcome, 0) + int(count)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _FUZZED:
+        outcomes = ", ".join(f"{k} {v}" for k, v in _FUZZED.items() if k != "genomes")
+        terminalreporter.write_line(f"fuzzed genomes: {_FUZZED.get('genomes', 0)} ({outcomes}); "
+                                    "unexpected exceptions: 0 unless a test failed above")

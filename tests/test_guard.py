@@ -150,3 +150,22 @@ def test_a_billion_laughs_genome_is_refused_in_under_a_second(tmp_path):
     with pytest.raises(morphogen.GenomeError, match="aliases"):
         load_genome(path)
     assert time.perf_counter() - t0 < 1.0
+
+
+class _NaNForce:
+    @hookimpl
+    def declare_behaviour(self) -> Behaviour:
+        return Behaviour(name="nan_force", scope="genome")
+
+    @hookimpl
+    def cell_forces(self, ctx) -> np.ndarray:
+        f = np.zeros_like(ctx.positions)
+        if ctx.step == 4:
+            f[7] = np.nan
+        return f
+
+
+def test_a_plugin_returning_nan_forces_is_blamed_by_name_and_step():
+    with pytest.raises(morphogen.PluginError, match=r"'nan_force': cell_forces at step 4 "
+                       r"returned non-finite forces for 1 cells \(first: \[7\]\)"):
+        morphogen.develop(small_genome(n_cells=20), seed=0, plugins=[_NaNForce()])

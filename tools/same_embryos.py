@@ -10,6 +10,8 @@ prints the medians with the per-stage times. Writes ``DIR/same_embryos.json``.
 
     .venv/bin/python tools/same_embryos.py --against e77968a
     .venv/bin/python tools/same_embryos.py --against HEAD~1 --time 4 --cases quadruped:0
+    .venv/bin/python tools/same_embryos.py --against a47c1cc --time 3 --cases blob:0 \
+        --time-genome genomes/quadruped.yaml:out/quadruped_fire.yaml
 
 Exit status 1 when an embryo differs (or a version fails to grow one), 2 on
 bad arguments.
@@ -154,12 +156,18 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
     return rows
 
 
-def timing(genome: str, repeats: int, old: Path, work: Path) -> dict[str, dict[str, float]]:
-    """Median wall and stage seconds per version, runs alternating between the two."""
+def timing(genome: str, repeats: int, old: Path, work: Path,
+           new_genome: str | None = None) -> dict[str, dict[str, float]]:
+    """Median wall and stage seconds per version, runs alternating between the two.
+
+    ``new_genome``: the working tree grows this genome instead (e.g. the same
+    genome with a setting the revision does not know).
+    """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
     for k in range(repeats):
-        for label, source in (("revision", old), ("working tree", None)):
-            runs[label].append(json.loads(run_child(TIME, [genome], source, work)))
+        for label, source, path in (("revision", old, genome),
+                                    ("working tree", None, new_genome or genome)):
+            runs[label].append(json.loads(run_child(TIME, [path], source, work)))
         log(f"timing: {k + 1}/{repeats} pairs")
     return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
             for label, rs in runs.items()}
@@ -173,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="genomes (names in genomes/ or YAML paths) and seeds to grow")
     parser.add_argument("--time", type=int, default=0, metavar="N",
                         help="also time genomes/quadruped.yaml, seed 0, N times per version")
+    parser.add_argument("--time-genome", default=None, metavar="FILE[:NEW_FILE]",
+                        help="time this genome instead of the quadruped; with :NEW_FILE the "
+                        "working tree grows NEW_FILE (a variant with a new setting)")
     parser.add_argument("--out", type=Path, default=Path("out/same_embryos"))
     args = parser.parse_args(argv)
     if args.time < 0:
@@ -181,6 +192,11 @@ def main(argv: list[str] | None = None) -> int:
         cases = parse_cases(args.cases)
     except ValueError as exc:
         parser.error(str(exc))
+    timed, _, timed_new = (args.time_genome or str(ROOT / "genomes" / "quadruped.yaml")
+                           ).partition(":")
+    for path in filter(None, (timed, timed_new)):
+        if not Path(path).is_file():
+            parser.error(f"--time-genome: no genome file {path}")
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="same_embryos_") as tmp:
         work = Path(tmp)
@@ -190,12 +206,14 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(exc))
         try:
             rows = compare(cases, old, work)
-            times = (timing(str(ROOT / "genomes" / "quadruped.yaml"), args.time, old, work)
+            times = (timing(str(Path(timed).resolve()), args.time, old, work,
+                            str(Path(timed_new).resolve()) if timed_new else None)
                      if args.time else {})
         except RuntimeError as exc:
             print(f"same_embryos: a version failed to grow an embryo:\n{exc}", file=sys.stderr)
             return 1
-    report = {"against": args.against, "cases": rows, "timing": times, "repeats": args.time}
+    report = {"against": args.against, "cases": rows, "timing": times, "repeats": args.time,
+              "timed": [timed, timed_new or timed]}
     (args.out / "same_embryos.json").write_text(json.dumps(report, indent=1) + "\n")
     print(f"Embryos of the working tree against {args.against}\n")
     print("| genome | seed | bit for bit | differing arrays |\n|---|---:|---|---|")
@@ -203,7 +221,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {r['genome']} | {r['seed']} | {'yes' if r['same'] else 'NO'} | "
               f"{', '.join(r['differing']) or '–'} |")
     if times:
-        print(f"\nQuadruped, seed 0: medians of {args.time} alternating runs, s\n")
+        label = Path(timed).stem + (f" (working tree: {Path(timed_new).stem})" if timed_new
+                                    else "")
+        print(f"\n{label}, seed 0: medians of {args.time} alternating runs, s\n")
         print(f"| | {args.against} | working tree |\n|---|---:|---:|")
         for key in times["revision"]:
             print(f"| {key} | {times['revision'][key]:.3f} | {times['working tree'][key]:.3f} |")
