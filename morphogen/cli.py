@@ -400,7 +400,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         embryo = sim.run(args.steps, progress=progress, checkpoint_every=args.checkpoint_every,
                          checkpoint_path=checkpoint_path)
-    except SimulationError as exc:
+    except (SimulationError, PluginError) as exc:
         exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[attr-defined]
         raise
     finally:
@@ -550,15 +550,14 @@ def _numerics_line(numerics: dict[str, Any], stability: dict[str, Any]) -> str:
     return text
 
 
-def _save_last_good(exc: SimulationError, out: Path | None) -> Path | None:
+def _save_last_good(exc: SimulationError | PluginError, out: Path | None) -> Path | None:
     """Write ``exc.last_good`` to ``last_good.npz`` in ``out`` (or here); its path."""
     if not exc.last_good:
         return None
     folder = out if out is not None else Path.cwd()
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / "last_good.npz"
-        np.savez_compressed(path, step=np.int64(exc.step), cells=np.asarray(exc.cells),
+        path = atomic_savez(folder / "last_good.npz", step=np.int64(exc.step or 0),
+                            cells=np.asarray(getattr(exc, "cells", []), dtype=np.int64),
                             **exc.last_good)
     except OSError:
         return None
@@ -662,7 +661,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except (GenomeError, PluginError, CheckpointError) as exc:
-        print(f"morphogen {args.command}: {exc}", file=sys.stderr)
+        saved = getattr(exc, "saved_to", None)
+        where = f" The last good state is written to {saved}." if saved is not None else ""
+        print(f"morphogen {args.command}: {exc}{where}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationError as exc:
         saved = getattr(exc, "saved_to", None)

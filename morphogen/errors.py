@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
+
 
 class MorphogenError(Exception):
     """Base class of every error morphogen raises on purpose."""
@@ -22,7 +26,48 @@ class GenomeError(MorphogenError, ValueError):
 
 
 class PluginError(MorphogenError):
-    """A plugin is malformed (unknown hook name) or returned a bad value."""
+    """A plugin is malformed (unknown hook name), returned a bad value, raised or overran.
+
+    Attributes (when raised during a run):
+        step: the step at which it happened, or None.
+        plugin: the plugin's name, hook: the hook it was in, or None.
+        last_good: the state at the start of the hook, as a dict of arrays, or None.
+    """
+
+    def __init__(self, message: str, *, step: int | None = None, plugin: str | None = None,
+                 hook: str | None = None, last_good: dict | None = None) -> None:
+        super().__init__(message)
+        self.step = step
+        self.plugin = plugin
+        self.hook = hook
+        self.last_good = last_good
+
+
+@contextlib.contextmanager
+def plugin_deadline(seconds: float | None, plugin: str, hook: str, step: int):
+    """Interrupt the block with a PluginError after ``seconds`` (main thread only).
+
+    SIGALRM stops Python code that hangs; elsewhere (worker threads, no
+    SIGALRM) the caller's check after the hook returns still applies.
+    """
+    usable = (seconds is not None and hasattr(signal, "setitimer")
+              and threading.current_thread() is threading.main_thread())
+    if not usable:
+        yield
+        return
+
+    def overrun(signum, frame):
+        raise PluginError(f"plugin {plugin!r} still ran in {hook} at step {step} after "
+                          f"run.plugin_time_limit = {seconds:g} s", step=step, plugin=plugin,
+                          hook=hook)
+
+    previous = signal.signal(signal.SIGALRM, overrun)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 class SimulationError(MorphogenError):

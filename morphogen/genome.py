@@ -185,6 +185,9 @@ class RunLimits(StrictModel):
         default=None, ge=0,
         description="Stop once no cell can divide any more and the fastest cell moves slower "
         "than this (length per time unit); null: run to max_steps.")
+    plugin_time_limit: float | None = Field(
+        default=None, gt=0, description="Most seconds one plugin hook call may take; a plugin "
+        "over it stops the run with a PluginError naming it (null: no limit).")
     expect_disconnected: bool = Field(
         default=False, description="A run that settles with no link left stops as "
         "'disconnected', which the CLI reports as a failure (exit 2) unless this is true.")

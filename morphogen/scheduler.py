@@ -20,7 +20,7 @@ import pluggy
 from morphogen.behaviour import DivisionPlan
 from morphogen.context import StageContext
 from morphogen.embryo import Embryo
-from morphogen.errors import PluginError, SimulationError
+from morphogen.errors import MorphogenError, PluginError, SimulationError, plugin_deadline
 from morphogen.genome import load_genome
 from morphogen.hookspecs import ALL_HOOKS, STAGES
 from morphogen.integrate import (
@@ -78,6 +78,7 @@ class Simulation:
         self.timings: dict[str, float] = {name: 0.0 for name, _ in STAGES}
         self.last_speed = float("inf")
         self._max_steps = self.genome.run.max_steps
+        self._time_limit = self.genome.run.plugin_time_limit
         self.module_names = self.genome.module_names
         self.sa_table = {f: np.array([getattr(m.sa, f) for m in self.genome.modules.values()],
                                      dtype=np.float64) for f in SA_FIELDS}
@@ -187,10 +188,43 @@ class Simulation:
     def _call_each(self, hook_name: str, **kwargs: Any) -> list[tuple[str, Any]]:
         out = []
         for fn, ctx, name in self._impls[hook_name]:
-            result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
+            result = self._call(fn, ctx, name, hook_name, kwargs)
             if result is not None:
                 out.append((name, result))
         return out
+
+    def _call(self, fn: Callable, ctx: StageContext, name: str, hook_name: str,
+              kwargs: dict[str, Any] | None = None) -> Any:
+        """One plugin's hook: its exceptions and overruns blamed on it, with the state saved.
+
+        A plugin that raises anything but a MorphogenError, or runs longer than
+        ``run.plugin_time_limit`` seconds, stops the run with a PluginError
+        naming the plugin, the hook (and so the stage) and the step; the error
+        carries the state at the start of the hook (``last_good``).
+        """
+        limit = self._time_limit
+        t0 = time.perf_counter() if limit else 0.0
+        try:
+            if limit:
+                with plugin_deadline(limit, name, hook_name, self.step):
+                    result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
+            else:
+                result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
+        except MorphogenError as exc:
+            if isinstance(exc, PluginError) and exc.last_good is None:
+                exc.last_good = self.state.snapshot()
+                exc.step = self.step if exc.step is None else exc.step
+            raise
+        except Exception as exc:
+            raise PluginError(f"plugin {name!r} raised {type(exc).__name__} in {hook_name} at "
+                              f"step {self.step}: {exc}", step=self.step, plugin=name,
+                              hook=hook_name, last_good=self.state.snapshot()) from exc
+        if limit and time.perf_counter() - t0 > limit:
+            raise PluginError(f"plugin {name!r} took {time.perf_counter() - t0:.3g} s in "
+                              f"{hook_name} at step {self.step}, over run.plugin_time_limit = "
+                              f"{limit:g} s", step=self.step, plugin=name, hook=hook_name,
+                              last_good=self.state.snapshot())
+        return result
 
     def _timed(self, stage: str, fn: Callable[[], Any]) -> Any:
         t0 = time.perf_counter()
@@ -202,8 +236,8 @@ class Simulation:
     # --- stages -------------------------------------------------------------
 
     def _update_links(self) -> None:
-        for fn, ctx, _ in self._impls["update_links"]:
-            graph = fn(ctx)
+        for fn, ctx, name in self._impls["update_links"]:
+            graph = self._call(fn, ctx, name, "update_links")
             if graph is not None:
                 if not isinstance(graph, LinkGraph) or graph.n_cells != self.state.n:
                     raise PluginError(f"plugin {ctx.name!r}: update_links must return a "
@@ -430,7 +464,7 @@ class Simulation:
         for fn, ctx, name in self._impls["constrain_positions"]:
             self.trial_positions = new
             try:
-                out = fn(ctx)
+                out = self._call(fn, ctx, name, "constrain_positions")
             finally:
                 self.trial_positions = None
             if out is not None:

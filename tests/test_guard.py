@@ -169,3 +169,69 @@ def test_a_plugin_returning_nan_forces_is_blamed_by_name_and_step():
     with pytest.raises(morphogen.PluginError, match=r"'nan_force': cell_forces at step 4 "
                        r"returned non-finite forces for 1 cells \(first: \[7\]\)"):
         morphogen.develop(small_genome(n_cells=20), seed=0, plugins=[_NaNForce()])
+
+
+# --- plugins that misbehave are blamed by name, stage and step, the state kept ------------
+
+class _Misbehaving:
+    """A plugin that misbehaves at step 3 in one of several ways."""
+
+    def __init__(self, how: str) -> None:
+        self.how = how
+
+    @hookimpl
+    def declare_behaviour(self) -> Behaviour:
+        return Behaviour(name="misbehaving", scope="genome")
+
+    @hookimpl
+    def compute_signals(self, ctx) -> None:
+        if ctx.step != 3:
+            return
+        if self.how == "raise":
+            raise ZeroDivisionError("1/0 in my model")
+        if self.how == "slow":
+            import time
+
+            time.sleep(5.0)
+
+    @hookimpl
+    def cell_forces(self, ctx) -> np.ndarray | None:
+        if ctx.step == 3 and self.how == "shape":
+            return np.zeros((ctx.n_cells + 1, ctx.dim))
+        return None
+
+
+@pytest.mark.parametrize("how, message", [
+    ("raise", r"'misbehaving' raised ZeroDivisionError in compute_signals at step 3"),
+    ("slow", r"'misbehaving' (still ran|took [\d.]+ s) in compute_signals at step 3"),
+    ("shape", r"'misbehaving': cell_forces at step 3 returned shape"),
+])
+def test_a_misbehaving_plugin_is_blamed_by_name_and_step(how, message):
+    genome = small_genome(n_cells=20)
+    genome["run"]["max_steps"] = 6
+    genome["run"]["plugin_time_limit"] = 0.5
+    with pytest.raises(morphogen.PluginError, match=message) as e:
+        morphogen.develop(genome, seed=0, plugins=[_Misbehaving(how)])
+    if how != "shape":
+        assert e.value.step == 3 and e.value.plugin == "misbehaving"
+        assert e.value.last_good["positions"].shape == (20, 3)
+
+
+def test_the_cli_saves_the_last_good_state_when_a_plugin_raises(tmp_path, capsys, monkeypatch):
+    import morphogen.scheduler as scheduler
+
+    genome = small_genome(n_cells=20)
+    genome["run"]["max_steps"] = 6
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(genome))
+    real = scheduler.Simulation.__init__
+
+    def with_plugin(self, *args, **kwargs):
+        real(self, *args, **{**kwargs, "plugins": [_Misbehaving("raise")]})
+
+    monkeypatch.setattr(scheduler.Simulation, "__init__", with_plugin)
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "ZeroDivisionError" in err and "last_good.npz" in err
+    with np.load(tmp_path / "o" / "last_good.npz") as saved:
+        assert int(saved["step"]) == 3 and saved["positions"].shape == (20, 3)
