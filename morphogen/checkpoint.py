@@ -3,7 +3,10 @@
 A checkpoint holds everything a run's future depends on: positions and
 every per-cell column, the link graph (links, the skin reference, its build
 step), the random generator's state, the step, the integrator's counters and
-step-size memory, and the FIRE state when settling by minimisation. Caches
+step-size memory, the FIRE state when settling by minimisation, and the
+stop reason once development has ended (a run resumed from there goes
+straight to what follows development: its physical phase, which restarts
+from the born body and, being deterministic, gives the same result). Caches
 (link lengths, adhesion tables, gradient and GRN memos) are not saved: they
 are recomputed from the state to the same values. So a run resumed from a
 checkpoint grows the same embryo, bit for bit, as the run never stopped.
@@ -92,6 +95,7 @@ def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
     meta = {
         "format": FORMAT, "genome": genome_digest(sim.genome), "seed": sim.seed,
         "step": sim.step, "born": sim.born, "last_speed": sim.last_speed,
+        "stop_reason": sim.stop_reason,
         "n": state.n, "next_id": state.next_id,
         "columns": list(state.columns),
         "rng": sim.rng.bit_generator.state,
@@ -155,6 +159,7 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
     except (KeyError, ValueError) as exc:
         raise CheckpointError(f"{path}: damaged cell state ({exc})") from None
     sim.step = int(meta["step"])
+    sim.stop_reason = str(meta.get("stop_reason", ""))
     sim.born = bool(meta["born"])
     sim.last_speed = float(meta["last_speed"])
     sim.rng.bit_generator.state = meta["rng"]

@@ -408,6 +408,8 @@ def _run(args: argparse.Namespace) -> int:
             progress.close()
         if recorder is not None:
             recorder.close()
+    if checkpoint_path is not None and args.checkpoint_every:
+        checkpoint.save(sim, checkpoint_path)  # development done: a resume goes on from here
     embryo.numerics["stability"] = stability = sim.stability()
     summary = embryo.summary()
     lines = [
@@ -496,8 +498,9 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
     if m["nan_or_explosion"]:
         raise SimulationError(
             f"physical phase: the body exploded at t = {m['sim_seconds']:g} s (a cell faster "
-            f"than physics.explosion_speed = {embryo.genome.physics.explosion_speed:g} or a "
-            f"non-finite position); fastest cells {m['exploded_cells']}. {summary_path} and "
+            f"than physics.explosion_speed = {embryo.genome.physics.explosion_speed:g}, a "
+            "non-finite position, or a cell fallen through the floor); fastest cells "
+            f"{m['exploded_cells']}. {summary_path} and "
             f"{out / 'physics.npz'} hold the run up to then; try a smaller physics.dt or "
             "stiffer solver settings", step=m["steps"], cells=m["exploded_cells"])
     track, pose = track_png(result, out / "track.png"), pose_png(result, out / "pose.png")

@@ -585,7 +585,7 @@ class Simulation:
             raise ValueError("checkpoint_every needs a checkpoint_path")
         if self.step == 0 and self.graph is None:
             self.start()
-        reason = ""
+        reason = self.stop_reason  # set when resumed from a checkpoint of a finished run
         while not reason:
             reason = self.step_once()
             if checkpoint_every and not reason and self.step % checkpoint_every == 0:

@@ -30,10 +30,7 @@ def _same_embryo(a: Path, b: Path) -> None:
         for name in x.files:
             np.testing.assert_array_equal(x[name], y[name], err_msg=name)
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
-    for key in VOLATILE:
-        sa.pop(key, None)
-        sb.pop(key, None)
-    assert sa == sb
+    assert _without_wall_times(sa) == _without_wall_times(sb)
 
 
 @pytest.mark.parametrize("genome, settle, every", [
@@ -126,3 +123,40 @@ def test_checkpoints_hold_no_pickles(tmp_path):
     with np.load(tmp_path / "c.npz", allow_pickle=False) as data:
         assert all(data[k].dtype != object for k in data.files)
     assert morphogen.develop(str(ROOT / "genomes" / "blob.yaml"), seed=0, steps=30).step == 30
+
+
+def _without_wall_times(summary: dict) -> dict:
+    summary = {k: v for k, v in summary.items() if k not in VOLATILE}
+    if "physics" in summary:
+        summary["physics"] = {k: v for k, v in summary["physics"].items() if k not in VOLATILE}
+    return summary
+
+
+def test_kill_9_in_the_physical_phase_then_resume_gives_the_same_behaviour(tmp_path):
+    pytest.importorskip("pybullet")
+    physics = ["--physics", "floor", "--seconds", "3"]
+    reference = tmp_path / "whole"
+    subprocess.run(_cli(reference, *physics), check=True, capture_output=True)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(_cli(out, "--checkpoint-every", "300", *physics),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not (out / "embryo.npz").exists() and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.01)
+    time.sleep(0.3)  # inside the physical phase (3 s of it take about a second)
+    killed_in_physics = proc.poll() is None and not (out / "physics.npz").exists()
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert killed_in_physics, "the kill was meant to land in the physical phase"
+    resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
+                              "--seed", "2", "--resume", str(out), "--quiet", *physics],
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    _same_embryo(out, reference)
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (out, reference))
+    assert _without_wall_times(a) == _without_wall_times(b)
+    with np.load(out / "physics.npz") as x, np.load(reference / "physics.npz") as y:
+        for name in x.files:
+            np.testing.assert_array_equal(x[name], y[name], err_msg=name)

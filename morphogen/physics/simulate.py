@@ -49,6 +49,10 @@ class BehaviourResult:
     tissue: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0, np.int8))
 
 
+#: A cell this far below the floor (m) has left the world (fallen through it).
+WORLD_DEPTH = 1.0
+
+
 def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
            muscles: bool = True, progress: bool = False,
@@ -83,8 +87,9 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         footprint_area (m², convex hull of the footprints),
         bone_max_strain (largest relative change of a bone link's length over
         the samples), ball_displacement (m, or None), nan_or_explosion
-        (the run was ended early by a non-finite position or a cell faster than
-        ``settings.explosion_speed``), exploded_cells (the ten fastest cells
+        (the run was ended early by a non-finite position, a cell faster than
+        ``settings.explosion_speed``, or a cell below the floor by more than
+        :data:`WORLD_DEPTH`: it left the world), exploded_cells (the ten fastest cells
         then, body indices; empty otherwise) and placement (how the body was
         set down: :class:`Plan`'s ``placement``).
     """
@@ -121,10 +126,12 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
             t = frame * settings.dt
             if frame % every == 0 or frame == frames:
                 speed2 = np.einsum("ij,ij->i", v, v)
-                if not np.all(np.isfinite(x)) or np.max(speed2) > settings.explosion_speed**2:
+                below = x[:, 2] < -WORLD_DEPTH
+                if not np.all(np.isfinite(x)) or np.max(speed2) > settings.explosion_speed**2 \
+                        or below.any():
                     bad = True
-                    worst = np.where(np.isfinite(x).all(axis=1) & np.isfinite(speed2), speed2,
-                                     np.inf)
+                    worst = np.where(np.isfinite(x).all(axis=1) & np.isfinite(speed2)
+                                     & ~below, speed2, np.inf)
                     exploded = plan.active[np.argsort(-worst, kind="stable")[:10]].tolist()
                     break
                 times.append(t)
