@@ -65,6 +65,14 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _at_least_two(text: str) -> int:
+    value = _positive_int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"expected at least 2, got {value} (CMA-ES "
+                                         "recombines several candidates)")
+    return value
+
+
 def _rrd_file(text: str) -> Path:
     path = Path(text)
     if path.suffix != ".rrd":
@@ -213,7 +221,7 @@ def _add_search_parsers(sub: Any) -> None:
                         help="continuous genes to search: a dotted path or fnmatch pattern of "
                         "floats in the genome file, with an optional range; default: the "
                         "gait and tissue stiffnesses")
-    evolve.add_argument("--population", type=_positive_int, default=None,
+    evolve.add_argument("--population", type=_at_least_two, default=None,
                         help="candidates per generation (default CMA-ES's 4 + 3 ln n)")
     evolve.add_argument("--sigma", type=_positive_float, default=0.2,
                         help="initial CMA-ES step as a fraction of each gene's range "
@@ -388,7 +396,10 @@ def _run(args: argparse.Namespace) -> int:
             print(f"morphogen run: --physics: {args.genome} has no structural fields (enable "
                   "behaviours.structure in a module)", file=sys.stderr)
             return EXIT_BAD_INPUT
-        scene = load_scene(args.physics)   # a bad scene fails now, not after development
+        try:
+            scene = load_scene(args.physics)   # a bad scene fails now, not after development
+        except GenomeError as exc:
+            raise GenomeError(f"--physics {exc}") from None
     checkpoint_path = None
     if args.out is not None and (args.checkpoint_every or args.resume is not None):
         from morphogen import checkpoint

@@ -274,8 +274,9 @@ def test_rerun_off_converts_and_writes_nothing(tmp_path, blob_path):
 def test_a_recorder_records_one_run(tmp_path, disc_path):
     recorder = Recorder(tmp_path / "once.rrd")
     morphogen.develop(disc_path, seed=0, steps=3, recorder=recorder)
-    with pytest.raises(RuntimeError, match="one run"):
+    with pytest.raises(morphogen.PluginError, match="one run") as e:  # blamed on the recorder
         morphogen.develop(disc_path, seed=0, steps=3, recorder=recorder)
+    assert isinstance(e.value.__cause__, RuntimeError)
 
 
 # --- command line -------------------------------------------------------------------

@@ -25,7 +25,7 @@ DEFAULT_GRPC_PORT = 9876
 
 
 def recording_problem(path: Path) -> str | None:
-    """Why ``path`` cannot be viewed (missing, a folder, not an .rrd), or None."""
+    """Why ``path`` cannot be viewed (missing, a folder, not an .rrd, damaged), or None."""
     if not path.exists():
         return f"{path}: no such file"
     if not path.is_file():
@@ -34,6 +34,25 @@ def recording_problem(path: Path) -> str | None:
         magic = f.read(4)
     if not magic.startswith(b"RRF"):
         return f"{path}: not a Rerun recording (.rrd files start with 'RRF')"
+    return _damage(path)
+
+
+def _damage(path: Path) -> str | None:
+    """Why the recording's frames cannot be read (a file cut short, garbled), or None."""
+    import warnings
+
+    try:
+        from rerun.chunk import RrdReader
+    except ImportError:
+        return None  # reported as rerun missing
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a file without its footer is still readable
+            reader = RrdReader(str(path))
+            if not reader.recordings():
+                return f"{path}: holds no recording"
+    except (RuntimeError, OSError, ValueError) as exc:
+        return f"{path}: a damaged or truncated Rerun recording ({exc})"
     return None
 
 

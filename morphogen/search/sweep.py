@@ -89,7 +89,13 @@ def check_same_run(folder: Path, name: str, description: dict[str, Any], resume:
     """
     path = folder / name
     if resume and path.exists():
-        old = json.loads(path.read_text())
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise GenomeError(f"--resume {folder}: {path} is damaged ({exc}); give another "
+                              "--out or remove the folder") from None
+        if not isinstance(old, dict):
+            raise GenomeError(f"--resume {folder}: {path} does not describe a run")
         wanted = json.loads(json.dumps(description))
         diff = [k for k in sorted(set(old) | set(wanted)) if old.get(k) != wanted.get(k)]
         if diff:
@@ -100,7 +106,9 @@ def check_same_run(folder: Path, name: str, description: dict[str, Any], resume:
         raise GenomeError(f"--out {folder}: results.csv exists; add --resume to go on with "
                           "that run, or choose another folder")
     folder.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(description, indent=2) + "\n")
+    from morphogen.checkpoint import atomic_write_text
+
+    atomic_write_text(path, json.dumps(description, indent=2) + "\n")
 
 
 def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,

@@ -83,7 +83,11 @@ class ResultsTable:
         if len(complete) != len(raw):
             with open(self.path, "r+b") as f:
                 f.truncate(len(complete))
-        lines = list(csv.reader(io.StringIO(complete.decode("utf-8"))))
+        try:
+            lines = list(csv.reader(io.StringIO(complete.decode("utf-8"))))
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise ValueError(f"{self.path}: not a results table this run can resume "
+                             f"({exc})") from None
         if not lines or lines[0] != self.columns:
             raise ValueError(f"{self.path}: its columns are not those of this run "
                              f"(found {lines[0] if lines else 'nothing'}; expected "
