@@ -7,6 +7,7 @@ Public API::
     result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
 """
 
+from morphogen._lazy import lazy_exports
 from morphogen.behaviour import Behaviour, Column, DivisionPlan
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 from morphogen.hookspecs import hookimpl
@@ -31,19 +32,12 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    # The heavier modules import lazily so that `import morphogen` stays cheap
-    # and plugins can `from morphogen import hookimpl` without a cycle.
-    if name in ("develop", "Simulation"):
-        from morphogen import scheduler
-        return getattr(scheduler, name)
-    if name == "load_genome":
-        from morphogen.genome import load_genome
-        return load_genome
-    if name == "behave":
-        from morphogen.physics.embryo_run import behave
-        return behave
-    if name == "Embryo":
-        from morphogen.embryo import Embryo
-        return Embryo
-    raise AttributeError(f"module 'morphogen' has no attribute {name!r}")
+# The heavier modules import lazily, so that `import morphogen` stays cheap and plugins
+# can `from morphogen import hookimpl` without a cycle.
+__getattr__ = lazy_exports(__name__, {
+    "develop": "morphogen.scheduler",
+    "Simulation": "morphogen.scheduler",
+    "load_genome": "morphogen.genome",
+    "behave": "morphogen.physics.embryo_run",
+    "Embryo": "morphogen.embryo",
+})

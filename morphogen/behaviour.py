@@ -54,6 +54,9 @@ class Behaviour:
         needed: for an always-on behaviour, a test ``needed(genome)``; when it
             returns False the plugin is left out of the run, so its hooks
             (and the stages only it implements) are not called.
+        observes_all: the plugin reads every column (a recorder): plugins that
+            compute columns only when something reads them compute them all
+            (``ctx.recording``).
     """
 
     name: str
@@ -63,6 +66,7 @@ class Behaviour:
     columns: tuple[Column, ...] = field(default_factory=tuple)
     description: str = ""
     needed: Callable[[Any], bool] | None = None
+    observes_all: bool = False
 
 
 @dataclass(frozen=True)

@@ -128,9 +128,8 @@ class StageContext:
 
     @property
     def recording(self) -> bool:
-        """Whether a recorder is enabled in this run (it reads every column)."""
-        contexts = self._sim._contexts  # one per enabled plugin, by name
-        return "rerun" in contexts or "recorder" in contexts
+        """Whether a plugin that reads every column (a recorder) is enabled in this run."""
+        return self._sim.observed
 
     def has_column(self, name: str) -> bool:
         """Whether the run has a per-cell column of that name."""

@@ -676,13 +676,3 @@ def make_integrator(numerics: Any) -> Integrator:
     except KeyError:
         raise ValueError(f"unknown integration method {method!r}; "
                          f"methods: {', '.join(INTEGRATORS)}") from None
-
-
-def explicit_euler(x: np.ndarray, force: ForceFn, dt: float, mobility: np.ndarray) -> np.ndarray:
-    """First-order explicit Euler: x + dt · F(x) / γ. Stable for dt < 2γ / λ_max(K)."""
-    return x + dt * mobility[:, None] * force(x)
-
-
-#: Plain functions ``(x, force, dt, mobility) -> x_new`` (one Euler step), kept for callers
-#: that do not need an :class:`Integrator`.
-METHODS: dict[str, Callable[..., np.ndarray]] = {"euler": explicit_euler}

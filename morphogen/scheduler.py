@@ -8,10 +8,11 @@ hook that no enabled plugin implements.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,13 @@ RUN_HOOKS = tuple(h for h in ALL_HOOKS if h not in (
     "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome"))
 
 SA_FIELDS = ("d", "r_c", "r_e", "r_0", "p", "delta", "k", "gamma")
+
+#: Per stage of ``hookspecs.STAGES``: the hooks of which some enabled plugin must implement
+#: one for the stage to run (empty: it always runs).
+STAGE_TRIGGERS: dict[str, tuple[str, ...]] = {
+    "neighbours": (), "signals": ("compute_signals",), "expression": ("express_genes",),
+    "fields": ("compute_fields",), "division": ("plan_divisions",),
+    "mechanics": ("cell_forces", "constrain_positions"), "step_end": ()}
 
 #: The guard's bounds: the largest move of a cell in one mechanics step, in units of the
 #: smallest r_e, and the smallest fraction of the links per cell a rebuild may keep.
@@ -92,6 +100,9 @@ class Simulation:
         self._fire = (Fire(self.dt, numerics.fire_dt_max * self.dt)
                       if numerics.settle == "fire" else None)
         self._energy_memo: tuple[Any, float, np.ndarray] | None = None  # (graph, E, x)
+        self._stop_reason = ""
+        self._stages: dict[str, Callable[[], None]] = {
+            stage: getattr(self, f"_stage_{stage}") for stage, _ in STAGES}
         self._enable_plugins()
         self._check_jacobians()
         columns = [c for e in self._enabled for c in e.behaviour.columns]
@@ -153,6 +164,7 @@ class Simulation:
             self.pm.register(entry.plugin, name=b.name)
             self._enabled.append(entry)
             self._contexts[b.name] = StageContext(self, b.name, params, per_module)
+        self.observed = any(e.behaviour.observes_all for e in self._enabled)
         try:
             self.pm.check_pending()
         except pluggy.PluginValidationError as exc:
@@ -314,10 +326,23 @@ class Simulation:
         if self._impls["on_divided"]:
             self._call_each("on_divided", mothers=m, daughters=daughters)
 
-    def total_force(self, x: np.ndarray) -> np.ndarray:
-        """(N, dim) sum of every plugin's ``cell_forces`` at positions ``x``."""
+    @contextlib.contextmanager
+    def evaluated_at(self, x: np.ndarray) -> Iterator[None]:
+        """Hooks called inside see ``x`` (N, dim) as ``ctx.positions``, not the state's.
+
+        The one place trial positions are set: integrators evaluate forces,
+        Jacobians and energies at positions that are not (yet) the cells'.
+        """
+        outer = self.trial_positions
         self.trial_positions = x
         try:
+            yield
+        finally:
+            self.trial_positions = outer
+
+    def total_force(self, x: np.ndarray) -> np.ndarray:
+        """(N, dim) sum of every plugin's ``cell_forces`` at positions ``x``."""
+        with self.evaluated_at(x):
             total = np.zeros_like(x)
             for name, f in self._call_each("cell_forces"):
                 f = np.asarray(f)
@@ -335,8 +360,6 @@ class Simulation:
                                       f"(first: {bad[:10].tolist()})")
                 total += f
             return total
-        finally:
-            self.trial_positions = None
 
     def energy(self) -> float:
         """Potential energy of the current configuration (sum of plugins')."""
@@ -362,8 +385,7 @@ class Simulation:
         """(N·dim, N·dim) sparse sum of every plugin's ``force_jacobian`` at ``x``, or None."""
         import scipy.sparse as sp
 
-        self.trial_positions = x
-        try:
+        with self.evaluated_at(x):
             total = None
             size = x.size
             for name, jac in self._call_each("force_jacobian"):
@@ -374,8 +396,6 @@ class Simulation:
                                       f"{jac.shape}, expected {(size, size)} (cells · dim)")
                 total = jac if total is None else total + jac
             return total
-        finally:
-            self.trial_positions = None
 
     def _energy_before(self, x: np.ndarray) -> float:
         """Energy at the step's start: last step's end value when nothing changed since."""
@@ -385,11 +405,8 @@ class Simulation:
         return self._energy_at(x)
 
     def _energy_at(self, x: np.ndarray) -> float:
-        self.trial_positions = x
-        try:
+        with self.evaluated_at(x):
             return self.energy()
-        finally:
-            self.trial_positions = None
 
     def system(self) -> System:
         """The dynamics of the current step, as the integrators see it."""
@@ -462,11 +479,8 @@ class Simulation:
             new = x.copy()
         constrained = not self._impls["constrain_positions"]
         for fn, ctx, name in self._impls["constrain_positions"]:
-            self.trial_positions = new
-            try:
+            with self.evaluated_at(new):
                 out = self._call(fn, ctx, name, "constrain_positions")
-            finally:
-                self.trial_positions = None
             if out is not None:
                 out = np.asarray(out, dtype=np.float64)
                 if out.shape != new.shape:
@@ -527,38 +541,18 @@ class Simulation:
         self._call_each("on_start")
 
     def step_once(self) -> str:
-        """Run one step; returns a stop reason or ''."""
+        """Run one step, stage by stage in the order of ``hookspecs.STAGES``; returns a
+        stop reason or ''."""
         observe = bool(self._impls["on_stage_end"])  # on_stage_end: only when implemented
-        self._timed("neighbours", self._update_links)
-        if observe:
-            self._call_each("on_stage_end", stage="neighbours")
-        for stage, hook in (("signals", "compute_signals"), ("expression", "express_genes"),
-                            ("fields", "compute_fields")):
-            if self._impls[hook]:
-                if hook == "compute_fields":
-                    self.state.column("can_divide")[:] = True   # fields clear it afresh
-                self._timed(stage, functools.partial(self._call_each, hook))
-                if observe:
-                    self._call_each("on_stage_end", stage=stage)
-        if self._impls["plan_divisions"]:
-            self._timed("division", self._divide)
-            if self.born:
-                self._timed("neighbours", self._update_links)
+        self._stop_reason = ""
+        for stage, _ in STAGES:
+            triggers = STAGE_TRIGGERS[stage]
+            if triggers and not any(self._impls[h] for h in triggers):
+                continue  # no enabled plugin implements the stage: it costs nothing
+            self._stages[stage]()
             if observe:
-                self._call_each("on_stage_end", stage="division")
-        self._timed("mechanics", self._mechanics)
-        if observe and (self._impls["cell_forces"] or self._impls["constrain_positions"]):
-            self._call_each("on_stage_end", stage="mechanics")
-        reason = ""
-        t0 = time.perf_counter()
-        if self._impls["on_step_end"]:
-            self._call_each("on_step_end")
-        for name, why in self._call_each("should_stop"):
-            reason = f"{name}: {why}"
-            break
-        self.timings["step_end"] += time.perf_counter() - t0
-        if observe:
-            self._call_each("on_stage_end", stage="step_end")
+                self._call_each("on_stage_end", stage=stage)
+        reason = self._stop_reason
         self.step += 1
         if not reason and self._settled():
             reason = "settled"
@@ -567,6 +561,38 @@ class Simulation:
         if reason in ("settled", "max_steps") and self._disconnected():
             reason = "disconnected"
         return reason
+
+    # --- the stages: what each does besides calling its hooks -----------------
+
+    def _stage_neighbours(self) -> None:
+        self._timed("neighbours", self._update_links)
+
+    def _stage_signals(self) -> None:
+        self._timed("signals", functools.partial(self._call_each, "compute_signals"))
+
+    def _stage_expression(self) -> None:
+        self._timed("expression", functools.partial(self._call_each, "express_genes"))
+
+    def _stage_fields(self) -> None:
+        self.state.column("can_divide")[:] = True   # the fields clear it afresh
+        self._timed("fields", functools.partial(self._call_each, "compute_fields"))
+
+    def _stage_division(self) -> None:
+        self._timed("division", self._divide)
+        if self.born:  # the daughters are linked before the mechanics moves them
+            self._timed("neighbours", self._update_links)
+
+    def _stage_mechanics(self) -> None:
+        self._timed("mechanics", self._mechanics)
+
+    def _stage_step_end(self) -> None:
+        t0 = time.perf_counter()
+        if self._impls["on_step_end"]:
+            self._call_each("on_step_end")
+        for name, why in self._call_each("should_stop"):
+            self._stop_reason = f"{name}: {why}"
+            break
+        self.timings["step_end"] += time.perf_counter() - t0
 
     def run(self, steps: int | None = None,
             progress: Callable[[Simulation], None] | None = None,

@@ -33,7 +33,7 @@ _RUNS: weakref.WeakKeyDictionary[Any, Recorder] = weakref.WeakKeyDictionary()
 
 @hookimpl
 def declare_behaviour() -> Behaviour:
-    return Behaviour(name="recorder", params=RecorderParams, scope="genome",
+    return Behaviour(name="recorder", params=RecorderParams, scope="genome", observes_all=True,
                      description="Record every stage of the run to a Rerun .rrd file "
                      "(view it with `morphogen view FILE.rrd`).")
 

@@ -96,6 +96,7 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     from morphogen.physics.bullet import World
 
     settings = settings or PhysicsSettings()
+    progress = progress and sys.stderr.isatty()  # a redrawn line is for terminals, not logs
     scene = load_scene(scene)
     if not seconds > 0:
         raise ValueError(f"behave: seconds must be > 0, got {seconds!r}")

@@ -94,7 +94,7 @@ class Recorder:
 
     @hookimpl
     def declare_behaviour(self) -> Behaviour:
-        return Behaviour(name="rerun", scope="genome",
+        return Behaviour(name="rerun", scope="genome", observes_all=True,
                          description="Rerun recorder passed to develop(recorder=...)")
 
     @hookimpl
