@@ -35,13 +35,14 @@ from morphogen.neighbors import LinkGraph
 
 def adjacency(graph: LinkGraph) -> sp.csr_matrix:
     """(N, N) symmetric 0/1 adjacency of the graph's links (memoised per graph)."""
-    found = graph.cache.get("births_adjacency")
+    memo = graph.memo("births")
+    found = memo.get("adjacency")
     if found is None:
         n, e = graph.n_cells, graph.links
         data = np.ones(2 * len(e), dtype=np.int8)
         rows = np.concatenate([e[:, 0], e[:, 1]])
         cols = np.concatenate([e[:, 1], e[:, 0]])
-        found = graph.cache["births_adjacency"] = sp.csr_matrix((data, (rows, cols)),
+        found = memo["adjacency"] = sp.csr_matrix((data, (rows, cols)),
                                                                 shape=(n, n))
     return found
 

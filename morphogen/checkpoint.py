@@ -86,7 +86,7 @@ def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
     if graph is not None:
         arrays["graph links"] = graph.links
         arrays["graph reference"] = graph.reference
-        built_with = graph.cache.get("links.module")
+        built_with = graph.memo("links").get("module")
         if built_with is not None:
             arrays["graph module"] = built_with
     fire = sim._fire
@@ -169,7 +169,7 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
                               reference=arrays["graph reference"],
                               built_step=int(meta["graph"]["built_step"]))
         if "graph module" in arrays:
-            sim.graph.cache["links.module"] = arrays["graph module"]
+            sim.graph.memo("links")["module"] = arrays["graph module"]
     sim.integrator.restore_memory(meta["integrator"], sim.graph)
     if sim._fire is not None and meta["fire"] is not None:
         fire = sim._fire

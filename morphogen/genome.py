@@ -342,14 +342,21 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
     )
 
 
+#: The registry each key of ``_genome_model_for`` was built from: read only while its
+#: model is built, so bounded like that cache (the oldest dropped first); a key seen
+#: again brings its registry back before its model is looked up.
 _REGISTRIES: dict[tuple, PluginRegistry] = {}
+_REGISTRY_BOUND = 32
 
 
 def genome_model(registry: PluginRegistry | None = None) -> type[BaseModel]:
     """The pydantic model of a genome for the plugins in ``registry``."""
     registry = registry or PluginRegistry()
     key = tuple((b.name, b.scope, b.default, b.params) for b in registry.behaviours())
-    _REGISTRIES.setdefault(key, registry)
+    _REGISTRIES.pop(key, None)
+    _REGISTRIES[key] = registry
+    while len(_REGISTRIES) > _REGISTRY_BOUND:
+        del _REGISTRIES[next(iter(_REGISTRIES))]
     return _genome_model_for(key)
 
 

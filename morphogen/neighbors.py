@@ -36,7 +36,8 @@ class LinkGraph:
             (built on first use).
         scatter: (N, E) sparse matrix, its transpose: ``-(scatter @ f)`` adds
             +f to cell i and −f to cell j of each link (built on first use).
-        cache: per-graph memo for plugins (e.g. per-link parameters).
+        cache: per-graph memos, one dict per owner (a plugin's name, or
+            ``graph`` for the graph's own): use :meth:`memo`.
         compiled: whether per-link loops of this graph run compiled
             (:mod:`morphogen.kernels`; from ``kernels.MIN_CELLS`` cells on).
     """
@@ -73,11 +74,20 @@ class LinkGraph:
             self._compiled = kernels.enabled(self.n_cells)
         return self._compiled
 
+    def memo(self, owner: str) -> dict:
+        """The memo of ``owner`` (a plugin's name) for this graph: what it computed from
+        the links, dropped with the graph. Owners never see each other's keys."""
+        found = self.cache.get(owner)
+        if found is None:
+            found = self.cache[owner] = {}
+        return found
+
     def incidence(self) -> sp.csr_matrix:
         """(N, E) unsigned incidence: ``incidence() @ w`` sums w over each cell's links."""
-        if "incidence" not in self.cache:
-            self.cache["incidence"] = abs(self.scatter)
-        return self.cache["incidence"]
+        memo = self.memo("graph")
+        if "incidence" not in memo:
+            memo["incidence"] = abs(self.scatter)
+        return memo["incidence"]
 
     @property
     def n_links(self) -> int:
@@ -96,9 +106,10 @@ class LinkGraph:
         as x[j] − x[i] does; two row gathers are cheaper than the product.
         """
         x = np.asarray(positions, dtype=np.float64)  # the product's dtype
-        ends = self.cache.get("ends")
+        memo = self.memo("graph")
+        ends = memo.get("ends")
         if ends is None:
-            ends = self.cache["ends"] = (np.ascontiguousarray(self.links[:, 0]),
+            ends = memo["ends"] = (np.ascontiguousarray(self.links[:, 0]),
                                          np.ascontiguousarray(self.links[:, 1]))
         return x.take(ends[1], axis=0) - x.take(ends[0], axis=0)
 
@@ -226,10 +237,10 @@ def pair_values(graph: LinkGraph, module: np.ndarray, table: np.ndarray,
     if table.shape == (1, 1):
         return float(table[0, 0])
     key = (name, hash(module.tobytes()), hash(table.tobytes()))
-    cached = graph.cache.get(key)
+    memo = graph.memo("pair_values")
+    cached = memo.get(key)
     if cached is None:
-        cached = table[module[graph.links[:, 0]], module[graph.links[:, 1]]]
-        graph.cache[key] = cached
+        cached = memo[key] = table[module[graph.links[:, 0]], module[graph.links[:, 1]]]
     return cached
 
 

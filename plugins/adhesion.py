@@ -118,8 +118,9 @@ def link_parameters(ctx, graph) -> dict[str, float | np.ndarray]:
     Besides ``PARAMETERS``: ``half_k`` = 0.5 k and ``floor`` = (r_0 − r_e)², the
     constant parts of the energy.
     """
-    key = ("adhesion_link_parameters", hash(ctx.module.tobytes()))
-    found = graph.cache.get(key)
+    key = ("link_parameters", hash(ctx.module.tobytes()))
+    memo = graph.memo("adhesion")
+    found = memo.get(key)
     if found is None:
         tables = ctx.memo.get("adhesion_tables")  # a function of the genome: once per run
         if tables is None:
@@ -127,7 +128,7 @@ def link_parameters(ctx, graph) -> dict[str, float | np.ndarray]:
         found = {p: pair_values(graph, ctx.module, tables[p], p) for p in PARAMETERS}
         found["half_k"] = 0.5 * found["k"]
         found["floor"] = (found["r_0"] - found["r_e"]) ** 2
-        graph.cache[key] = found
+        memo[key] = found
     return found
 
 
@@ -202,7 +203,8 @@ def _assemble_blocks(graph, h: np.ndarray, n: int, dim: int):
         h: (E, dim, dim) symmetric blocks per link.
         n: number of cells. dim: dimensions.
     """
-    pattern = graph.cache.get("adhesion_jacobian_pattern")
+    memo = graph.memo("adhesion")
+    pattern = memo.get("jacobian_pattern")
     if pattern is None:
         links, e = graph.links, graph.n_links
         rows = np.concatenate([links[:, 0], links[:, 1], np.arange(n)])
@@ -212,7 +214,7 @@ def _assemble_blocks(graph, h: np.ndarray, n: int, dim: int):
         slot[order] = np.arange(len(order))
         indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
         pattern = (cols[order], indptr, slot[:e], slot[e:2 * e], slot[2 * e:])
-        graph.cache["adhesion_jacobian_pattern"] = pattern
+        memo["jacobian_pattern"] = pattern
     indices, indptr, ij, ji, diag = pattern
     data = np.empty((len(indices), dim, dim))
     data[ij] = h

@@ -220,11 +220,12 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     # contacts changing elsewhere keep it); the latest one is kept per module
     key = (base.key, None if kept is None else hash(kept.tobytes()))
     slot = ("region", module_index, contact)
-    cached = graph.cache.get(slot)
+    memo = graph.memo("gradients")
+    cached = memo.get(slot)
     if cached is not None and cached[0] == key:
         return cached[1]
     region = base.region(kept)
-    graph.cache[slot] = (key, region)
+    memo[slot] = (key, region)
     return region
 
 
@@ -266,7 +267,8 @@ def _region_base(graph, module_index: int, inside: np.ndarray) -> _RegionBase:
     """The :class:`_RegionBase` of the cells ``inside`` (N,) bool, memoised per graph."""
     key = hash(inside.tobytes())
     slot = ("region base", module_index)
-    cached = graph.cache.get(slot)
+    memo = graph.memo("gradients")
+    cached = memo.get(slot)
     if cached is not None and cached.key == key:
         return cached
     i, j = graph.links[:, 0], graph.links[:, 1]
@@ -289,19 +291,19 @@ def _region_base(graph, module_index: int, inside: np.ndarray) -> _RegionBase:
         outside = np.zeros(n, dtype=np.int64)
     base = _RegionBase(key, cells, np.concatenate([inner, inner])[order], rows[order],
                        np.concatenate([li, lj])[order].astype(np.int32), outside)
-    graph.cache[slot] = base
+    memo[slot] = base
     return base
 
 
 def _contacts(ctx) -> np.ndarray:
     """(E,) bool: links no longer than their r_0 at the current positions (once per step)."""
     graph = ctx.graph
-    found = graph.cache.get("contacts")
+    memo = graph.memo("gradients")
+    found = memo.get("contacts")
     if found is None or found[0] != ctx.step:
         v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
         r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
-        found = graph.cache["contacts"] = (ctx.step, np.einsum("ij,ij->i", v, v)
-                                           <= np.square(r_0))
+        found = memo["contacts"] = (ctx.step, np.einsum("ij,ij->i", v, v) <= np.square(r_0))
     return found[1]
 
 
@@ -599,15 +601,14 @@ def compute_signals(ctx) -> None:
                   and bool(ctx.column("triggered")[cells].all()))
         bias = _parent_bias(ctx, m, cells, axes) if m and any(
             a.seek.parent for a in axes) else None
-        memo = ctx.memo.get(("gradients", m))
-        if (memo is not None and bias is None and memo[8] == frozen
-                and _same_region(memo[0], region) and np.array_equal(memo[1], g_all)
-                and np.array_equal(memo[2], src_all) and _same(memo[3], stop_in)):
-            if memo[0] is not region:  # equal: compare by identity from now on
-                ctx.memo[("gradients", m)] = (region, *memo[1:])
-            if memo[7]:
+        memo: _StepMemo | None = ctx.memo.get(("gradients", m))
+        if (memo is not None and bias is None and memo.frozen == frozen
+                and _same_region(memo.region, region) and np.array_equal(memo.g_in, g_all)
+                and np.array_equal(memo.sources_in, src_all) and _same(memo.stop_in, stop_in)):
+            memo.region = region  # equal: compare by identity from now on
+            if memo.fixed:
                 continue  # a fixed point: the columns hold the results already
-            g_out, sources, stop_out = memo[4:7]
+            g_out, sources, stop_out = memo.g_out, memo.sources_out, memo.stop_out
         else:
             g_in = np.ascontiguousarray(g_all[:, cells].T)
             src_in = np.ascontiguousarray(src_all[:, cells].T)
@@ -616,13 +617,37 @@ def compute_signals(ctx) -> None:
                                                     bias=bias)
             fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
                      and _same(stop_out, stop_in))
-            ctx.memo[("gradients", m)] = (region, g_all, src_all, stop_in, g_out, sources,
-                                          stop_out, fixed, frozen)
+            ctx.memo[("gradients", m)] = _StepMemo(region, g_all, src_all, stop_in, g_out,
+                                                   sources, stop_out, fixed, frozen)
         for a, (g_col, src_col) in enumerate(zip(g_cols, src_cols, strict=True)):
             g_col[cells] = g_out[:, a]
             src_col[cells] = sources[:, a]
         if stopped is not None:
             stopped[cells] = stop_out
+
+
+@dataclass
+class _StepMemo:
+    """Last step of one module's counters: its inputs and results (a pure function).
+
+    Attributes:
+        region: the module's region graph. g_in, sources_in: (A, N) every cell's
+            counters and source flags before the step. stop_in: (n,) the region
+            cells' stop flags before it, or None. g_out, sources_out: (n, A), and
+            stop_out: (n,) or None, the step's results. fixed: whether the
+            results equal the inputs (a fixed point). frozen: whether the sources
+            were held in place.
+    """
+
+    region: Any
+    g_in: np.ndarray
+    sources_in: np.ndarray
+    stop_in: np.ndarray | None
+    g_out: np.ndarray
+    sources_out: np.ndarray
+    stop_out: np.ndarray | None
+    fixed: bool
+    frozen: bool
 
 
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:

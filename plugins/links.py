@@ -90,7 +90,7 @@ def update_links(ctx) -> LinkGraph | None:
         inserted = _insert(ctx, graph, x, skin) if ctx.params.births == "insert" else None
         new = inserted or build_graph(x, _cutoff(ctx), ctx.module, ctx.step,
                                       ctx.params.backend)
-        new.cache["links.module"] = ctx.module.copy()
+        new.memo("links")["module"] = ctx.module.copy()
         return new
     return None
 
@@ -103,7 +103,7 @@ def _insert(ctx, graph: LinkGraph | None, x: np.ndarray, skin: float) -> LinkGra
         return None
     n_old = graph.n_cells
     module = ctx.module
-    built_with = graph.cache.get("links.module")
+    built_with = graph.memo("links").get("module")
     if built_with is None or not np.array_equal(built_with, module[:n_old]):
         return None  # modules switched (a trigger): every cut-off may have changed
     ids = ctx.column("id")

@@ -51,12 +51,13 @@ def compute_fields(ctx) -> None:
 def _region_links(ctx, index: int, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(N,) piece labels and (E_r, 2) links inside module ``index``'s region (memoised per
     graph and module assignment)."""
-    key = ("meristem", index, hash(ctx.module.tobytes()))
-    found = ctx.graph.cache.get(key)
+    key = (index, hash(ctx.module.tobytes()))
+    memo = ctx.graph.memo("meristem")
+    found = memo.get(key)
     if found is None:
         links = ctx.links
         inner = links[region[links[:, 0]] & region[links[:, 1]]]
-        found = ctx.graph.cache[key] = (region_pieces(inner, region, ctx.n_cells), inner)
+        found = memo[key] = (region_pieces(inner, region, ctx.n_cells), inner)
     return found
 
 
