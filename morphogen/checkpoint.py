@@ -72,6 +72,13 @@ def atomic_savez(path: str | os.PathLike[str], compressed: bool = True,
     return atomic_write_bytes(path, buffer.getvalue())
 
 
+def atomic_savefig(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> Path:
+    """``fig.savefig(path, **kwargs)`` through a buffer, written atomically (PNG by suffix)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", **kwargs)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
 def genome_digest(genome: Any) -> str:
     """SHA-256 of the loaded genome's canonical JSON (what a checkpoint belongs to)."""
     return hashlib.sha256(genome.model_dump_json().encode("utf-8")).hexdigest()

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from morphogen.checkpoint import atomic_savefig
 from morphogen.errors import MorphogenError
 
 TISSUE_NAMES = ("flesh", "bone", "muscle", "joint", "hoof")
@@ -123,6 +124,6 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
                  color="0.9" if color_by == "tissue" else "black")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, bbox_inches="tight", facecolor=fig.get_facecolor())
+    atomic_savefig(fig, out, bbox_inches="tight", facecolor=fig.get_facecolor())
     plt.close(fig)
     return out

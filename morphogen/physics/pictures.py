@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from morphogen.checkpoint import atomic_savefig
 from morphogen.physics.body import TISSUE_NAMES
 
 #: Colour of each tissue code (flesh, bone, muscle, joint, hoof).
@@ -50,7 +51,7 @@ def track_png(result, path: str | os.PathLike, *, title: str | None = None) -> P
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     path = Path(path)
-    fig.savefig(path, bbox_inches="tight")
+    atomic_savefig(fig, path, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -84,6 +85,6 @@ def pose_png(result, path: str | os.PathLike, *, which: str = "final",
     fig.suptitle(title or f"{which} pose ({result.metrics.get('scene')}, "
                  f"t = {result.metrics.get('sim_seconds', 0):.1f} s)")
     path = Path(path)
-    fig.savefig(path, bbox_inches="tight")
+    atomic_savefig(fig, path, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from morphogen.checkpoint import atomic_savefig
 from morphogen.errors import GenomeError
 from morphogen.search.bodyplan import BodyPlan
 from morphogen.search.evaluation import METRICS, EvalSpec
@@ -307,6 +308,6 @@ def _plot(history: list[dict[str, Any]], path: Path, task: str, fitness: str) ->
     ax.set_title(f"evolve on {task}", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
     return path

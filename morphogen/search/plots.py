@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from morphogen.checkpoint import atomic_savefig
 from morphogen.search.paths import Vary
 
 
@@ -64,7 +65,7 @@ def sweep_plots(summary: list[dict[str, Any]], varies: Sequence[Vary], folder: P
         ax.set_title(title, fontsize=9)
         fig.tight_layout()
         files["heatmap"] = folder / "heatmap.png"
-        fig.savefig(files["heatmap"], dpi=120)
+        atomic_savefig(fig, files["heatmap"], dpi=120)
         plt.close(fig)
     fig, axs = plt.subplots(1, min(len(varies), 2), figsize=(5 * min(len(varies), 2), 3.6),
                             squeeze=False)
@@ -92,6 +93,6 @@ def sweep_plots(summary: list[dict[str, Any]], varies: Sequence[Vary], folder: P
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     files["lines"] = folder / "lines.png"
-    fig.savefig(files["lines"], dpi=120)
+    atomic_savefig(fig, files["lines"], dpi=120)
     plt.close(fig)
     return files
