@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean chromium
+.PHONY: demo test test-all lint bench clean chromium
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ is needed, found " + sys.version.split()[0]'
@@ -29,6 +29,10 @@ chromium:
 
 # The suite runs on every core (pytest-xdist); each test is deterministic on its own.
 test: $(STAMP) chromium
+	$(BIN)/python -m pytest -q -n auto -m "not slow"
+
+# Everything, the studies marked slow included (one more minute or two).
+test-all: $(STAMP) chromium
 	$(BIN)/python -m pytest -q -n auto
 
 lint: $(STAMP)

@@ -154,6 +154,7 @@ def _quorum_size(args):
     return embryo.n_cells, embryo.stop_reason
 
 
+@pytest.mark.slow  # a 16-seed study (75 s): make test-all runs it
 def test_quorum_size_is_reproducible_over_16_seeds():
     """CV of the final size <= 5% over 16 seeds at g_max 8, the smallest value of the
     README table (tools/patterning_report.py measures all four, 8-11; 32 seeds gave
