@@ -29,11 +29,11 @@ chromium:
 
 # The suite runs on every core (pytest-xdist); each test is deterministic on its own.
 test: $(STAMP) chromium
-	$(BIN)/python -m pytest -q -n auto -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow"
 
 # Everything, the studies marked slow included (one more minute or two).
 test-all: $(STAMP) chromium
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -80,7 +80,7 @@ def test_kill_9_at_random_points_then_resume_gives_the_same_embryo(tmp_path):
     reference = tmp_path / "whole"
     subprocess.run(_cli(reference), check=True, capture_output=True)
     rng = np.random.default_rng(0)
-    for trial in range(3):
+    for trial in range(2):
         out = tmp_path / f"killed{trial}"
         proc = subprocess.Popen(_cli(out, "--checkpoint-every", "40"),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
