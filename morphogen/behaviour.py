@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import BaseModel
 
 Inherit = Literal["copy", "fill"]
-Scope = Literal["module", "genome"]
+Scope = Literal["module", "genome", "section"]
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,10 @@ class Behaviour:
             or None when it takes none.
         scope: ``"module"``: configured per module under
             ``modules.<m>.behaviours.<name>``; ``"genome"``: once, under the
-            genome's top-level ``plugins.<name>``.
+            genome's top-level ``plugins.<name>``; ``"section"``: a top-level
+            section of the genome named ``<name>`` (always present, with its
+            defaults), read by another phase than development (the physical
+            phase's ``physics``): its plugin takes no part in development runs.
         default: enabled even when the genome does not name it (the
             self-assembly core); its parameters then take their defaults.
         columns: per-cell columns the plugin reads and writes.

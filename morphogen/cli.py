@@ -631,7 +631,8 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
         pm.register(entry.plugin)
         hooks = sorted(h.name for h in pm.get_hookcallers(entry.plugin) or []
                        if h.name != "declare_behaviour")
-        where = "genome: plugins." if b.scope == "genome" else "module: behaviours."
+        where = {"genome": "genome: plugins.", "section": "genome: "}.get(b.scope,
+                                                                         "module: behaviours.")
         state = "always on" if b.default else "enable in genome"
         print(f"{b.name}  [{entry.origin}; {state}; {where}{b.name}]")
         if b.description:

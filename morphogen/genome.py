@@ -29,7 +29,6 @@ from pydantic import (
 )
 
 from morphogen.errors import GenomeError
-from morphogen.physics.settings import PhysicsSettings
 from morphogen.registry import PluginRegistry
 
 
@@ -254,9 +253,7 @@ class GenomeBase(StrictModel):
                                         description="Starting cells.")
     run: RunLimits = Field(default_factory=RunLimits, description="Stop conditions.")
     numerics: Numerics = Field(default_factory=Numerics, description="Integrator settings.")
-    physics: PhysicsSettings = Field(default_factory=PhysicsSettings, description="Materials "
-                                     "and numerics of the physical phase (morphogen run "
-                                     "--physics, morphogen.behave).")
+    # further top-level sections (``physics``) come from plugins of scope "section"
 
     @model_validator(mode="after")
     def _consistent(self) -> GenomeBase:
@@ -339,6 +336,8 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
         plugins=(genome_block, Field(default_factory=genome_block,
                                      description="Genome-wide behaviours (plugins) and their "
                                      "parameters.")),
+        **{b.name: (b.params, Field(default_factory=b.params, description=b.description))
+           for b in registry.behaviours("section") if b.params is not None},
     )
 
 

@@ -149,6 +149,8 @@ class Simulation:
         modules = list(genome.modules.values())
         for entry in self.registry:
             b = entry.behaviour
+            if b.scope == "section":
+                continue  # a genome section read by another phase: no part in development
             if b.scope == "module":
                 per_module = tuple(getattr(m.behaviours, b.name) for m in modules)
                 on = any(p is not None for p in per_module)

@@ -67,7 +67,7 @@ def check_plugin(plugin: Any) -> Behaviour:
         raise AssertionError(str(exc)) from None
     assert behaviour.name and behaviour.name.isidentifier(), \
         f"behaviour name {behaviour.name!r} must be a Python identifier (it is a genome key)"
-    assert behaviour.scope in ("module", "genome"), f"scope {behaviour.scope!r}"
+    assert behaviour.scope in ("module", "genome", "section"), f"scope {behaviour.scope!r}"
     if behaviour.params is not None:
         cfg = behaviour.params.model_config
         assert cfg.get("extra") == "forbid", \

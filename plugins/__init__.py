@@ -7,9 +7,11 @@ from morphogen.plugins import (
     grn,
     links,
     meristem,
+    physics_settings,
     recorder,
     structure,
 )
 
 #: Every built-in plugin, in registration order.
-BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder)
+BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder,
+                   physics_settings)
