@@ -264,11 +264,14 @@ class Integrator:
     needs_jacobian = False
 
     def __init__(self, numerics: Any = None) -> None:
-        self.substeps = int(getattr(numerics, "substeps", 1) or 1)
-        self.rtol = float(getattr(numerics, "rtol", 1e-3))
-        self.max_substeps = int(getattr(numerics, "max_substeps", 1000))
-        self.cg_rtol = float(getattr(numerics, "cg_rtol", 1e-2))
-        self.cg_maxiter = int(getattr(numerics, "cg_maxiter", 500))
+        from morphogen.genome import Numerics  # the defaults live in one place: the schema
+
+        defaults = Numerics()
+        self.substeps = int(getattr(numerics, "substeps", defaults.substeps) or 1)
+        self.rtol = float(getattr(numerics, "rtol", defaults.rtol))
+        self.max_substeps = int(getattr(numerics, "max_substeps", defaults.max_substeps))
+        self.cg_rtol = float(getattr(numerics, "cg_rtol", defaults.cg_rtol))
+        self.cg_maxiter = int(getattr(numerics, "cg_maxiter", defaults.cg_maxiter))
         self.stats = Stats()
 
     def _counted(self, system: System) -> ForceFn:
