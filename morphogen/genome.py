@@ -55,6 +55,28 @@ class NoParams(StrictModel):
     """Parameters of a behaviour that takes none."""
 
 
+def radius_problems(r_c: float | None, r_e: float | None, r_0: float | None,
+                    d: float | None = None, *, pair: bool = False) -> list[tuple[str, str]]:
+    """The one statement of the radius order 0 < r_c < r_e < r_0 ≤ d: what breaks it.
+
+    Args:
+        r_c, r_e, r_0, d: the radii (None: not given, its comparisons skipped).
+        pair: the radii of a pair of modules, where r_0 = r_e is allowed (a
+            repulsive-only pair: no attraction between the two tissues).
+
+    Returns:
+        (field, problem) for each broken comparison, naming the other radius.
+    """
+    out: list[tuple[str, str]] = []
+    if r_c is not None and r_e is not None and not r_c < r_e:
+        out.append(("r_c", f"must be less than r_e = {r_e}"))
+    if r_e is not None and r_0 is not None and not (r_e <= r_0 if pair else r_e < r_0):
+        out.append(("r_e", f"must be {'at most' if pair else 'less than'} r_0 = {r_0}"))
+    if r_0 is not None and d is not None and not r_0 <= d:
+        out.append(("r_0", f"must be at most d = {d}"))
+    return out
+
+
 class SelfAssembly(StrictModel):
     """G_SA: the mechanical and division parameters of a module (Fig. 3a)."""
 
@@ -73,13 +95,8 @@ class SelfAssembly(StrictModel):
     @model_validator(mode="after")
     def _ordered_radii(self) -> SelfAssembly:
         rule = "radii must satisfy 0 < r_c < r_e < r_0 <= d"
-        problems = []
-        if not self.r_c < self.r_e:
-            problems.append((("r_c",), f"must be less than r_e = {self.r_e}; {rule}", self.r_c))
-        if not self.r_e < self.r_0:
-            problems.append((("r_e",), f"must be less than r_0 = {self.r_0}; {rule}", self.r_e))
-        if not self.r_0 <= self.d:
-            problems.append((("r_0",), f"must be at most d = {self.d}; {rule}", self.r_0))
+        problems = [((name,), f"{problem}; {rule}", getattr(self, name))
+                    for name, problem in radius_problems(self.r_c, self.r_e, self.r_0, self.d)]
         if problems:
             raise FieldProblems(problems)
         return self

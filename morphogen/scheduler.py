@@ -22,7 +22,7 @@ from morphogen.behaviour import DivisionPlan
 from morphogen.context import StageContext
 from morphogen.embryo import Embryo
 from morphogen.errors import MorphogenError, PluginError, SimulationError, plugin_deadline
-from morphogen.genome import load_genome
+from morphogen.genome import SelfAssembly, load_genome
 from morphogen.hookspecs import ALL_HOOKS, STAGES
 from morphogen.integrate import (
     IntegrationError,
@@ -41,7 +41,7 @@ from morphogen.state import CellState
 RUN_HOOKS = tuple(h for h in ALL_HOOKS if h not in (
     "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome"))
 
-SA_FIELDS = ("d", "r_c", "r_e", "r_0", "p", "delta", "k", "gamma")
+SA_FIELDS = tuple(SelfAssembly.model_fields)
 
 #: Per stage of ``hookspecs.STAGES``: the hooks of which some enabled plugin must implement
 #: one for the stage to run (empty: it always runs).

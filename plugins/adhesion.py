@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from pydantic import ConfigDict, Field, model_validator
 
 from morphogen import Behaviour, hookimpl
-from morphogen.genome import StrictModel
+from morphogen.genome import StrictModel, radius_problems
 from morphogen.neighbors import mean_table, pair_values
 
 PARAMETERS = ("k", "r_e", "r_0", "r_c")
@@ -43,10 +43,12 @@ class PairAdhesion(StrictModel):
 
     @model_validator(mode="after")
     def _order(self) -> PairAdhesion:
-        if self.r_c is not None and self.r_e is not None and not self.r_c < self.r_e:
-            raise ValueError(f"need r_c < r_e, got r_c={self.r_c}, r_e={self.r_e}")
-        if self.r_e is not None and self.r_0 is not None and not self.r_e <= self.r_0:
-            raise ValueError(f"need r_e <= r_0, got r_e={self.r_e}, r_0={self.r_0}")
+        problems = radius_problems(self.r_c, self.r_e, self.r_0, pair=True)
+        if problems:
+            name, problem = problems[0]
+            other = {"r_c": "r_e", "r_e": "r_0"}[name]
+            raise ValueError(f"need {name} {'<' if name == 'r_c' else '<='} {other}, got "
+                             f"{name}={getattr(self, name)} ({problem})")
         return self
 
 
@@ -96,7 +98,7 @@ def _tables(genome) -> tuple[dict[str, np.ndarray], list[str]]:
                 if value is not None:
                     tables[p][a, b] = tables[p][b, a] = value
             _, r_e, r_0, r_c = (tables[p][a, b] for p in PARAMETERS)
-            if not (0 < r_c < r_e <= r_0):
+            if radius_problems(r_c, r_e, r_0, pair=True):
                 problems.append(f"{where}: the pair needs 0 < r_c < r_e <= r_0, got "
                                 f"r_c={r_c}, r_e={r_e}, r_0={r_0}")
     return tables, problems
