@@ -20,16 +20,15 @@ checkpoint whole.
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from morphogen.atomic import atomic_savez
 from morphogen.errors import MorphogenError
 
 if TYPE_CHECKING:
@@ -41,42 +40,6 @@ FILE_NAME = "checkpoint.npz"
 
 class CheckpointError(MorphogenError):
     """A checkpoint file is missing, damaged, or of another run."""
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_savez(path: str | os.PathLike[str], compressed: bool = True,
-                 **arrays: np.ndarray) -> Path:
-    """``np.savez(_compressed)`` to ``path``, atomically."""
-    buffer = io.BytesIO()
-    (np.savez_compressed if compressed else np.savez)(buffer, **arrays)  # type: ignore[arg-type]
-    return atomic_write_bytes(path, buffer.getvalue())
-
-
-def atomic_savefig(fig: Any, path: str | os.PathLike[str], **kwargs: Any) -> Path:
-    """``fig.savefig(path, **kwargs)`` through a buffer, written atomically (PNG by suffix)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", **kwargs)
-    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def genome_digest(genome: Any) -> str:

@@ -20,7 +20,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from morphogen.checkpoint import CheckpointError, atomic_savez, atomic_write_text
+from morphogen.atomic import atomic_savez, atomic_write_text
+from morphogen.checkpoint import CheckpointError
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 
 EXIT_BAD_INPUT = 2

@@ -102,7 +102,7 @@ class Embryo:
                   "module_names": np.array(self.module_names)}
         arrays.update({f"column_{k}": v for k, v in self.columns.items()})
         arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
-        from morphogen.checkpoint import atomic_savez, atomic_write_text
+        from morphogen.atomic import atomic_savez, atomic_write_text
 
         npz = atomic_savez(out / "embryo.npz", **arrays)
         summary = atomic_write_text(out / "summary.json",

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen.checkpoint import atomic_savefig
+from morphogen.atomic import atomic_savefig
 from morphogen.errors import MorphogenError
 
 TISSUE_NAMES = ("flesh", "bone", "muscle", "joint", "hoof")

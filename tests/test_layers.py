@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Core modules and what they may not import (the floors above them).
 CORE = ["genome.py", "scheduler.py", "state.py", "neighbors.py", "delaunay.py", "births.py",
         "integrate.py", "relax.py", "context.py", "hookspecs.py", "behaviour.py",
-        "checkpoint.py", "embryo.py", "errors.py"]
+        "checkpoint.py", "atomic.py", "embryo.py", "errors.py"]
 ABOVE = ("morphogen.plugins", "morphogen.physics", "morphogen.search", "morphogen.record")
 
 

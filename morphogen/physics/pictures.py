@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from morphogen.checkpoint import atomic_savefig
+from morphogen.atomic import atomic_savefig
 from morphogen.physics.body import TISSUE_NAMES
 
 #: Colour of each tissue code (flesh, bone, muscle, joint, hoof).

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from morphogen.checkpoint import atomic_savefig
+from morphogen.atomic import atomic_savefig
 from morphogen.errors import GenomeError
 from morphogen.search.bodyplan import BodyPlan
 from morphogen.search.evaluation import METRICS, EvalSpec

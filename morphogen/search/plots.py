@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen.checkpoint import atomic_savefig
+from morphogen.atomic import atomic_savefig
 from morphogen.search.paths import Vary
 
 

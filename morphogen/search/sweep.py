@@ -106,7 +106,7 @@ def check_same_run(folder: Path, name: str, description: dict[str, Any], resume:
         raise GenomeError(f"--out {folder}: results.csv exists; add --resume to go on with "
                           "that run, or choose another folder")
     folder.mkdir(parents=True, exist_ok=True)
-    from morphogen.checkpoint import atomic_write_text
+    from morphogen.atomic import atomic_write_text
 
     atomic_write_text(path, json.dumps(description, indent=2) + "\n")
 

@@ -23,6 +23,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from morphogen.atomic import atomic_write_text
+
 TIMING_COLUMNS = ("key", "worker", "develop_s", "behave_s")
 
 
@@ -127,14 +129,11 @@ class ResultsTable:
 
     @staticmethod
     def _write_all(rows: Iterable[Sequence[str]], path: Path, columns: Sequence[str]) -> None:
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(columns)
-            w.writerows(rows)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(columns)
+        w.writerows(rows)
+        atomic_write_text(path, buf.getvalue())
 
     def finish(self) -> None:
         """Rewrite ``results.csv`` sorted by :attr:`order_key` (atomically)."""
