@@ -16,10 +16,10 @@ The local triangulation holds a subset of the cells, so it has every
 Delaunay link between its points and possibly a few more (a sphere empty of
 the subset may hold a cell outside it); the cut-off d removes long ones.
 The result is therefore not always the Delaunay graph of all current
-positions: ``tests/test_births.py`` and ``tools/bench_births.py`` measure
-how far it drifts from a fresh build and what that changes in grown
-embryos. The core cells' skin reference becomes their current position; the
-others keep theirs, so the skin rule still bounds how stale any link is.
+positions: ``tests/test_births.py`` measures how far it drifts from a fresh
+build (and ``docs/performance.md`` what that changes in a grown embryo). The
+core cells' skin reference becomes their current position; the others keep
+theirs, so the skin rule still bounds how stale any link is.
 When the context would exceed ``max_fraction`` of the cells, a full rebuild
 is cheaper and is done instead (the function returns None).
 """
@@ -30,7 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from morphogen.delaunay import delaunay_edges
-from morphogen.neighbors import LinkGraph
+from morphogen.neighbors import LinkGraph, within_cutoff
 
 
 def adjacency(graph: LinkGraph) -> sp.csr_matrix:
@@ -42,8 +42,7 @@ def adjacency(graph: LinkGraph) -> sp.csr_matrix:
         data = np.ones(2 * len(e), dtype=np.int8)
         rows = np.concatenate([e[:, 0], e[:, 1]])
         cols = np.concatenate([e[:, 1], e[:, 0]])
-        found = memo["adjacency"] = sp.csr_matrix((data, (rows, cols)),
-                                                                shape=(n, n))
+        found = memo["adjacency"] = sp.csr_matrix((data, (rows, cols)), shape=(n, n))
     return found
 
 
@@ -55,7 +54,8 @@ def _grow(adj: sp.csr_matrix, mask: np.ndarray, rings: int) -> np.ndarray:
 
 
 def insert_births(graph: LinkGraph, positions: np.ndarray, mothers: np.ndarray,
-                  limit_of, step: int, backend: str = "auto", rings: int = 2,
+                  cutoff: np.ndarray | float, module: np.ndarray, step: int,
+                  backend: str = "auto", rings: int = 2,
                   max_fraction: float = 0.5) -> LinkGraph | None:
     """The graph after births, re-triangulated around the mothers only.
 
@@ -64,7 +64,8 @@ def insert_births(graph: LinkGraph, positions: np.ndarray, mothers: np.ndarray,
         positions: (N, dim) positions now; cells ``graph.n_cells..N-1`` are the
             daughters.
         mothers: (N − graph.n_cells,) index of each daughter's mother.
-        limit_of: ``limit_of(edges) -> (E,)`` cut-off d of each link (E, 2).
+        cutoff: scalar d, or (M, M) table of d per pair of module indices.
+        module: (N,) module index of each cell (used with a table).
         step: the current step (stored in the graph).
         backend: Delaunay backend (:mod:`morphogen.delaunay`).
         rings: link rings around each mother that are re-triangulated.
@@ -88,10 +89,8 @@ def insert_births(graph: LinkGraph, positions: np.ndarray, mothers: np.ndarray,
     context = np.concatenate([context_old, np.ones(n - n_old, dtype=bool)])
     local_index = np.flatnonzero(context)
     local = local_index[delaunay_edges(positions[local_index], backend)]
-    local = local[core[local[:, 0]] | core[local[:, 1]]]
-    if len(local):
-        vec = positions[local[:, 1]] - positions[local[:, 0]]
-        local = local[np.sqrt(np.einsum("ij,ij->i", vec, vec)) <= limit_of(local)]
+    local = within_cutoff(positions, local[core[local[:, 0]] | core[local[:, 1]]], cutoff,
+                          module)
     old = graph.links
     kept = old[~(core[old[:, 0]] | core[old[:, 1]])]
     lo = np.minimum(local[:, 0], local[:, 1])

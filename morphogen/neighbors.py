@@ -20,7 +20,7 @@ from morphogen import kernels
 from morphogen.delaunay import delaunay_edges
 
 __all__ = ["LinkGraph", "build_graph", "delaunay_edges", "link_gradient", "mean_table",
-           "pair_values"]
+           "pair_values", "within_cutoff"]
 
 
 @dataclass
@@ -143,7 +143,8 @@ class LinkGraph:
         return (np.bincount(self.links[:, 0], w, self.n_cells)
                 + np.bincount(self.links[:, 1], w, self.n_cells)).astype(np.int64)
 
-    def max_displacement(self, positions: np.ndarray, relative: bool = False) -> float:
+    def max_displacement(self, positions: np.ndarray, relative: bool = False,
+                         cells: np.ndarray | None = None) -> float:
         """Largest distance any cell moved since the build.
 
         Args:
@@ -152,10 +153,14 @@ class LinkGraph:
                 displacement of all cells, so that moving the whole embryo
                 (drift) counts for nothing. Either way, no two cells' separation
                 changed by more than twice the result.
+            cells: (N,) bool, the cells to measure (and to take the mean over);
+                None: all.
         """
-        if len(positions) == 0:
-            return 0.0
         d = positions - self.reference
+        if cells is not None:
+            d = d[cells]
+        if len(d) == 0:
+            return 0.0
         if relative:  # column sums: faster than d.mean(axis=0) on (N, dim)
             d -= np.array([d[:, a].sum() for a in range(d.shape[1])]) / len(d)
         return float(np.sqrt(np.max(np.einsum("ij,ij->i", d, d))))
@@ -172,20 +177,33 @@ def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.nd
         step: the current step (stored in the graph).
         backend: Delaunay backend (:mod:`morphogen.delaunay`).
     """
-    edges = delaunay_edges(positions, backend)
-    if len(edges):
-        if kernels.enabled(len(positions)):
-            length = kernels.link_vectors(positions, edges)[1]
-        else:
-            vec = positions[edges[:, 1]] - positions[edges[:, 0]]
-            length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
-        if np.ndim(cutoff) == 0:
-            limit = float(cutoff)
-        else:
-            limit = np.asarray(cutoff)[module[edges[:, 0]], module[edges[:, 1]]]
-        edges = edges[length <= limit]
+    edges = within_cutoff(positions, delaunay_edges(positions, backend), cutoff, module)
     return LinkGraph(links=edges, n_cells=len(positions), reference=positions.copy(),
                      built_step=step)
+
+
+def within_cutoff(positions: np.ndarray, edges: np.ndarray, cutoff: np.ndarray | float,
+                  module: np.ndarray) -> np.ndarray:
+    """The (E', 2) edges among (E, 2) ``edges`` no longer than their cut-off d.
+
+    Args:
+        positions: (N, dim).
+        edges: (E, 2) index pairs.
+        cutoff: scalar d, or (M, M) table of d per pair of module indices.
+        module: (N,) module index of each cell (used with a table).
+    """
+    if not len(edges):
+        return edges
+    if kernels.enabled(len(positions)):
+        length = kernels.link_vectors(positions, edges)[1]
+    else:
+        vec = positions[edges[:, 1]] - positions[edges[:, 0]]
+        length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+    if np.ndim(cutoff) == 0:
+        limit = float(cutoff)
+    else:
+        limit = np.asarray(cutoff)[module[edges[:, 0]], module[edges[:, 1]]]
+    return edges[length <= limit]
 
 
 def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray,

@@ -218,11 +218,10 @@ class Simulation:
         """
         limit = self._time_limit
         t0 = time.perf_counter() if limit else 0.0
+        deadline = (plugin_deadline(limit, name, hook_name, self.step) if limit
+                    else contextlib.nullcontext())
         try:
-            if limit:
-                with plugin_deadline(limit, name, hook_name, self.step):
-                    result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
-            else:
+            with deadline:
                 result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
         except MorphogenError as exc:
             if isinstance(exc, PluginError) and exc.last_good is None:
@@ -233,8 +232,9 @@ class Simulation:
             raise PluginError(f"plugin {name!r} raised {type(exc).__name__} in {hook_name} at "
                               f"step {self.step}: {exc}", step=self.step, plugin=name,
                               hook=hook_name, last_good=self.state.snapshot()) from exc
-        if limit and time.perf_counter() - t0 > limit:
-            raise PluginError(f"plugin {name!r} took {time.perf_counter() - t0:.3g} s in "
+        elapsed = time.perf_counter() - t0 if limit else 0.0
+        if limit and elapsed > limit:
+            raise PluginError(f"plugin {name!r} took {elapsed:.3g} s in "
                               f"{hook_name} at step {self.step}, over run.plugin_time_limit = "
                               f"{limit:g} s", step=self.step, plugin=name, hook=hook_name,
                               last_good=self.state.snapshot())
@@ -452,12 +452,12 @@ class Simulation:
         guard = self.genome.numerics.guard
         speed = None
         if self._impls["cell_forces"] and self._fire is not None and not self._may_divide():
-            force = self.total_force(x)
-            mobility = self._mobility_table[self.state.column("module")]
+            system = self.system()
+            force = system.force(x)
             self.integrator.stats.force_evals += 1
-            speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", force, force)) if len(x)
-                                  else 0.0) * (np.max(mobility) if len(x) else 0.0))
-            new = self._fire.advance(x, force, mobility)
+            # the overdamped speed |F_i|/γ_i at the step's start: what an Euler step would move
+            speed = float(cell_error(system.mobility[:, None] * force).max()) if len(x) else 0.0
+            new = self._fire.advance(x, force, system.mobility)
             self._energy_memo = None
         elif self._impls["cell_forces"]:
             if self._fire is not None and self._fire.iterations:

@@ -90,7 +90,8 @@ def update_links(ctx) -> LinkGraph | None:
         inserted = _insert(ctx, graph, x, skin) if ctx.params.births == "insert" else None
         new = inserted or build_graph(x, _cutoff(ctx), ctx.module, ctx.step,
                                       ctx.params.backend)
-        new.memo("links")["module"] = ctx.module.copy()
+        if ctx.params.births == "insert":  # what the next insertion checks its cut-offs by
+            new.memo("links")["module"] = ctx.module.copy()
         return new
     return None
 
@@ -111,19 +112,9 @@ def _insert(ctx, graph: LinkGraph | None, x: np.ndarray, skin: float) -> LinkGra
     if np.any(mothers >= n_old) or np.any(ids[mothers] != ctx.column("parent")[n_old:]):
         return None
     others = np.ones(n_old, dtype=bool)
-    others[mothers] = False
-    moved = x[:n_old][others] - graph.reference[others]
-    if not len(moved):
+    others[mothers] = False  # the mothers moved δ/2 and are re-triangulated anyway
+    if not others.any() or graph.max_displacement(x[:n_old], relative=True,
+                                                  cells=others) > skin:
         return None
-    moved -= moved.mean(axis=0)
-    if np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved))) > skin:
-        return None
-    cutoff = _cutoff(ctx)
-
-    def limit_of(edges: np.ndarray) -> np.ndarray | float:
-        if np.ndim(cutoff) == 0:
-            return float(cutoff)
-        return np.asarray(cutoff)[module[edges[:, 0]], module[edges[:, 1]]]
-
-    return insert_births(graph, x, mothers, limit_of, ctx.step, ctx.params.backend,
-                         rings=ctx.params.insert_rings)
+    return insert_births(graph, x, mothers, _cutoff(ctx), module, ctx.step,
+                         ctx.params.backend, rings=ctx.params.insert_rings)

@@ -27,6 +27,10 @@ def _divide(x: np.ndarray, mothers: np.ndarray, seed: int) -> np.ndarray:
     return np.concatenate([new, x[mothers] + offset])
 
 
+def _insert(graph, x: np.ndarray, mothers: np.ndarray, step: int):
+    return insert_births(graph, x, mothers, D, np.zeros(len(x), np.int16), step)
+
+
 def _links(graph) -> set[tuple[int, int]]:
     return set(map(tuple, graph.links.tolist()))
 
@@ -38,7 +42,7 @@ def test_one_interior_birth_gives_the_fresh_builds_links_but_at_most_two(seed):
     before = build_graph(x, D, module, 0)
     centre = int(np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1)))
     after = _divide(x, np.array([centre]), seed)
-    inserted = insert_births(before, after, np.array([centre]), lambda e: D, 1)
+    inserted = _insert(before, after, np.array([centre]), 1)
     assert inserted is not None
     fresh = build_graph(after, D, np.zeros(len(after), np.int16), 1)
     differ = _links(inserted) ^ _links(fresh)
@@ -57,7 +61,7 @@ def test_many_births_drift_little_from_fresh_builds():
     for step in range(1, 30):
         mothers = rng.choice(len(x), size=3, replace=False)
         x = _divide(x, mothers, step)
-        graph = insert_births(graph, x, mothers, lambda e: D, step)
+        graph = _insert(graph, x, mothers, step)
         assert graph is not None
         fresh = build_graph(x, D, np.zeros(len(x), np.int16), step)
         extra += len(_links(graph) - _links(fresh))
@@ -70,7 +74,7 @@ def test_too_many_mothers_ask_for_a_full_rebuild():
     x = _tissue(0, side=6)
     graph = build_graph(x, D, np.zeros(len(x), np.int16), 0)
     mothers = np.arange(0, len(x), 4)
-    assert insert_births(graph, _divide(x, mothers, 0), mothers, lambda e: D, 1) is None
+    assert _insert(graph, _divide(x, mothers, 0), mothers, 1) is None
 
 
 def test_a_genome_growing_with_inserted_births_is_deterministic_and_linked():
