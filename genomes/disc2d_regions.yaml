@@ -12,6 +12,11 @@ numerics:
   method: euler
   dt: 0.1
   skin: 0.2
+expect:
+  seeds: 2
+  checks:
+    - {name: 300 cells, kind: cells, min: 300, max: 300}
+    - {name: five regions, kind: types, pattern: "disc.*", at_least: 5}
 modules:
   disc:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}

@@ -17,6 +17,20 @@ numerics:
   method: euler
   dt: 0.1
   skin: 0.2
+# What the genome is for (morphogen test genomes/quadruped.yaml; pytest genomes/):
+# a body of the paper's size; its 27 regions, of which the four bottom corners become
+# legs (23 stay body regions); four legs, each pair of like length in most seeds.
+expect:
+  seeds: 4
+  checks:
+    - {name: several hundred cells, kind: cells, min: 350, max: 600}
+    - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}
+    - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
+       min_elongation: 2.0}
+    - {name: paired short legs, kind: symmetric_pieces, modules: [short_limb], max_ratio: 1.35,
+       quorum: 0.75}
+    - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.35,
+       quorum: 0.75}
 modules:
   body:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}

@@ -138,6 +138,30 @@ def build_parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="check genome files; exit 2 if any is bad")
     val.add_argument("genomes", nargs="+", help="genome YAML files")
 
+    test = sub.add_parser("test", help="grow genomes over seeds and check their expect: "
+                          "blocks; exit 1 if a check misses its quorum, 2 on a bad genome")
+    test.add_argument("genomes", nargs="+", help="genome YAML files with an expect: block")
+    test.add_argument("--seeds", type=_positive_int, default=None,
+                      help="grow seeds 0..N-1 instead of each block's seeds")
+    test.add_argument("--workers", type=_positive_int, default=1,
+                      help="processes growing seeds at once (default 1)")
+    test.add_argument("--junit", type=Path, default=None, metavar="FILE",
+                      help="also write the results as JUnit XML to FILE")
+    test.add_argument("--snapshot", type=Path, default=None, metavar="DIR",
+                      help="compare every embryo with the snapshot in DIR (written there "
+                      "when DIR has none for the genome) and report what changed")
+    test.add_argument("--update-snapshot", action="store_true",
+                      help="with --snapshot: replace the stored snapshot by this run's")
+
+    plugin = sub.add_parser("plugin", help="plugin packages: 'plugin new NAME' writes one")
+    plugin_sub = plugin.add_subparsers(dest="plugin_command", required=True,
+                                       parser_class=_Parser)
+    new = plugin_sub.add_parser("new", help="write an installable plugin package whose "
+                                "tests pass as written")
+    new.add_argument("name", help="the behaviour's name (lower-case letters, digits, _)")
+    new.add_argument("--dir", type=Path, default=Path("."),
+                     help="where to put the package folder morphogen-NAME (default: here)")
+
     sch = sub.add_parser("schema", help="print the JSON Schema of genome files")
     sch.add_argument("--out", type=Path, default=None, help="write to this file instead")
 
@@ -181,7 +205,8 @@ def _add_search_options(p: argparse.ArgumentParser, default_task: str) -> None:
                    f"{default_task}")
     p.add_argument("--fitness", default=None, metavar="NAME",
                    help="fitness function (straightness, distance, forward, climb, "
-                   "ball_displacement, or a plugin's); default: the task's")
+                   "climb_max, steps_reached, ball_displacement, or a plugin's); "
+                   "default: the task's")
     p.add_argument("--seconds", type=_positive_float, default=10.0,
                    help="simulated seconds of each evaluation's physical phase (default 10)")
     p.add_argument("--seed", type=_non_negative_int, default=0,
@@ -522,6 +547,9 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
             f"            COM height {m['com_start'][2]:.3f} -> {m['com_final_height']:.3f} m, "
             f"footprint area {m['footprint_area']:.4f} m2, bone strain "
             f"{m['bone_max_strain']:.2e}",
+            *([] if m.get("steps_reached") is None else [
+                f"stairs      {m['steps_reached']} steps reached; COM climb "
+                f"{m['climb']:+.3f} m (highest {m['climb_max']:+.3f} m)"]),
             f"placement   {_placement_line(m['placement'])}",
             f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"
             + (f"  {poses.path} ({poses.poses} poses)" if poses is not None else "")]
@@ -611,6 +639,60 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if bad else 0
 
 
+def _cmd_test(args: argparse.Namespace) -> int:
+    from morphogen import snapshot
+    from morphogen.genome_tests import format_report, progress_line, run_expectations, write_junit
+
+    if args.update_snapshot and args.snapshot is None:
+        print("morphogen test: --update-snapshot needs --snapshot DIR", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    reports, bad = [], 0
+    for path in args.genomes:
+        try:
+            report = run_expectations(Path(path), seeds=args.seeds, workers=args.workers,
+                                      snapshot=args.snapshot is not None,
+                                      on_seed=progress_line(f"morphogen test {path}"))
+        except GenomeError as exc:
+            bad += 1
+            print(str(exc), file=sys.stderr)
+            continue
+        reports.append(report)
+        print(format_report(report))
+        if args.snapshot is not None:
+            stored = snapshot.load(args.snapshot, path)
+            if not stored or args.update_snapshot:
+                where = snapshot.save(args.snapshot, path, report.embryos)
+                print(f"snapshot {'updated' if stored else 'written'}: {where.parent}")
+            else:
+                changed = snapshot.changes(stored, report.embryos)
+                print("snapshot: unchanged" if not changed else
+                      "snapshot: CHANGED\n" + "\n".join(f"  seed {s}: {how}"
+                                                       for s, how in changed.items()))
+        print()
+    if args.junit is not None:
+        write_junit(reports, args.junit)
+    failed = sum(not r.passed for r in reports)
+    checks = sum(len(r.checks) for r in reports)
+    missed = sum(not c.passed for r in reports for c in r.checks)
+    print(f"{len(reports)} genome(s), {checks} check(s): {checks - missed} passed, "
+          f"{missed} failed" + (f"; {bad} bad genome(s)" if bad else ""))
+    if bad:
+        return EXIT_BAD_INPUT
+    return EXIT_FAILED if failed else 0
+
+
+def _cmd_plugin(args: argparse.Namespace) -> int:
+    from morphogen.scaffold import new_plugin
+
+    try:
+        root = new_plugin(args.name, args.dir)
+    except MorphogenError as exc:
+        print(f"morphogen plugin new: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"wrote {root}: pip install -e {root} && pytest {root}")
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from morphogen.genome import genome_schema
 
@@ -666,7 +748,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return viewer.open_native(args.recording)
 
 
-COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "schema": _cmd_schema,
+COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
+            "plugin": _cmd_plugin,
+            "schema": _cmd_schema,
             "plugins": _cmd_plugins, "view": _cmd_view, "bench": _cmd_bench,
             "sweep": _cmd_sweep, "evolve": _cmd_evolve}
 

@@ -161,6 +161,16 @@ class TipDivision(StrictModel):
         "root module's counters, read before they leave it (e.g. {N: 1, S: -1}: away from "
         "the root's N pole, toward its S side). Needs persistence > 0.")
 
+    splay: dict[str, float] | None = Field(
+        default=None, description="Root-module axis 'A-B' -> weight: added to the heading "
+        "when a cell joins this module, weight x the direction away from the plane midway "
+        "between the A and B poles, toward whichever pole the cell is nearer (the "
+        "gradient of |g_A - g_B|), so limbs founded on either side of the body splay "
+        "symmetrically (e.g. {W-E: 0.5, F-B: 0.5}).")
+    shared_heading: bool = Field(default=False, description="The cells that join this "
+        "module together, in one connected piece, start with one polarity: the mean of "
+        "their own headings, so a limb grows straight from its whole founding patch.")
+
     @model_validator(mode="after")
     def _heading(self) -> TipDivision:
         if self.heading is not None and self.persistence == 0:
@@ -168,9 +178,17 @@ class TipDivision(StrictModel):
                              "uses: give persistence too")
         if self.heading is not None and not self.heading:
             raise ValueError("heading needs at least one gradient letter")
-        if (self.leading or self.outward) and self.heading is None:
-            raise ValueError("leading and outward act on the polarity that heading starts: "
-                             "give heading too")
+        for pair, weight in (self.splay or {}).items():
+            a, sep, b = pair.partition("-")
+            if not sep or not a or not b or a == b:
+                raise ValueError(f"splay: {pair!r} is not an axis 'A-B' of two gradient "
+                                 "letters (e.g. W-E)")
+            if weight < 0:
+                raise ValueError(f"splay.{pair}: the weight must be >= 0, got {weight}")
+        if (self.leading or self.outward or self.splay or self.shared_heading) \
+                and self.heading is None:
+            raise ValueError("leading, outward, splay and shared_heading act on the "
+                             "polarity that heading starts: give heading too")
         return self
     jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
                           "perturbation added to the unit vector.")
@@ -336,6 +354,8 @@ def _behaviour_block(name: str, behaviours: list, doc: str) -> type[BaseModel]:
 
 @functools.lru_cache(maxsize=32)
 def _genome_model_for(key: tuple) -> type[BaseModel]:
+    from morphogen.expect import expect_model
+
     registry = _REGISTRIES[key]
     module_block = _behaviour_block("ModuleBehaviours", registry.behaviours("module"),
                                     "Behaviours this module enables, with their parameters.")
@@ -353,6 +373,9 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
         plugins=(genome_block, Field(default_factory=genome_block,
                                      description="Genome-wide behaviours (plugins) and their "
                                      "parameters.")),
+        expect=(expect_model(registry.expectation_kinds()) | None, Field(
+            default=None, description="What the genome is for: checks on what it grows "
+            "over seeds, run by `morphogen test` and `pytest` (see morphogen.expect).")),
         **{b.name: (b.params, Field(default_factory=b.params, description=b.description))
            for b in registry.behaviours("section") if b.params is not None},
     )

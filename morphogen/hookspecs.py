@@ -130,6 +130,19 @@ def check_genome(genome: Any) -> list[str] | None:
 # --- run start -------------------------------------------------------------
 
 @hookspec
+def expectation_kinds() -> list[Any] | None:  # type: ignore[empty-body]
+    """Kinds of check a genome's ``expect:`` block may use, beyond the built-in ones.
+
+    When: once per plugin set, when the genome model is built (the kinds of
+    every available plugin are valid in every genome).
+    Returns: a list of :class:`morphogen.expect.ExpectationKind`, each a name
+    (the ``kind:`` value), a pydantic model of its fields (a subclass of
+    :class:`morphogen.expect.CheckBase` with ``kind: Literal[name]``) and a
+    function (embryo, params) -> :class:`morphogen.expect.Outcome`; or None.
+    """
+
+
+@hookspec
 def on_start(ctx: StageContext) -> None:
     """Initialise the plugin's columns for the founder cells.
 

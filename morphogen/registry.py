@@ -109,6 +109,20 @@ class PluginRegistry:
         return [e.behaviour for e in self.entries.values()
                 if scope is None or e.behaviour.scope == scope]
 
+    def expectation_kinds(self) -> list[Any]:
+        """The built-in expectation kinds and those the plugins add (see the
+        ``expectation_kinds`` hook), checked to be :class:`ExpectationKind`."""
+        from morphogen.expect import EMBRYO_KINDS, ExpectationKind
+
+        kinds = list(EMBRYO_KINDS)
+        for found in self.pm.hook.expectation_kinds():
+            for kind in found or ():
+                if not isinstance(kind, ExpectationKind):
+                    raise PluginError(f"expectation_kinds returned {type(kind).__name__}, "
+                                      "expected morphogen.expect.ExpectationKind")
+                kinds.append(kind)
+        return kinds
+
     def __getitem__(self, name: str) -> PluginEntry:
         return self.entries[name]
 

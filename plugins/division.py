@@ -44,9 +44,14 @@ def check_genome(genome) -> list[str] | None:
     problems = []
     for name, module in genome.modules.items():
         field = module.division
-        for letter in (field.heading or {}) if isinstance(field, TipDivision) else ():
+        if not isinstance(field, TipDivision):
+            continue
+        uses = [("heading", letter) for letter in field.heading or {}]
+        uses += [(f"splay.{pair}", letter) for pair in field.splay or {}
+                 for letter in pair.split("-")]
+        for where, letter in uses:
             if letter not in letters:
-                problems.append(f"modules.{name}.division.heading: {letter!r} is not a "
+                problems.append(f"modules.{name}.division.{where}: {letter!r} is not a "
                                 f"gradient of the root module {root} "
                                 f"({', '.join(letters) or 'it has none'})")
     return problems or None
@@ -68,7 +73,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
         if isinstance(field, TipDivision) and field.heading:
-            _initial_heading(ctx, index, field.heading, field.outward)
+            _initial_heading(ctx, index, field)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
@@ -115,15 +120,19 @@ def _persist(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
     return unit
 
 
-def _initial_heading(ctx, index: int, heading: dict[str, float],
-                     outward: float = 0.0) -> None:
+def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     """Give the cells that just joined module ``index`` their first polarity.
 
     The cells of the module with no polarity yet whose root-module counters
     are still set (the step they switched) take the least-squares gradient of
-    Σ_a w_a g_a over their links to cells where those counters are set too,
-    as a unit vector, plus ``outward`` × the unit vector away from their
-    linked root-module cells (the sum of the link vectors to them, negated).
+    Σ_a w_a g_a over their links to cells where those counters are set too
+    (``field.heading``), as a unit vector; plus ``field.outward`` × the unit
+    vector away from their linked root-module cells (the sum of the link
+    vectors to them, negated); plus, for each ``A-B: w`` of ``field.splay``,
+    w × the unit gradient of |g_A − g_B| (away from the plane midway between
+    the two poles, whichever side the cell is on). With
+    ``field.shared_heading`` every connected piece of those cells takes the
+    mean of its cells' headings.
     """
     from morphogen.plugins.gradients import axis_name
 
@@ -135,13 +144,46 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
     if not fresh.any():
         return
     root = ctx.genome.module_names[0]
-    counters = [ctx.column(axis_name(ctx.genome, root, a)) for a in heading]
-    valid = np.all(np.stack(counters) >= 0, axis=0)
+    splay = {tuple(pair.split("-")): w for pair, w in (field.splay or {}).items()}
+    letters = sorted(set(field.heading or {}) | {a for pair in splay for a in pair})
+    counters = {a: ctx.column(axis_name(ctx.genome, root, a)) for a in letters}
+    valid = np.all(np.stack(list(counters.values())) >= 0, axis=0)
     fresh &= valid
     if not fresh.any():
         return
-    value = sum(w * c.astype(np.float64) for w, c in zip(heading.values(), counters,
-                                                          strict=True))
+    cells = np.flatnonzero(fresh)
+    value = sum(w * counters[a].astype(np.float64) for a, w in field.heading.items())
+    grad = _unit(_fresh_gradient(ctx, value, valid, fresh, cells))
+    for (a, b), w in splay.items():
+        away = np.abs(counters[a].astype(np.float64) - counters[b])
+        grad = grad + w * _unit(_fresh_gradient(ctx, away, valid, fresh, cells))
+    if field.outward:
+        n, dim = ctx.n_cells, ctx.dim
+        links_i, links_j = ctx.links[:, 0], ctx.links[:, 1]
+        root_cells = ctx.module == 0
+        away = np.zeros((n, dim))
+        first = fresh[links_i] & root_cells[links_j]
+        second = fresh[links_j] & root_cells[links_i]
+        vec = ctx.positions[links_j] - ctx.positions[links_i]
+        np.add.at(away, links_i[first], -vec[first])
+        np.add.at(away, links_j[second], vec[second])
+        grad = grad + field.outward * _unit(away[cells])
+    grad = _unit(grad)
+    if field.shared_heading:
+        from morphogen.plugins.meristem import region_pieces
+
+        piece = region_pieces(ctx.links, fresh, ctx.n_cells)[cells]
+        _, piece = np.unique(piece, return_inverse=True)
+        mean = np.zeros((piece.max() + 1, ctx.dim))
+        np.add.at(mean, piece, grad)
+        grad = _unit(mean)[piece]
+    polarity[cells] = grad
+
+
+def _fresh_gradient(ctx, value: np.ndarray, valid: np.ndarray, fresh: np.ndarray,
+                    cells: np.ndarray) -> np.ndarray:
+    """(len(cells), dim) least-squares gradient of the (N,) ``value`` at ``cells`` over
+    the links between ``valid`` cells that touch a ``fresh`` one."""
     i, j = ctx.links[:, 0], ctx.links[:, 1]
     use = valid[i] & valid[j] & (fresh[i] | fresh[j])
     i, j = i[use], j[use]
@@ -155,20 +197,7 @@ def _initial_heading(ctx, index: int, heading: dict[str, float],
     np.add.at(moment, j, outer)
     np.add.at(rhs, i, dx * dc[:, None])
     np.add.at(rhs, j, dx * dc[:, None])
-    cells = np.flatnonzero(fresh)
-    grad = np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
-    grad = _unit(grad)
-    if outward:
-        links_i, links_j = ctx.links[:, 0], ctx.links[:, 1]
-        root = ctx.module == 0
-        away = np.zeros((n, dim))
-        first = fresh[links_i] & root[links_j]
-        second = fresh[links_j] & root[links_i]
-        vec = ctx.positions[links_j] - ctx.positions[links_i]
-        np.add.at(away, links_i[first], -vec[first])
-        np.add.at(away, links_j[second], vec[second])
-        grad = grad + outward * _unit(away[cells])
-    polarity[cells] = _unit(grad)
+    return np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

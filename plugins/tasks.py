@@ -3,8 +3,10 @@
 An ordinary search plugin (hooks of :mod:`morphogen.search.hookspecs`). Tasks:
 
 - ``walk``: the ``floor`` scene; fitness ``distance``.
-- ``stairs``: the ``stairs`` scene (three 5 cm steps from 0.6 m ahead); fitness
-  ``straightness``, the paper's Fig. 6 challenge.
+- ``stairs``: the ``stairs`` scene (three 5 cm steps, the first 5 cm ahead of
+  the body's front); fitness ``straightness``, the paper's Fig. 6 challenge
+  (0 for a body that did not move; ``climb``, ``climb_max`` and
+  ``steps_reached`` measure the climb itself).
 - ``kick``: the ``ball`` scene (0.2 m, 2 kg ball just ahead); fitness
   ``ball_displacement``.
 
@@ -22,7 +24,11 @@ from morphogen.search.tasks import Fitness, Task
 
 
 def straightness(metrics: Mapping[str, Any], result: Any) -> float:
-    """Net horizontal COM displacement / COM path length (dimensionless, 0 to 1)."""
+    """Net horizontal COM displacement / COM path length (dimensionless, 0 to 1); 0 for
+    a body that did not move (``straightness_valid`` False: its net displacement is
+    under a quarter of its body length or 1 cm), whose ratio is that of a jiggle."""
+    if not metrics["straightness_valid"]:
+        return 0.0
     return float(metrics["straightness"])
 
 
@@ -37,8 +43,22 @@ def forward(metrics: Mapping[str, Any], result: Any) -> float:
 
 
 def climb(metrics: Mapping[str, Any], result: Any) -> float:
-    """Rise of the COM from start to end, m (on stairs: how far up it got)."""
-    return float(metrics["com_end"][2] - metrics["com_start"][2])
+    """Rise of the COM from its height once settled under gravity to the end, m (on
+    stairs: how far up it stayed)."""
+    return float(metrics["climb"])
+
+
+def climb_max(metrics: Mapping[str, Any], result: Any) -> float:
+    """Highest COM height once settled under gravity minus the settled height, m (on
+    stairs: how far up it got, even if it fell back)."""
+    return float(metrics["climb_max"])
+
+
+def steps_reached(metrics: Mapping[str, Any], result: Any) -> float:
+    """The highest step the body stood on: its COM over the tread's middle, upright (0 to
+    the step count; 0 without stairs)."""
+    value = metrics.get("steps_reached")
+    return 0.0 if value is None else float(value)
 
 
 def ball_displacement(metrics: Mapping[str, Any], result: Any) -> float:
@@ -49,8 +69,9 @@ def ball_displacement(metrics: Mapping[str, Any], result: Any) -> float:
 
 @hookimpl
 def search_fitness() -> list[Fitness]:
-    return [Fitness(f.__name__, f, (f.__doc__ or "").strip())
-            for f in (straightness, distance, forward, climb, ball_displacement)]
+    return [Fitness(f.__name__, f, " ".join((f.__doc__ or "").split()))
+            for f in (straightness, distance, forward, climb, climb_max, steps_reached,
+                      ball_displacement)]
 
 
 @hookimpl

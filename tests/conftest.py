@@ -8,6 +8,8 @@ import pytest
 
 import morphogen
 
+pytest_plugins = ["pytester"]
+
 ROOT = Path(__file__).resolve().parents[1]
 GENOMES = ROOT / "genomes"
 

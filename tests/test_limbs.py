@@ -153,3 +153,68 @@ def test_a_parent_bias_draws_a_limb_base_toward_the_parent_pole():
         junction = [v for v in junction if np.isfinite(v)]
         for base in bases:
             assert parent_reading(base) <= np.median(junction), "the base keeps to the N side"
+
+
+def test_splay_names_axes_of_two_root_gradients(tmp_path):
+    import yaml
+
+    from morphogen.genome import load_genome
+
+    with pytest.raises(ValueError, match=r"splay.*'WE'"):
+        TipDivision(kind="tip", column="limb.S", persistence=1.0, heading={"S": -1},
+                    splay={"WE": 1.0})
+    with pytest.raises(ValueError, match="heading"):
+        TipDivision(kind="tip", column="limb.S", persistence=1.0, shared_heading=True)
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome["modules"]["short_limb"]["division"]["splay"] = {"W-Q": 1.0}
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(genome))
+    with pytest.raises(GenomeError, match=r"short_limb\.division\.splay\.W-Q.*'Q'"):
+        load_genome(path)
+
+
+def _legs(embryo) -> list[np.ndarray]:
+    from morphogen.plugins.meristem import region_pieces
+
+    limb = embryo.module > 0
+    piece = region_pieces(embryo.links, limb, embryo.n_cells)
+    return [np.flatnonzero(limb & (piece == p)) for p in np.unique(piece[limb])]
+
+
+def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them():
+    """shared_heading: every cell of a leg carries the same polarity (the founding
+    patch's mean); splay {W-E, F-B}: the feet land farther from the body's axis."""
+    import yaml
+
+    import morphogen
+
+    base = yaml.safe_load(QUADRUPED.read_text())
+    grown = {}
+    for label, extra in (("plain", {}), ("shared", {"shared_heading": True}),
+                         ("splayed", {"shared_heading": True,
+                                      "splay": {"W-E": 1.0, "F-B": 1.0}})):
+        genome = yaml.safe_load(yaml.safe_dump(base))
+        for limb in ("short_limb", "long_limb"):
+            genome["modules"][limb]["division"].update(extra)
+        grown[label] = morphogen.develop(genome, seed=1)
+
+    def spread(embryo) -> list[float]:
+        return [float(np.ptp(embryo.columns["polarity"][cells], axis=0).max())
+                for cells in _legs(embryo)]
+
+    assert len(_legs(grown["shared"])) == 4
+    assert max(spread(grown["shared"])) < 1e-12
+    assert max(spread(grown["plain"])) > 1e-3
+
+    def feet_out(embryo) -> float:
+        """Mean distance of the feet (each leg's cell farthest toward the body's S
+        source) from the body's S-N axis, development units."""
+        centre = embryo.positions[embryo.module == 0].mean(axis=0)
+        x = embryo.positions - centre
+        south = np.flatnonzero(embryo.columns["source:S"])[0]
+        down = x[south] / np.linalg.norm(x[south])
+        feet = [cells[np.argmax(x[cells] @ down)] for cells in _legs(embryo)]
+        lateral = x[feet] - np.outer(x[feet] @ down, down)
+        return float(np.linalg.norm(lateral, axis=1).mean())
+
+    assert feet_out(grown["splayed"]) > 1.2 * feet_out(grown["shared"])

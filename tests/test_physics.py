@@ -281,3 +281,23 @@ def test_cli_rerun_records_the_behaviour_pose_by_pose(tmp_path, capsys):
     final = np.load(tmp_path / "physics.npz")["final_positions"]
     assert np.allclose(np.asarray(cells[-1].to_numpy(zero_copy_only=False).tolist()),
                        final[np.all(np.isfinite(final), axis=1)])
+
+
+def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
+    """horseshoe 2: hoof cells collide as spheres of twice the cell radius, the body
+    is set down on them, and after a second on the floor the hooves rest at that
+    radius (PyBullet holds the wider sphere up), the body still upright."""
+    from morphogen.physics.plan import make_plan
+
+    settings = embryo.genome.physics.model_copy(update={"horseshoe": 2.0})
+    body = body_from_embryo(embryo)
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    hoof = plan.tissue == HOOF
+    assert np.allclose(plan.radii[hoof], 2 * plan.radius)
+    assert np.allclose(plan.radii[~hoof], plan.radius)
+    assert np.min(plan.x0[:, 2] - plan.radii) == pytest.approx(0.0, abs=1e-12)
+    result = morphogen.behave(embryo, "floor", seconds=1.0, muscles=False, settings=settings)
+    assert not result.metrics["nan_or_explosion"]
+    feet = result.final_positions[body.tissue == HOOF, 2]
+    assert np.nanmin(feet) == pytest.approx(2 * plan.radius, rel=0.15)
+    assert result.metrics["com_final_height"] > 0.8 * result.metrics["com_start"][2]

@@ -115,7 +115,7 @@ def test_every_stage_has_its_entities(recorded):
         assert {"mother_id", "daughter_id", "Arrows3D:vectors"} <= set(rec.components(
             "/divisions"))
     assert "TextDocument:text" in rec.components("/genome")
-    assert rec.latest("/genome", "TextDocument:text")[0].count("modules") == 1
+    assert rec.latest("/genome", "TextDocument:text")[0].count("\nmodules:") == 1
     assert rec.latest("/cells", "AnnotationContext:context") is not None
     last = rec.latest("/log/run", "TextLog:text")[0]
     assert embryo.stop_reason in last and f"{embryo.n_cells} cells" in last

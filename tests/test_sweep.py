@@ -110,10 +110,11 @@ def test_vary_syntax_single_tied_and_per_path_values():
 def test_builtin_tasks_and_scene_names_resolve():
     reg = SearchRegistry()
     assert {"walk", "stairs", "kick"} <= set(reg.tasks)
-    assert {"straightness", "distance", "forward", "climb", "ball_displacement"} <= \
-        set(reg.fitness)
+    assert {"straightness", "distance", "forward", "climb", "climb_max", "steps_reached",
+            "ball_displacement"} <= set(reg.fitness)
     label, scene, fit = reg.resolve("stairs")
     assert (label, fit) == ("stairs", "straightness") and scene["stairs"]["count"] == 3
+    assert scene["stairs"]["relative_to"] == "front"
     assert reg.resolve("floor")[0] == "walk" and reg.resolve("ball")[2] == "ball_displacement"
     assert reg.resolve("walk", "straightness")[2] == "straightness"
     with pytest.raises(GenomeError, match="not a task"):
@@ -172,9 +173,13 @@ def test_evaluate_without_dask_is_deterministic_and_scores_the_task(small_genome
     b = evaluate(small_genome, task="stairs", seconds=SECONDS, seed=1,
                  overrides=[(BODY, 2)], fitness="straightness")
     assert a["status"] == "ok", a["error"]
-    assert a["fitness"] == a["straightness"] and 0 < a["fitness"] <= 1
+    # the straightness fitness is 0 for a body that did not move (0.5 s is short)
+    assert a["fitness"] == (a["straightness"] if a["moved"] else 0.0)
+    assert 0 < a["straightness"] <= 1
+    assert a["steps_reached"] in (0, 1, 2, 3), "behave passes the stairs to summarize"
     assert a["n_cells"] > 1 and a["task"] == "stairs"
-    same = ("fitness", "distance", "path_length", "com_final_height", "n_cells")
+    same = ("fitness", "distance", "path_length", "com_final_height", "climb_max", "moved",
+            "steps_reached", "n_cells")
     assert [a[k] for k in same] == [b[k] for k in same]
     c = evaluate(small_genome, task="walk", seconds=SECONDS, seed=1, overrides=[(BODY, 2)])
     assert c["fitness"] == c["distance"] and c["fitness_name"] == "distance"

@@ -42,10 +42,13 @@ DEFAULT_CASES = ([f"quadruped:{s}" for s in range(4)]
 
 #: Run in a fresh interpreter: grow the cases and save each embryo's arrays.
 GROW = r"""
-import json, sys, numpy as np, morphogen
+import json, sys, numpy as np, yaml, morphogen
 out, cases = sys.argv[1], json.loads(sys.argv[2])
 for genome, seed in cases:
-    e = morphogen.develop(genome, seed=seed)
+    with open(genome) as f:
+        data = yaml.safe_load(f)
+    data.pop("expect", None)  # what the genome is for: not read by development
+    e = morphogen.develop(data, seed=seed)
     arrays = {"positions": e.positions, "links": e.links, "cell_type": e.cell_type,
               "module": e.module, "step": np.array(e.step),
               "stop_reason": np.array(e.stop_reason), "energy": np.array(e.energy)}
@@ -57,8 +60,10 @@ for genome, seed in cases:
 
 #: Run in a fresh interpreter: one timed growth after a short warm-up.
 TIME = r"""
-import json, sys, time, morphogen
-genome = sys.argv[1]
+import json, sys, time, yaml, morphogen
+with open(sys.argv[1]) as f:
+    genome = yaml.safe_load(f)
+genome.pop("expect", None)  # what the genome is for: not read by development
 morphogen.develop(genome, seed=1, steps=50)
 t0 = time.perf_counter()
 e = morphogen.develop(genome, seed=0)

@@ -16,6 +16,7 @@ path, YAML value) for every seed, e.g. ``--set numerics.settle=fire``.
 
     .venv/bin/python tools/walk_seeds.py --seeds 0-15 --out out/walk_seeds
     .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set numerics.settle=fire
+    .venv/bin/python tools/walk_seeds.py --jobs 2 --set physics.horseshoe=2.0
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, A
         "seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
         "stand_height": h_stand / h0, "rests_on": stand["placement"].get("face_tissues", []),
         "stands": bool(h_stand >= STAND_HEIGHT * h0 and on_hooves(stand["placement"])),
-        "distance_m": walk["distance"], "body_lengths": lengths,
+        "distance_m": walk["distance"], "body_lengths": lengths, "sway_m": walk["sway"],
         "com_start": w0, "com_end": walk["com_final_height"],
         "com_min": walk["com_min_height"],
         "walks": bool(lengths >= WALK_LENGTHS and walk["com_min_height"] >= WALK_HEIGHT * w0),
@@ -94,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--behave-seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--out", type=Path, default=Path("out/walk_seeds"))
+    parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
     args = parser.parse_args(argv)
     try:
         seeds = seed_list(args.seeds)
@@ -104,28 +106,36 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         parser.error(str(exc))
     rows = []
-    for seed in seeds:
-        row = one_seed(genome, seed, args.behave_seed)
-        rows.append(row)
-        print(json.dumps(row), file=sys.stderr, flush=True)
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: expected at least 1")
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for row in pool.map(one_seed, [genome] * len(seeds), seeds,
+                            [args.behave_seed] * len(seeds)):
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {"genome": args.genome, "set": args.set, "behave_seed": args.behave_seed,
                "rows": rows, "stand": sum(r["stands"] for r in rows),
                "walk": sum(r["walks"] for r in rows), "seeds": len(rows),
                "median_distance_m": statistics.median(r["distance_m"] for r in rows),
+               "median_sway_m": statistics.median(r["sway_m"] for r in rows),
                "median_grow_s": statistics.median(r["grow_s"] for r in rows)}
     (args.out / "walk_seeds.json").write_text(json.dumps(summary, indent=2))
     print("| seed | cells | steps | grow s | stands (height kept) | distance m (body lengths) "
-          "| COM start → end (min) | rests on | walks |")
-    print("|---:|---:|---:|---:|---|---:|---|---|---|")
+          "| sway m | COM start → end (min) | rests on | walks |")
+    print("|---:|---:|---:|---:|---|---:|---:|---|---|---|")
     for r in rows:
         print(f"| {r['seed']} | {r['cells']} | {r['steps']} | {r['grow_s']:.1f} | "
               f"{'yes' if r['stands'] else 'no'} ({r['stand_height']:.0%}) | "
-              f"{r['distance_m']:.2f} ({r['body_lengths']:.2f}) | {r['com_start']:.2f} → "
+              f"{r['distance_m']:.2f} ({r['body_lengths']:.2f}) | {r['sway_m']:.3f} | "
+              f"{r['com_start']:.2f} → "
               f"{r['com_end']:.2f} ({r['com_min']:.2f}) | {', '.join(r['rests_on'])} | "
               f"{'yes' if r['walks'] else 'no'} |")
     print(f"\nstand {summary['stand']}/{len(rows)}, walk {summary['walk']}/{len(rows)}, "
-          f"median distance {summary['median_distance_m']:.2f} m, median growth "
+          f"median distance {summary['median_distance_m']:.2f} m, median sway "
+          f"{summary['median_sway_m']:.3f} m, median growth "
           f"{summary['median_grow_s']:.1f} s")
     return 0
 

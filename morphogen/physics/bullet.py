@@ -32,7 +32,7 @@ import pybullet as p
 
 from morphogen.physics.body import BONE, HOOF, JOINT
 from morphogen.physics.plan import Plan
-from morphogen.physics.scene import Scene
+from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.springs import body_wrench, free_flight, spring_forces
 
@@ -121,9 +121,10 @@ class World:
         self.world_bodies = [self.floor]
         if sc.stairs is not None:
             st = sc.stairs
+            first = stairs_start(st, float(plan.x0[:, 0].max()) + plan.radius)
             for i in range(st.count):
                 half = [(st.count - i) * st.run / 2, st.width / 2, st.rise / 2]
-                centre = [st.start + (i + st.count) * st.run / 2, 0.0, (i + 0.5) * st.rise]
+                centre = [first + (i + st.count) * st.run / 2, 0.0, (i + 0.5) * st.rise]
                 self._box(half, centre, 0.0)
         for box in sc.boxes:
             self._box([v / 2 for v in box.size], list(box.position), box.mass)
@@ -157,15 +158,19 @@ class World:
 
     def _cells(self) -> None:
         cid, s, plan = self.cid, self.settings, self.plan
-        sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=plan.radius, physicsClientId=cid)
+        shapes: dict[float, int] = {}
         self.ids: list[int] = []
         for rb in plan.bodies:
             if len(rb.cells) == 1:
-                shape = sphere
+                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+                if r not in shapes:
+                    shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
+                                                       physicsClientId=cid)
+                shape = shapes[r]
             else:
                 hit = collision_cells(rb.local)
                 shape = p.createCollisionShapeArray(
-                    [p.GEOM_SPHERE] * len(hit), radii=[plan.radius] * len(hit),
+                    [p.GEOM_SPHERE] * len(hit), radii=self._radii(rb.cells[hit]),
                     collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
             bid = p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
                                     baseOrientation=matrix_to_quat(rb.rotation),
@@ -194,6 +199,13 @@ class World:
                                        [0, 0, 0], pa, pb, physicsClientId=cid)
                 p.changeConstraint(c, maxForce=s.hinge_max_force, physicsClientId=cid)
         self._stepping()
+
+    def _radii(self, cells: np.ndarray) -> list[float]:
+        """Collision radii of ``cells`` (active-cell indices), m."""
+        plan = self.plan
+        if not len(plan.radii):
+            return [plan.radius] * len(cells)
+        return plan.radii[cells].tolist()
 
     def _stepping(self) -> None:
         """Index arrays of the per-step work (see :meth:`advance`)."""
@@ -237,7 +249,8 @@ class World:
         self._always = self._sphere_tied | s.exact_reads
         # PyBullet keeps contact points up to contact_threshold apart: a sphere goes
         # back into PyBullet well before (1.5 radii + the threshold + 2 steps' travel)
-        self._reach = 1.5 * plan.radius + s.contact_threshold
+        widest = float(plan.radii.max()) if len(plan.radii) else plan.radius
+        self._reach = 1.5 * widest + s.contact_threshold
         self._in_world = np.ones(n, bool)
         # parked cells: far above the scene, apart (no broadphase pairs), colliding
         # with nothing; they fall freely there until they are put back
@@ -357,6 +370,22 @@ class World:
                                               cid)
             p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
         self._in_world = need.copy()
+
+    def ground_forces(self) -> np.ndarray:
+        """(B,) normal force the ground (floor, stairs, boxes; not the ball) exerts on
+        each of the plan's rigid bodies in the last PyBullet step, N."""
+        if not hasattr(self, "_body_index"):
+            self._body_index = {bid: i for i, bid in enumerate(self.ids)}
+        out = np.zeros(len(self.ids))
+        index = self._body_index
+        for wb in self.world_bodies:
+            if wb == self.ball:
+                continue
+            for c in p.getContactPoints(bodyA=wb, physicsClientId=self.cid):
+                i = index.get(c[2])
+                if i is not None:
+                    out[i] += c[9]
+        return out
 
     def floor_contacts(self) -> np.ndarray:
         """(K, 3) points where cells touch the floor plane now, m."""

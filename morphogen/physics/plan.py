@@ -105,6 +105,8 @@ class Plan:
             of the one-sphere-per-cell backend).
         bone_pairs: (B, 2) active-cell pairs of the bone links (for strain).
         radius: sphere radius of a cell, m.
+        radii: (M,) collision radius of every active cell, m (``radius``, or
+            ``settings.horseshoe`` × it for a hoof cell).
         hinges: the articulations made hinges (``settings.joints == "hinge"``);
             their joint links are not springs.
         placement: how the body was set down: ``mode`` (``settings.placement``),
@@ -128,6 +130,7 @@ class Plan:
     fixed: np.ndarray
     bone_pairs: np.ndarray
     radius: float
+    radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     hinges: list[Hinge] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
 
@@ -211,17 +214,32 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
     if settings.jitter > 0:
         x = x + rng.normal(0.0, settings.jitter * settings.cell_size, x.shape)
     radius = settings.cell_radius * settings.cell_size
+    radii = np.where(tissue == HOOF, settings.horseshoe * radius, radius)
     x[:, :2] -= x[:, :2].mean(axis=0)
-    x[:, 2] += radius - x[:, 2].min()
+    if settings.horseshoe == 1.0:
+        x[:, 2] += radius - x[:, 2].min()
+    else:
+        x[:, 2] -= (x[:, 2] - radii).min()
 
     m = len(active)
     bone_links = links[kind == BONE]
     compound = settings.backend == "constraints"
+    rigid = (tissue == BONE) | (tissue == JOINT)
+    shod = np.zeros(0, np.int64).reshape(0, 2)
+    if settings.horseshoe != 1.0:
+        # a horseshoe is part of the leg: hoof cells join the bone they touch
+        hoof = tissue == HOOF
+        ends_skeletal = rigid[links[:, 0]] | rigid[links[:, 1]]
+        ends_hoof = hoof[links[:, 0]] | hoof[links[:, 1]]
+        shod = links[ends_hoof & (ends_skeletal | (kind == HOOF))]
     if compound and len(bone_links):
-        adj = coo_matrix((np.ones(len(bone_links)), (bone_links[:, 0], bone_links[:, 1])),
-                         shape=(m, m))
+        tied = np.concatenate([bone_links, shod])
+        adj = coo_matrix((np.ones(len(tied)), (tied[:, 0], tied[:, 1])), shape=(m, m))
         _, label = connected_components(adj, directed=False)
-        label = np.where((tissue == BONE) | (tissue == JOINT), label, -1)
+        if len(shod):
+            skeleton = np.unique(label[rigid])
+            rigid = rigid | ((tissue == HOOF) & np.isin(label, skeleton))
+        label = np.where(rigid, label, -1)
     else:
         label = np.full(m, -1)
     bodies: list[RigidBody] = []
@@ -266,4 +284,4 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
                 local=local, springs=springs.reshape(-1, 2), rest=rest, stiffness=stiffness,
                 damping=damping, spring_group=spring_group.astype(np.int64),
                 fixed=fixed.reshape(-1, 2), bone_pairs=bone_links.reshape(-1, 2),
-                radius=radius, hinges=hinges, placement=placement)
+                radius=radius, radii=radii, hinges=hinges, placement=placement)

@@ -4,6 +4,11 @@ Coordinates are metres in a frame whose origin is the creature's starting
 centre of mass projected on the floor; +x is ahead, +z is up, the floor is
 z = 0. Scenes are pydantic models; :func:`load_scene` reads a preset name
 (``floor``, ``stairs``, ``ball``) or a YAML file (safe YAML: plain data only).
+
+The ``stairs`` preset is three 5 cm steps, 0.3 m deep, the first one
+:data:`STAIRS_GAP` (5 cm) ahead of the creature's front-most cell surface
+(``relative_to: front``); a scene file's stairs without ``relative_to`` are
+placed from the origin, as before that field existed.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from morphogen.errors import GenomeError
 
@@ -35,14 +40,47 @@ class Floor(_Strict):
 
 
 class Stairs(_Strict):
-    """A flight of ``count`` steps going up in +x, as stacked static boxes."""
+    """A flight of ``count`` steps going up in +x, as stacked static boxes.
+
+    Step i (0-based) spans x from ``stairs_start(...) + i * run`` to the end of
+    the flight and is ``(i + 1) * rise`` high; see :func:`stairs_start`.
+    """
 
     count: int = Field(default=3, ge=1, le=100, description="number of steps")
     rise: float = Field(default=0.05, gt=0, description="height of each step, m")
     run: float = Field(default=0.3, gt=0, description="depth of each step (along x), m")
-    start: float = Field(default=0.6, description="x of the first step's front edge: distance "
-                             "ahead of the starting centre of mass, m")
+    start: float = Field(default=0.6,
+        description="where the first step's front edge is, m. With relative_to=origin: "
+                    "its x, ahead of the starting centre of mass; with relative_to=front: "
+                    "the gap between the creature's front-most cell surface and it (>= 0)")
+    relative_to: Literal["front", "origin"] = Field(default="origin",
+        description="front: start is a gap ahead of the creature's front; origin: start "
+        "is an x in scene coordinates (the default, as scene files before this field)")
     width: float = Field(default=2.0, gt=0, description="extent along y, centred on y = 0, m")
+
+    @model_validator(mode="after")
+    def _gap_not_negative(self) -> Stairs:
+        if self.relative_to == "front" and self.start < 0:
+            raise ValueError(f"start = {self.start:g} with relative_to=front would put the "
+                             "first step inside the creature: it is a gap, m, >= 0")
+        return self
+
+
+def stairs_start(stairs: Stairs, front_x: float) -> float:
+    """The x of the first step's front edge, m (scene coordinates).
+
+    Args:
+        stairs: the flight.
+        front_x: x of the creature's front-most cell surface at the start, m
+            (the largest start x of a cell centre plus the cell radius).
+    """
+    return stairs.start + (front_x if stairs.relative_to == "front" else 0.0)
+
+
+def step_edges(stairs: Stairs, front_x: float) -> list[float]:
+    """(count,) x of every step's front edge, m, from the lowest step up."""
+    first = stairs_start(stairs, front_x)
+    return [first + i * stairs.run for i in range(stairs.count)]
 
 
 class Ball(_Strict):
@@ -82,9 +120,14 @@ class Scene(_Strict):
     boxes: list[Box] = Field(default_factory=list, description="obstacle boxes")
 
 
+#: Gap between the creature's front-most cell surface and the first step of the
+#: ``stairs`` preset, m: a walker reaches the stairs in its first strides, so the
+#: run measures the climb rather than the approach.
+STAIRS_GAP = 0.05
+
 PRESETS: dict[str, dict[str, Any]] = {
     "floor": {"name": "floor"},
-    "stairs": {"name": "stairs", "stairs": {}},
+    "stairs": {"name": "stairs", "stairs": {"relative_to": "front", "start": STAIRS_GAP}},
     "ball": {"name": "ball", "ball": {}},
 }
 

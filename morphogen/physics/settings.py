@@ -75,6 +75,10 @@ class PhysicsSettings(BaseModel):
     cell_friction: float = Field(default=0.8, ge=0, description="lateral friction of a cell sphere "
                                  "(combined with the surface's by multiplication)")
     hoof_friction: float = Field(default=1.2, ge=0, description="lateral friction of hoof cells")
+    horseshoe: float = Field(default=1.0, ge=1.0, le=3.0, description="collision radius "
+        "of a hoof cell, in cell radii: above 1 every foot rests on wider, harder "
+        "'saucers' (the paper's horseshoes; a hoof cell does not roll, so a wider one is "
+        "a wider contact); its friction is hoof_friction")
     bone_rolling_friction: float = Field(default=0.05, ge=0, description="rolling and spinning "
                                          "friction of bone bodies, m: a bone end touching the "
                                          "floor resists tipping like a flat foot of about this "
@@ -93,5 +97,12 @@ class PhysicsSettings(BaseModel):
                              "(times, com, kinetic energy), s; rounded to whole frames")
     footprint_dt: float = Field(default=0.05, gt=0, description="interval at which floor contacts "
                                 "are collected as footprints, s")
+    muscle_start: float = Field(default=0.0, ge=0, description="the gait's strength grows "
+        "smoothly from 0 to full over this many seconds after the gravity ramp, so the "
+        "body has settled on its feet before it steps, s; 0: full strength from t = 0")
+    load_feedback: float = Field(default=0.0, ge=0, le=10, description="gain σ of the "
+        "legs' local load feedback (morphogen.physics.reflex): each leg reads its muscle "
+        "schedules on its own clock, which slows by σ·(its load share)·cos(phase from its "
+        "power stroke), so a leg bearing weight is not lifted; 0: the open-loop gait")
     explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
                                    "flags nan_or_explosion and ends the run")

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen.physics import springs
+from morphogen.physics import reflex, springs
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.metrics import summarize
 from morphogen.physics.plan import make_plan
@@ -106,14 +106,11 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     every = max(1, round(settings.sample_dt / settings.dt))
     fp_every = max(1, round(settings.footprint_dt / settings.dt))
     sub = settings.substeps
-    ramp = settings.muscle_ramp
-    muscle = plan.spring_group >= 0
-    mgroup = plan.spring_group[muscle]
-    amps = np.array([s.amplitude for s in body.schedules] or [0.0])
     bone = plan.bone_pairs
     bone_l0 = np.linalg.norm(plan.x0[bone[:, 1]] - plan.x0[bone[:, 0]], axis=1)
     mass = settings.cell_mass
 
+    drive = reflex.MuscleDrive(body, plan, settings, scene.gravity, enabled=muscles)
     times, com, ke, ball, prints = [], [], [], [], []
     strain, bad, exploded = 0.0, False, []
     springs.load()  # numba's compilation (or cache load) is setup, not stepping
@@ -154,12 +151,12 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
             if t < settings.gravity_ramp + settings.dt:
                 u = min(t / settings.gravity_ramp, 1.0) if settings.gravity_ramp > 0 else 1.0
                 world.set_gravity(0.5 - 0.5 * np.cos(np.pi * u))
-            if muscles and muscle.any():
-                act = np.array([s.activation(t, ramp) for s in body.schedules])
-                rest[muscle] = plan.rest[muscle] * (1.0 - amps[mgroup] * act[mgroup])
+            drive.set_rest(t, rest)
             for _ in range(sub):
                 world.advance(rest)
             x_prev, x, v = x, world.x, world.v
+            if drive.senses:
+                drive.sense(world.ground_forces(), settings.dt)
             if progress and time.perf_counter() - shown > 0.2:
                 shown = time.perf_counter()
                 sys.stderr.write(f"\rphysics {t:7.2f}/{seconds:g} s")
@@ -176,7 +173,9 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
                                "sim_seconds": float(times[-1]), "wall_seconds": wall,
                                "steps": round(times[-1] / settings.dt),
                                "cells": len(plan.active)}
-    metrics.update(summarize(com=com_a, footprints=fp, x_start=plan.x0, ball=ball_a))
+    metrics.update(summarize(com=com_a, footprints=fp, x_start=plan.x0, ball=ball_a,
+                             stairs=scene.stairs, radius=plan.radius,
+                             times=np.array(times), gravity_ramp=settings.gravity_ramp))
     metrics["bone_max_strain"] = strain
     metrics["nan_or_explosion"] = bad
     metrics["exploded_cells"] = exploded

@@ -19,9 +19,26 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-#: Metrics of the behaviour run copied into every result row (see BehaviourResult).
-METRICS = ("distance", "straightness", "path_length", "com_final_height", "body_length",
-           "ball_displacement", "nan_or_explosion")
+#: Metrics of the behaviour run copied into every result row (see BehaviourResult
+#: and :func:`morphogen.physics.metrics.summarize`): m, dimensionless, a count
+#: (``steps_reached``, empty without stairs) and flags (:data:`FLAG_METRICS`).
+METRICS = ("distance", "straightness", "moved", "path_length", "com_final_height",
+           "climb", "climb_max", "steps_reached", "body_length", "ball_displacement",
+           "nan_or_explosion")
+#: The metrics that are booleans (``moved``: the body's COM went at least a quarter
+#: of its body length; its straightness is meaningful).
+FLAG_METRICS = frozenset({"moved", "nan_or_explosion"})
+#: The metrics that are whole numbers.
+COUNT_METRICS = frozenset({"steps_reached"})
+
+
+def _row_value(name: str, value: Any) -> float | int | bool | None:
+    """A metric as a result-row cell: bool, int or float (None stays None)."""
+    if name in FLAG_METRICS:
+        return bool(value)
+    if value is None:
+        return None
+    return int(value) if name in COUNT_METRICS else float(value)
 
 
 @dataclass(frozen=True)
@@ -92,9 +109,7 @@ def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
         row["behave_s"] = time.perf_counter() - t0
         metrics = result.metrics
         for m in METRICS:
-            value = metrics.get(m)
-            row[m] = bool(value) if m == "nan_or_explosion" else (
-                None if value is None else float(value))
+            row[m] = _row_value(m, metrics.get(m))
         if metrics.get("nan_or_explosion"):
             row["status"] = "unstable"
             row["error"] = (f"physics: NaN or explosion before {spec.seconds:g} s "

@@ -1,0 +1,60 @@
+"""Local load feedback of the legs (morphogen.physics.reflex) and the gait's soft start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from morphogen.physics import behave
+from morphogen.physics.body import MuscleSchedule
+from morphogen.physics.reflex import advance_clocks, find_legs
+from morphogen.physics.settings import PhysicsSettings
+from morphogen.physics.testing import quadruped
+
+
+def test_find_legs_names_each_leg_and_its_rear_group():
+    body = quadruped()
+    legs = find_legs(body)
+    assert legs.count == 4
+    # group 2k is leg k's front face, 2k + 1 its back face (the retractor)
+    assert sorted(set(legs.group_leg.tolist())) == [0, 1, 2, 3]
+    for leg in range(4):
+        _front, back = np.flatnonzero(legs.group_leg == leg)
+        s = body.schedules[back]
+        assert legs.stroke_centre[leg] == pytest.approx((s.phase + s.duty / 2) % 1.0)
+    assert np.all(legs.cell_leg[body.module == 0] == -1)
+    assert np.all(legs.cell_leg[body.module > 0] >= 0)
+
+
+def test_clocks_run_at_one_without_load_and_stop_in_a_loaded_stroke():
+    body = quadruped(schedules=tuple(MuscleSchedule(1.0, 0.25, 0.3, 0.5) for _ in range(8)))
+    legs = find_legs(body)
+    centre = legs.stroke_centre * legs.period   # the clock at the middle of the stroke, s
+    unloaded = advance_clocks(centre, np.zeros(4), legs, gain=1.0, dt=0.01)
+    assert unloaded == pytest.approx(centre + 0.01)
+    loaded = advance_clocks(centre, np.ones(4), legs, gain=1.0, dt=0.01)
+    assert loaded == pytest.approx(centre)             # held in its stroke while loaded
+    swing = centre + 0.5 * legs.period                 # half a cycle on: the swing
+    assert advance_clocks(swing, np.ones(4), legs, 1.0, 0.01) == pytest.approx(swing + 0.02)
+    assert np.all(advance_clocks(centre, np.full(4, 5.0), legs, 1.0, 0.01) >= centre)
+
+
+def test_load_feedback_changes_the_walk_and_stays_deterministic():
+    body = quadruped()
+    plain = behave(body, "floor", seconds=1.5, seed=3)
+    closed = PhysicsSettings(load_feedback=1.0)
+    a = behave(body, "floor", seconds=1.5, seed=3, settings=closed)
+    b = behave(body, "floor", seconds=1.5, seed=3, settings=closed)
+    np.testing.assert_array_equal(a.com, b.com)
+    assert not np.array_equal(a.com, plain.com)
+
+
+def test_a_soft_start_keeps_the_muscles_relaxed_while_gravity_ramps_up():
+    body = quadruped()
+    settings = PhysicsSettings(muscle_start=1.0, gravity_ramp=0.5)
+    relaxed = behave(body, "floor", seconds=0.5, seed=1, muscles=False, settings=settings)
+    soft = behave(body, "floor", seconds=0.5, seed=1, settings=settings)
+    np.testing.assert_array_equal(soft.com, relaxed.com)
+    later = behave(body, "floor", seconds=1.0, seed=1, settings=settings)
+    still = behave(body, "floor", seconds=1.0, seed=1, muscles=False, settings=settings)
+    assert not np.array_equal(later.com, still.com)
