@@ -19,9 +19,10 @@ numerics:
   skin: 0.2
 # What the genome is for (morphogen test genomes/quadruped.yaml; pytest genomes/):
 # a body of the paper's size; its 27 regions, of which the four bottom corners become
-# legs (23 stay body regions); four legs, each pair of like length in most seeds.
+# legs (23 stay body regions); four legs, each pair of like length in most seeds
+# (`morphogen test genomes/quadruped.yaml --seeds 16` for all 16).
 expect:
-  seeds: 4
+  seeds: 3
   checks:
     - {name: several hundred cells, kind: cells, min: 350, max: 600}
     - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}

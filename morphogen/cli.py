@@ -11,6 +11,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -145,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="grow seeds 0..N-1 instead of each block's seeds")
     test.add_argument("--workers", type=_positive_int, default=1,
                       help="processes growing seeds at once (default 1)")
+    test.add_argument("--scheduler", type=_scheduler_address, default=None,
+                      help="grow the seeds as tasks of the Dask cluster at this address "
+                      "(tcp://HOST:PORT) instead, as sweeps do")
     test.add_argument("--junit", type=Path, default=None, metavar="FILE",
                       help="also write the results as JUnit XML to FILE")
     test.add_argument("--snapshot", type=Path, default=None, metavar="DIR",
@@ -640,35 +644,61 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_test(args: argparse.Namespace) -> int:
-    from morphogen import snapshot
-    from morphogen.genome_tests import format_report, progress_line, run_expectations, write_junit
+    from morphogen.genome_tests import progress_line, run_expectations
 
     if args.update_snapshot and args.snapshot is None:
         print("morphogen test: --update-snapshot needs --snapshot DIR", file=sys.stderr)
         return EXIT_BAD_INPUT
     reports, bad = [], 0
-    for path in args.genomes:
-        try:
-            report = run_expectations(Path(path), seeds=args.seeds, workers=args.workers,
-                                      snapshot=args.snapshot is not None,
-                                      on_seed=progress_line(f"morphogen test {path}"))
-        except GenomeError as exc:
-            bad += 1
-            print(str(exc), file=sys.stderr)
-            continue
-        reports.append(report)
-        print(format_report(report))
-        if args.snapshot is not None:
-            stored = snapshot.load(args.snapshot, path)
-            if not stored or args.update_snapshot:
-                where = snapshot.save(args.snapshot, path, report.embryos)
-                print(f"snapshot {'updated' if stored else 'written'}: {where.parent}")
-            else:
-                changed = snapshot.changes(stored, report.embryos)
-                print("snapshot: unchanged" if not changed else
-                      "snapshot: CHANGED\n" + "\n".join(f"  seed {s}: {how}"
-                                                       for s, how in changed.items()))
-        print()
+    with contextlib.ExitStack() as stack:
+        client = None
+        if args.scheduler is not None:
+            from morphogen.search.runner import DaskRunner
+
+            try:
+                client = stack.enter_context(DaskRunner(scheduler=args.scheduler)).client
+            except OSError as exc:
+                print(f"morphogen test: --scheduler {args.scheduler}: cannot connect "
+                      f"({exc})", file=sys.stderr)
+                return EXIT_BAD_INPUT
+        for path in args.genomes:
+            try:
+                report = run_expectations(Path(path), seeds=args.seeds,
+                                          workers=args.workers, client=client,
+                                          snapshot=args.snapshot is not None,
+                                          on_seed=progress_line(f"morphogen test {path}"))
+            except GenomeError as exc:
+                bad += 1
+                print(str(exc), file=sys.stderr)
+                continue
+            reports.append(report)
+            _report_genome(args, path, report)
+    return _test_summary(args, reports, bad)
+
+
+def _report_genome(args: argparse.Namespace, path: str, report: Any) -> None:
+    """Print a genome's table and, with --snapshot, what changed since."""
+    from morphogen import snapshot
+    from morphogen.genome_tests import format_report
+
+    print(format_report(report))
+    if args.snapshot is not None:
+        stored = snapshot.load(args.snapshot, path)
+        if not stored or args.update_snapshot:
+            where = snapshot.save(args.snapshot, path, report.embryos)
+            print(f"snapshot {'updated' if stored else 'written'}: {where.parent}")
+        else:
+            changed = snapshot.changes(stored, report.embryos)
+            print("snapshot: unchanged" if not changed else
+                  "snapshot: CHANGED\n" + "\n".join(f"  seed {s}: {how}"
+                                                   for s, how in changed.items()))
+    print()
+
+
+def _test_summary(args: argparse.Namespace, reports: list[Any], bad: int) -> int:
+    """Write --junit, print the totals; the exit status of morphogen test."""
+    from morphogen.genome_tests import write_junit
+
     if args.junit is not None:
         write_junit(reports, args.junit)
     failed = sum(not r.passed for r in reports)

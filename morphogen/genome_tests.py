@@ -92,6 +92,7 @@ def _grow_and_check(source: Any, seed: int, snapshot: bool, plugins: Sequence[An
 def run_expectations(source: str | os.PathLike | dict[str, Any], *,
                      seeds: int | Sequence[int] | None = None, workers: int = 1,
                      snapshot: bool = False, plugins: Sequence[Any] = (),
+                     client: Any = None,
                      on_seed: Callable[[int, int], None] | None = None) -> GenomeReport:
     """Grow a genome over the seeds of its ``expect:`` block and run its checks.
 
@@ -102,6 +103,8 @@ def run_expectations(source: str | os.PathLike | dict[str, Any], *,
         snapshot: also return each embryo's snapshot record.
         plugins: extra plugin objects (as for ``develop(plugins=...)``; their
             expectation kinds too); with them the seeds grow in this process.
+        client: a ``distributed.Client``: the seeds grow as Dask tasks on its
+            cluster instead (``workers`` is then ignored).
         on_seed: called with (seeds done, seeds in all) after each seed.
 
     Raises:
@@ -127,7 +130,10 @@ def run_expectations(source: str | os.PathLike | dict[str, Any], *,
     result = GenomeReport(path=where, name=genome.name, seeds=chosen, checks=reports)
     portable = str(source) if isinstance(source, (str, os.PathLike)) else source
     jobs = [(portable, s, snapshot, tuple(plugins)) for s in chosen]
-    if workers > 1 and len(jobs) > 1 and not plugins:
+    if client is not None and not plugins:
+        futures = client.map(_grow_and_check, *zip(*jobs, strict=True), pure=False)
+        _collect(result, chosen, (f.result() for f in futures), on_seed)
+    elif workers > 1 and len(jobs) > 1 and not plugins:
         with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
             done = pool.map(_grow_and_check, *zip(*jobs, strict=True))
             _collect(result, chosen, done, on_seed)

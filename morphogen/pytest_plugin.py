@@ -4,8 +4,8 @@ Installed with morphogen (entry point ``pytest11``), so ``pytest genomes/``
 collects each ``*.yaml`` / ``*.yml`` genome that has an ``expect:`` block as
 one collector, and each of its checks as a test item named after the check.
 A genome is grown once per seed and process (the items of one file share the
-embryos); an item fails when its check misses the block's quorum, and its
-report lists the failing seeds with their values. ``-k``, ``-x`` and
+report its collector keeps); an item fails when its check misses the block's
+quorum, and its report lists the failing seeds with their values. ``-k``, ``-x`` and
 ``-n`` (pytest-xdist) apply as to any test. Other YAML files are ignored.
 """
 
@@ -15,8 +15,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-
-_REPORTS: dict[tuple[str, float], Any] = {}
 
 
 def _is_genome_with_expectations(path: Path) -> bool:
@@ -42,18 +40,20 @@ def pytest_collect_file(file_path: Path, parent: pytest.Collector) -> pytest.Col
     return None
 
 
-def _report(path: Path) -> Any:
-    """The file's :class:`GenomeReport`, grown once per process and file version."""
-    from morphogen.genome_tests import run_expectations
-
-    key = (str(path), path.stat().st_mtime)
-    if key not in _REPORTS:
-        _REPORTS[key] = run_expectations(path)
-    return _REPORTS[key]
-
-
 class GenomeFile(pytest.File):
-    """A genome file: one item per check of its ``expect:`` block."""
+    """A genome file: one item per check of its ``expect:`` block. It grows the genome
+    over its seeds once, for the first of its items that runs in this process, and
+    keeps the report for the others."""
+
+    _grown: Any = None
+
+    def report(self) -> Any:
+        """The file's :class:`morphogen.genome_tests.GenomeReport`."""
+        if self._grown is None:
+            from morphogen.genome_tests import run_expectations
+
+            self._grown = run_expectations(self.path)
+        return self._grown
 
     def collect(self) -> Any:
         from morphogen.genome import load_genome
@@ -72,7 +72,8 @@ class ExpectationItem(pytest.Item):
     """One check of a genome's ``expect:`` block over its seeds."""
 
     def runtest(self) -> None:
-        report = _report(self.path)
+        assert isinstance(self.parent, GenomeFile)
+        report = self.parent.report()
         check = next(c for c in report.checks if c.label == self.name)
         if not check.passed:
             raise ExpectationFailed(check)

@@ -177,3 +177,16 @@ def test_pytest_collects_each_check_of_a_genome_as_an_item(tmp_path, pytester):
                                  "*seed 0: 40 cells*"])
     result = pytester.runpytest_subprocess("-k", "forty")
     result.assert_outcomes(passed=1)
+
+
+def test_seeds_grow_as_dask_tasks_with_the_same_outcomes(tmp_path):
+    from distributed import Client, LocalCluster
+
+    path = small_blob(tmp_path, [{"name": "forty", "kind": "cells", "min": 40, "max": 40}],
+                      seeds=3)
+    here = run_expectations(path)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        there = run_expectations(path, client=client)
+    assert there.checks[0].outcomes == here.checks[0].outcomes
+    assert there.passed and sorted(there.checks[0].outcomes) == [0, 1, 2]

@@ -40,6 +40,9 @@ def test_the_scaffold_installs_and_its_tests_pass(tmp_path, capsys):
                          cwd=package, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "4 passed" in run.stdout, run.stdout   # 3 tests + the genome's expectation
+    listed = subprocess.run([python, "-c", "from morphogen.cli import main; main(['plugins'])"],
+                            capture_output=True, text=True, timeout=120)
+    assert listed.returncode == 0 and "tidal_drift" in listed.stdout, listed.stdout
     mine = subprocess.run([sys.executable, "-c", "import morphogen_tidal_drift"],
                           capture_output=True)
     assert mine.returncode != 0, "the plugin must not leak into this environment"
