@@ -103,6 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override run.max_steps")
     run.add_argument("--out", type=Path, default=None,
                      help="directory for embryo.npz and summary.json")
+    run.add_argument("--environment", type=Path, default=None, metavar="FILE.yaml",
+                     help="develop in this environment (obstacles: what the genome's "
+                     "plugins.environment holds), replacing the genome's own")
     run.add_argument("--profile", action="store_true", help="print time per stage")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--png", type=Path, default=None, metavar="FILE.png",
@@ -358,6 +361,10 @@ def _run(args: argparse.Namespace) -> int:
     from morphogen.scheduler import Simulation
 
     genome: Any = Path(args.genome)
+    if args.environment is not None:
+        from morphogen.plugins.environment import with_environment
+
+        genome = with_environment(genome, args.environment)
     recorder = None
     if args.resume is not None:
         if args.out is not None and Path(args.out) != args.resume:

@@ -3,6 +3,7 @@
 from morphogen.plugins import (
     adhesion,
     division,
+    environment,
     gradients,
     grn,
     links,
@@ -14,4 +15,4 @@ from morphogen.plugins import (
 
 #: Every built-in plugin, in registration order.
 BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder,
-                   physics_settings)
+                   environment, physics_settings)

@@ -1,0 +1,263 @@
+"""Development in a world: obstacles the cells cannot enter.
+
+An ordinary genome-wide plugin, enabled by the genome's ``plugins.environment``
+block (or ``morphogen run --environment FILE``, which replaces it, so that one
+genome grows in several worlds)::
+
+    plugins:
+      environment:
+        obstacles:
+          - {kind: plane, point: [0, 0, -4], normal: [0, 0, 1]}   # a floor
+          - {kind: sphere, centre: [6, 0, 0], radius: 2.5}
+          - {kind: box, centre: [0, 6, 0], size: [4, 1, 8]}
+          - {kind: capsule, a: [0, -5, -2], b: [0, -5, 2], radius: 1}
+
+Every obstacle is a solid described by a signed distance d(x) (length units,
+negative inside) with outward unit normal n(x) = ∇d. A cell whose centre
+comes within ``margin`` of a surface is pushed out by the contact force
+F = stiffness · (margin − d) · n (``cell_forces``; the potential
+½ · stiffness · (margin − d)², ``potential_energy``; its Gauss-Newton
+Jacobian −stiffness · n nᵀ per cell, ``force_jacobian``, so the implicit and
+adaptive integrators keep working), and a centre that an integration step
+still carries inside is projected back onto the surface
+(``constrain_positions``): no cell centre is ever inside an obstacle at the
+end of a step. A plane's solid side is the one its normal points away from.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import scipy.sparse as sp
+from pydantic import Field, model_validator
+
+from morphogen import Behaviour, hookimpl
+from morphogen.genome import StrictModel
+
+
+class Plane(StrictModel):
+    """The half-space behind a plane: solid where (x − point)·normal < 0."""
+
+    kind: Literal["plane"] = Field(description="A half-space (a floor, a wall).")
+    point: list[float] = Field(description="A point of the plane, one number per dimension.")
+    normal: list[float] = Field(description="Normal pointing from the solid into free space "
+                                "(not zero).")
+
+
+class Sphere(StrictModel):
+    """A ball (a disc in 2D)."""
+
+    kind: Literal["sphere"] = Field(description="A ball (a disc in 2D).")
+    centre: list[float] = Field(description="Centre, one number per dimension.")
+    radius: float = Field(gt=0, description="Radius, length units.")
+
+
+class Box(StrictModel):
+    """An axis-aligned box."""
+
+    kind: Literal["box"] = Field(description="An axis-aligned box.")
+    centre: list[float] = Field(description="Centre, one number per dimension.")
+    size: list[float] = Field(description="Edge lengths along the axes, each > 0.")
+
+    @model_validator(mode="after")
+    def _positive(self) -> Box:
+        if any(not s > 0 for s in self.size):
+            raise ValueError(f"size: every edge length must be > 0, got {self.size}")
+        return self
+
+
+class Capsule(StrictModel):
+    """The points within ``radius`` of the segment a-b (a rod with round ends)."""
+
+    kind: Literal["capsule"] = Field(description="A rod with round ends.")
+    a: list[float] = Field(description="One end of the axis segment.")
+    b: list[float] = Field(description="The other end of the axis segment.")
+    radius: float = Field(gt=0, description="Radius, length units.")
+
+
+Obstacle = Annotated[Plane | Sphere | Box | Capsule, Field(discriminator="kind")]
+
+
+class Environment(StrictModel):
+    """The world a genome develops in."""
+
+    obstacles: list[Obstacle] = Field(default_factory=list, description="Solids the cells "
+                                      "cannot enter.")
+    stiffness: float = Field(default=5.0, gt=0, description="Contact stiffness, force per "
+                             "length of penetration into the margin (k · length units).")
+    margin: float = Field(default=0.5, ge=0, description="Distance from a surface within "
+                          "which a cell centre is pushed out: a cell's radius.")
+
+
+@hookimpl
+def declare_behaviour() -> Behaviour:
+    return Behaviour(name="environment", params=Environment, scope="genome",
+                     description="Obstacles the cells cannot enter (planes, spheres, boxes, "
+                     "capsules): a contact force, and centres projected out.")
+
+
+def _vectors(obstacle: StrictModel) -> dict[str, list[float]]:
+    return {k: v for k, v in obstacle.model_dump().items() if isinstance(v, list)}
+
+
+@hookimpl
+def check_genome(genome) -> list[str] | None:
+    env = getattr(genome.plugins, "environment", None)
+    if env is None:
+        return None
+    problems = []
+    for i, obstacle in enumerate(env.obstacles):
+        for name, vector in _vectors(obstacle).items():
+            if len(vector) != genome.dimensions:
+                problems.append(f"plugins.environment.obstacles.{i}.{name}: has "
+                                f"{len(vector)} numbers, expected {genome.dimensions} "
+                                "(dimensions)")
+        if isinstance(obstacle, Plane) and not np.any(np.asarray(obstacle.normal)):
+            problems.append(f"plugins.environment.obstacles.{i}.normal: must not be zero")
+    return problems or None
+
+
+def signed_distance(obstacle: StrictModel, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) signed distance of the (N, dim) points ``x`` to ``obstacle``'s surface
+    (negative inside, length units) and (N, dim) outward unit normals ∇d."""
+    if isinstance(obstacle, Plane):
+        n = np.asarray(obstacle.normal, float)
+        n = n / np.linalg.norm(n)
+        return (x - np.asarray(obstacle.point, float)) @ n, np.broadcast_to(n, x.shape).copy()
+    if isinstance(obstacle, Sphere):
+        return _round(x - np.asarray(obstacle.centre, float), obstacle.radius)
+    if isinstance(obstacle, Capsule):
+        a, b = np.asarray(obstacle.a, float), np.asarray(obstacle.b, float)
+        ab = b - a
+        length2 = float(ab @ ab)
+        t = np.clip((x - a) @ ab / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(x))
+        return _round(x - (a + t[:, None] * ab), obstacle.radius)
+    assert isinstance(obstacle, Box)
+    rel = x - np.asarray(obstacle.centre, float)
+    q = np.abs(rel) - 0.5 * np.asarray(obstacle.size, float)
+    sign = np.where(rel >= 0, 1.0, -1.0)
+    outside = np.maximum(q, 0.0)
+    out_len = np.linalg.norm(outside, axis=1)
+    inner = np.max(q, axis=1)
+    d = np.where(out_len > 0, out_len, np.minimum(inner, 0.0))
+    normal = np.zeros_like(x)
+    far = out_len > 0
+    normal[far] = sign[far] * outside[far] / out_len[far, None]
+    axis = np.argmax(q, axis=1)
+    rows = np.flatnonzero(~far)
+    normal[rows, axis[rows]] = sign[rows, axis[rows]]
+    return d, normal
+
+
+def _round(offset: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance and normal to a sphere of ``radius`` about the (N, dim)
+    ``offset`` points' origin (a point at the centre gets the first axis)."""
+    r = np.linalg.norm(offset, axis=1)
+    normal = np.zeros_like(offset)
+    normal[:, 0] = 1.0
+    ok = r > 0
+    normal[ok] = offset[ok] / r[ok, None]
+    return r - radius, normal
+
+
+def _contacts(ctx):
+    """For every obstacle: (cells within the margin, their penetration margin − d,
+    their normals)."""
+    env = ctx.params
+    x = ctx.positions
+    for obstacle in env.obstacles:
+        d, n = signed_distance(obstacle, x)
+        near = np.flatnonzero(d < env.margin)
+        if len(near):
+            yield near, env.margin - d[near], n[near]
+
+
+@hookimpl
+def cell_forces(ctx) -> np.ndarray | None:
+    if not ctx.params.obstacles:
+        return None
+    f = np.zeros_like(ctx.positions)
+    for cells, depth, normal in _contacts(ctx):
+        np.add.at(f, cells, ctx.params.stiffness * depth[:, None] * normal)
+    return f
+
+
+@hookimpl
+def force_jacobian(ctx):
+    if not ctx.params.obstacles:
+        return None
+    n, dim = ctx.positions.shape
+    blocks = np.zeros((n, dim, dim))
+    for cells, _, normal in _contacts(ctx):
+        np.add.at(blocks, cells, -ctx.params.stiffness
+                  * np.einsum("ci,cj->cij", normal, normal))
+    if not n:
+        return None
+    return sp.bsr_matrix((blocks, np.arange(n), np.arange(n + 1)), shape=(n * dim, n * dim))
+
+
+@hookimpl
+def potential_energy(ctx) -> float | None:
+    if not ctx.params.obstacles:
+        return None
+    return float(sum(0.5 * ctx.params.stiffness * np.sum(depth**2)
+                     for _, depth, _ in _contacts(ctx)))
+
+
+#: Rounds of projection: overlapping obstacles may push a centre into one another.
+PROJECTION_ROUNDS = 4
+#: A projected centre lands this far outside the surface (length units), so that
+#: rounding leaves it outside.
+CLEARANCE = 1e-9
+
+
+@hookimpl
+def constrain_positions(ctx) -> np.ndarray | None:
+    if not ctx.params.obstacles:
+        return None
+    x = ctx.positions.copy()
+    moved = False
+    for _ in range(PROJECTION_ROUNDS):
+        inside_any = False
+        for obstacle in ctx.params.obstacles:
+            d, n = signed_distance(obstacle, x)
+            inside = d < 0
+            if inside.any():
+                x[inside] -= (d[inside, None] - CLEARANCE) * n[inside]
+                inside_any = moved = True
+        if not inside_any:
+            break
+    return x if moved else None
+
+
+def with_environment(genome_path: str | Path, environment_path: str | Path) -> dict:
+    """The genome file's content with ``plugins.environment`` replaced by the
+    environment file's (``morphogen run --environment``), validated.
+
+    Raises:
+        GenomeError: either file unreadable or invalid, naming the file and the
+            field (an environment file holds what ``plugins.environment`` holds).
+    """
+    from pydantic import ValidationError
+
+    from morphogen.errors import GenomeError
+    from morphogen.genome import _read_yaml, load_genome
+
+    load_genome(genome_path)  # the genome's own problems, named in its own file
+    data, _ = _read_yaml(Path(genome_path))
+    env, _ = _read_yaml(Path(environment_path))
+    try:
+        Environment.model_validate(env)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc'])) or '(top)'}: {e['msg']}"
+                             for e in exc.errors())
+        raise GenomeError(f"{environment_path}: not a valid environment: {problems}") from None
+    data.setdefault("plugins", {})
+    data["plugins"] = dict(data["plugins"] or {}, environment=env)
+    try:
+        return load_genome(data).model_dump(exclude_unset=True)
+    except GenomeError as exc:
+        raise GenomeError(f"{genome_path} in the environment {environment_path}: "
+                          f"{str(exc).split(': ', 1)[-1]}") from None
