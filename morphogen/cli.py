@@ -106,6 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--environment", type=Path, default=None, metavar="FILE.yaml",
                      help="develop in this environment (obstacles: what the genome's "
                      "plugins.environment holds), replacing the genome's own")
+    run.add_argument("--ablate", action="append", default=[], metavar="SELECTOR",
+                     help="cut cells out during development: a module, a cell type "
+                     "(patterns allowed) or a half-space of the body's frame such as x>0; "
+                     "repeatable, each with its --at")
+    run.add_argument("--at", action="append", default=[], metavar="STEP|end",
+                     help="when the matching --ablate cuts: at the start of step STEP, or "
+                     "'end' (after development stopped; it then resumes)")
     run.add_argument("--profile", action="store_true", help="print time per stage")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--png", type=Path, default=None, metavar="FILE.png",
@@ -444,10 +451,26 @@ def _run(args: argparse.Namespace) -> int:
         checkpoint_path = Path(args.out) / checkpoint.FILE_NAME
         if args.resume is not None:
             checkpoint.restore(sim, checkpoint_path)
+    cuts = []
+    if args.ablate or args.at:
+        from morphogen.ablation import parse_cuts
+
+        if args.checkpoint_every or args.resume is not None:
+            print("morphogen run: --ablate with --checkpoint-every or --resume: not "
+                  "supported (a cut run is short; run it whole)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        cuts = parse_cuts(args.ablate, args.at, args.steps or sim.genome.run.max_steps)
     progress = None if args.quiet else StepProgress(sim, args.steps)
     try:
-        embryo = sim.run(args.steps, progress=progress, checkpoint_every=args.checkpoint_every,
-                         checkpoint_path=checkpoint_path)
+        if cuts:
+            from morphogen.ablation import develop_with_cuts
+
+            embryo, embryo.ablation = develop_with_cuts(sim, cuts, args.steps,
+                                                        progress=progress)
+        else:
+            embryo = sim.run(args.steps, progress=progress,
+                             checkpoint_every=args.checkpoint_every,
+                             checkpoint_path=checkpoint_path)
     except (SimulationError, PluginError) as exc:
         exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[attr-defined]
         raise
@@ -471,6 +494,10 @@ def _run(args: argparse.Namespace) -> int:
         f"energy      {summary['energy']:.6g}" if summary["energy"] is not None else "",
         f"types       {json.dumps(summary['cell_types'])}",
         f"modules     {json.dumps(summary['modules'])}",
+        *[f"ablation    step {a['step']}: {a['selector']} cut {a['cells_removed']} cells"
+          + (f"; {a['cells_at_end']} cells {a['steps_after']} steps later "
+             f"({a['stop_reason']})" if "cells_at_end" in a else "")
+          for a in summary.get("ablation", [])],
         f"time        {sum(embryo.timings.values()):.3f} s",
         _numerics_line(embryo.numerics, stability),
     ]

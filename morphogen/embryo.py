@@ -50,6 +50,7 @@ class Embryo:
     genome: Any = None
     numerics: dict[str, Any] = field(default_factory=dict)
     structure: dict[str, Any] = field(default_factory=dict)
+    ablation: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def n_cells(self) -> int:
@@ -90,6 +91,7 @@ class Embryo:
             "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
             "numerics": self.numerics,
             **({"structure": self.structure} if self.structure else {}),
+            **({"ablation": self.ablation} if self.ablation else {}),
         }
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:

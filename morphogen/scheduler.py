@@ -21,7 +21,13 @@ import pluggy
 from morphogen.behaviour import DivisionPlan
 from morphogen.context import StageContext
 from morphogen.embryo import Embryo
-from morphogen.errors import MorphogenError, PluginError, SimulationError, plugin_deadline
+from morphogen.errors import (
+    GenomeError,
+    MorphogenError,
+    PluginError,
+    SimulationError,
+    plugin_deadline,
+)
 from morphogen.genome import SelfAssembly, load_genome
 from morphogen.hookspecs import ALL_HOOKS, STAGES
 from morphogen.integrate import (
@@ -627,6 +633,33 @@ class Simulation:
         if self._impls["on_finish"]:
             self._call_each("on_finish", embryo=embryo)
         return embryo
+
+    def remove_cells(self, mask: np.ndarray) -> int:
+        """Cut the cells where ``mask`` (N,) is True out of the embryo (an ablation);
+        returns how many. The links are rebuilt from scratch at the next step, the
+        integrator and the minimiser forget their motion, and a stopped run may
+        go on (``run`` again).
+
+        Raises:
+            GenomeError: the cut would leave no cell.
+        """
+        mask = np.asarray(mask, bool)
+        removed = int(mask.sum())
+        if removed == self.state.n:
+            raise GenomeError(f"the cut removes all {removed} cells")
+        if removed:
+            self.state.remove(mask)
+            self.graph = None
+            self.born = True
+            self._energy_memo = None
+            stats = self.integrator.stats
+            self.integrator = make_integrator(self.genome.numerics)
+            self.integrator.stats = stats
+            if self._fire is not None:
+                self._fire.reset()
+        self.stop_reason = ""
+        self.last_speed = float("inf")
+        return removed
 
     def embryo(self) -> Embryo:
         """The current state as an :class:`Embryo` (copies)."""

@@ -19,7 +19,8 @@ Counters travel over the links between cells in contact (no longer than
 r_0) by default, so that one hop is about one cell diameter.
 
 Size by quorum sensing: with ``g_max`` set, a cell whose counter reaches it
-stops dividing for good; its stop signal spreads ``stop_hops`` links per step
+stops dividing for good (with ``quorum: reversible``, only while it is there:
+a body that loses cells grows back); its stop signal spreads ``stop_hops`` links per step
 over the region (0 by default: each cell stops on its own counters, which
 measured the most reproducible final size; see the README table).
 
@@ -105,6 +106,10 @@ class GradientParams(StrictModel):
     g_max: int | None = Field(default=None, ge=1, description="Quorum threshold: a cell whose "
                               "counter reaches it stops dividing and the stop spreads over "
                               "the region. Null: no size control.")
+    quorum: Literal["once", "reversible"] = Field(
+        default="once", description="'once': a cell that reached g_max stops dividing for "
+        "good; 'reversible': it stops while a counter is at g_max or beyond, and divides "
+        "again when the counters fall back (cells were lost: regeneration).")
     stop_hops: int | Literal["full"] = Field(
         default=0, description="Hops the stop signal travels per step over the region; 0: "
         "only the cells that reach g_max stop (measured the most reproducible size).")
@@ -553,7 +558,7 @@ def quorum_stop(region: RegionGraph, g: np.ndarray, stopped: np.ndarray,
         params: the module's gradient parameters (``g_max`` set).
     """
     reached = any_nonzero((g >= params.g_max) & (g < UNREACHED))
-    local = stopped | reached
+    local = reached if params.quorum == "reversible" else stopped | reached
     hops = params.stop_hops
     return spread(region, local, hops) if hops != 0 else local
 

@@ -78,6 +78,10 @@ class GRNParams(StrictModel):
     trigger_when: Literal["grown", "always"] = Field(
         default="grown", description="'grown': once no cell of the module can divide; "
         "'always': as soon as cells express the identity.")
+    retrigger: bool = Field(default=False, description="Regrow lost sub-modules: the cells "
+                            "linked to a sub-module this module triggered remember it (their "
+                            "socket), and a socket whose sub-module was cut away switches to "
+                            "it again, so an ablated limb regrows from its stump.")
 
     _matrices: dict = PrivateAttr(default_factory=dict)
 
@@ -113,6 +117,8 @@ def genome_columns(genome) -> list[Column]:
         if params is not None:
             n = len(params.segmentation) + len(params.identity)
             columns.append(Column(expression_column(module), np.float32, 0.0, "copy", (n,)))
+            if params.retrigger:
+                columns.append(Column(socket_column(module), np.int64, -1, "copy"))
     return columns
 
 
@@ -271,6 +277,8 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
 def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:
     triggered = ctx.column("triggered")
     if triggered[cells].any():
+        if params.retrigger:
+            _trigger_again(ctx, m, cells, params, identity)
         return
     if params.trigger_when == "grown" and ctx.column("can_divide")[cells].any():
         return
@@ -291,5 +299,86 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
             ctx.column("stopped")[chosen] = False
         switched = True
     triggered[cells[module[cells] == m]] = True
+    if switched:
+        ctx.invalidate_links()
+
+
+#: Hops around a lost socket's outermost cell that regrow the limb (a patch the size
+#: of the corner region that first grew it).
+STUMP_HOPS = 1
+
+
+def _stump(ctx, socket: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """The cells of a lost ``socket`` piece that regrow its limb: those within
+    :data:`STUMP_HOPS` links (inside the piece) of its cell farthest from the
+    centre of the ``body`` module's cells."""
+    x = ctx.positions
+    centre = x[body].mean(axis=0)
+    tip = socket[np.argmax(np.einsum("ij,ij->i", x[socket] - centre, x[socket] - centre))]
+    inside = np.zeros(ctx.n_cells, bool)
+    inside[socket] = True
+    out = np.zeros(ctx.n_cells, bool)
+    out[tip] = True
+    i, j = ctx.links[:, 0], ctx.links[:, 1]
+    keep = inside[i] & inside[j]
+    i, j = i[keep], j[keep]
+    for _ in range(STUMP_HOPS):
+        grown = out.copy()
+        grown[j[out[i]]] = True
+        grown[i[out[j]]] = True
+        out = grown
+    return np.flatnonzero(out)
+
+
+def socket_column(module: str) -> str:
+    """Column of a module's cells: the sub-module linked to them (their limb), or -1."""
+    return f"socket:{module}"
+
+
+def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
+                   identity: np.ndarray) -> None:
+    """Regrow lost sub-modules from their sockets.
+
+    Every cell of module ``m`` linked to a cell of a sub-module it triggered
+    remembers it (its socket column). A connected piece of socket cells of
+    sub-module t with no link to any cell of t any more (the limb was cut away),
+    once it can no longer divide, regrows the limb: its outermost cell and its
+    neighbours in the piece (:func:`_stump`) switch to t, like a trigger.
+    """
+    from morphogen.plugins.meristem import region_pieces
+
+    modules = list(ctx.genome.module_names)
+    module = ctx.module
+    socket = ctx.column(socket_column(modules[m]))
+    can_divide = ctx.column("can_divide")
+    i, j = ctx.links[:, 0], ctx.links[:, 1]
+    mine = module == m
+    switched = False
+    for t in sorted({modules.index(target) for target in params.triggers.values()}):
+        limb = module == t
+        linked = np.zeros(ctx.n_cells, bool)
+        linked[i[mine[i] & limb[j]]] = True
+        linked[j[mine[j] & limb[i]]] = True
+        socket[linked] = t
+        sockets = mine & (socket == t)
+        if not sockets.any():
+            continue
+        piece = region_pieces(ctx.links, sockets, ctx.n_cells)
+        attached = np.unique(piece[linked & sockets])
+        lost = sockets & ~np.isin(piece, attached)
+        for label in np.unique(piece[lost]):
+            chosen = np.flatnonzero(lost & (piece == label))
+            if can_divide[chosen].any():
+                continue  # still growing back
+            chosen = _stump(ctx, chosen, mine)
+            module[chosen] = t
+            ctx.column("cell_type")[chosen] = ctx.module_type[t]
+            can_divide[chosen] = True
+            socket[chosen] = -1
+            if ctx.has_column("stopped"):
+                ctx.column("stopped")[chosen] = False
+            if ctx.has_column("polarity"):
+                ctx.column("polarity")[chosen] = 0.0  # a new limb takes a new heading
+            switched = True
     if switched:
         ctx.invalidate_links()

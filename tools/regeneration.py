@@ -1,0 +1,129 @@
+"""Does a genome regrow what is cut away? One table over development seeds.
+
+For each seed: grows the genome whole, and again with ``--cut SELECTOR`` made
+when development has stopped (``morphogen run --ablate SELECTOR --at end``:
+development then resumes). Compares the two embryos: cells, the limbs (the
+connected pieces of the non-root modules, of at least 5 cells, sizes
+sorted), the root module's regions present and the median difference of
+the cell-type fractions. Prints a markdown table and the counts, writes
+DIR/regeneration.json. "regrown / cut": the cells the selector names at the
+end over the cells it cut. ``--set KEY=VALUE`` overrides a genome field as in
+tools/walk_seeds.py.
+
+    .venv/bin/python tools/regeneration.py --cut long_limb --jobs 2 \\
+      --set modules.body.behaviours.gradients.quorum=reversible \\
+      --set modules.body.behaviours.grn.retrigger=true
+    .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from walk_seeds import apply_override, seed_list
+
+LIMB_CELLS = 5   # smaller pieces of a limb module are fragments, not limbs
+
+
+def limbs(embryo: Any) -> list[int]:
+    """Cell counts of the limbs (pieces of the non-root modules), sorted."""
+    from morphogen.expect import module_pieces
+
+    names = list(embryo.module_names[1:])
+    return sorted(len(p) for p in module_pieces(embryo, names, LIMB_CELLS)) if names else []
+
+
+def fractions(embryo: Any) -> np.ndarray:
+    counts = np.bincount(embryo.cell_type, minlength=len(embryo.type_names))
+    return counts / counts.sum()
+
+
+def one_seed(genome: dict[str, Any], seed: int, cut: str) -> dict[str, Any]:
+    import morphogen
+    from morphogen.ablation import develop_with_cuts, parse_cuts
+    from morphogen.scheduler import Simulation
+
+    whole = morphogen.develop(genome, seed=seed)
+    sim = Simulation(genome, seed=seed)
+    after, records = develop_with_cuts(sim, parse_cuts([cut], ["end"], sim.genome.run.max_steps))
+    from morphogen.ablation import select
+
+    regrown = int(select(sim, cut).sum())
+    root = [i for i, t in enumerate(whole.type_names) if t.startswith(whole.module_names[0])]
+    f0, f1 = fractions(whole), fractions(after)
+    regions0 = {i for i in root if f0[i] > 0}
+    regions1 = {i for i in root if f1[i] > 0}
+    present = sorted(regions0)
+    legs0, legs1 = limbs(whole), limbs(after)
+    return {"seed": seed, "cells": whole.n_cells, "cut": records[0]["cells_removed"],
+            "cells_after": after.n_cells, "steps_after": records[0]["steps_after"],
+            "limbs": legs0, "limbs_after": legs1,
+            "limbs_again": len(legs1) == len(legs0),
+            "regrown": regrown / max(records[0]["cells_removed"], 1),
+            "regions": len(regions0), "regions_after": len(regions0 & regions1),
+            "regions_again": regions0 <= regions1,
+            "fraction_median_diff": float(np.median(np.abs(f0 - f1)[present]))
+            if present else 0.0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--genome", default="genomes/quadruped.yaml")
+    parser.add_argument("--cut", required=True, metavar="SELECTOR",
+                        help="what to ablate (a module, a cell type or a half-space: x>0)")
+    parser.add_argument("--seeds", default="0-15")
+    parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--out", type=Path, default=Path("out/regeneration"))
+    args = parser.parse_args(argv)
+    try:
+        seeds = seed_list(args.seeds)
+        with open(args.genome) as f:
+            genome = yaml.safe_load(f)
+        genome.pop("expect", None)
+        for assignment in args.set:
+            apply_override(genome, assignment)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: expected at least 1")
+    rows = []
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for row in pool.map(one_seed, [genome] * len(seeds), seeds, [args.cut] * len(seeds)):
+            rows.append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
+    summary = {"genome": args.genome, "cut": args.cut, "set": args.set, "rows": rows,
+               "limbs_again": sum(r["limbs_again"] for r in rows),
+               "regions_again": sum(r["regions_again"] for r in rows), "seeds": len(rows),
+               "median_fraction_diff": statistics.median(r["fraction_median_diff"]
+                                                         for r in rows)}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "regeneration.json").write_text(json.dumps(summary, indent=2))
+    print("| seed | cells | cut | cells after | steps after | regrown / cut | limbs (cells) "
+          "| limbs after | regions | regions after | fraction median diff |")
+    print("|---:|---:|---:|---:|---:|---:|---|---|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r['seed']} | {r['cells']} | {r['cut']} | {r['cells_after']} | "
+              f"{r['steps_after']} | {r['regrown']:.2f} | {r['limbs']} | {r['limbs_after']} | "
+              f"{r['regions']} | "
+              f"{r['regions_after']} | {r['fraction_median_diff']:.3f} |")
+    print(f"\nlimbs again {summary['limbs_again']}/{len(rows)}, regions again "
+          f"{summary['regions_again']}/{len(rows)}, median fraction difference "
+          f"{summary['median_fraction_diff']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
