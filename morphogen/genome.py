@@ -156,7 +156,8 @@ class TipDivision(StrictModel):
                                "local axis, so a limb keeps its heading instead of following "
                                "every kink of the counter (1: it never turns).")
     heading: dict[str, float] | None = Field(
-        default=None, description="Root-module gradient letter -> weight: when a cell joins "
+        default=None, description="Root-module gradient letter (or an environment signal, "
+        "env:<name>, read the same way) -> weight: when a cell joins "
         "this module its polarity starts as the local gradient of the weighted sum of the "
         "root module's counters, read before they leave it (e.g. {N: 1, S: -1}: away from "
         "the root's N pole, toward its S side). Needs persistence > 0.")

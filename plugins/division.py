@@ -46,7 +46,9 @@ def check_genome(genome) -> list[str] | None:
         field = module.division
         if not isinstance(field, TipDivision):
             continue
-        uses = [("heading", letter) for letter in field.heading or {}]
+        signals = _signal_names(genome)
+        uses = [("heading", letter) for letter in field.heading or {}
+                if letter not in signals]
         uses += [(f"splay.{pair}", letter) for pair in field.splay or {}
                  for letter in pair.split("-")]
         for where, letter in uses:
@@ -55,6 +57,12 @@ def check_genome(genome) -> list[str] | None:
                                 f"gradient of the root module {root} "
                                 f"({', '.join(letters) or 'it has none'})")
     return problems or None
+
+
+def _signal_names(genome) -> set[str]:
+    """The environment's signal columns (``env:<name>``) a heading may read."""
+    env = getattr(genome.plugins, "environment", None)
+    return {f"env:{s.name}" for s in env.signals} if env is not None else set()
 
 
 @hookimpl
@@ -146,7 +154,8 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     root = ctx.genome.module_names[0]
     splay = {tuple(pair.split("-")): w for pair, w in (field.splay or {}).items()}
     letters = sorted(set(field.heading or {}) | {a for pair in splay for a in pair})
-    counters = {a: ctx.column(axis_name(ctx.genome, root, a)) for a in letters}
+    counters = {a: ctx.column(a if a.startswith("env:") else axis_name(ctx.genome, root, a))
+                for a in letters}
     valid = np.all(np.stack(list(counters.values())) >= 0, axis=0)
     fresh &= valid
     if not fresh.any():

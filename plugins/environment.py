@@ -1,4 +1,4 @@
-"""Development in a world: obstacles the cells cannot enter.
+"""Development in a world: obstacles the cells cannot enter, signals they sense.
 
 An ordinary genome-wide plugin, enabled by the genome's ``plugins.environment``
 block (or ``morphogen run --environment FILE``, which replaces it, so that one
@@ -22,6 +22,11 @@ adaptive integrators keep working), and a centre that an integration step
 still carries inside is projected back onto the surface
 (``constrain_positions``): no cell centre is ever inside an obstacle at the
 end of a step. A plane's solid side is the one its normal points away from.
+
+A signal is a point source (``signals: [{name: light, at: [0, 0, 12]}]``):
+every cell senses its distance to it, in the column ``env:light`` (length
+units, updated every step), which a tip division's ``heading`` reads like a
+gradient (``heading: {N: 1, S: -1, env:light: -2}``: also toward the light).
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
-from morphogen import Behaviour, hookimpl
+from morphogen import Behaviour, Column, hookimpl
 from morphogen.genome import StrictModel
 
 
@@ -80,11 +85,23 @@ class Capsule(StrictModel):
 Obstacle = Annotated[Plane | Sphere | Box | Capsule, Field(discriminator="kind")]
 
 
+class Signal(StrictModel):
+    """A point source in the world (light, a chemical attractor or repellent): every
+    cell senses its distance to it in the column ``env:<name>``."""
+
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="Name of the signal; "
+                      "its column is env:<name> (a division heading reads it as a key).")
+    at: list[float] = Field(description="Where the source is, one number per dimension.")
+
+
 class Environment(StrictModel):
     """The world a genome develops in."""
 
     obstacles: list[Obstacle] = Field(default_factory=list, description="Solids the cells "
                                       "cannot enter.")
+    signals: list[Signal] = Field(default_factory=list, description="Point sources the "
+                                  "cells sense: column env:<name> holds each cell's distance "
+                                  "to it, length units (a heading weight -1 on it: toward it).")
     stiffness: float = Field(default=5.0, gt=0, description="Contact stiffness, force per "
                              "length of penetration into the margin (k · length units).")
     margin: float = Field(default=0.5, ge=0, description="Distance from a surface within "
@@ -102,12 +119,43 @@ def _vectors(obstacle: StrictModel) -> dict[str, list[float]]:
     return {k: v for k, v in obstacle.model_dump().items() if isinstance(v, list)}
 
 
+def signal_column(name: str) -> str:
+    """Column holding each cell's distance to the signal ``name``, length units."""
+    return f"env:{name}"
+
+
+def _environment(genome) -> Environment | None:
+    return getattr(genome.plugins, "environment", None)
+
+
+@hookimpl
+def genome_columns(genome) -> list[Column]:
+    env = _environment(genome)
+    return [Column(signal_column(s.name), np.float64, 0.0, "copy")
+            for s in (env.signals if env is not None else ())]
+
+
+@hookimpl
+def compute_signals(ctx) -> None:
+    for signal in ctx.params.signals:
+        at = np.asarray(signal.at, float)
+        ctx.column(signal_column(signal.name))[:] = np.linalg.norm(ctx.positions - at, axis=1)
+
+
 @hookimpl
 def check_genome(genome) -> list[str] | None:
-    env = getattr(genome.plugins, "environment", None)
+    env = _environment(genome)
     if env is None:
         return None
     problems = []
+    names = [s.name for s in env.signals]
+    for i, signal in enumerate(env.signals):
+        if len(signal.at) != genome.dimensions:
+            problems.append(f"plugins.environment.signals.{i}.at: has {len(signal.at)} "
+                            f"numbers, expected {genome.dimensions} (dimensions)")
+        if names.count(signal.name) > 1:
+            problems.append(f"plugins.environment.signals.{i}.name: {signal.name!r} is "
+                            "named twice")
     for i, obstacle in enumerate(env.obstacles):
         for name, vector in _vectors(obstacle).items():
             if len(vector) != genome.dimensions:

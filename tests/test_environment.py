@@ -133,3 +133,36 @@ def test_one_genome_grows_in_two_worlds_from_the_command_line(tmp_path, capsys):
     free = np.load(tmp_path / "free" / "embryo.npz")["positions"]
     floor = np.load(tmp_path / "floor" / "embryo.npz")["positions"]
     assert free[:, 2].min() < -2.0 <= floor[:, 2].min()
+
+
+def test_cells_sense_a_signal_and_legs_grow_toward_it():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("polyphenism",
+                                                  ROOT / "tools" / "polyphenism.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    below, ahead = (str(ROOT / w) for w in tool.WORLDS)
+    tool.WORLDS = (below, ahead)
+    row = tool.one(str(ROOT / "genomes" / "quadruped.yaml"), ahead, 0, 20.0)
+    assert row["legs"] == 4
+    assert row["angle_to"][ahead] < 20 < 60 < row["angle_to"][below]
+
+
+def test_a_heading_may_read_only_signals_the_environment_has(tmp_path):
+    genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    genome["modules"]["long_limb"]["division"]["heading"]["env:heat"] = -1.0
+    genome["plugins"] = {"environment": {"signals": [{"name": "light", "at": [0, 0, 9]}]}}
+    with pytest.raises(morphogen.GenomeError, match=r"long_limb\.division\.heading: 'env:heat'"):
+        morphogen.load_genome(genome)
+    genome["plugins"]["environment"]["signals"].append({"name": "light", "at": [1, 0]})
+    with pytest.raises(morphogen.GenomeError, match="signals.1.at: has 2 numbers"):
+        morphogen.load_genome(genome)
+
+
+def test_the_signal_column_is_each_cells_distance_to_it():
+    genome = blob(cells=30, world={"signals": [{"name": "light", "at": [5.0, 0, 0]}]})
+    embryo = morphogen.develop(genome, seed=0, steps=60)
+    np.testing.assert_allclose(embryo.columns["env:light"],
+                               np.linalg.norm(embryo.positions - [5.0, 0, 0], axis=1),
+                               rtol=0, atol=0.5)

@@ -1,0 +1,104 @@
+"""One genome, two worlds: limbs that grow toward a light (the environment's signal).
+
+Grows the quadruped with its limbs' division heading also reading the
+environment's signal ``env:light`` (weight ``--weight``, each limb on one
+shared heading, no outward term), once in each environment file, over
+development seeds; measures each leg's heading (base → tip; the base is the
+leg's three cells nearest the body's centre) against the direction from its
+base to each world's light. Prints a table and writes DIR/polyphenism.json.
+
+    .venv/bin/python tools/polyphenism.py --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from walk_seeds import seed_list
+
+WORLDS = ("genomes/worlds/light_below.yaml", "genomes/worlds/light_ahead.yaml")
+LIMBS = ("short_limb", "long_limb")
+
+
+def light_of(world: str) -> np.ndarray:
+    with open(world) as f:
+        return np.asarray(yaml.safe_load(f)["signals"][0]["at"], float)
+
+
+def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any]:
+    import morphogen
+    from morphogen.expect import module_pieces
+
+    with open(genome_path) as f:
+        genome = yaml.safe_load(f)
+    genome.pop("expect", None)
+    with open(world) as f:
+        genome.setdefault("plugins", {})["environment"] = yaml.safe_load(f)
+    for limb in LIMBS:
+        division = genome["modules"][limb]["division"]
+        division["heading"] = {**division["heading"], "env:light": -weight}
+        division.update(shared_heading=True, outward=0.0)
+    embryo = morphogen.develop(genome, seed=seed)
+    centre = embryo.positions[embryo.module == 0].mean(axis=0)
+    angles: dict[str, list[float]] = {w: [] for w in WORLDS}
+    for piece in module_pieces(embryo, list(LIMBS), 5):
+        x = embryo.positions[piece]
+        order = np.argsort(np.linalg.norm(x - centre, axis=1))
+        base, tip = x[order[:3]].mean(axis=0), x[order[-1]]
+        heading = (tip - base) / np.linalg.norm(tip - base)
+        for w in WORLDS:
+            to = light_of(w) - base
+            angles[w].append(float(np.degrees(np.arccos(np.clip(
+                heading @ to / np.linalg.norm(to), -1.0, 1.0)))))
+    return {"world": world, "seed": seed, "cells": embryo.n_cells,
+            "legs": len(module_pieces(embryo, list(LIMBS), 5)),
+            "regions": len({t for t in np.unique(embryo.cell_type)
+                                if embryo.type_names[t].startswith("body.")}),
+            "angle_to": {w: float(np.mean(a)) for w, a in angles.items()}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--genome", default="genomes/quadruped.yaml")
+    parser.add_argument("--seeds", default="0-15")
+    parser.add_argument("--weight", type=float, default=20.0,
+                        help="heading weight of the light (minus: toward it)")
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=Path("out/polyphenism"))
+    args = parser.parse_args(argv)
+    try:
+        seeds = seed_list(args.seeds)
+    except ValueError as exc:
+        parser.error(str(exc))
+    jobs = [(args.genome, w, s, args.weight) for w in WORLDS for s in seeds]
+    with ProcessPoolExecutor(max(args.jobs, 1)) as pool:
+        rows = list(pool.map(one, *zip(*jobs, strict=True)))
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "polyphenism.json").write_text(json.dumps(rows, indent=2))
+    print("| grown in | legs (median) | body regions (median) | mean leg angle to its light "
+          "(median over seeds) | to the other world's light | seeds within 20° of its light |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for w in WORLDS:
+        mine = [r for r in rows if r["world"] == w]
+        other = next(o for o in WORLDS if o != w)
+        own = [r["angle_to"][w] for r in mine]
+        print(f"| {Path(w).stem} | {np.median([r['legs'] for r in mine]):.0f} | "
+              f"{np.median([r['regions'] for r in mine]):.0f} | {np.median(own):.0f}° | "
+              f"{np.median([r['angle_to'][other] for r in mine]):.0f}° | "
+              f"{sum(a <= 20 for a in own)}/{len(own)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
