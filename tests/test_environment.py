@@ -156,7 +156,7 @@ def test_a_heading_may_read_only_signals_the_environment_has(tmp_path):
     with pytest.raises(morphogen.GenomeError, match=r"long_limb\.division\.heading: 'env:heat'"):
         morphogen.load_genome(genome)
     genome["plugins"]["environment"]["signals"].append({"name": "light", "at": [1, 0]})
-    with pytest.raises(morphogen.GenomeError, match="signals.1.at: has 2 numbers"):
+    with pytest.raises(morphogen.GenomeError, match=r"signals\.1\.at: has 2 numbers"):
         morphogen.load_genome(genome)
 
 

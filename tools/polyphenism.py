@@ -8,6 +8,7 @@ leg's three cells nearest the body's centre) against the direction from its
 base to each world's light. Prints a table and writes DIR/polyphenism.json.
 
     .venv/bin/python tools/polyphenism.py --jobs 2
+    .venv/bin/python tools/polyphenism.py --seeds 0 --png docs/polyphenism.png
 """
 
 from __future__ import annotations
@@ -36,9 +37,9 @@ def light_of(world: str) -> np.ndarray:
         return np.asarray(yaml.safe_load(f)["signals"][0]["at"], float)
 
 
-def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any]:
+def grow(genome_path: str, world: str, seed: int, weight: float) -> Any:
+    """The genome, its limbs heading also toward the world's light, grown there."""
     import morphogen
-    from morphogen.expect import module_pieces
 
     with open(genome_path) as f:
         genome = yaml.safe_load(f)
@@ -49,7 +50,13 @@ def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any
         division = genome["modules"][limb]["division"]
         division["heading"] = {**division["heading"], "env:light": -weight}
         division.update(shared_heading=True, outward=0.0)
-    embryo = morphogen.develop(genome, seed=seed)
+    return morphogen.develop(genome, seed=seed)
+
+
+def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any]:
+    from morphogen.expect import module_pieces
+
+    embryo = grow(genome_path, world, seed, weight)
     centre = embryo.positions[embryo.module == 0].mean(axis=0)
     angles: dict[str, list[float]] = {w: [] for w in WORLDS}
     for piece in module_pieces(embryo, list(LIMBS), 5):
@@ -68,6 +75,41 @@ def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any
             "angle_to": {w: float(np.mean(a)) for w, a in angles.items()}}
 
 
+def picture(genome_path: str, seed: int, weight: float, path: Path) -> Path:
+    """A PNG of one seed grown in each world: cells by module, the light's direction
+    drawn from the body's centre."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from morphogen.atomic import atomic_savefig
+
+    fig = plt.figure(figsize=(10, 5), dpi=100)
+    colors = np.array(["#c8c8c8", "#d62728", "#1f77b4"])
+    for k, world in enumerate(WORLDS):
+        embryo = grow(genome_path, world, seed, weight)
+        centre = embryo.positions[embryo.module == 0].mean(axis=0)
+        x = embryo.positions - centre
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors[np.minimum(embryo.module, 2)], s=8,
+                   edgecolors="none")
+        to = light_of(world) - centre
+        to = 9.0 * to / np.linalg.norm(to)
+        ax.quiver(0, 0, 0, *to, color="orange", linewidth=3, arrow_length_ratio=0.25)
+        span = np.abs(x).max()
+        for setter in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+            setter(-span, span)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_axis_off()
+        ax.set_title(f"{Path(world).stem}: legs toward the light (arrow)")
+    fig.suptitle(f"one genome, two worlds (seed {seed}): body grey, short legs red, "
+                 "long legs blue")
+    out = atomic_savefig(fig, path, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genome", default="genomes/quadruped.yaml")
@@ -76,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="heading weight of the light (minus: toward it)")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("out/polyphenism"))
+    parser.add_argument("--png", type=Path, default=None, metavar="FILE.png",
+                        help="also picture the first seed in both worlds")
     args = parser.parse_args(argv)
     try:
         seeds = seed_list(args.seeds)
@@ -97,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{np.median([r['regions'] for r in mine]):.0f} | {np.median(own):.0f}° | "
               f"{np.median([r['angle_to'][other] for r in mine]):.0f}° | "
               f"{sum(a <= 20 for a in own)}/{len(own)} |")
+    if args.png is not None:
+        print(f"picture {picture(args.genome, seeds[0], args.weight, args.png)}")
     return 0
 
 

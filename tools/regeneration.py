@@ -13,7 +13,8 @@ tools/walk_seeds.py.
     .venv/bin/python tools/regeneration.py --cut long_limb --jobs 2 \\
       --set modules.body.behaviours.gradients.quorum=reversible \\
       --set modules.body.behaviours.grn.retrigger=true
-    .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" --jobs 2
+    .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" \
+      --jobs 2 --seeds 0 --png docs/regeneration.png
 """
 
 from __future__ import annotations
@@ -78,6 +79,48 @@ def one_seed(genome: dict[str, Any], seed: int, cut: str) -> dict[str, Any]:
             if present else 0.0}
 
 
+def triptych(genome: dict[str, Any], seed: int, cut: str, path: Path) -> Path:
+    """A PNG of one seed: the embryo grown whole, just after the cut, and regrown
+    (3D scatter, cells coloured by type, one view and scale for the three)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from morphogen.ablation import select
+    from morphogen.atomic import atomic_savefig
+    from morphogen.scheduler import Simulation
+
+    sim = Simulation(genome, seed=seed)
+    whole = sim.run()
+    removed = sim.remove_cells(select(sim, cut))
+    cut_now = sim.embryo()
+    regrown = sim.run(sim.step + sim.genome.run.max_steps)
+    centre = whole.positions.mean(axis=0)
+    lo, hi = whole.positions.min(axis=0) - centre, whole.positions.max(axis=0) - centre
+    cmap = plt.get_cmap("gist_ncar" if len(whole.type_names) > 20 else "tab20")
+    fig = plt.figure(figsize=(13, 4.6), dpi=100)
+    panels = ((whole, f"grown: {whole.n_cells} cells"),
+              (cut_now, f"cut {cut}: {removed} cells removed"),
+              (regrown, f"regrown: {regrown.n_cells} cells, {regrown.step - whole.step} steps"))
+    for k, (embryo, title) in enumerate(panels):
+        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        x = embryo.positions - centre
+        codes = embryo.cell_type
+        colors = cmap(codes / max(len(embryo.type_names) - 1, 1))
+        ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=colors, s=9, edgecolors="none")
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(hi - lo)
+        ax.set_axis_off()
+        ax.set_title(title)
+    fig.suptitle(f"{whole.genome.name}, seed {seed}: cut, then development resumes")
+    out = atomic_savefig(fig, path, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genome", default="genomes/quadruped.yaml")
@@ -87,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--out", type=Path, default=Path("out/regeneration"))
+    parser.add_argument("--png", type=Path, default=None, metavar="FILE.png",
+                        help="also picture the first seed: grown, cut, regrown")
     args = parser.parse_args(argv)
     try:
         seeds = seed_list(args.seeds)
@@ -119,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['steps_after']} | {r['regrown']:.2f} | {r['limbs']} | {r['limbs_after']} | "
               f"{r['regions']} | "
               f"{r['regions_after']} | {r['fraction_median_diff']:.3f} |")
+    if args.png is not None:
+        print(f"picture {triptych(genome, seeds[0], args.cut, args.png)}")
     print(f"\nlimbs again {summary['limbs_again']}/{len(rows)}, regions again "
           f"{summary['regions_again']}/{len(rows)}, median fraction difference "
           f"{summary['median_fraction_diff']:.3f}")
