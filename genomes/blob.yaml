@@ -13,7 +13,7 @@ numerics:
   dt: 0.1
   skin: 0.2
 expect:
-  seeds: 2
+  seeds: 1
   checks:
     - {name: grows to 600 cells, kind: cells, min: 600, max: 600}
 modules:

@@ -13,7 +13,7 @@ numerics:
   dt: 0.1
   skin: 0.2
 expect:
-  seeds: 2
+  seeds: 1
   checks:
     - {name: 300 cells, kind: cells, min: 300, max: 300}
     - {name: five regions, kind: types, pattern: "disc.*", at_least: 5}

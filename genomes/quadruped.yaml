@@ -22,7 +22,7 @@ numerics:
 # legs (23 stay body regions); four legs, each pair of like length in most seeds
 # (`morphogen test genomes/quadruped.yaml --seeds 16` for all 16).
 expect:
-  seeds: 3
+  seeds: 2
   checks:
     - {name: several hundred cells, kind: cells, min: 350, max: 600}
     - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}

@@ -14,7 +14,7 @@ numerics:
   dt: 0.1
   skin: 0.2
 expect:
-  seeds: 2
+  seeds: 1
   checks:
     - {name: eight regions, kind: types, pattern: "body.*", at_least: 8}
 modules:

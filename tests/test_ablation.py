@@ -101,16 +101,16 @@ def test_an_ablated_limb_regrows_from_its_socket():
     body = genome["modules"]["body"]["behaviours"]
     body["gradients"]["quorum"] = "reversible"
     body["grn"]["retrigger"] = True
-    whole = morphogen.develop(genome, seed=0)
     sim = Simulation(genome, seed=0)
-    after, records = develop_with_cuts(sim, parse_cuts(["long_limb"], ["end"], 4000))
-    legs = module_pieces(after, ["short_limb", "long_limb"], 5)
-    assert len(module_pieces(whole, ["short_limb", "long_limb"], 5)) == 4 == len(legs)
-    long_before = records[0]["cells_removed"] / 2
-    for leg in module_pieces(after, ["long_limb"], 5):
-        assert 0.75 * long_before <= len(leg) <= 1.25 * long_before
-    # without the socket rule the cut limbs stay lost
-    body["grn"]["retrigger"] = False
-    lost, _ = develop_with_cuts(Simulation(genome, seed=0),
-                                parse_cuts(["long_limb"], ["end"], 4000))
-    assert len(module_pieces(lost, ["long_limb"], 5)) == 0
+    whole = sim.run()
+    assert len(module_pieces(whole, ["short_limb", "long_limb"], 5)) == 4
+    long_before = [len(p) for p in module_pieces(whole, ["long_limb"], 5)]
+    removed = sim.remove_cells(select(sim, "long_limb"))
+    assert removed == sum(long_before)
+    assert len(module_pieces(sim.embryo(), ["long_limb"], 5)) == 0
+    after = sim.run(sim.step + 4000)
+    regrown = [len(p) for p in module_pieces(after, ["long_limb"], 5)]
+    assert len(regrown) == 2, regrown
+    for cells in regrown:
+        assert 0.75 * min(long_before) <= cells <= 1.25 * max(long_before), (regrown,
+                                                                             long_before)

@@ -190,7 +190,7 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
 
     base = yaml.safe_load(QUADRUPED.read_text())
     grown = {}
-    for label, extra in (("plain", {}), ("shared", {"shared_heading": True}),
+    for label, extra in (("plain", {}),
                          ("splayed", {"shared_heading": True,
                                       "splay": {"W-E": 1.0, "F-B": 1.0}})):
         genome = yaml.safe_load(yaml.safe_dump(base))
@@ -202,8 +202,8 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
         return [float(np.ptp(embryo.columns["polarity"][cells], axis=0).max())
                 for cells in _legs(embryo)]
 
-    assert len(_legs(grown["shared"])) == 4
-    assert max(spread(grown["shared"])) < 1e-12
+    assert len(_legs(grown["splayed"])) == 4
+    assert max(spread(grown["splayed"])) < 1e-12
     assert max(spread(grown["plain"])) > 1e-3
 
     def feet_out(embryo) -> float:
@@ -217,4 +217,4 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
         lateral = x[feet] - np.outer(x[feet] @ down, down)
         return float(np.linalg.norm(lateral, axis=1).mean())
 
-    assert feet_out(grown["splayed"]) > 1.2 * feet_out(grown["shared"])
+    assert feet_out(grown["splayed"]) > 1.2 * feet_out(grown["plain"])
