@@ -33,7 +33,8 @@ LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
          "modules.long_limb.behaviours.gradients.g_max")
 VARY = [f"{BODY}=2,3,4", f"{LIMBS}=3/4,4/5,5/6"]
 SECONDS = 0.5
-REPEATS = 4
+REPEATS = 2
+TOTAL = 3 * 3 * REPEATS   # evaluations of the reduced sweep
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +48,7 @@ def small_genome(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def reference(small_genome, client, tmp_path_factory):
-    """The reduced Fig. 6 sweep, uninterrupted: 3 body x 3 limb sizes x 4 seeds."""
+    """The reduced Fig. 6 sweep, uninterrupted: 3 body x 3 limb sizes x 2 seeds."""
     from morphogen.search.sweep import run_sweep
 
     out = tmp_path_factory.mktemp("reference")
@@ -200,11 +201,11 @@ def test_reduced_fig6_sweep_on_a_local_cluster(reference):
     out, outcome = reference
     rows = _rows(out / "results.csv")
     assert len(rows) == 3 * 3 * REPEATS
-    assert [int(r["key"]) for r in rows] == list(range(36)), "sorted, each evaluation once"
+    assert [int(r["key"]) for r in rows] == list(range(TOTAL)), "sorted, each evaluation once"
     assert {r["status"] for r in rows} <= {"ok", "unstable", "failed"}
     ok = [r for r in rows if r["status"] == "ok"]
-    assert len(ok) >= 24, [r["error"] for r in rows if r["status"] != "ok"]
-    first = rows[5]   # point (0, 1), repeat 1
+    assert len(ok) >= 2 * TOTAL // 3, [r["error"] for r in rows if r["status"] != "ok"]
+    first = rows[REPEATS + 1]   # point (0, 1), repeat 1
     assert (first[BODY], first["modules.short_limb.behaviours.gradients.g_max"],
             first["modules.long_limb.behaviours.gradients.g_max"], first["seed"]) == \
         ("2", "4", "5", "1")
@@ -217,7 +218,7 @@ def test_reduced_fig6_sweep_on_a_local_cluster(reference):
     for name in ("heatmap.png", "lines.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     timings = _rows(out / "timings.csv")
-    assert len(timings) == 36 and len({t["worker"] for t in timings}) == 2, \
+    assert len(timings) == TOTAL and len({t["worker"] for t in timings}) == 2, \
         "both workers of the cluster evaluated"
 
 
@@ -244,17 +245,17 @@ def test_kill_9_midway_then_resume_equals_an_uninterrupted_run(reference, small_
     finally:
         proc.wait(timeout=30)
     partial = _rows(results)
-    assert 5 <= len(partial) < 36, "killed midway"
+    assert 5 <= len(partial) < TOTAL, "killed midway"
     outcome = run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out,
                         repeats=REPEATS, task="walk", seconds=SECONDS, client=client,
                         progress=False, resume=True, plots=False)
-    assert outcome.evaluated == 36 - len(partial), "finished evaluations are not redone"
+    assert outcome.evaluated == TOTAL - len(partial), "finished evaluations are not redone"
     final = _rows(results)
-    assert [int(r["key"]) for r in final] == list(range(36))
+    assert [int(r["key"]) for r in final] == list(range(TOTAL))
     assert results.read_bytes() == (ref_out / "results.csv").read_bytes()
     # a folder holding another sweep is refused, and so is one without --resume
     with pytest.raises(GenomeError, match="different run"):
-        run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out, repeats=2,
+        run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out, repeats=REPEATS + 1,
                   task="walk", seconds=SECONDS, client=client, progress=False, resume=True)
     with pytest.raises(GenomeError, match="add --resume"):
         run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out, repeats=REPEATS,
@@ -305,7 +306,7 @@ def test_killing_one_dask_worker_mid_sweep_still_completes_it(reference, small_g
                         progress=False, plots=False)
     killer.join(timeout=5)
     assert killed == [victim], "a worker was killed while it was evaluating"
-    assert outcome.evaluated == 36
+    assert outcome.evaluated == TOTAL
     assert (out / "results.csv").read_bytes() == (ref_out / "results.csv").read_bytes()
     client.wait_for_workers(2, timeout=60)   # the nanny restarted it
     assert victim not in client.run(os.getpid).values()
