@@ -290,17 +290,22 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
         chosen = cells[identity == names.index(gene)]
         if not len(chosen):
             continue
-        t = modules.index(target)
-        module[chosen] = t
-        ctx.column("cell_type")[chosen] = ctx.module_type[t]
-        ctx.column("can_divide")[chosen] = True
-        triggered[chosen] = False
-        if ctx.has_column("stopped"):
-            ctx.column("stopped")[chosen] = False
+        _switch(ctx, chosen, modules.index(target))
         switched = True
     triggered[cells[module[cells] == m]] = True
     if switched:
         ctx.invalidate_links()
+
+
+def _switch(ctx, cells: np.ndarray, target: int) -> None:
+    """Turn ``cells`` into fresh cells of module ``target``: its cell type, free to
+    divide, not stopped, not triggered (its own patterning starts afresh)."""
+    ctx.module[cells] = target
+    ctx.column("cell_type")[cells] = ctx.module_type[target]
+    ctx.column("can_divide")[cells] = True
+    ctx.column("triggered")[cells] = False
+    if ctx.has_column("stopped"):
+        ctx.column("stopped")[cells] = False
 
 
 #: Hops around a lost socket's outermost cell that regrow the limb (a patch the size
@@ -312,22 +317,16 @@ def _stump(ctx, socket: np.ndarray, body: np.ndarray) -> np.ndarray:
     """The cells of a lost ``socket`` piece that regrow its limb: those within
     :data:`STUMP_HOPS` links (inside the piece) of its cell farthest from the
     centre of the ``body`` module's cells."""
+    from morphogen.plugins.meristem import widen
+
     x = ctx.positions
     centre = x[body].mean(axis=0)
     tip = socket[np.argmax(np.einsum("ij,ij->i", x[socket] - centre, x[socket] - centre))]
     inside = np.zeros(ctx.n_cells, bool)
     inside[socket] = True
-    out = np.zeros(ctx.n_cells, bool)
-    out[tip] = True
-    i, j = ctx.links[:, 0], ctx.links[:, 1]
-    keep = inside[i] & inside[j]
-    i, j = i[keep], j[keep]
-    for _ in range(STUMP_HOPS):
-        grown = out.copy()
-        grown[j[out[i]]] = True
-        grown[i[out[j]]] = True
-        out = grown
-    return np.flatnonzero(out)
+    start = np.zeros(ctx.n_cells, bool)
+    start[tip] = True
+    return np.flatnonzero(widen(start, ctx.links, inside, STUMP_HOPS))
 
 
 def socket_column(module: str) -> str:
@@ -371,14 +370,8 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
             if can_divide[chosen].any():
                 continue  # still growing back
             chosen = _stump(ctx, chosen, mine)
-            module[chosen] = t
-            ctx.column("cell_type")[chosen] = ctx.module_type[t]
-            can_divide[chosen] = True
+            _switch(ctx, chosen, t)
             socket[chosen] = -1
-            if ctx.has_column("stopped"):
-                ctx.column("stopped")[chosen] = False
-            if ctx.has_column("polarity"):
-                ctx.column("polarity")[chosen] = 0.0  # a new limb takes a new heading
             switched = True
     if switched:
         ctx.invalidate_links()
