@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from morphogen.errors import GenomeError
+from morphogen.frames import body_axes
 
 HALF_SPACE = re.compile(r"^\s*([xyz])\s*([<>])\s*(-?\d+(?:\.\d+)?(?:[eE]-?\d+)?)\s*$")
 
@@ -87,15 +88,8 @@ def body_frame(sim: Any) -> np.ndarray:
         cells = np.flatnonzero(sim.state.column(name))
         return sim.state.positions[cells].mean(axis=0) if len(cells) else None
 
-    s, n, f, b = (source(a) for a in "SNFB")
-    if s is None or n is None or f is None or b is None:
-        return x
-    up = (n - s) / max(float(np.linalg.norm(n - s)), 1e-12)
-    ahead = (f - b) - ((f - b) @ up) * up
-    if np.linalg.norm(ahead) == 0:
-        return x
-    ahead /= np.linalg.norm(ahead)
-    return x @ np.stack([ahead, np.cross(up, ahead), up], axis=1)
+    axes = body_axes(*(source(a) for a in "SNFB"))
+    return x if axes is None else x @ axes
 
 
 def select(sim: Any, selector: str) -> np.ndarray:

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from morphogen.errors import MorphogenError
+from morphogen.frames import body_axes
 from morphogen.physics.body import BONE, FLESH, JOINT, MuscleSchedule, PhysicalBody
 
 
@@ -65,17 +66,5 @@ def upright(embryo: Any) -> np.ndarray:
         cells = np.flatnonzero(cols.get(f"source:{a}", np.zeros(0, bool)))
         return embryo.positions[cells[0]] if len(cells) else None
 
-    s, n, f, b = (source(a) for a in "SNFB")
-    if s is None or n is None or f is None or b is None:
-        return x
-    up = n - s
-    ahead = f - b
-    if np.linalg.norm(up) == 0:
-        return x
-    up = up / np.linalg.norm(up)
-    ahead = ahead - (ahead @ up) * up
-    if np.linalg.norm(ahead) == 0:
-        return x
-    ahead = ahead / np.linalg.norm(ahead)
-    side = np.cross(up, ahead)
-    return x @ np.stack([ahead, side, up], axis=1)
+    axes = body_axes(*(source(a) for a in "SNFB"))
+    return x if axes is None else x @ axes
