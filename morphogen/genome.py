@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import difflib
 import functools
-import math
 import os
 import types
 import typing
@@ -102,103 +101,6 @@ class SelfAssembly(StrictModel):
         return self
 
 
-class RandomDivision(StrictModel):
-    """Division vector S drawn uniformly on the unit sphere (circle in 2D)."""
-
-    kind: Literal["random"] = Field(description="Random division vectors.")
-
-
-class FixedDivision(StrictModel):
-    """Division vector S fixed in space."""
-
-    kind: Literal["fixed"] = Field(description="One division vector for every cell.")
-    vector: list[float] = Field(description="The vector S, one component per dimension.")
-    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
-                          "perturbation added to the unit vector.")
-
-
-class GradientDivision(StrictModel):
-    """Division vector S along the local gradient of a per-cell column."""
-
-    kind: Literal["gradient"] = Field(description="Divide along the local gradient of a column.")
-    column: str = Field(description="Per-cell column whose gradient (least squares over the "
-                        "cell's links) gives S, e.g. a hop counter 'g_S'.")
-    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
-                          "perturbation added to the unit vector.")
-
-
-class TipDivision(StrictModel):
-    """Apical meristem: only the cells with the highest values of a counter divide."""
-
-    kind: Literal["tip"] = Field(description="Only the tip of the region divides, along the "
-                                 "local axis.")
-    column: str = Field(description="Per-cell counter (e.g. a limb's 'limb.S'): the cells "
-                        "with its largest values in each connected piece of the module divide, "
-                        "along its gradient.")
-    width: int = Field(default=0, ge=0, description="How far below its piece's largest "
-                       "counter a cell may be and still divide.")
-    radius: int = Field(default=1, ge=0, description="With `leading`: hops over the leading "
-                        "face (links inside the region) by which the top cells are widened "
-                        "into the tip.")
-    leading: bool = Field(default=False, description="The tip is on the leading face along "
-                          "the cells' polarity: of the region's cells with no linked region "
-                          "cell ahead of them (within 60 degrees of their polarity), those with "
-                          "the piece's largest `column` counter, widened by `radius` hops over "
-                          "the face. Needs heading; a limb then grows where its polarity "
-                          "points, whichever end of its patch its base source sits at.")
-    outward: float = Field(default=0.0, ge=0, description="Weight of the direction away "
-                           "from the cell's linked root-module cells, added to the heading "
-                           "when a cell joins the module (limbs splay out from the body "
-                           "instead of hanging close enough to fuse).")
-    persistence: float = Field(default=0.0, ge=0, le=1, description="Cell polarity memory: "
-                               "a tip cell divides along persistence x its polarity (the "
-                               "direction its mother divided along) + (1 - persistence) x the "
-                               "local axis, so a limb keeps its heading instead of following "
-                               "every kink of the counter (1: it never turns).")
-    heading: dict[str, float] | None = Field(
-        default=None, description="Root-module gradient letter (or an environment signal, "
-        "env:<name>, read the same way) -> weight: when a cell joins "
-        "this module its polarity starts as the local gradient of the weighted sum of the "
-        "root module's counters, read before they leave it (e.g. {N: 1, S: -1}: away from "
-        "the root's N pole, toward its S side). Needs persistence > 0.")
-
-    splay: dict[str, float] | None = Field(
-        default=None, description="Root-module axis 'A-B' -> weight: added to the heading "
-        "when a cell joins this module, weight x the direction away from the plane midway "
-        "between the A and B poles, toward whichever pole the cell is nearer (the "
-        "gradient of |g_A - g_B|), so limbs founded on either side of the body splay "
-        "symmetrically (e.g. {W-E: 0.5, F-B: 0.5}).")
-    shared_heading: bool = Field(default=False, description="The cells that join this "
-        "module together, in one connected piece, start with one polarity: the mean of "
-        "their own headings, so a limb grows straight from its whole founding patch.")
-
-    @model_validator(mode="after")
-    def _heading(self) -> TipDivision:
-        if self.heading is not None and self.persistence == 0:
-            raise ValueError("heading sets the initial polarity, which only persistence > 0 "
-                             "uses: give persistence too")
-        if self.heading is not None and not self.heading:
-            raise ValueError("heading needs at least one gradient letter")
-        for pair, weight in (self.splay or {}).items():
-            a, sep, b = pair.partition("-")
-            if not sep or not a or not b or a == b:
-                raise ValueError(f"splay: {pair!r} is not an axis 'A-B' of two gradient "
-                                 "letters (e.g. W-E)")
-            if weight < 0:
-                raise ValueError(f"splay.{pair}: the weight must be >= 0, got {weight}")
-        if (self.leading or self.outward or self.splay or self.shared_heading) \
-                and self.heading is None:
-            raise ValueError("leading, outward, splay and shared_heading act on the "
-                             "polarity that heading starts: give heading too")
-        return self
-    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
-                          "perturbation added to the unit vector.")
-
-
-DivisionField = Annotated[RandomDivision | FixedDivision | GradientDivision | TipDivision,
-                          Field(discriminator="kind")]
-
-
 class InitialCells(StrictModel):
     """The cells development starts from."""
 
@@ -275,8 +177,8 @@ class ModuleBase(StrictModel):
     """A genetic module: its self-assembly parameters, division field and behaviours."""
 
     sa: SelfAssembly = Field(description="Self-assembly parameters G_SA plus k and γ.")
-    division: DivisionField = Field(default_factory=lambda: RandomDivision(kind="random"),
-                                    description="Division field: where S comes from.")
+    # ``division`` (the division field: where S comes from) is a union of the kinds the
+    # plugins contribute through the ``division_kinds`` hook, added in _genome_model_for
 
 
 class GenomeBase(StrictModel):
@@ -306,15 +208,6 @@ class GenomeBase(StrictModel):
         if start is not None and modules and start not in modules:
             problems.append((("initial_cells", "module"),
                              f"is not a module (modules: {', '.join(modules)})", start))
-        for name, module in modules.items():
-            field = module.division
-            if isinstance(field, FixedDivision):
-                where = ("modules", name, "division", "vector")
-                if len(field.vector) != dim:
-                    problems.append((where, f"has {len(field.vector)} numbers, expected {dim} "
-                                     "(dimensions)", field.vector))
-                elif math.hypot(*field.vector) == 0:
-                    problems.append((where, "must not be zero", field.vector))
         if problems:
             raise FieldProblems(problems)
         return self
@@ -353,6 +246,19 @@ def _behaviour_block(name: str, behaviours: list, doc: str) -> type[BaseModel]:
     return create_model(name, __base__=BehaviourBlock, __doc__=doc, **fields)
 
 
+def _division_field(kinds: list[type[BaseModel]]) -> dict[str, Any]:
+    """The module's ``division`` field: a union of the plugins' division kinds, told
+    apart by ``kind`` (the first kind, built from its name alone, when absent)."""
+    if not kinds:
+        return {}
+    first = kinds[0]
+    name = typing.get_args(first.model_fields["kind"].annotation)[0]
+    tp: Any = kinds[0] if len(kinds) == 1 else Annotated[
+        typing.Union[tuple(kinds)], Field(discriminator="kind")]  # noqa: UP007
+    return {"division": (tp, Field(default_factory=lambda: first(kind=name),
+                                   description="Division field: where S comes from."))}
+
+
 @functools.lru_cache(maxsize=32)
 def _genome_model_for(key: tuple) -> type[BaseModel]:
     from morphogen.expect import expect_model
@@ -364,6 +270,7 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
                                     "Genome-wide behaviours, with their parameters.")
     module_model = create_model(
         "Module", __base__=ModuleBase,
+        **_division_field(registry.division_kinds()),
         behaviours=(module_block, Field(default_factory=module_block,
                                         description="Behaviours (plugins) this module enables "
                                         "and their parameters.")))
@@ -392,7 +299,8 @@ _REGISTRY_BOUND = 32
 def genome_model(registry: PluginRegistry | None = None) -> type[BaseModel]:
     """The pydantic model of a genome for the plugins in ``registry``."""
     registry = registry or PluginRegistry()
-    key = tuple((b.name, b.scope, b.default, b.params) for b in registry.behaviours())
+    key = (tuple((b.name, b.scope, b.default, b.params) for b in registry.behaviours()),
+           tuple(registry.division_kinds()))
     _REGISTRIES.pop(key, None)
     _REGISTRIES[key] = registry
     while len(_REGISTRIES) > _REGISTRY_BOUND:

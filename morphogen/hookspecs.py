@@ -143,6 +143,20 @@ def expectation_kinds() -> list[Any] | None:  # type: ignore[empty-body]
 
 
 @hookspec
+def division_kinds() -> list[Any] | None:  # type: ignore[empty-body]
+    """Kinds of division field a module's ``division:`` may use.
+
+    When: once per plugin set, when the genome model is built.
+    Returns: a list of pydantic models (subclasses of
+    :class:`morphogen.genome.StrictModel`), each with a field
+    ``kind: Literal[name]`` naming it; or None. The plugin that contributes a
+    kind also acts on it (``plan_divisions``): the core only validates it.
+    The first kind of the first plugin is the default (``{kind: random}``
+    for the built-ins).
+    """
+
+
+@hookspec
 def on_start(ctx: StageContext) -> None:
     """Initialise the plugin's columns for the founder cells.
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.metadata
+import typing
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -122,6 +123,27 @@ class PluginRegistry:
                                       "expected morphogen.expect.ExpectationKind")
                 kinds.append(kind)
         return kinds
+
+    def division_kinds(self) -> list[Any]:
+        """The division field kinds the plugins contribute (``division_kinds`` hook), in
+        registration order: pydantic models with a ``kind: Literal[name]`` field, each
+        name given once."""
+        from pydantic import BaseModel
+
+        kinds: dict[str, Any] = {}
+        for found in reversed(self.pm.hook.division_kinds()):
+            for kind in found or ():
+                field = getattr(kind, "model_fields", {}).get("kind") \
+                    if isinstance(kind, type) and issubclass(kind, BaseModel) else None
+                names = typing.get_args(field.annotation) if field is not None else ()
+                if len(names) != 1 or not isinstance(names[0], str):
+                    raise PluginError(f"division_kinds returned {kind!r}, expected a "
+                                      "pydantic model with a field kind: Literal[name]")
+                if names[0] in kinds:
+                    raise PluginError(f"two division kinds are named {names[0]!r}: "
+                                      f"{kinds[names[0]].__qualname__} and {kind.__qualname__}")
+                kinds[names[0]] = kind
+        return list(kinds.values())
 
     def __getitem__(self, name: str) -> PluginEntry:
         return self.entries[name]

@@ -45,7 +45,8 @@ from morphogen.state import CellState
 
 #: Hooks called with a run's ``ctx`` (the others take the genome, at set-up).
 RUN_HOOKS = tuple(h for h in ALL_HOOKS if h not in (
-    "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome"))
+    "declare_behaviour", "genome_columns", "genome_cell_types", "check_genome",
+    "expectation_kinds", "division_kinds"))
 
 SA_FIELDS = tuple(SelfAssembly.model_fields)
 

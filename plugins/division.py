@@ -12,10 +12,17 @@ cells want to divide than ``run.max_cells`` allows, a random subset does.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from morphogen.plugins.division_fields import (
+    DIVISION_KINDS,
+    FixedDivision,
+    GradientDivision,
+    TipDivision,
+)
 
 from morphogen import Behaviour, Column, DivisionPlan, hookimpl
-from morphogen.genome import FixedDivision, GradientDivision, TipDivision
 from morphogen.neighbors import link_gradient
 from morphogen.rows import any_nonzero
 
@@ -36,12 +43,32 @@ def _remembers(genome) -> bool:
 
 
 @hookimpl
+def division_kinds() -> list[type]:
+    return list(DIVISION_KINDS)
+
+
+def _vector_problems(genome) -> list[str]:
+    """A fixed division vector must have one number per dimension and not be zero."""
+    problems = []
+    for name, module in genome.modules.items():
+        field = module.division
+        if isinstance(field, FixedDivision):
+            where = f"modules.{name}.division.vector"
+            if len(field.vector) != genome.dimensions:
+                problems.append(f"{where}: has {len(field.vector)} numbers, expected "
+                                f"{genome.dimensions} (dimensions) (got {field.vector})")
+            elif math.hypot(*field.vector) == 0:
+                problems.append(f"{where}: must not be zero (got {field.vector})")
+    return problems
+
+
+@hookimpl
 def check_genome(genome) -> list[str] | None:
     from morphogen.plugins.gradients import axes_of
 
     root = genome.module_names[0]
     letters = [a.source for a in axes_of(genome, root)]
-    problems = []
+    problems = _vector_problems(genome)
     for name, module in genome.modules.items():
         field = module.division
         if not isinstance(field, TipDivision):
@@ -79,6 +106,10 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     p = ctx.sa["p"][module]
     draw = ctx.rng.random(n)
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
+    ours = np.array([isinstance(m.division, DIVISION_KINDS)
+                     for m in ctx.genome.modules.values()])
+    if not ours.all():  # a module of another plugin's kind: that plugin divides its cells
+        allowed &= ours[module]
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
         if isinstance(field, TipDivision) and field.heading:
             _initial_heading(ctx, index, field)

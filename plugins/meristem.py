@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from morphogen.plugins.division_fields import TipDivision
 from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, hookimpl
-from morphogen.genome import TipDivision
 from morphogen.rows import any_nonzero
 
 
@@ -122,7 +122,7 @@ def leading_tip(positions: np.ndarray, links: np.ndarray, region: np.ndarray,
         positions: (N, dim). links: (E, 2). region: (N,) bool.
         polarity: (N, dim) unit polarity (zero rows: none).
         counter: (N,) int counter (−1 where unreached), e.g. a limb's ``limb.S``.
-        width, radius: see :class:`morphogen.genome.TipDivision`.
+        width, radius: see :class:`morphogen.plugins.division_fields.TipDivision`.
         piece: (N,) connected-piece labels of the region.
     """
     i, j = links[:, 0], links[:, 1]

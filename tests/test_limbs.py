@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from morphogen.plugins.division import _persist
+from morphogen.plugins.division_fields import TipDivision
 from morphogen.plugins.meristem import widen
 
 from morphogen import GenomeError
-from morphogen.genome import TipDivision
 
 QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
 

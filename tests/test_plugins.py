@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 import textwrap
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ from pydantic import BaseModel, ConfigDict, Field
 import morphogen
 from morphogen import hookspecs
 from morphogen.cli import main
+from morphogen.genome import genome_schema
+from morphogen.registry import PluginRegistry
 from morphogen.scheduler import Simulation
 from morphogen.testing import check_cell_forces, check_determinism, check_plugin, small_genome
 
@@ -294,3 +297,73 @@ def test_hooks_run_in_the_documented_order_and_can_stop_the_run():
     assert embryo.n_cells > 8
     assert age[:8].tolist() == [3] * 8, "founders counted every step"
     assert age[8:].max() < 3, "daughters take the fill value (inherit='fill')"
+
+
+class HelixDivision(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["helix"]
+    axis: list[float] = Field(description="Every daughter is placed along this vector.")
+
+
+class Helix:
+    """A division kind of its own: the cells of a ``helix`` module all divide along one
+    axis every step; the built-in division plugin leaves them alone."""
+
+    def __init__(self):
+        self.calls = 0
+
+    @morphogen.hookimpl
+    def declare_behaviour(self):
+        return morphogen.Behaviour(name="helix", scope="genome")
+
+    @morphogen.hookimpl
+    def division_kinds(self):
+        return [HelixDivision]
+
+    @morphogen.hookimpl
+    def plan_divisions(self, ctx):
+        field = next(iter(ctx.genome.modules.values())).division
+        if not isinstance(field, HelixDivision) or ctx.capacity_left == 0:
+            return None
+        self.calls += 1
+        mothers = np.arange(min(ctx.n_cells, ctx.capacity_left))
+        return morphogen.DivisionPlan(
+            mothers=mothers, directions=np.tile(field.axis, (len(mothers), 1)),
+            spacing=np.full(len(mothers), 0.5))
+
+
+def helix_genome(division):
+    genome = small_genome(3, n_cells=1)
+    genome["modules"]["tissue"]["sa"]["p"] = 1.0
+    genome["modules"]["tissue"]["division"] = division
+    genome["run"] = {"max_steps": 3, "max_cells": 8}
+    return genome
+
+
+def test_a_plugin_contributes_a_division_kind_and_divides_its_cells():
+    helix = Helix()
+    embryo = morphogen.develop(helix_genome({"kind": "helix", "axis": [0, 0, 1]}), seed=0,
+                               plugins=[helix])
+    # only the helix plugin planned: 1 -> 2 -> 4 -> 8 cells, all on the z axis
+    assert helix.calls == 3 and embryo.n_cells == 8
+    assert np.ptp(embryo.positions[:, :2], axis=0).max() < 1e-9
+    schema = genome_schema(PluginRegistry([Helix()]))
+    assert "HelixDivision" in schema["$defs"]
+    with pytest.raises(morphogen.GenomeError, match=r"modules\.tissue\.division\.pitch: unknown key"):
+        morphogen.load_genome(helix_genome({"kind": "helix", "axis": [0, 0, 1], "pitch": 2}),
+                              plugins=[Helix()])
+    with pytest.raises(morphogen.GenomeError, match=r"modules\.tissue\.division.*'helix'"):
+        morphogen.load_genome(helix_genome({"kind": "helix", "axis": [0, 0, 1]}))
+
+
+def test_a_division_kind_without_a_kind_name_is_refused():
+    class Nameless(BaseModel):
+        axis: list[float]
+
+    class Bad(Helix):
+        @morphogen.hookimpl
+        def division_kinds(self):
+            return [Nameless]
+
+    with pytest.raises(morphogen.PluginError, match=r"division_kinds returned.*Nameless"):
+        morphogen.load_genome(small_genome(3), plugins=[Bad()])

@@ -1,0 +1,112 @@
+"""The division fields a module may use: where a dividing cell's vector S comes from.
+
+Contributed to the genome schema by the ``division`` plugin through the
+``division_kinds`` hook (the core knows no kind): ``modules.<m>.division`` is
+the union of every contributed kind, told apart by its ``kind`` value, and
+``{kind: random}`` when absent.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from morphogen.genome import StrictModel
+
+
+class RandomDivision(StrictModel):
+    """Division vector S drawn uniformly on the unit sphere (circle in 2D)."""
+
+    kind: Literal["random"] = Field(description="Random division vectors.")
+
+
+class FixedDivision(StrictModel):
+    """Division vector S fixed in space."""
+
+    kind: Literal["fixed"] = Field(description="One division vector for every cell.")
+    vector: list[float] = Field(description="The vector S, one component per dimension.")
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+class GradientDivision(StrictModel):
+    """Division vector S along the local gradient of a per-cell column."""
+
+    kind: Literal["gradient"] = Field(description="Divide along the local gradient of a column.")
+    column: str = Field(description="Per-cell column whose gradient (least squares over the "
+                        "cell's links) gives S, e.g. a hop counter 'g_S'.")
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+class TipDivision(StrictModel):
+    """Apical meristem: only the cells with the highest values of a counter divide."""
+
+    kind: Literal["tip"] = Field(description="Only the tip of the region divides, along the "
+                                 "local axis.")
+    column: str = Field(description="Per-cell counter (e.g. a limb's 'limb.S'): the cells "
+                        "with its largest values in each connected piece of the module divide, "
+                        "along its gradient.")
+    width: int = Field(default=0, ge=0, description="How far below its piece's largest "
+                       "counter a cell may be and still divide.")
+    radius: int = Field(default=1, ge=0, description="With `leading`: hops over the leading "
+                        "face (links inside the region) by which the top cells are widened "
+                        "into the tip.")
+    leading: bool = Field(default=False, description="The tip is on the leading face along "
+                          "the cells' polarity: of the region's cells with no linked region "
+                          "cell ahead of them (within 60 degrees of their polarity), those with "
+                          "the piece's largest `column` counter, widened by `radius` hops over "
+                          "the face. Needs heading; a limb then grows where its polarity "
+                          "points, whichever end of its patch its base source sits at.")
+    outward: float = Field(default=0.0, ge=0, description="Weight of the direction away "
+                           "from the cell's linked root-module cells, added to the heading "
+                           "when a cell joins the module (limbs splay out from the body "
+                           "instead of hanging close enough to fuse).")
+    persistence: float = Field(default=0.0, ge=0, le=1, description="Cell polarity memory: "
+                               "a tip cell divides along persistence x its polarity (the "
+                               "direction its mother divided along) + (1 - persistence) x the "
+                               "local axis, so a limb keeps its heading instead of following "
+                               "every kink of the counter (1: it never turns).")
+    heading: dict[str, float] | None = Field(
+        default=None, description="Root-module gradient letter (or an environment signal, "
+        "env:<name>, read the same way) -> weight: when a cell joins "
+        "this module its polarity starts as the local gradient of the weighted sum of the "
+        "root module's counters, read before they leave it (e.g. {N: 1, S: -1}: away from "
+        "the root's N pole, toward its S side). Needs persistence > 0.")
+
+    splay: dict[str, float] | None = Field(
+        default=None, description="Root-module axis 'A-B' -> weight: added to the heading "
+        "when a cell joins this module, weight x the direction away from the plane midway "
+        "between the A and B poles, toward whichever pole the cell is nearer (the "
+        "gradient of |g_A - g_B|), so limbs founded on either side of the body splay "
+        "symmetrically (e.g. {W-E: 0.5, F-B: 0.5}).")
+    shared_heading: bool = Field(default=False, description="The cells that join this "
+        "module together, in one connected piece, start with one polarity: the mean of "
+        "their own headings, so a limb grows straight from its whole founding patch.")
+
+    @model_validator(mode="after")
+    def _heading(self) -> TipDivision:
+        if self.heading is not None and self.persistence == 0:
+            raise ValueError("heading sets the initial polarity, which only persistence > 0 "
+                             "uses: give persistence too")
+        if self.heading is not None and not self.heading:
+            raise ValueError("heading needs at least one gradient letter")
+        for pair, weight in (self.splay or {}).items():
+            a, sep, b = pair.partition("-")
+            if not sep or not a or not b or a == b:
+                raise ValueError(f"splay: {pair!r} is not an axis 'A-B' of two gradient "
+                                 "letters (e.g. W-E)")
+            if weight < 0:
+                raise ValueError(f"splay.{pair}: the weight must be >= 0, got {weight}")
+        if (self.leading or self.outward or self.splay or self.shared_heading) \
+                and self.heading is None:
+            raise ValueError("leading, outward, splay and shared_heading act on the "
+                             "polarity that heading starts: give heading too")
+        return self
+    jitter: float = Field(default=0.0, ge=0, description="Standard deviation of a random "
+                          "perturbation added to the unit vector.")
+
+
+#: The kinds, in the order the schema lists them (the first is the default).
+DIVISION_KINDS = (RandomDivision, FixedDivision, GradientDivision, TipDivision)
