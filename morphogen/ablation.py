@@ -128,13 +128,13 @@ def develop_with_cuts(sim: Any, cuts: list[Cut], steps: int | None = None,
     for cut in cuts:
         if cut.step is not None:
             if sim.step < cut.step:
-                sim.run(cut.step, progress=progress)
+                sim.run(cut.step, progress=progress, finish=False)
             if sim.stop_reason != "max_steps" and sim.step < cut.step:
                 raise GenomeError(f"--at {cut.step}: development stopped at step {sim.step} "
                                   f"({sim.stop_reason}); cut with --at end instead")
         else:
-            sim.run(limit, progress=progress)
-        removed = sim.remove_cells(select(sim, cut.selector))
+            sim.run(limit, progress=progress, finish=False)
+        removed = sim.remove_cells(select(sim, cut.selector), reason=cut.selector)
         records.append({"step": sim.step, "selector": cut.selector, "cells_removed": removed})
     cut_at = sim.step
     final = sim.step + limit if cuts and cuts[-1].step is None else limit

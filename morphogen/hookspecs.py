@@ -30,7 +30,8 @@ After each stage that ran, ``on_stage_end(ctx, stage)`` lets observers (the
 Rerun recorder) see what that stage changed; it is outside the stage timers,
 and when no enabled plugin implements it nothing is called.
 
-After the last step ``on_finish`` receives the final ``Embryo``.
+After the last step ``on_finish`` receives the final ``Embryo``; cells cut out
+between steps (an ablation) are announced by ``on_removed``.
 
 Every stage hook receives one argument, ``ctx`` (a
 :class:`morphogen.context.StageContext`): ``ctx.positions`` (N, dim) float64,
@@ -325,6 +326,21 @@ def on_stage_end(ctx: StageContext, stage: str) -> None:
     gets no call, and the hook costs nothing when no plugin implements it.
     Time spent here is not counted in ``Simulation.timings``.
     Gets: ``stage`` the stage name.
+    Returns: nothing; must not change the state.
+    """
+
+
+@hookspec
+def on_removed(ctx: StageContext, cells: np.ndarray, positions: np.ndarray,
+               reason: str) -> None:
+    """Observe cells cut out of the embryo (an ablation).
+
+    When: right after :meth:`morphogen.scheduler.Simulation.remove_cells`,
+    between steps (``ctx.step`` finished steps); ``ctx.positions`` and the
+    columns are the remaining cells', the links are rebuilt at the next step.
+    Gets: ``cells`` (M,) the removed cells' ``id`` values, ``positions``
+    (M, dim) their last positions, ``reason`` what cut them (e.g. the
+    ablation's selector).
     Returns: nothing; must not change the state.
     """
 

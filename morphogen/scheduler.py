@@ -605,7 +605,8 @@ class Simulation:
 
     def run(self, steps: int | None = None,
             progress: Callable[[Simulation], None] | None = None,
-            checkpoint_every: int = 0, checkpoint_path: str | None = None) -> Embryo:
+            checkpoint_every: int = 0, checkpoint_path: str | None = None,
+            finish: bool = True) -> Embryo:
         """Develop until a stop condition holds; returns the embryo.
 
         Args:
@@ -614,6 +615,8 @@ class Simulation:
             checkpoint_every: write the whole state to ``checkpoint_path`` every
                 this many steps (0: never); :func:`morphogen.checkpoint.restore`
                 continues from it, bit for bit.
+            finish: call the ``on_finish`` hooks (False: development goes on
+                after this, e.g. after an ablation, and they are called then).
         """
         self._max_steps = int(steps) if steps is not None else self.genome.run.max_steps
         if checkpoint_every and checkpoint_path is None:
@@ -631,15 +634,15 @@ class Simulation:
                 progress(self)
         self.stop_reason = reason
         embryo = self.embryo()
-        if self._impls["on_finish"]:
+        if finish and self._impls["on_finish"]:
             self._call_each("on_finish", embryo=embryo)
         return embryo
 
-    def remove_cells(self, mask: np.ndarray) -> int:
+    def remove_cells(self, mask: np.ndarray, reason: str = "ablation") -> int:
         """Cut the cells where ``mask`` (N,) is True out of the embryo (an ablation);
         returns how many. The links are rebuilt from scratch at the next step, the
-        integrator and the minimiser forget their motion, and a stopped run may
-        go on (``run`` again).
+        integrator and the minimiser forget their motion, a stopped run may go on
+        (``run`` again), and the ``on_removed`` hooks hear of it (``reason``).
 
         Raises:
             GenomeError: the cut would leave no cell.
@@ -649,6 +652,8 @@ class Simulation:
         if removed == self.state.n:
             raise GenomeError(f"the cut removes all {removed} cells")
         if removed:
+            cells = self.state.column("id")[mask].copy()
+            last = self.state.positions[mask].copy()
             self.state.remove(mask)
             self.graph = None
             self.born = True
@@ -658,6 +663,8 @@ class Simulation:
             self.integrator.stats = stats
             if self._fire is not None:
                 self._fire.reset()
+            if self._impls["on_removed"]:
+                self._call_each("on_removed", cells=cells, positions=last, reason=reason)
         self.stop_reason = ""
         self.last_speed = float("inf")
         return removed

@@ -78,6 +78,11 @@ def on_stage_end(ctx: Any, stage: str) -> None:
 
 
 @hookimpl
+def on_removed(ctx: Any, cells: np.ndarray, positions: np.ndarray, reason: str) -> None:
+    _RUNS[ctx].on_removed(ctx, cells, positions, reason)
+
+
+@hookimpl
 def on_finish(ctx: Any, embryo: Any) -> None:
     _RUNS.pop(ctx).on_finish(ctx, embryo)
 

@@ -56,18 +56,37 @@ def test_selectors_name_modules_types_and_half_spaces_of_the_body():
 
 
 def test_a_cut_mid_development_is_deterministic_and_recorded(tmp_path, capsys):
+    from morphogen.record.readback import read_recording
+
     runs = []
     for k in range(2):
         out = tmp_path / f"run{k}"
+        rerun = ["--rerun", str(out / "cut.rrd")] if k == 0 else []
         assert main(["run", str(REGIONS), "--ablate", "x>1", "--at", "150", "--out", str(out),
-                     "--quiet"]) == 0
+                     "--quiet", *rerun]) == 0
         runs.append(out)
     a, b = (np.load(r / "embryo.npz")["positions"] for r in runs)
     np.testing.assert_array_equal(a, b)
-    record = json.loads((runs[0] / "summary.json").read_text())["ablation"][0]
+    summary = json.loads((runs[0] / "summary.json").read_text())
+    record = summary["ablation"][0]
     assert record["step"] == 150 and record["selector"] == "x>1"
     assert record["cells_removed"] > 0 and record["cells_at_end"] == 600
     assert "ablation    step 150: x>1 cut" in capsys.readouterr().out
+    # the recording: the cut and the regrowth as events, the removed cells' last
+    # positions, and the whole run (one end, after the regrowth)
+    rec = read_recording(runs[0] / "cut.rrd")
+    events = rec.series[("/events", "TextLog:text")]
+    end = summary["steps"]
+    assert events.steps == [150, end]
+    cut, regrown = (v.to_pylist()[0] for v in events.values)
+    assert cut.startswith(f"step 150: x>1 cut {record['cells_removed']} cells, ")
+    assert regrown.startswith(f"step {end}: regrown to 600 cells, {end - 150} steps after")
+    removed = rec.latest("/events/removed", "Points3D:positions")
+    assert removed.shape == (record["cells_removed"], 3)
+    assert len(rec.latest("/cells", "Points3D:positions")) == 600
+    assert rec.latest("/log/run", "TextLog:text") == [
+        f"finished after {end} steps ({summary['stop_reason']}): 600 cells, "
+        f"{summary['n_links']} links"]
 
 
 def test_a_body_cut_in_half_grows_back_with_all_its_regions():

@@ -144,7 +144,7 @@ def test_cells_sense_a_signal_and_legs_grow_toward_it():
     spec.loader.exec_module(tool)
     below, ahead = (str(ROOT / w) for w in tool.WORLDS)
     tool.WORLDS = (below, ahead)
-    row = tool.one(str(ROOT / "genomes" / "quadruped.yaml"), ahead, 0, 20.0)
+    row = tool.one(str(ROOT / "genomes" / "phototropic.yaml"), ahead, 0)
     assert row["legs"] == 4
     assert row["angle_to"][ahead] < 20 < 60 < row["angle_to"][below]
 

@@ -1,11 +1,12 @@
 """One genome, two worlds: limbs that grow toward a light (the environment's signal).
 
-Grows the quadruped with its limbs' division heading also reading the
-environment's signal ``env:light`` (weight ``--weight``, each limb on one
-shared heading, no outward term), once in each environment file, over
-development seeds; measures each leg's heading (base → tip; the base is the
-leg's three cells nearest the body's centre) against the direction from its
-base to each world's light. Prints a table and writes DIR/polyphenism.json.
+Grows ``genomes/phototropic.yaml`` (the quadruped whose limbs' division
+heading also reads the environment's signal ``env:light``, each limb on one
+shared heading) once in each environment file (as ``morphogen run
+--environment`` does), over development seeds; measures each leg's heading
+(base → tip; the base is the leg's three cells nearest the body's centre)
+against the direction from its base to each world's light. Prints a table and
+writes DIR/polyphenism.json.
 
     .venv/bin/python tools/polyphenism.py --jobs 2
     .venv/bin/python tools/polyphenism.py --seeds 0 --png docs/polyphenism.png
@@ -37,26 +38,19 @@ def light_of(world: str) -> np.ndarray:
         return np.asarray(yaml.safe_load(f)["signals"][0]["at"], float)
 
 
-def grow(genome_path: str, world: str, seed: int, weight: float) -> Any:
-    """The genome, its limbs heading also toward the world's light, grown there."""
+def grow(genome_path: str, world: str, seed: int) -> Any:
+    """The genome grown in the world of the environment file ``world``."""
+    from morphogen.plugins.environment import with_environment
+
     import morphogen
 
-    with open(genome_path) as f:
-        genome = yaml.safe_load(f)
-    genome.pop("expect", None)
-    with open(world) as f:
-        genome.setdefault("plugins", {})["environment"] = yaml.safe_load(f)
-    for limb in LIMBS:
-        division = genome["modules"][limb]["division"]
-        division["heading"] = {**division["heading"], "env:light": -weight}
-        division.update(shared_heading=True, outward=0.0)
-    return morphogen.develop(genome, seed=seed)
+    return morphogen.develop(with_environment(genome_path, world), seed=seed)
 
 
-def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any]:
+def one(genome_path: str, world: str, seed: int) -> dict[str, Any]:
     from morphogen.expect import module_pieces
 
-    embryo = grow(genome_path, world, seed, weight)
+    embryo = grow(genome_path, world, seed)
     centre = embryo.positions[embryo.module == 0].mean(axis=0)
     angles: dict[str, list[float]] = {w: [] for w in WORLDS}
     for piece in module_pieces(embryo, list(LIMBS), 5):
@@ -75,7 +69,7 @@ def one(genome_path: str, world: str, seed: int, weight: float) -> dict[str, Any
             "angle_to": {w: float(np.mean(a)) for w, a in angles.items()}}
 
 
-def picture(genome_path: str, seed: int, weight: float, path: Path) -> Path:
+def picture(genome_path: str, seed: int, path: Path) -> Path:
     """A PNG of one seed grown in each world: cells by module, the light's direction
     drawn from the body's centre."""
     import matplotlib
@@ -88,7 +82,7 @@ def picture(genome_path: str, seed: int, weight: float, path: Path) -> Path:
     fig = plt.figure(figsize=(10, 5), dpi=100)
     colors = np.array(["#c8c8c8", "#d62728", "#1f77b4"])
     for k, world in enumerate(WORLDS):
-        embryo = grow(genome_path, world, seed, weight)
+        embryo = grow(genome_path, world, seed)
         centre = embryo.positions[embryo.module == 0].mean(axis=0)
         x = embryo.positions - centre
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
@@ -112,10 +106,8 @@ def picture(genome_path: str, seed: int, weight: float, path: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--genome", default="genomes/quadruped.yaml")
+    parser.add_argument("--genome", default="genomes/phototropic.yaml")
     parser.add_argument("--seeds", default="0-15")
-    parser.add_argument("--weight", type=float, default=20.0,
-                        help="heading weight of the light (minus: toward it)")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("out/polyphenism"))
     parser.add_argument("--png", type=Path, default=None, metavar="FILE.png",
@@ -125,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds = seed_list(args.seeds)
     except ValueError as exc:
         parser.error(str(exc))
-    jobs = [(args.genome, w, s, args.weight) for w in WORLDS for s in seeds]
+    jobs = [(args.genome, w, s) for w in WORLDS for s in seeds]
     with ProcessPoolExecutor(max(args.jobs, 1)) as pool:
         rows = list(pool.map(one, *zip(*jobs, strict=True)))
     args.out.mkdir(parents=True, exist_ok=True)
@@ -142,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{np.median([r['angle_to'][other] for r in mine]):.0f}° | "
               f"{sum(a <= 20 for a in own)}/{len(own)} |")
     if args.png is not None:
-        print(f"picture {picture(args.genome, seeds[0], args.weight, args.png)}")
+        print(f"picture {picture(args.genome, seeds[0], args.png)}")
     return 0
 
 

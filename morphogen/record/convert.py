@@ -22,6 +22,8 @@ PALETTE: tuple[tuple[int, int, int], ...] = (
 
 #: Colour of the links (RGBA): light grey, translucent.
 LINK_COLOUR = (200, 200, 200, 90)
+#: Cells cut out by an ablation (``/events/removed``): translucent red.
+REMOVED_COLOUR = (220, 40, 40, 110)
 
 
 def type_colour(index: int) -> tuple[int, int, int]:

@@ -27,6 +27,10 @@ seconds. There is no wall-clock timeline and no run-dependent property.
   ``energy_every`` steps) and ``stage_ms/<stage>``: Scalars.
 - ``/log/<stage>``: TextLog, one line per stage that ran, saying what it
   changed; ``/log/run``: the start and the end of the run.
+- ``/events``: TextLog, one line per ablation (step, what cut, cells removed
+  and left) and, at the end of a run with one, the regrowth (cells at the
+  end, steps after the cut); ``/events/removed``: Points3D (2D) at the
+  removed cells' last positions, from the step of the cut on.
 - ``/genome``: the validated genome as a static TextDocument (YAML).
 - The default blueprint of :mod:`morphogen.record.layout`.
 """
@@ -133,6 +137,7 @@ class Recorder:
         self._timings = ctx.timings
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
         self._texts: dict[str, tuple[list[int], list[str]]] = {}
+        self._removed_at = -1
         radii = 0.5 * np.asarray(ctx.sa["r_e"], dtype=np.float32)
         self._radii = radii
         self._uniform_radius = bool(np.all(radii == radii[0]))
@@ -206,11 +211,32 @@ class Recorder:
                 self._flush()
 
     @hookimpl
+    def on_removed(self, ctx: Any, cells: np.ndarray, positions: np.ndarray,
+                   reason: str) -> None:
+        if not self._on:
+            return
+        from morphogen.record.convert import REMOVED_COLOUR
+
+        t = int(ctx.step)
+        self._set_time(t)
+        self._rec.log("/events/removed",
+                      self._points(positions=positions.astype(np.float32),
+                                   radii=float(self._radii.min()), colors=[REMOVED_COLOUR]),
+                      self._rr.AnyValues(cell_id=cells.astype(np.uint32)))
+        self._log_changed(ctx)
+        self._log_positions(ctx, t)
+        self._removed_at = t
+        self._event(t, f"step {t}: {reason} cut {len(cells)} cells, {ctx.n_cells} left")
+
+    @hookimpl
     def on_finish(self, ctx: Any, embryo: Any) -> None:
         if not self._on:
             return
         t = int(embryo.step)
         self._set_time(t)
+        if self._removed_at >= 0:
+            self._event(t, f"step {t}: regrown to {embryo.n_cells} cells, "
+                        f"{t - self._removed_at} steps after the cut ({embryo.stop_reason})")
         self._log_changed(ctx)
         if self._cells_at != t:
             self._log_positions(ctx, t)
@@ -359,10 +385,13 @@ class Recorder:
         steps.append(t)
         values.append(float(value))
 
-    def _text(self, t: int, stage: str, line: str) -> None:
-        steps, lines = self._texts.setdefault(f"/log/{stage}", ([], []))
+    def _text(self, t: int, stage: str, line: str, entity: str | None = None) -> None:
+        steps, lines = self._texts.setdefault(entity or f"/log/{stage}", ([], []))
         steps.append(t)
         lines.append(line)
+
+    def _event(self, t: int, line: str) -> None:
+        self._text(t, "", line, entity="/events")
 
     def _flush(self) -> None:
         rr, rec = self._rr, self._rec
