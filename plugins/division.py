@@ -64,6 +64,7 @@ def _vector_problems(genome) -> list[str]:
 
 @hookimpl
 def check_genome(genome) -> list[str] | None:
+    from morphogen.plugins.environment import signal_columns
     from morphogen.plugins.gradients import axes_of
 
     root = genome.module_names[0]
@@ -73,7 +74,7 @@ def check_genome(genome) -> list[str] | None:
         field = module.division
         if not isinstance(field, TipDivision):
             continue
-        signals = _signal_names(genome)
+        signals = signal_columns(genome)
         uses = [("heading", letter) for letter in field.heading or {}
                 if letter not in signals]
         uses += [(f"splay.{pair}", letter) for pair in field.splay or {}
@@ -84,12 +85,6 @@ def check_genome(genome) -> list[str] | None:
                                 f"gradient of the root module {root} "
                                 f"({', '.join(letters) or 'it has none'})")
     return problems or None
-
-
-def _signal_names(genome) -> set[str]:
-    """The environment's signal columns (``env:<name>``) a heading may read."""
-    env = getattr(genome.plugins, "environment", None)
-    return {f"env:{s.name}" for s in env.signals} if env is not None else set()
 
 
 @hookimpl

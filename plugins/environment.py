@@ -128,6 +128,13 @@ def _environment(genome) -> Environment | None:
     return getattr(genome.plugins, "environment", None)
 
 
+def signal_columns(genome) -> set[str]:
+    """The genome's environment signal columns (``env:<name>``), which division
+    headings and GRN segmentation genes may read."""
+    env = _environment(genome)
+    return {signal_column(s.name) for s in env.signals} if env is not None else set()
+
+
 @hookimpl
 def genome_columns(genome) -> list[Column]:
     env = _environment(genome)

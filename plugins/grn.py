@@ -3,7 +3,9 @@
 Three layers, no recurrence, evaluated in every cell of the module's region:
 
 1. inputs: the module's gradient counters g_a (or concentrations
-   c_a = exp(−κ g_a) with ``input: concentration``);
+   c_a = exp(−κ g_a) with ``input: concentration``) and, where a gene names
+   one (``env:light``), an environment signal: the cell's distance to it
+   (length units, read as it is);
 2. segmentation genes B_i = σ(s · (Σ_a w_ia x_a − θ_i)), each splitting the
    region into two unequal halves;
 3. identity genes I_k = σ(s · (Σ_i v_ki B_i − θ_k)), combinations of the B_i.
@@ -26,6 +28,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from morphogen.plugins.environment import signal_columns
 from morphogen.plugins.gradients import axes_of, axis_name, concentration
 from pydantic import Field, PrivateAttr, model_validator
 
@@ -38,8 +41,9 @@ class Gene(StrictModel):
 
     name: str = Field(pattern=r"^[A-Za-z0-9_]+$", description="Gene name (letters, digits, _).")
     weights: dict[str, float] = Field(
-        default_factory=dict, description="Input name -> weight (gradient letters for "
-        "segmentation genes, segmentation gene names for identity genes).")
+        default_factory=dict, description="Input name -> weight (gradient letters, or "
+        "environment signals env:<name> (a distance), for segmentation genes; segmentation "
+        "gene names for identity genes).")
     threshold: float = Field(default=0.0, description="Threshold θ of the weighted sum.")
     all_of: list[str] | None = Field(
         default=None, description="Shorthand for identity genes: on where every listed gene "
@@ -138,7 +142,8 @@ def check_genome(genome) -> list[str] | None:
             continue
         where = f"modules.{module}.behaviours.grn"
         letters = [a.source for a in axes_of(genome, module)]
-        if not letters:
+        if not letters and any(not k.startswith("env:") for gene in params.segmentation
+                               for k in gene.weights):
             problems.append(f"{where}: the module's GRN reads its gradients, but the module "
                             "does not enable `gradients`")
         seg = [g.name for g in params.segmentation]
@@ -146,9 +151,14 @@ def check_genome(genome) -> list[str] | None:
         for layer, names in (("segmentation", seg), ("identity", ident)):
             if len(set(names)) != len(names):
                 problems.append(f"{where}.{layer}: gene names repeat")
+        signals = signal_columns(genome)
         for i, gene in enumerate(params.segmentation):
             for key in gene.weights:
-                if letters and key not in letters:
+                if key.startswith("env:") and key not in signals:
+                    problems.append(f"{where}.segmentation.{i}.weights: {key!r} is not a "
+                                    "signal of the environment ("
+                                    f"{', '.join(sorted(signals)) or 'it has none'})")
+                elif letters and not key.startswith("env:") and key not in letters:
                     problems.append(f"{where}.segmentation.{i}.weights: {key!r} is not a "
                                     f"gradient of module {module} ({', '.join(letters)})")
         for i, gene in enumerate(params.identity):
@@ -238,14 +248,18 @@ def express_genes(ctx) -> None:
 
 
 def _inputs_of(ctx, m: int) -> tuple[list[str], list[str]]:
-    """Gradient letters of module ``m`` and the names of their columns (memoised)."""
+    """Inputs of module ``m``'s network: its gradient letters, then the environment
+    signals its genes read (``env:<name>``), and the names of their columns
+    (memoised)."""
     found = ctx.memo.get(("grn inputs", m))
     if found is None:
         genome = ctx.genome
         name = genome.module_names[m]
         letters = [a.source for a in axes_of(genome, name)]
-        found = ctx.memo[("grn inputs", m)] = (
-            letters, [axis_name(genome, name, a) for a in letters])
+        columns = [axis_name(genome, name, a) for a in letters]
+        signals = list(dict.fromkeys(k for gene in ctx.module_params[m].segmentation
+                                     for k in gene.weights if k.startswith("env:")))
+        found = ctx.memo[("grn inputs", m)] = (letters + signals, columns + signals)
     return found
 
 
@@ -254,16 +268,20 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
     """Expression levels, cell types and identities of module ``m``'s cells.
 
     Args:
-        g: (n, A) the cells' counters (−1 where unreached).
+        g: (n, A) the cells' counters (−1 where unreached), then their signal
+            distances (the ``env:`` inputs, always reached).
 
     Returns:
         (n, n_B + n_I) expression, (n,) cell types, (n,) identity gene index (−1: none).
     """
     name = ctx.genome.module_names[m]
     grad = ctx.genome.modules[name].behaviours.gradients
-    reached = g >= 0
+    signal = np.array([a.startswith("env:") for a in letters])
+    reached = (g >= 0) | signal
     inputs = (concentration(g, grad.kappa) if params.input == "concentration"
               else g.astype(np.float64))
+    if signal.any():
+        inputs[:, signal] = g[:, signal]
     seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
     expression = np.concatenate([seg, ident], axis=1)
     top = np.argmax(ident, axis=1)

@@ -166,3 +166,22 @@ def test_the_signal_column_is_each_cells_distance_to_it():
     np.testing.assert_allclose(embryo.columns["env:light"],
                                np.linalg.norm(embryo.positions - [5.0, 0, 0], axis=1),
                                rtol=0, atol=0.5)
+
+
+def test_the_grn_reads_a_signal_as_an_input():
+    world = {"signals": [{"name": "light", "at": [30.0, 0, 0]}]}
+    genome = blob(cells=150, world=world)
+    genome["modules"]["body"]["behaviours"] = {"grn": {
+        "segmentation": [{"name": "lit", "weights": {"env:light": -1.0}, "threshold": -30.0}],
+        "identity": [{"name": "near", "all_of": ["lit"]}, {"name": "far", "all_of": ["!lit"]}]}}
+    embryo = morphogen.develop(genome, seed=0, steps=300)
+    near = np.array([embryo.type_names[t] == "body.near" for t in embryo.cell_type])
+    distance = np.linalg.norm(embryo.positions - [30.0, 0, 0], axis=1)
+    # cells move a little after the last expression stage of the run
+    assert 0.2 < near.mean() < 0.8
+    assert distance[near].max() < 30.5 and distance[~near].min() > 29.5
+    genome["modules"]["body"]["behaviours"]["grn"]["segmentation"][0]["weights"] = {
+        "env:heat": 1.0}
+    with pytest.raises(morphogen.GenomeError,
+                       match=r"segmentation\.0\.weights: 'env:heat' is not a signal"):
+        morphogen.load_genome(genome)

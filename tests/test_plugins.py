@@ -349,7 +349,8 @@ def test_a_plugin_contributes_a_division_kind_and_divides_its_cells():
     assert np.ptp(embryo.positions[:, :2], axis=0).max() < 1e-9
     schema = genome_schema(PluginRegistry([Helix()]))
     assert "HelixDivision" in schema["$defs"]
-    with pytest.raises(morphogen.GenomeError, match=r"modules\.tissue\.division\.pitch: unknown key"):
+    with pytest.raises(morphogen.GenomeError,
+                       match=r"modules\.tissue\.division\.pitch: unknown key"):
         morphogen.load_genome(helix_genome({"kind": "helix", "axis": [0, 0, 1], "pitch": 2}),
                               plugins=[Helix()])
     with pytest.raises(morphogen.GenomeError, match=r"modules\.tissue\.division.*'helix'"):
