@@ -1,6 +1,8 @@
 """The ``morphogen`` command.
 
-Exit status: 0 on success, 2 on bad input (genome, arguments, plugin) and on
+Exit status: 0 on success, 2 on bad input (a genome: ``GenomeError``; an
+argument: argparse's own errors and ``UsageError``, whose message names the
+argument; a plugin; a checkpoint of another run) and on
 an unstable run (a ``SimulationError``: the message names the step, the worst
 cells and a suggested dt, and the last good state is written to
 ``last_good.npz`` in ``--out``, or in the current folder without it), 1 on
@@ -23,15 +25,11 @@ import numpy as np
 
 from morphogen.atomic import atomic_savez, atomic_write_text
 from morphogen.checkpoint import CheckpointError
-from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
+from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 2  # the issue's contract: an unstable run exits 2, like bad input
 EXIT_FAILED = 1
-
-#: ``morphogen bench NAME`` runs tools/<file>'s main(options).
-BENCHMARKS = {"precision": "work_precision.py", "stress": "stress.py", "sa": "bench_sa.py",
-              "record": "bench_record.py"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -181,15 +179,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
 
-    bench = sub.add_parser("bench", help="run a benchmark of tools/ (precision, stress, sa, "
-                           "record)")
-    bench.add_argument("benchmark", choices=sorted(BENCHMARKS),
-                       help="precision: work-precision of the integrators; stress: the "
-                       "stability stress suite; sa: self-assembly timings; record: the "
-                       "cost of a Rerun recording")
-    bench.add_argument("options", nargs=argparse.REMAINDER,
-                       help="options of the benchmark (e.g. --quick --out DIR; --help)")
-
     _add_search_parsers(sub)
 
     view = sub.add_parser("view", help="open a recording in the Rerun viewer")
@@ -281,9 +270,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from morphogen.search.sweep import run_sweep
 
     if not args.vary:
-        print("morphogen sweep: give at least one --vary PATH=VALUES (e.g. --vary "
-              "modules.body.behaviours.gradients.g_max=4,6,8)", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise UsageError("give at least one --vary PATH=VALUES (e.g. --vary "
+                         "modules.body.behaviours.gradients.g_max=4,6,8)")
     varies = [parse_vary(v) for v in args.vary]
     outcome = _search_call(args, lambda: run_sweep(
         args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,
@@ -310,9 +298,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     from morphogen.search.genes import parse_param
 
     if not 0 <= args.structure_rate <= 1:
-        print(f"morphogen evolve: --structure-rate must be in [0, 1], got "
-              f"{args.structure_rate}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise UsageError(f"--structure-rate must be in [0, 1], got {args.structure_rate}")
     params = [parse_param(p) for p in args.param]
     outcome = _search_call(args, lambda: run_evolve(
         args.genome, out=args.out, task=args.task, budget=args.budget,
@@ -331,11 +317,15 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
 
 
 def _search_call(args: argparse.Namespace, call: Any) -> Any:
-    """Run a sweep or search; bad folders and unreachable schedulers exit 2."""
+    """Run a sweep or search; bad folders and unreachable schedulers exit 2.
+
+    Morphogen's own errors (:class:`UsageError`, :class:`GenomeError`, ...)
+    go on to :func:`main`, which maps them to exit codes.
+    """
     try:
         return call()
     except (FileExistsError, ValueError) as exc:
-        if isinstance(exc, GenomeError):
+        if isinstance(exc, MorphogenError):
             raise
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -645,21 +635,6 @@ def _save_last_good(exc: SimulationError | PluginError, out: Path | None) -> Pat
     return path
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    import importlib.util
-
-    script = Path(__file__).resolve().parents[1] / "tools" / BENCHMARKS[args.benchmark]
-    if not script.exists():
-        raise MorphogenError(f"bench {args.benchmark}: {script} not found (the benchmarks "
-                             "live in tools/ of a source checkout)")
-    spec = importlib.util.spec_from_file_location(f"morphogen_bench_{args.benchmark}", script)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return int(module.main(args.options) or 0)
-
-
 def _cmd_validate(args: argparse.Namespace) -> int:
     from morphogen.genome import load_genome
     from morphogen.registry import PluginRegistry
@@ -815,7 +790,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
             "plugin": _cmd_plugin,
             "schema": _cmd_schema,
-            "plugins": _cmd_plugins, "view": _cmd_view, "bench": _cmd_bench,
+            "plugins": _cmd_plugins, "view": _cmd_view,
             "sweep": _cmd_sweep, "evolve": _cmd_evolve}
 
 
@@ -824,7 +799,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (GenomeError, PluginError, CheckpointError) as exc:
+    except (UsageError, GenomeError, PluginError, CheckpointError) as exc:
         saved = getattr(exc, "saved_to", None)
         where = f" The last good state is written to {saved}." if saved is not None else ""
         print(f"morphogen {args.command}: {exc}{where}", file=sys.stderr)

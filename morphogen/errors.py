@@ -25,6 +25,18 @@ class GenomeError(MorphogenError, ValueError):
         self.problems = list(problems or [message])
 
 
+class UsageError(MorphogenError, ValueError):
+    """A command-line argument (or the keyword argument it stands for) is wrong.
+
+    Raised for what the user typed, not for what a file holds: a malformed
+    ``--vary``, ``--param`` or ``--budget``, an unknown ``--task`` or
+    ``--fitness``, an ``--out`` folder holding another run. The message starts
+    with, or names, the argument (``--repeats must be >= 1, got 0``); the
+    ``morphogen`` command prints it and exits 2. Problems of a genome file stay
+    :class:`GenomeError`.
+    """
+
+
 class PluginError(MorphogenError):
     """A plugin is malformed (unknown hook name), returned a bad value, raised or overran.
 

@@ -56,10 +56,22 @@ def _plugin_name(plugin: Any) -> str:
     return str(getattr(plugin, "__name__", None) or type(plugin).__name__)
 
 
-def _entry_point_plugins() -> list[tuple[Any, str]]:
+def load_entry_points(group: str) -> list[tuple[Any, str]]:
+    """Load every installed entry point of ``group`` (behaviours, search tasks, ...).
+
+    The one loader of installed plugins: :class:`PluginRegistry` reads
+    ``morphogen.plugins``, :class:`morphogen.search.tasks.SearchRegistry`
+    ``morphogen.search``.
+
+    Returns:
+        ``(object, origin)`` pairs sorted by entry-point name; ``origin`` is
+        ``"entry point NAME (DIST)"``.
+
+    Raises:
+        PluginError: an entry point that fails to import, naming it and its target.
+    """
     found = []
-    for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP),
-                     key=lambda e: e.name):
+    for ep in sorted(importlib.metadata.entry_points(group=group), key=lambda e: e.name):
         try:
             obj = ep.load()
         except Exception as exc:  # a broken installed plugin must name itself
@@ -78,7 +90,7 @@ class PluginRegistry:
 
         self.entries: dict[str, PluginEntry] = {}
         sources: list[tuple[Any, str]] = [(p, "builtin") for p in BUILTIN_PLUGINS]
-        sources += _entry_point_plugins()
+        sources += load_entry_points(ENTRY_POINT_GROUP)
         sources += [(p, "passed to develop") for p in extra]
         self.extra_names: list[str] = []
         for plugin, origin in sources:

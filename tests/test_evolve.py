@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
-from morphogen.errors import GenomeError
+from morphogen.errors import UsageError
 from morphogen.genome import load_genome
 from morphogen.search.bodyplan import BodyPlan
 from morphogen.search.genes import find_genes, parse_param
@@ -67,9 +67,9 @@ def test_param_patterns_and_ranges(quadruped_data):
     assert [(g.name, g.lo, g.hi) for g in genes] == [
         ("modules.body.sa.p", 0.01, 0.2), ("physics.cell_mass", 0.015, 0.045)]
     for bad, what in [("x=1:0", "LO < HI"), ("x=a:b", "LO < HI"), ("=1:2", "PATTERN")]:
-        with pytest.raises(GenomeError, match=what):
+        with pytest.raises(UsageError, match=what):
             parse_param(bad)
-    with pytest.raises(GenomeError, match="matches no number written as a float"):
+    with pytest.raises(UsageError, match="matches no number written as a float"):
         find_genes(quadruped_data, [parse_param("modules.body.behaviours.gradients.g_max")])
 
 
@@ -151,7 +151,7 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
     assert (again / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
     assert (again / "best.yaml").read_bytes() == (out / "best.yaml").read_bytes()
 
-    with pytest.raises(GenomeError, match="different run"):
+    with pytest.raises(UsageError, match="different run"):
         run_evolve(small_genome, out=again, resume=True, **{**kwargs, "seed": 6})
 
 

@@ -44,13 +44,10 @@ def test_the_suite_covers_what_the_issue_asks():
     assert SCENES["dt_x10"].expect["implicit"] == "stable"
 
 
-def test_morphogen_bench_stress_runs_the_tool_and_writes_json(tmp_path, capsys):
+def test_the_stress_tool_runs_from_its_main_and_writes_json(tmp_path, capsys):
     import json
 
-    from morphogen.cli import main
-
-    assert main(["bench", "stress", "--size", "ci", "--scenes", "tiny_delta",
-                 "--out", str(tmp_path)]) == 0
+    assert stress.main(["--size", "ci", "--scenes", "tiny_delta", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "stress.json").read_text())["rows"]
     assert {r["method"] for r in rows} == set(stress.METHODS)
     assert all(r["outcome"] == "stable" for r in rows)

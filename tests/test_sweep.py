@@ -22,7 +22,7 @@ import pytest
 import yaml
 
 import morphogen
-from morphogen.errors import GenomeError
+from morphogen.errors import GenomeError, UsageError
 from morphogen.search.paths import apply_overrides, get_path, parse_vary, plain, split_path
 from morphogen.search.tasks import SearchRegistry
 
@@ -102,7 +102,7 @@ def test_vary_syntax_single_tied_and_per_path_values():
     assert parse_vary("physics.cell_mass=0.03,1e-2").values == ((0.03,), (0.01,))
     for bad, what in [(BODY, "expected PATH=V1"), (f"{BODY}=4,,5", "empty value"),
                       (f"{BODY}=4,4", "given twice"), (f"{LIMBS}=1/2/3", "3 parts for 2")]:
-        with pytest.raises(GenomeError, match=what):
+        with pytest.raises(UsageError, match=what):
             parse_vary(bad)
 
 
@@ -118,9 +118,9 @@ def test_builtin_tasks_and_scene_names_resolve():
     assert scene["stairs"]["relative_to"] == "front"
     assert reg.resolve("floor")[0] == "walk" and reg.resolve("ball")[2] == "ball_displacement"
     assert reg.resolve("walk", "straightness")[2] == "straightness"
-    with pytest.raises(GenomeError, match="not a task"):
+    with pytest.raises(UsageError, match="not a task"):
         reg.resolve("swim")
-    with pytest.raises(GenomeError, match="not a fitness function"):
+    with pytest.raises(UsageError, match="not a fitness function"):
         reg.resolve("walk", "speed")
 
 
@@ -162,6 +162,42 @@ def test_a_plugin_adds_its_own_task_and_fitness(tmp_path):
 
     with pytest.raises(morphogen.PluginError, match="two search plugins declare the task"):
         SearchRegistry(extra=(Clash(),))
+
+
+def _dist(folder: Path, name: str, entry_points: str) -> None:
+    """A distribution ``name`` 1.0 in ``folder`` declaring ``entry_points``."""
+    info = folder / f"{name.replace('-', '_')}-1.0.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(entry_points)
+
+
+def test_installed_tasks_and_behaviours_load_through_one_loader_naming_a_broken_one(
+        tmp_path, monkeypatch, request):
+    from morphogen.registry import PluginRegistry, load_entry_points
+
+    request.addfinalizer(lambda: sys.modules.pop("ice_tasks", None))
+
+    good = tmp_path / "good"
+    good.mkdir()
+    (good / "ice_tasks.py").write_text(
+        "import morphogen\nfrom morphogen.search.tasks import Task\n\n"
+        "@morphogen.hookimpl\ndef search_tasks():\n"
+        "    return [Task('ice', {'floor': {'friction': 0.05}}, 'distance')]\n")
+    _dist(good, "ice-tasks", "[morphogen.search]\nice = ice_tasks\n")
+    monkeypatch.syspath_prepend(str(good))
+    assert [o for _, o in load_entry_points("morphogen.search")] == [
+        "entry point ice (ice-tasks)"]
+    assert "ice" in SearchRegistry().tasks
+    broken = tmp_path / "broken"
+    _dist(broken, "broken-plugins", "[morphogen.search]\nwrong = no_such_module_here\n"
+          "[morphogen.plugins]\nwrong = no_such_module_here\n")
+    monkeypatch.syspath_prepend(str(broken))
+    message = r"entry point 'wrong' \(no_such_module_here\) failed to load"
+    with pytest.raises(morphogen.PluginError, match=message):
+        SearchRegistry()
+    with pytest.raises(morphogen.PluginError, match=message):
+        PluginRegistry()
 
 
 # --- one evaluation, without Dask ---------------------------------------------
@@ -254,10 +290,10 @@ def test_kill_9_midway_then_resume_equals_an_uninterrupted_run(reference, small_
     assert [int(r["key"]) for r in final] == list(range(TOTAL))
     assert results.read_bytes() == (ref_out / "results.csv").read_bytes()
     # a folder holding another sweep is refused, and so is one without --resume
-    with pytest.raises(GenomeError, match="different run"):
+    with pytest.raises(UsageError, match="different run"):
         run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out, repeats=REPEATS + 1,
                   task="walk", seconds=SECONDS, client=client, progress=False, resume=True)
-    with pytest.raises(GenomeError, match="add --resume"):
+    with pytest.raises(UsageError, match="add --resume"):
         run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out, repeats=REPEATS,
                   task="walk", seconds=SECONDS, client=client, progress=False)
 

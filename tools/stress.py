@@ -41,7 +41,6 @@ How to run
 
     .venv/bin/python tools/stress.py --out out/stress               # ci + full scenes
     .venv/bin/python tools/stress.py --size ci --out out/stress     # the CI sizes (~1 min)
-    .venv/bin/morphogen bench stress --size ci
 
 Writes ``DIR/stress.json`` (rows: scene, method, outcome, steps, seconds, details)
 and prints the README's markdown table.

@@ -46,7 +46,6 @@ From the repository root::
 
     .venv/bin/python tools/work_precision.py --out out/precision          # full (~10 min)
     .venv/bin/python tools/work_precision.py --quick --out out/precision  # < 1 min
-    .venv/bin/morphogen bench precision --quick                           # the same
 
 Writes ``DIR/work_precision.json`` (``{"machine", "options", "reference", "rows",
 "summary"}``; every row has ``method``, ``setting``, ``scene``, ``error``,

@@ -11,8 +11,10 @@ imported by the module that runs on it. Public names (imported on first use)::
 
 Modules, one job each: ``paths`` (dotted genome paths, ``--vary``),
 ``evaluation``, ``tasks`` + ``hookspecs`` (the plugins), ``runner`` (Dask),
-``table`` (results.csv, resume), ``progress``, ``sweep``, ``plots``,
-``genes`` (CMA-ES's parameters), ``bodyplan`` (mutation operators), ``evolve``.
+``table`` (results.csv, resume), ``progress``, ``run`` (the skeleton a sweep
+and a search share: folder, table, progress, Dask), ``sweep``, ``plots``,
+``genes`` (CMA-ES's parameters), ``bodyplan`` (mutation operators), ``evolve``
+(propose, evaluate, tell).
 """
 
 from __future__ import annotations

@@ -122,9 +122,9 @@ def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
         row["fitness"] = value
         row["status"] = "ok"
     except Exception as exc:  # recorded, not raised: one bad genome must not stop a sweep
-        from morphogen.errors import GenomeError
+        from morphogen.errors import GenomeError, UsageError
 
-        if stage == "genome" and isinstance(exc, GenomeError):
+        if stage == "genome" and isinstance(exc, (GenomeError, UsageError)):
             text = str(exc).replace("\n  <genome mapping>: ", "; ").replace(
                 "<genome mapping>", f"{spec.source} with its overrides")
             row["error"] = " ".join(text.split())[:400]
@@ -153,9 +153,9 @@ def evaluate(genome: Any, *, task: str = "walk", seconds: float = 10.0, seed: in
         ``fitness_name``.
 
     Raises:
-        GenomeError: an unreadable genome file, an unknown task or fitness
-        (bad input; a genome that fails to validate after the overrides is a
-        failed row instead).
+        GenomeError: an unreadable genome file (a genome that fails to
+        validate after the overrides is a failed row instead).
+        UsageError: an unknown task or fitness.
     """
     from morphogen.search.tasks import registry
 

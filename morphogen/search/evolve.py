@@ -28,12 +28,10 @@ is the first) and ``DIR/evolve.png``.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import hashlib
 import json
 import math
-import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,13 +41,13 @@ import numpy as np
 import yaml
 
 from morphogen.atomic import atomic_savefig
-from morphogen.errors import GenomeError
+from morphogen.errors import UsageError
 from morphogen.search.bodyplan import BodyPlan
 from morphogen.search.evaluation import METRICS, EvalSpec
 from morphogen.search.genes import Gene, find_genes, set_genes
 from morphogen.search.paths import plain, read_genome_data
-from morphogen.search.sweep import check_same_run
-from morphogen.search.table import ResultsTable, parse_float
+from morphogen.search.run import SearchRun, check_repeats, describe
+from morphogen.search.table import parse_float
 
 
 @dataclass
@@ -58,11 +56,12 @@ class Candidate:
 
     Attributes:
         generation, index: where it is.
-        x: normalised gene coordinates (CMA-ES's point).
+        x: normalised gene coordinates (CMA-ES's point, as ``ask`` gave it).
         plan: its body plan; ``operator``: the mutation that made it ('' if none).
         data: the full genome data.
         digest: first 16 hex digits of the SHA-256 of its canonical JSON.
         score: mean fitness over the repeats (NaN: failed).
+        rows: its results.csv rows, one per repeat.
     """
 
     generation: int
@@ -94,8 +93,146 @@ def _digest(data: Any) -> str:
 
 
 def evolve_columns(genes: Sequence[Gene]) -> list[str]:
+    """Header of a search's results.csv: where each evaluation is, its genome, its genes."""
     return ["key", "generation", "candidate", "repeat", "seed", "genome", "operator", "plan",
             *[g.name for g in genes], "status", "fitness", *METRICS, "n_cells", "error"]
+
+
+@dataclass
+class Search:
+    """One search: what it is (fixed) and where it stands (updated each generation).
+
+    Attributes:
+        genes: the continuous genes; ``base``: the genome file's plain data.
+        population, repeats, seed, structure_rate: as :func:`run_evolve`'s.
+        spec: the :class:`EvalSpec` fields every evaluation shares (scene,
+            fitness, seconds, source).
+        es: the ``cma.CMAEvolutionStrategy``; ``rng``: the run's one generator.
+        plan: the current body plan; ``best_ever``: the best score so far.
+        ranking: the best candidate of each distinct genome, by digest.
+        history: one row per generation told (``generations.csv``).
+    """
+
+    genes: list[Gene]
+    base: dict[str, Any]
+    population: int
+    repeats: int
+    seed: int
+    structure_rate: float
+    spec: dict[str, Any]
+    es: Any
+    rng: np.random.Generator
+    plan: BodyPlan
+    best_ever: float = -math.inf
+    ranking: dict[str, Candidate] = field(default_factory=dict)
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    def key(self, cand: Candidate, repeat: int) -> str:
+        """The results.csv key of one evaluation of ``cand``."""
+        return str((cand.generation * self.population + cand.index) * self.repeats + repeat)
+
+
+def propose(search: Search, gen: int) -> list[Candidate]:
+    """Ask CMA-ES for a generation's points; mutate body plans (candidate 0 keeps it)."""
+    cands = []
+    for k, x in enumerate(search.es.ask()):
+        cand_plan, op = search.plan, ""
+        if k > 0 and search.rng.random() < search.structure_rate:
+            cand_plan, op = search.plan.mutate(search.rng)
+        data = plain(search.base)
+        cand_plan.apply(data, rename=False)
+        set_genes(data, search.genes, x[: len(search.genes)])
+        cand_plan.rename_groups(data)
+        cands.append(Candidate(gen, k, np.asarray(x), cand_plan, op, data, _digest(data)))
+    return cands
+
+
+def evaluate(run: SearchRun, search: Search, cands: Sequence[Candidate]) -> None:
+    """Evaluate every candidate ``repeats`` times; set its ``rows`` and ``score``.
+
+    Evaluations already in the table (``--resume``) are taken from it, after
+    checking that they are of the genome this replay proposes.
+
+    Raises:
+        UsageError: a resumed row of another genome (the run is not the same).
+    """
+    specs, meta = [], {}
+    for c in cands:
+        cells = {"genome": c.digest, "operator": c.operator, "plan": c.plan.text(),
+                 **{g.name: g.value(float(xi))
+                    for g, xi in zip(search.genes, c.x, strict=False)}}
+        for r in range(search.repeats):
+            key = search.key(c, r)
+            meta[key] = {"generation": c.generation, "candidate": c.index, "repeat": r,
+                         "seed": search.seed + r, **cells}
+            if run.table.done(key):
+                if run.table.rows[key]["genome"] != c.digest:
+                    raise UsageError(f"--resume {run.folder}: evaluation {key} of "
+                                     "results.csv is of another genome than this replay "
+                                     "proposes (the run is not the same)")
+                continue
+            specs.append(EvalSpec(key=key, genome=c.data, seed=search.seed + r,
+                                  **search.spec))
+    run.evaluate(specs, meta, batch=str(cands[0].generation) if cands else None)
+    for c in cands:
+        c.rows = [run.table.rows[search.key(c, r)] for r in range(search.repeats)]
+        ok = all(r["status"] == "ok" for r in c.rows)
+        c.score = (float(np.mean([parse_float(r["fitness"]) for r in c.rows]))
+                   if ok else math.nan)
+
+
+def tell(search: Search, gen: int, cands: Sequence[Candidate]) -> None:
+    """Tell CMA-ES the scores; adopt the best plan if it beats all; add the generation row.
+
+    Failed candidates cost one more than the generation's worst success.
+    """
+    finite = [c.score for c in cands if not math.isnan(c.score)]
+    worst = min(finite) if finite else 0.0
+    search.es.tell([c.x for c in cands],
+                   [-c.score if not math.isnan(c.score) else -worst + 1.0 for c in cands])
+    top = max(cands, key=lambda c: -math.inf if math.isnan(c.score) else c.score)
+    if not math.isnan(top.score) and top.score > search.best_ever:
+        search.plan = top.plan
+        search.best_ever = top.score
+    for c in cands:
+        if not math.isnan(c.score) and (c.digest not in search.ranking
+                                        or search.ranking[c.digest].score < c.score):
+            search.ranking[c.digest] = c
+    lam = len(cands)
+    search.history.append({"generation": gen, "evaluations": (gen + 1) * lam * search.repeats,
+                           "best": max(finite) if finite else math.nan,
+                           "mean": float(np.mean(finite)) if finite else math.nan,
+                           "failed": lam - len(finite), "best_so_far": search.best_ever,
+                           "sigma": float(search.es.sigma), "plan": search.plan.text()})
+
+
+def _check_settings(budget: int, sigma: float, repeats: int, structure_rate: float) -> None:
+    """Refuse settings no search can run with.
+
+    Raises:
+        UsageError: naming the argument.
+    """
+    check_repeats(repeats)
+    if not 0 <= structure_rate <= 1:
+        raise UsageError(f"--structure-rate must be in [0, 1], got {structure_rate}")
+    if not sigma > 0:
+        raise UsageError(f"--sigma must be > 0, got {sigma}")
+    if budget < 2 * repeats:
+        raise UsageError(f"--budget {budget}: at least two candidates of {repeats} "
+                         "evaluations are needed")
+
+
+def _strategy(genes: Sequence[Gene], sigma: float, population: int,
+              rng: np.random.Generator) -> Any:
+    """CMA-ES from the genome file's genes, sampling through ``rng``."""
+    import cma
+
+    opts = {"popsize": population, "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9,
+            "randn": lambda *shape: rng.standard_normal(shape)}
+    x0 = [g.coordinate() for g in genes]
+    if len(genes) == 1:   # cma needs n >= 2: a dummy coordinate nobody reads
+        x0 = [*x0, 0.5]
+    return cma.CMAEvolutionStrategy(x0, sigma, opts)
 
 
 def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budget: int = 64,
@@ -107,6 +244,9 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                progress: bool = True, client: Any = None, keep: int = 3,
                plots: bool = True) -> EvolveOutcome:
     """Run (or resume) a search; see the module docstring.
+
+    Each generation is :func:`propose`, :func:`evaluate`, :func:`tell`, then
+    the best genomes so far are saved.
 
     Args:
         genome: the genome file (the starting point).
@@ -127,143 +267,60 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
         plots: write ``evolve.png``.
 
     Raises:
-        GenomeError: bad input.
+        GenomeError: a bad genome file.
+        UsageError: a bad argument (settings, ``--param``, task, fitness, a
+        folder holding another run).
     """
-    import cma
-
-    from morphogen.genome import load_genome
-    from morphogen.search.progress import EvalProgress
-    from morphogen.search.runner import DaskRunner
     from morphogen.search.tasks import registry
 
-    if repeats < 1:
-        raise GenomeError(f"--repeats must be >= 1, got {repeats}")
-    if not 0 <= structure_rate <= 1:
-        raise GenomeError(f"--structure-rate must be in [0, 1], got {structure_rate}")
-    if not sigma > 0:
-        raise GenomeError(f"--sigma must be > 0, got {sigma}")
-    if budget < 2 * repeats:
-        raise GenomeError(f"--budget {budget}: at least two candidates of {repeats} "
-                          "evaluations are needed")
-    folder = Path(out)
+    _check_settings(budget, sigma, repeats, structure_rate)
     aliased, text = read_genome_data(genome)
     genes = find_genes(aliased, params)
     base = plain(aliased)
-    base_plan = BodyPlan.of(base)
     label, scene, fit = registry().resolve(task, fitness)
     lam = population or 4 + int(3 * math.log(len(genes)))
     lam = max(2, min(lam, budget // repeats))
-    description = {"kind": "evolve", "genome_sha256": hashlib.sha256(text.encode()).hexdigest(),
-                   "genes": [[list(g.paths), g.lo, g.hi] for g in genes], "task": label,
-                   "scene": scene, "fitness": fit, "seconds": seconds, "budget": budget,
-                   "population": lam, "sigma": sigma, "repeats": repeats,
-                   "structure_rate": structure_rate, "seed": seed}
-    check_same_run(folder, "evolve.json", description, resume)
-    table = ResultsTable(folder, evolve_columns(genes), order_key="key")
-    table.open(resume=resume)
-
-    rng = np.random.default_rng(seed)
-    opts = {"popsize": lam, "bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9,
-            "randn": lambda *shape: rng.standard_normal(shape)}
-    x0 = [g.coordinate() for g in genes]
-    if len(genes) == 1:   # cma needs n >= 2: a dummy coordinate nobody reads
-        x0 = [*x0, 0.5]
-    es = cma.CMAEvolutionStrategy(x0, sigma, opts)
+    description = describe("evolve", text, genes=[[list(g.paths), g.lo, g.hi] for g in genes],
+                           task=label, scene=scene, fitness=fit, seconds=seconds,
+                           budget=budget, population=lam, sigma=sigma, repeats=repeats,
+                           structure_rate=structure_rate, seed=seed)
     generations = budget // (lam * repeats)
     total = generations * lam * repeats
-    done_best = [parse_float(r["fitness"]) for r in table.rows.values() if r["status"] == "ok"]
-    bar = EvalProgress(total, done=min(len(table.rows), total),
-                       best=max(done_best) if done_best else math.nan, enabled=progress)
-    bar.draw(force=True)
-    plan, best_ever = base_plan, -math.inf
-    ranking: dict[str, Candidate] = {}
-    history: list[dict[str, Any]] = []
-    evaluated = 0
-    token = f"evolve-{uuid.uuid4().hex[:8]}"
-    with contextlib.ExitStack() as stack:
-        runner: DaskRunner | None = None
+    with SearchRun(out, "evolve", description, evolve_columns(genes), resume=resume,
+                   progress=progress, scheduler=scheduler, workers=workers,
+                   client=client) as run:
+        rng = np.random.default_rng(seed)
+        search = Search(genes, base, lam, repeats, seed, structure_rate,
+                        {"scene": scene, "fitness": fit, "seconds": seconds,
+                         "source": str(genome)},
+                        _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base))
+        run.start_progress(total, done=min(len(run.table.rows), total))
         for gen in range(generations):
-            if es.stop():
+            if search.es.stop():
                 break
-            xs = es.ask()
-            cands = []
-            for k, x in enumerate(xs):
-                cand_plan, op = plan, ""
-                if k > 0 and rng.random() < structure_rate:
-                    cand_plan, op = plan.mutate(rng)
-                data = plain(base)
-                cand_plan.apply(data, rename=False)
-                set_genes(data, genes, x[: len(genes)])
-                cand_plan.rename_groups(data)
-                cands.append(Candidate(gen, k, np.asarray(x), cand_plan, op, data,
-                                       _digest(data)))
-            specs, meta = [], {}
-            for c in cands:
-                for r in range(repeats):
-                    index = (gen * lam + c.index) * repeats + r
-                    key = str(index)
-                    meta[key] = {"generation": gen, "candidate": c.index, "repeat": r,
-                                 "seed": seed + r, "genome": c.digest, "operator": c.operator,
-                                 "plan": c.plan.text(),
-                                 **{g.name: g.value(float(xi))
-                                    for g, xi in zip(genes, c.x, strict=False)}}
-                    if table.done(key):
-                        if table.rows[key]["genome"] != c.digest:
-                            raise GenomeError(f"--resume {folder}: evaluation {key} of "
-                                              "results.csv is of another genome than this "
-                                              "replay proposes (the run is not the same)")
-                        continue
-                    specs.append(EvalSpec(key=key, genome=c.data, seed=seed + r, scene=scene,
-                                          fitness=fit, seconds=seconds, source=str(genome)))
-            if specs:
-                if runner is None:
-                    runner = stack.enter_context(DaskRunner(scheduler, workers, client=client))
-                for row in runner.run(specs, token=f"{token}-{gen}"):
-                    table.append({**meta[row["key"]], **row})
-                    bar.update(row)
-                    evaluated += 1
-            costs = []
-            for c in cands:
-                c.rows = [table.rows[str((gen * lam + c.index) * repeats + r)]
-                          for r in range(repeats)]
-                ok = all(r["status"] == "ok" for r in c.rows)
-                c.score = (float(np.mean([parse_float(r["fitness"]) for r in c.rows]))
-                           if ok else math.nan)
-            finite = [c.score for c in cands if not math.isnan(c.score)]
-            worst = min(finite) if finite else 0.0
-            costs = [-c.score if not math.isnan(c.score) else -worst + 1.0 for c in cands]
-            es.tell(xs, costs)
-            top = max(cands, key=lambda c: -math.inf if math.isnan(c.score) else c.score)
-            if not math.isnan(top.score) and top.score > best_ever:
-                if top.plan != plan:
-                    plan = top.plan
-                best_ever = top.score
-            for c in cands:
-                if not math.isnan(c.score) and (c.digest not in ranking
-                                                or ranking[c.digest].score < c.score):
-                    ranking[c.digest] = c
-            history.append({"generation": gen, "evaluations": (gen + 1) * lam * repeats,
-                            "best": max(finite) if finite else math.nan,
-                            "mean": float(np.mean(finite)) if finite else math.nan,
-                            "failed": lam - len(finite), "best_so_far": best_ever,
-                            "sigma": float(es.sigma), "plan": plan.text()})
-            _save_best(folder, ranking, keep, label, fit, repeats, load_genome)
-    bar.close()
-    table.finish()
-    files = {"results": table.path, "timings": table.timings, "evolve": folder / "evolve.json",
-             "generations": _write_history(history, folder / "generations.csv")}
-    best = _save_best(folder, ranking, keep, label, fit, repeats, load_genome)
+            cands = propose(search, gen)
+            evaluate(run, search, cands)
+            tell(search, gen, cands)
+            _save_best(run.folder, search.ranking, keep, label, fit, repeats)
+    files = run.finish()
+    files["generations"] = _write_history(search.history, run.folder / "generations.csv")
+    best = _save_best(run.folder, search.ranking, keep, label, fit, repeats)
     files.update(best)
-    if plots and history:
-        files["plot"] = _plot(history, folder / "evolve.png", label, fit)
+    if plots and search.history:
+        files["plot"] = _plot(search.history, run.folder / "evolve.png", label, fit)
+    best_ever = search.best_ever
     return EvolveOutcome(best_score=best_ever if best_ever > -math.inf else math.nan,
-                         best_file=best.get("best"), files=files, generations=len(history),
-                         evaluations=len(history) * lam * repeats, evaluated=evaluated)
+                         best_file=best.get("best"), files=files,
+                         generations=len(search.history),
+                         evaluations=len(search.history) * lam * repeats,
+                         evaluated=run.evaluated)
 
 
 def _save_best(folder: Path, ranking: dict[str, Candidate], keep: int, task: str,
-               fitness: str, repeats: int, load_genome: Any) -> dict[str, Path]:
+               fitness: str, repeats: int) -> dict[str, Path]:
     """Write the ``keep`` best distinct genomes as genome files (validated first)."""
+    from morphogen.genome import load_genome
+
     order = sorted(ranking.values(), key=lambda c: (-c.score, c.generation, c.index))
     files: dict[str, Path] = {}
     for rank, c in enumerate(order[:keep], start=1):

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen.errors import GenomeError
+from morphogen.errors import UsageError
 from morphogen.search.paths import join_path, set_path, split_path
 
 #: Genes searched when no ``--param`` is given.
@@ -99,7 +99,7 @@ def default_range(path: str, base: float) -> tuple[float, float]:
     """The search range of a gene without an explicit one (see the module docstring).
 
     Raises:
-        GenomeError: a value 0 with no rule for its name.
+        UsageError: a value 0 with no rule for its name.
     """
     last = path.rsplit(".", 1)[-1]
     if last in _RANGES:
@@ -110,18 +110,18 @@ def default_range(path: str, base: float) -> tuple[float, float]:
         return base / 2, 1.5 * base
     if base < 0:
         return 1.5 * base, base / 2
-    raise GenomeError(f"--param {path}: its value is 0; give a range: --param {path}=LO:HI")
+    raise UsageError(f"--param {path}: its value is 0; give a range: --param {path}=LO:HI")
 
 
 def parse_param(text: str) -> tuple[str, tuple[float, float] | None]:
     """``PATTERN[=LO:HI]`` -> (pattern, range or None).
 
     Raises:
-        GenomeError: a malformed range.
+        UsageError: a malformed range.
     """
     pattern, sep, rng = text.partition("=")
     if not pattern.strip():
-        raise GenomeError(f"--param {text!r}: expected PATTERN[=LO:HI]")
+        raise UsageError(f"--param {text!r}: expected PATTERN[=LO:HI]")
     if not sep:
         return pattern.strip(), None
     lo_text, colon, hi_text = rng.partition(":")
@@ -130,7 +130,7 @@ def parse_param(text: str) -> tuple[str, tuple[float, float] | None]:
     except ValueError:
         lo = hi = float("nan")
     if not colon or not lo < hi:
-        raise GenomeError(f"--param {text!r}: the range must be LO:HI with LO < HI")
+        raise UsageError(f"--param {text!r}: the range must be LO:HI with LO < HI")
     return pattern.strip(), (lo, hi)
 
 
@@ -143,7 +143,7 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
         params: ``(pattern, range or None)``; empty: :data:`DEFAULT_PATTERNS`.
 
     Raises:
-        GenomeError: a pattern matching no float of the file, or no gene at all.
+        UsageError: a pattern matching no float of the file, or no gene at all.
     """
     chosen = list(params) or [(p, None) for p in DEFAULT_PATTERNS]
     leaves = float_leaves(data)
@@ -155,7 +155,7 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
                        or fnmatch.fnmatchcase(".".join(map(str, split_path(p))), pattern)
                        for p in paths)]
         if not hits and params:
-            raise GenomeError(f"--param {pattern}: matches no number written as a float in "
+            raise UsageError(f"--param {pattern}: matches no number written as a float in "
                               "the genome file (write e.g. 1.0, not 1)")
         for paths, value in hits:
             if paths in taken:
@@ -164,7 +164,7 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
             lo, hi = rng if rng is not None else default_range(paths[0], value)
             genes.append(Gene(paths=paths, base=value, lo=lo, hi=hi))
     if not genes:
-        raise GenomeError("evolve: no parameter to search (the genome has none of the default "
+        raise UsageError("evolve: no parameter to search (the genome has none of the default "
                           f"genes {', '.join(DEFAULT_PATTERNS)}); name some with --param")
     return genes
 

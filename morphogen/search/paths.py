@@ -28,7 +28,7 @@ from typing import Any
 
 import yaml
 
-from morphogen.errors import GenomeError
+from morphogen.errors import GenomeError, UsageError
 
 _PART = re.compile(r"\[([^\[\]]+)\]|([^.\[\]]+)")
 
@@ -200,29 +200,32 @@ def parse_vary(text: str) -> Vary:
     """Parse ``PATH[+PATH...]=V1,V2,...`` (``a/b`` values for tied paths).
 
     Raises:
-        GenomeError: naming the option and what is wrong with it.
+        UsageError: naming the option and what is wrong with it.
     """
     head, sep, tail = text.partition("=")
     if not sep or not head.strip() or not tail.strip():
-        raise GenomeError(f"--vary {text!r}: expected PATH=V1,V2,... (e.g. "
+        raise UsageError(f"--vary {text!r}: expected PATH=V1,V2,... (e.g. "
                           "modules.body.behaviours.gradients.g_max=4,6,8)")
     paths = tuple(p.strip() for p in head.split("+"))
     for p in paths:
-        split_path(p)
+        try:
+            split_path(p)
+        except GenomeError as exc:
+            raise UsageError(f"--vary {exc}") from None
     if len(set(paths)) != len(paths):
-        raise GenomeError(f"--vary {text!r}: a path is named twice")
+        raise UsageError(f"--vary {text!r}: a path is named twice")
     texts = tuple(t.strip() for t in tail.split(","))
     if any(not t for t in texts):
-        raise GenomeError(f"--vary {text!r}: an empty value (values are comma-separated)")
+        raise UsageError(f"--vary {text!r}: an empty value (values are comma-separated)")
     if len(set(texts)) != len(texts):
-        raise GenomeError(f"--vary {text!r}: a value is given twice")
+        raise UsageError(f"--vary {text!r}: a value is given twice")
     values = []
     for t in texts:
         parts = t.split("/") if len(paths) > 1 and "/" in t else [t]
         if len(parts) == 1:
             parts = parts * len(paths)
         if len(parts) != len(paths):
-            raise GenomeError(f"--vary {text!r}: value {t!r} has {len(parts)} parts for "
+            raise UsageError(f"--vary {text!r}: value {t!r} has {len(parts)} parts for "
                               f"{len(paths)} tied paths (give one value, or one per path "
                               "joined by '/')")
         values.append(tuple(parse_scalar(p) for p in parts))
@@ -253,7 +256,7 @@ def check_varied_paths(data: Any, varies: Sequence[Vary], where: str) -> None:
     they become failed evaluations with the validation error.
 
     Raises:
-        GenomeError: naming the path.
+        UsageError: naming ``--vary`` and the path.
     """
     from morphogen.genome import load_genome
 
@@ -262,12 +265,12 @@ def check_varied_paths(data: Any, varies: Sequence[Vary], where: str) -> None:
             try:
                 trial = apply_overrides(data, [(path, value)])
             except GenomeError as exc:
-                raise GenomeError(f"{where}: --vary {exc}") from None
+                raise UsageError(f"{where}: --vary {exc}") from None
             try:
                 load_genome(trial)
             except GenomeError as exc:
                 mine = [p for p in getattr(exc, "problems", []) if f" {path}:" in p
                         and ("unknown key" in p or "not a known plugin" in p)]
                 if mine:
-                    raise GenomeError(f"{where}: --vary {path}: not a field of the genome: "
+                    raise UsageError(f"{where}: --vary {path}: not a field of the genome: "
                                       + mine[0].split(": ", 2)[-1]) from None

@@ -15,11 +15,8 @@ evaluations that succeeded) and the pictures are written.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 import math
-import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from morphogen.errors import GenomeError
+from morphogen.errors import UsageError
 from morphogen.search.evaluation import METRICS, EvalSpec
 from morphogen.search.paths import Vary, check_varied_paths, read_genome_data
+from morphogen.search.run import SearchRun, check_repeats, describe
 from morphogen.search.table import ResultsTable, parse_float
 
 RESULT_COLUMNS = ("status", "fitness", *METRICS, "n_cells", "error")
@@ -73,44 +71,6 @@ def grid(varies: Sequence[Vary], repeats: int, seed: int) -> list[tuple[int, tup
     return out
 
 
-def _describe(genome_text: str, varies: Sequence[Vary], repeats: int, seed: int,
-              task: str, scene: Any, fitness: str, seconds: float) -> dict[str, Any]:
-    return {"kind": "sweep", "genome_sha256": hashlib.sha256(genome_text.encode()).hexdigest(),
-            "varies": [v.to_json() for v in varies], "repeats": repeats, "seed": seed,
-            "task": task, "scene": scene, "fitness": fitness, "seconds": seconds}
-
-
-def check_same_run(folder: Path, name: str, description: dict[str, Any], resume: bool) -> None:
-    """Write ``DIR/<name>``, or on resume check that it describes this run.
-
-    Raises:
-        GenomeError: the folder holds another run (names what differs), or
-        holds results and ``resume`` is False.
-    """
-    path = folder / name
-    if resume and path.exists():
-        try:
-            old = json.loads(path.read_text(encoding="utf-8"))
-        except (ValueError, UnicodeDecodeError) as exc:
-            raise GenomeError(f"--resume {folder}: {path} is damaged ({exc}); give another "
-                              "--out or remove the folder") from None
-        if not isinstance(old, dict):
-            raise GenomeError(f"--resume {folder}: {path} does not describe a run")
-        wanted = json.loads(json.dumps(description))
-        diff = [k for k in sorted(set(old) | set(wanted)) if old.get(k) != wanted.get(k)]
-        if diff:
-            raise GenomeError(f"--resume {folder}: it holds a different run ({', '.join(diff)} "
-                              f"differ from {path}); give another --out or the same options")
-        return
-    if not resume and (folder / "results.csv").exists():
-        raise GenomeError(f"--out {folder}: results.csv exists; add --resume to go on with "
-                          "that run, or choose another folder")
-    folder.mkdir(parents=True, exist_ok=True)
-    from morphogen.atomic import atomic_write_text
-
-    atomic_write_text(path, json.dumps(description, indent=2) + "\n")
-
-
 def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
               repeats: int = 16, task: str = "stairs", seconds: float = 10.0, seed: int = 0,
               fitness: str | None = None, scheduler: str | None = None,
@@ -139,63 +99,62 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
         plots: write the PNG heat map and line plots (needs matplotlib).
 
     Raises:
-        GenomeError: bad input (genome file, path, task, a folder holding
-        another run).
+        GenomeError: a bad genome file.
+        UsageError: a bad argument (axes, repeats, task, fitness, a folder
+        holding another run).
     """
-    from morphogen.search.progress import EvalProgress
-    from morphogen.search.runner import DaskRunner
     from morphogen.search.tasks import registry
 
-    if not varies:
-        raise GenomeError("sweep: give at least one --vary PATH=VALUES")
-    if repeats < 1:
-        raise GenomeError(f"--repeats must be >= 1, got {repeats}")
-    paths = [p for v in varies for p in v.paths]
-    if len(set(paths)) != len(paths):
-        raise GenomeError("sweep: a path is in two --vary axes")
-    if len({v.label for v in varies}) != len(varies):
-        raise GenomeError("sweep: two --vary axes have the same short name "
-                          f"({', '.join(v.label for v in varies)})")
-    folder = Path(out)
+    _check_axes(varies)
+    check_repeats(repeats)
     data, text = read_genome_data(genome)
     check_varied_paths(data, varies, str(genome))
     label, scene, fit = registry().resolve(task, fitness)
-    description = _describe(text, varies, repeats, seed, label, scene, fit, seconds)
-    check_same_run(folder, "sweep.json", description, resume)
-    table = ResultsTable(folder, sweep_columns(varies), order_key="key")
-    table.open(resume=resume)
+    description = describe("sweep", text, varies=[v.to_json() for v in varies],
+                           repeats=repeats, seed=seed, task=label, scene=scene, fitness=fit,
+                           seconds=seconds)
     plan = grid(varies, repeats, seed)
-    specs, meta = [], {}
-    for index, point, rep, s in plan:
-        overrides = tuple(o for axis, v in zip(point, varies, strict=True)
-                          for o in v.overrides(axis))
-        meta[str(index)] = {**dict(overrides), "repeat": rep, "seed": s}
-        if table.done(str(index)):
-            continue
-        specs.append(EvalSpec(key=str(index), genome=data, overrides=overrides, seed=s,
-                              scene=scene, fitness=fit, seconds=seconds, source=str(genome)))
-    done_best = [parse_float(r["fitness"]) for r in table.rows.values() if r["status"] == "ok"]
-    bar = EvalProgress(len(plan), done=len(plan) - len(specs),
-                       best=max(done_best) if done_best else math.nan, enabled=progress)
-    bar.draw(force=True)
-    try:
-        if specs:
-            with DaskRunner(scheduler, workers, client=client) as runner:
-                for row in runner.run(specs, token=f"sweep-{uuid.uuid4().hex[:8]}"):
-                    table.append({**meta[row["key"]], **row})
-                    bar.update(row)
-    finally:
-        bar.close()
-    table.finish()
-    summary = summarize(table, varies, repeats)
-    files = {"results": table.path, "timings": table.timings, "sweep": folder / "sweep.json",
-             "summary": write_summary(summary, varies, folder / "summary.csv")}
+    with SearchRun(out, "sweep", description, sweep_columns(varies), resume=resume,
+                   progress=progress, scheduler=scheduler, workers=workers,
+                   client=client) as run:
+        specs, meta = [], {}
+        for index, point, rep, s in plan:
+            overrides = tuple(o for axis, v in zip(point, varies, strict=True)
+                              for o in v.overrides(axis))
+            meta[str(index)] = {**dict(overrides), "repeat": rep, "seed": s}
+            if run.table.done(str(index)):
+                continue
+            specs.append(EvalSpec(key=str(index), genome=data, overrides=overrides, seed=s,
+                                  scene=scene, fitness=fit, seconds=seconds,
+                                  source=str(genome)))
+        run.start_progress(len(plan), done=len(plan) - len(specs))
+        run.evaluate(specs, meta)
+    files = run.finish()
+    summary = summarize(run.table, varies, repeats)
+    files["summary"] = write_summary(summary, varies, run.folder / "summary.csv")
     if plots:
         from morphogen.search.plots import sweep_plots
 
-        files.update(sweep_plots(summary, varies, folder, fitness=fit, task=label,
+        files.update(sweep_plots(summary, varies, run.folder, fitness=fit, task=label,
                                  repeats=repeats))
-    return SweepOutcome(table=table.path, summary=summary, files=files, evaluated=len(specs))
+    return SweepOutcome(table=run.table.path, summary=summary, files=files,
+                        evaluated=run.evaluated)
+
+
+def _check_axes(varies: Sequence[Vary]) -> None:
+    """Refuse no axis, a path on two axes, two axes of one short name.
+
+    Raises:
+        UsageError: naming ``--vary``.
+    """
+    if not varies:
+        raise UsageError("sweep: give at least one --vary PATH=VALUES")
+    paths = [p for v in varies for p in v.paths]
+    if len(set(paths)) != len(paths):
+        raise UsageError("sweep: a path is in two --vary axes")
+    if len({v.label for v in varies}) != len(varies):
+        raise UsageError("sweep: two --vary axes have the same short name "
+                         f"({', '.join(v.label for v in varies)})")
 
 
 def summarize(table: ResultsTable, varies: Sequence[Vary], repeats: int) -> list[dict[str, Any]]:

@@ -10,7 +10,6 @@ or a scene YAML file (its fitness: ``straightness``, the paper's, unless
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,8 +17,9 @@ from typing import Any
 
 import pluggy
 
-from morphogen.errors import GenomeError, PluginError
+from morphogen.errors import PluginError, UsageError
 from morphogen.hookspecs import PROJECT
+from morphogen.registry import load_entry_points
 
 
 @dataclass(frozen=True)
@@ -71,13 +71,7 @@ class SearchRegistry:
         self.pm = pluggy.PluginManager(PROJECT)
         self.pm.add_hookspecs(hookspecs)
         sources: list[tuple[Any, str]] = [(builtin, "builtin")]
-        for ep in sorted(importlib.metadata.entry_points(group=hookspecs.ENTRY_POINT_GROUP),
-                         key=lambda e: e.name):
-            try:
-                sources.append((ep.load(), f"entry point {ep.name}"))
-            except Exception as exc:  # a broken installed plugin must name itself
-                raise PluginError(f"entry point {ep.name!r} ({ep.value}) failed to load: "
-                                  f"{exc}") from exc
+        sources += load_entry_points(hookspecs.ENTRY_POINT_GROUP)
         sources += [(p, "passed in") for p in extra]
         for plugin, origin in sources:
             try:
@@ -114,20 +108,21 @@ class SearchRegistry:
         """The fitness function ``name``.
 
         Raises:
-            GenomeError: naming the known ones.
+            UsageError: naming ``--fitness`` and the known ones.
         """
         try:
             return self.fitness[name]
         except KeyError:
-            raise GenomeError(f"--fitness {name!r}: not a fitness function (known: "
+            raise UsageError(f"--fitness {name!r}: not a fitness function (known: "
                               f"{', '.join(sorted(self.fitness))})") from None
 
     def resolve(self, text: str, fitness: str | None = None) -> tuple[str, dict[str, Any], str]:
         """``--task`` text -> (task label, scene as plain data, fitness name).
 
         Raises:
-            GenomeError: an unknown task or scene, a bad scene file, an
-            unknown fitness.
+            UsageError: an unknown task or fitness (naming ``--task`` or
+            ``--fitness``).
+            GenomeError: a bad scene file.
         """
         from morphogen.physics.scene import load_scene
 
@@ -140,7 +135,7 @@ class SearchRegistry:
             scene = load_scene(text)
             label, default = f"scene {text}", "straightness"
         else:
-            raise GenomeError(f"--task {text!r}: not a task ({', '.join(sorted(self.tasks))}), "
+            raise UsageError(f"--task {text!r}: not a task ({', '.join(sorted(self.tasks))}), "
                               f"a scene preset ({', '.join(SCENE_TASKS)}) or a scene file")
         chosen = fitness or default
         self.get_fitness(chosen)
