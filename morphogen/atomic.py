@@ -37,7 +37,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 
 
 def atomic_savez(path: str | os.PathLike[str], compressed: bool = True,
-                 **arrays: np.ndarray) -> Path:
+                 **arrays: Any) -> Path:
     """``np.savez(_compressed)`` to ``path``, atomically."""
     buffer = io.BytesIO()
     (np.savez_compressed if compressed else np.savez)(buffer, **arrays)  # type: ignore[arg-type]

@@ -455,14 +455,14 @@ def _run(args: argparse.Namespace) -> int:
         if cuts:
             from morphogen.ablation import develop_with_cuts
 
-            embryo, embryo.ablation = develop_with_cuts(sim, cuts, args.steps,
-                                                        progress=progress)
+            embryo, records = develop_with_cuts(sim, cuts, args.steps, progress=progress)
+            embryo.ablation = records
         else:
             embryo = sim.run(args.steps, progress=progress,
                              checkpoint_every=args.checkpoint_every,
                              checkpoint_path=checkpoint_path)
     except (SimulationError, PluginError) as exc:
-        exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[attr-defined]
+        exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[union-attr]
         raise
     finally:
         if progress is not None:
@@ -553,7 +553,8 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
     summary = json.loads(summary_path.read_text())
     summary["physics"] = metrics
     atomic_write_text(summary_path, json.dumps(summary, indent=2, default=_jsonable) + "\n")
-    arrays = {"times": result.times, "com": result.com, "footprints": result.footprints,
+    arrays: dict[str, Any] = {"times": result.times, "com": result.com,
+                              "footprints": result.footprints,
               "final_positions": result.final_positions,
               "kinetic_energy": result.kinetic_energy}
     if result.ball_track is not None:

@@ -98,10 +98,10 @@ class Embryo:
         """Write ``embryo.npz`` (every array) and ``summary.json`` into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        arrays = {"positions": self.positions, "links": self.links,
-                  "cell_type": self.cell_type, "module": self.module,
-                  "type_names": np.array(self.type_names),
-                  "module_names": np.array(self.module_names)}
+        arrays: dict[str, Any] = {"positions": self.positions, "links": self.links,
+                                  "cell_type": self.cell_type, "module": self.module,
+                                  "type_names": np.array(self.type_names),
+                                  "module_names": np.array(self.module_names)}
         arrays.update({f"column_{k}": v for k, v in self.columns.items()})
         arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
         from morphogen.atomic import atomic_savez, atomic_write_text

@@ -74,6 +74,7 @@ def plugin_deadline(seconds: float | None, plugin: str, hook: str, step: int):
                           hook=hook)
 
     previous = signal.signal(signal.SIGALRM, overrun)
+    assert seconds is not None
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield

@@ -294,10 +294,11 @@ def expect_model(kinds: Sequence[ExpectationKind]) -> type[ExpectBase]:
     for k in kinds[1:]:
         union = union | k.params
     check = Annotated[union, Field(discriminator="kind")] if len(kinds) > 1 else union
+    checks: Any = list[check]  # type: ignore[valid-type]
     return create_model(
         "Expect", __base__=ExpectBase,
-        checks=(list[check], Field(min_length=1, description="The checks, each with a kind: "
-                                   + ", ".join(names) + ".")))
+        checks=(checks, Field(min_length=1, description="The checks, each with a kind: "
+                              + ", ".join(names) + ".")))
 
 
 @dataclass

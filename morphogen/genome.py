@@ -274,7 +274,7 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
         behaviours=(module_block, Field(default_factory=module_block,
                                         description="Behaviours (plugins) this module enables "
                                         "and their parameters.")))
-    return create_model(
+    return create_model(  # type: ignore[call-overload]
         "Genome", __base__=GenomeBase,
         modules=(dict[str, module_model], Field(  # type: ignore[valid-type]
             min_length=1, description="Genetic modules by name; the first is the root.")),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -605,7 +606,8 @@ class Simulation:
 
     def run(self, steps: int | None = None,
             progress: Callable[[Simulation], None] | None = None,
-            checkpoint_every: int = 0, checkpoint_path: str | None = None,
+            checkpoint_every: int = 0,
+            checkpoint_path: str | os.PathLike[str] | None = None,
             finish: bool = True) -> Embryo:
         """Develop until a stop condition holds; returns the embryo.
 
@@ -621,15 +623,16 @@ class Simulation:
         self._max_steps = int(steps) if steps is not None else self.genome.run.max_steps
         if checkpoint_every and checkpoint_path is None:
             raise ValueError("checkpoint_every needs a checkpoint_path")
+        saving_to = checkpoint_path if checkpoint_every else None
         if self.step == 0 and self.graph is None:
             self.start()
         reason = self.stop_reason  # set when resumed from a checkpoint of a finished run
         while not reason:
             reason = self.step_once()
-            if checkpoint_every and not reason and self.step % checkpoint_every == 0:
+            if saving_to is not None and not reason and self.step % checkpoint_every == 0:
                 from morphogen import checkpoint
 
-                checkpoint.save(self, checkpoint_path)
+                checkpoint.save(self, saving_to)
             if progress is not None:
                 progress(self)
         self.stop_reason = reason

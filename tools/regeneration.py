@@ -15,6 +15,8 @@ tools/walk_seeds.py.
       --set modules.body.behaviours.grn.retrigger=true
     .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" \
       --jobs 2 --seeds 0 --png docs/regeneration.png
+    .venv/bin/python tools/regeneration.py --cut long_limb --walk --jobs 2 \
+      --set modules.body.behaviours.grn.retrigger=true
 """
 
 from __future__ import annotations
@@ -51,7 +53,8 @@ def fractions(embryo: Any) -> np.ndarray:
     return counts / counts.sum()
 
 
-def one_seed(genome: dict[str, Any], seed: int, cut: str) -> dict[str, Any]:
+def one_seed(genome: dict[str, Any], seed: int, cut: str, walk: bool = False
+             ) -> dict[str, Any]:
     import morphogen
     from morphogen.ablation import develop_with_cuts, parse_cuts
     from morphogen.scheduler import Simulation
@@ -68,7 +71,15 @@ def one_seed(genome: dict[str, Any], seed: int, cut: str) -> dict[str, Any]:
     regions1 = {i for i in root if f1[i] > 0}
     present = sorted(regions0)
     legs0, legs1 = limbs(whole), limbs(after)
-    return {"seed": seed, "cells": whole.n_cells, "cut": records[0]["cells_removed"],
+    judged = {}
+    if walk:
+        from walk_seeds import stand_and_walk
+
+        for name, embryo in (("whole", whole), ("regrown", after)):
+            found = stand_and_walk(embryo, 0)
+            judged.update({f"{name}_stands": found["stands"], f"{name}_walks": found["walks"],
+                           f"{name}_distance_m": found["distance_m"]})
+    return {**judged, "seed": seed, "cells": whole.n_cells, "cut": records[0]["cells_removed"],
             "cells_after": after.n_cells, "steps_after": records[0]["steps_after"],
             "limbs": legs0, "limbs_after": legs1,
             "limbs_again": len(legs1) == len(legs0),
@@ -132,6 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/regeneration"))
     parser.add_argument("--png", type=Path, default=None, metavar="FILE.png",
                         help="also picture the first seed: grown, cut, regrown")
+    parser.add_argument("--walk", action="store_true",
+                        help="also stand and walk the whole and the regrown creature "
+                        "(tools/walk_seeds.py's criteria)")
     args = parser.parse_args(argv)
     try:
         seeds = seed_list(args.seeds)
@@ -146,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--jobs {args.jobs}: expected at least 1")
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:
-        for row in pool.map(one_seed, [genome] * len(seeds), seeds, [args.cut] * len(seeds)):
+        for row in pool.map(one_seed, [genome] * len(seeds), seeds, [args.cut] * len(seeds),
+                            [args.walk] * len(seeds)):
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
     summary = {"genome": args.genome, "cut": args.cut, "set": args.set, "rows": rows,
@@ -154,6 +169,12 @@ def main(argv: list[str] | None = None) -> int:
                "regions_again": sum(r["regions_again"] for r in rows), "seeds": len(rows),
                "median_fraction_diff": statistics.median(r["fraction_median_diff"]
                                                          for r in rows)}
+    if args.walk:
+        for name in ("whole", "regrown"):
+            summary[f"{name}_stands"] = sum(r[f"{name}_stands"] for r in rows)
+            summary[f"{name}_walks"] = sum(r[f"{name}_walks"] for r in rows)
+            summary[f"{name}_median_distance_m"] = statistics.median(
+                r[f"{name}_distance_m"] for r in rows)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "regeneration.json").write_text(json.dumps(summary, indent=2))
     print("| seed | cells | cut | cells after | steps after | regrown / cut | limbs (cells) "
@@ -169,6 +190,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nlimbs again {summary['limbs_again']}/{len(rows)}, regions again "
           f"{summary['regions_again']}/{len(rows)}, median fraction difference "
           f"{summary['median_fraction_diff']:.3f}")
+    if args.walk:
+        for name in ("whole", "regrown"):
+            print(f"{name}: stands {summary[f'{name}_stands']}/{len(rows)}, walks "
+                  f"{summary[f'{name}_walks']}/{len(rows)}, median distance "
+                  f"{summary[f'{name}_median_distance_m']:.2f} m")
     return 0
 
 

@@ -67,18 +67,25 @@ def on_hooves(placement: dict[str, Any]) -> bool:
 
 def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
     import morphogen
-    from morphogen.physics import behave
 
     t0 = time.perf_counter()
     embryo = morphogen.develop(genome, seed=seed)
     grow_s = time.perf_counter() - t0
+    return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
+            **stand_and_walk(embryo, behave_seed)}
+
+
+def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
+    """The born embryo 2 s on the floor with relaxed muscles (does it stand?), then
+    10 s of its gait (does it walk?): the criteria of the module docstring."""
+    from morphogen.physics import behave
+
     stand = behave(embryo, "floor", seconds=2.0, seed=behave_seed, muscles=False).metrics
     walk = behave(embryo, "floor", seconds=10.0, seed=behave_seed).metrics
     h0, h_stand = stand["com_start"][2], stand["com_final_height"]
     w0 = walk["com_start"][2]
     lengths = walk["distance"] / walk["body_length"]
     return {
-        "seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
         "stand_height": h_stand / h0, "rests_on": stand["placement"].get("face_tissues", []),
         "stands": bool(h_stand >= STAND_HEIGHT * h0 and on_hooves(stand["placement"])),
         "distance_m": walk["distance"], "body_lengths": lengths, "sway_m": walk["sway"],

@@ -162,6 +162,7 @@ class MuscleDrive:
         ramp = self.settings.muscle_ramp
         if self.gain:
             legs = self.legs
+            assert legs is not None  # found whenever gain > 0
             clocks = np.where(legs.group_leg >= 0, self.clock[legs.group_leg], t).tolist()
             act = np.array([s.activation(c, ramp)
                             for s, c in zip(self.schedules, clocks, strict=True)])
@@ -176,9 +177,11 @@ class MuscleDrive:
         forces the ground exerts on the rigid bodies, N (no-op without feedback)."""
         if not self.gain:
             return
+        legs = self.legs
+        assert legs is not None  # found whenever gain > 0
         load = np.bincount(self.body_leg[self.on_leg], ground_forces[self.on_leg],
-                           self.legs.count) / self.share
-        self.clock = advance_clocks(self.clock, load, self.legs, self.gain, dt)
+                           legs.count) / self.share
+        self.clock = advance_clocks(self.clock, load, legs, self.gain, dt)
 
     @property
     def senses(self) -> bool:
