@@ -256,7 +256,10 @@ def _add_search_parsers(sub: Any) -> None:
                         help="initial CMA-ES step as a fraction of each gene's range "
                         "(default 0.2)")
     evolve.add_argument("--repeats", type=_positive_int, default=1,
-                        help="evaluations (seeds) per candidate (default 1)")
+                        help="evaluations (development seeds) per candidate (default 1)")
+    evolve.add_argument("--score", choices=("mean", "q25", "min"), default="mean",
+                        help="a candidate's score from its repeats' fitness: mean, q25 (the "
+                        "lower quartile: robust to development) or min (default mean)")
     evolve.add_argument("--structure-rate", type=float, default=0.25,
                         help="probability that a candidate's body plan is mutated (limb "
                         "triggers moved, added, removed, swapped; body or limb g_max +-1; "
@@ -302,7 +305,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     params = [parse_param(p) for p in args.param]
     outcome = _search_call(args, lambda: run_evolve(
         args.genome, out=args.out, task=args.task, budget=args.budget,
-        population=args.population, sigma=args.sigma, repeats=args.repeats,
+        population=args.population, sigma=args.sigma, repeats=args.repeats, score=args.score,
         structure_rate=args.structure_rate, seed=args.seed, params=params,
         fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet, keep=args.keep,

@@ -169,3 +169,19 @@ def test_cli_evolve_bad_input_exits_2(small_genome, tmp_path, capsys):
             args += ["--budget", "4"]
         assert main([*args, *extra]) == 2, extra
         assert message in capsys.readouterr().err, extra
+
+
+def test_a_candidates_score_is_the_mean_lower_quartile_or_worst_of_its_seeds():
+    from morphogen.cli import build_parser
+    from morphogen.search.evolve import SCORES, reduce_repeats
+
+    fitness = [4.0, 1.0, 3.0, 2.0, 10.0]
+    assert reduce_repeats(fitness, "mean") == 4.0
+    assert reduce_repeats(fitness, "q25") == 2.0
+    assert reduce_repeats(fitness, "min") == 1.0
+    evolve = next(a for a in build_parser()._subparsers._group_actions[0].choices.values()
+                  if a.prog.endswith("evolve"))
+    assert tuple(next(a.choices for a in evolve._actions if a.dest == "score")) == SCORES
+    with pytest.raises(SystemExit) as exit_:
+        evolve.parse_args(["g.yaml", "--out", "x", "--budget", "4", "--score", "median"])
+    assert exit_.value.code == 2

@@ -6,7 +6,8 @@ Each generation CMA-ES (the ``cma`` package, ask/tell) proposes
 other candidate gets, with probability ``structure_rate``, a mutated copy of
 it (one operator of :mod:`morphogen.search.bodyplan`). Every candidate is
 evaluated ``repeats`` times (seeds ``seed`` ... ``seed + repeats - 1``, the
-same for all candidates), on Dask; its score is the mean fitness when every
+same for all candidates), on Dask; its score is the mean fitness (or, with
+``score``, the lower quartile or the worst: robust to development) when every
 repeat succeeded, else it has failed. CMA-ES is told the scores (failed
 candidates rank below the generation's worst). A mutated plan becomes the
 current plan when its candidate is the generation's best and beats every
@@ -127,6 +128,8 @@ class Search:
     ranking: dict[str, Candidate] = field(default_factory=dict)
     history: list[dict[str, Any]] = field(default_factory=list)
 
+    score: str = "mean"
+
     def key(self, cand: Candidate, repeat: int) -> str:
         """The results.csv key of one evaluation of ``cand``."""
         return str((cand.generation * self.population + cand.index) * self.repeats + repeat)
@@ -177,7 +180,7 @@ def evaluate(run: SearchRun, search: Search, cands: Sequence[Candidate]) -> None
     for c in cands:
         c.rows = [run.table.rows[search.key(c, r)] for r in range(search.repeats)]
         ok = all(r["status"] == "ok" for r in c.rows)
-        c.score = (float(np.mean([parse_float(r["fitness"]) for r in c.rows]))
+        c.score = (reduce_repeats([parse_float(r["fitness"]) for r in c.rows], search.score)
                    if ok else math.nan)
 
 
@@ -204,6 +207,20 @@ def tell(search: Search, gen: int, cands: Sequence[Candidate]) -> None:
                            "mean": float(np.mean(finite)) if finite else math.nan,
                            "failed": lam - len(finite), "best_so_far": search.best_ever,
                            "sigma": float(search.es.sigma), "plan": search.plan.text()})
+
+
+#: How a candidate's repeats make its score: their mean, lower quartile or worst.
+SCORES = ("mean", "q25", "min")
+
+
+def reduce_repeats(fitness: Sequence[float], score: str) -> float:
+    """One candidate's score from the fitness of its repeats (development seeds):
+    ``mean``, ``q25`` (numpy's linear lower quartile) or ``min``."""
+    if score == "mean":
+        return float(np.mean(fitness))
+    if score == "q25":
+        return float(np.quantile(fitness, 0.25))
+    return float(np.min(fitness))
 
 
 def _check_settings(budget: int, sigma: float, repeats: int, structure_rate: float) -> None:
@@ -237,6 +254,7 @@ def _strategy(genes: Sequence[Gene], sigma: float, population: int,
 
 def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budget: int = 64,
                population: int | None = None, sigma: float = 0.2, repeats: int = 1,
+               score: str = "mean",
                structure_rate: float = 0.25, seed: int = 0,
                params: Sequence[tuple[str, tuple[float, float] | None]] = (),
                fitness: str | None = None, seconds: float = 10.0,
@@ -256,7 +274,9 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
         population: candidates per generation (default CMA-ES's 4 + 3 ln n,
             at most budget // repeats).
         sigma: initial CMA-ES step, as a fraction of each gene's range.
-        repeats: evaluations (seeds) per candidate.
+        repeats: evaluations (development seeds) per candidate.
+        score: how the repeats make a candidate's score: ``mean``, ``q25`` or
+            ``min`` (recorded in ``evolve.json`` unless ``mean``).
         structure_rate: probability that a candidate's body plan is mutated.
         seed: seeds the run's one generator, and the first evaluation seed.
         params: gene patterns and ranges (:func:`morphogen.search.genes.parse_param`).
@@ -274,6 +294,8 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
     from morphogen.search.tasks import registry
 
     _check_settings(budget, sigma, repeats, structure_rate)
+    if score not in SCORES:
+        raise UsageError(f"--score {score!r}: expected one of {', '.join(SCORES)}")
     aliased, text = read_genome_data(genome)
     genes = find_genes(aliased, params)
     base = plain(aliased)
@@ -283,7 +305,8 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
     description = describe("evolve", text, genes=[[list(g.paths), g.lo, g.hi] for g in genes],
                            task=label, scene=scene, fitness=fit, seconds=seconds,
                            budget=budget, population=lam, sigma=sigma, repeats=repeats,
-                           structure_rate=structure_rate, seed=seed)
+                           structure_rate=structure_rate, seed=seed,
+                           **({"score": score} if score != "mean" else {}))
     generations = budget // (lam * repeats)
     total = generations * lam * repeats
     with SearchRun(out, "evolve", description, evolve_columns(genes), resume=resume,
@@ -293,7 +316,8 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
         search = Search(genes, base, lam, repeats, seed, structure_rate,
                         {"scene": scene, "fitness": fit, "seconds": seconds,
                          "source": str(genome)},
-                        _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base))
+                        _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base),
+                        score=score)
         run.start_progress(total, done=min(len(run.table.rows), total))
         for gen in range(generations):
             if search.es.stop():
