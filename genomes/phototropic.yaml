@@ -83,6 +83,8 @@ modules:
         # The four bottom (S) corners grow legs; neighbouring legs come from different
         # modules, so that (repelling each other) they never fuse.
         triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
+        # a leg cut away regrows from its socket (morphogen run --ablate long_limb --at end)
+        retrigger: true
       structure:
         # the skeleton's trunk: a plate along the belly (g_S <= 1) with a column up the
         # middle (a shortest S-N path) to a cluster at the centre (region MMM), and a

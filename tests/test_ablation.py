@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 import morphogen
 from morphogen.ablation import develop_with_cuts, parse_cuts, select
@@ -115,12 +114,9 @@ def test_reversible_quorum_lets_stopped_cells_divide_again():
 
 
 def test_an_ablated_limb_regrows_from_its_socket():
-    genome = yaml.safe_load(QUADRUPED.read_text())
-    genome.pop("expect")
-    body = genome["modules"]["body"]["behaviours"]
-    body["gradients"]["quorum"] = "reversible"
-    body["grn"]["retrigger"] = True
-    sim = Simulation(genome, seed=0)
+    # the shipped quadruped regrows its legs (grn.retrigger), with its body's quorum
+    # irreversible as shipped
+    sim = Simulation(QUADRUPED, seed=0)
     whole = sim.run()
     assert len(module_pieces(whole, ["short_limb", "long_limb"], 5)) == 4
     long_before = [len(p) for p in module_pieces(whole, ["long_limb"], 5)]

@@ -10,13 +10,11 @@ DIR/regeneration.json. "regrown / cut": the cells the selector names at the
 end over the cells it cut. ``--set KEY=VALUE`` overrides a genome field as in
 tools/walk_seeds.py.
 
+    .venv/bin/python tools/regeneration.py --cut long_limb --walk --jobs 2
     .venv/bin/python tools/regeneration.py --cut long_limb --jobs 2 \\
-      --set modules.body.behaviours.gradients.quorum=reversible \\
-      --set modules.body.behaviours.grn.retrigger=true
-    .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" \
+      --set modules.body.behaviours.gradients.quorum=reversible
+    .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" \\
       --jobs 2 --seeds 0 --png docs/regeneration.png
-    .venv/bin/python tools/regeneration.py --cut long_limb --walk --jobs 2 \
-      --set modules.body.behaviours.grn.retrigger=true
 """
 
 from __future__ import annotations
