@@ -37,6 +37,19 @@ def distance(metrics: Mapping[str, Any], result: Any) -> float:
     return float(metrics["distance"])
 
 
+#: upright_distance: the share of its start height the COM must keep to count in full
+#: (the walks criterion of tools/walk_seeds.py and of the ``walks`` expectation).
+UPRIGHT = 0.7
+
+
+def upright_distance(metrics: Mapping[str, Any], result: Any) -> float:
+    """Net horizontal COM displacement, m, times min(1, lowest COM height / (0.7 x its
+    start height)): a walk counts in full while the body stays up, a fall (whose
+    tumble also carries the COM) counts less the lower it went."""
+    kept = metrics["com_min_height"] / (UPRIGHT * metrics["com_start"][2])
+    return float(metrics["distance"]) * min(1.0, max(float(kept), 0.0))
+
+
 def forward(metrics: Mapping[str, Any], result: Any) -> float:
     """COM displacement along +x (ahead, toward the stairs), m; negative when it backs off."""
     return float(metrics["com_end"][0] - metrics["com_start"][0])
@@ -70,8 +83,8 @@ def ball_displacement(metrics: Mapping[str, Any], result: Any) -> float:
 @hookimpl
 def search_fitness() -> list[Fitness]:
     return [Fitness(f.__name__, f, " ".join((f.__doc__ or "").split()))
-            for f in (straightness, distance, forward, climb, climb_max, steps_reached,
-                      ball_displacement)]
+            for f in (straightness, distance, upright_distance, forward, climb, climb_max,
+                      steps_reached, ball_displacement)]
 
 
 @hookimpl

@@ -384,3 +384,14 @@ def test_cli_sweep_on_an_existing_cluster_and_bad_input(small_genome, client, tm
     assert main(["sweep", str(small_genome), "--vary", f"{BODY}=2", "--repeats", "2",
                  "--out", str(out)]) == 2
     assert "add --resume" in capsys.readouterr().err
+
+
+def test_upright_distance_counts_a_walk_in_full_and_a_fall_less():
+    from morphogen.search.tasks import SearchRegistry
+
+    upright = SearchRegistry().fitness["upright_distance"].function
+    walk = {"distance": 0.9, "com_start": [0.0, 0.0, 0.5], "com_min_height": 0.4}
+    fall = {**walk, "com_min_height": 0.175}   # half of 70% of its start height
+    assert upright(walk, None) == pytest.approx(0.9)
+    assert upright(fall, None) == pytest.approx(0.45)
+    assert upright({**walk, "com_min_height": -0.1}, None) == 0.0
