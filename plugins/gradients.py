@@ -388,6 +388,8 @@ def spread(region: RegionGraph, flags: np.ndarray, hops: int | str) -> np.ndarra
     return out
 
 
+#: Seek-rule index tables by axes list (a genome's, shared by all its runs in a process,
+#: e.g. a sweep's); bounded: cleared once past 64 plans.
 _PLANS: dict[tuple[int, tuple[str, ...]], tuple[list[Axis], tuple]] = {}
 
 

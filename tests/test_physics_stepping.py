@@ -96,7 +96,7 @@ def test_parking_matches_the_all_in_pybullet_reference():
     chaos = np.abs(ref.com - nudged.com).max()
     assert moved < 5e-3 and moved < 10 * max(chaos, 1e-6)
     assert abs(ref.metrics["distance"] - fast.metrics["distance"]) < 0.01
-    assert fast.metrics["wall_seconds"] < ref.metrics["wall_seconds"]
+    # how much faster parking is belongs to tools/bench_physics.py, not to a timed test
 
 
 def test_compiled_and_numpy_loops_agree():
