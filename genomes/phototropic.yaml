@@ -18,8 +18,9 @@ numerics:
   dt: 0.1
   skin: 0.2
 # What the genome is for (morphogen test genomes/phototropic.yaml): the quadruped's size,
-# regions and four elongated legs, here in its own world (light below); the legs'
-# heading in both worlds is measured by tools/polyphenism.py and tests/test_environment.py.
+# regions and four elongated legs, grown toward the light of its own world (below); in
+# another world (--environment) the same checks hold toward that world's light
+# (tools/polyphenism.py measures both over 16 seeds).
 expect:
   seeds: 1
   checks:
@@ -27,6 +28,8 @@ expect:
     - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}
     - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
        min_elongation: 2.0}
+    - {name: legs toward the light, kind: toward, modules: [short_limb, long_limb],
+       signal: light, within: 20}
 # The development world: a light far below the first cell (development units).
 plugins:
   environment:

@@ -32,13 +32,14 @@ gradient (``heading: {N: 1, S: -1, env:light: -2}``: also toward the light).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
 from pydantic import Field, model_validator
 
 from morphogen import Behaviour, Column, hookimpl
+from morphogen.expect import CheckBase, ExpectationKind, Outcome
 from morphogen.genome import StrictModel
 
 
@@ -133,6 +134,45 @@ def signal_columns(genome) -> set[str]:
     headings and GRN segmentation genes may read."""
     env = _environment(genome)
     return {signal_column(s.name) for s in env.signals} if env is not None else set()
+
+
+class TowardCheck(CheckBase):
+    """The limbs grew toward a signal: the mean angle between each connected piece of
+    ``modules`` (base to tip, :func:`morphogen.expect.piece_headings`) and the
+    direction from its base to the signal's source is at most ``within``."""
+
+    kind: Literal["toward"] = Field(description="Limbs pointing at a signal's source.")
+    modules: list[str] = Field(min_length=1, description="The modules whose pieces count.")
+    signal: str = Field(description="Name of a signal of the genome's environment.")
+    within: float = Field(gt=0, le=180, description="Largest mean angle, degrees.")
+    min_cells: int = Field(default=5, ge=1, description="Pieces smaller than this are not "
+                           "counted.")
+
+
+def _toward(embryo: Any, check: TowardCheck) -> Outcome:
+    from morphogen.expect import piece_headings
+
+    env = _environment(embryo.genome)
+    source = next((s for s in (env.signals if env is not None else ())
+                   if s.name == check.signal), None)
+    if source is None:
+        return Outcome(float("nan"), False, f"no signal {check.signal!r} in the environment")
+    headings = piece_headings(embryo, check.modules, check.min_cells)
+    if not headings:
+        return Outcome(float("nan"), False, "no piece")
+    angles = []
+    for base, heading in headings:
+        to = np.asarray(source.at, float) - base
+        angles.append(np.degrees(np.arccos(np.clip(heading @ to / np.linalg.norm(to), -1, 1))))
+    mean = float(np.mean(angles))
+    return Outcome(mean, mean <= check.within,
+                   f"mean angle to {check.signal}, degrees, of {len(angles)} pieces")
+
+
+@hookimpl
+def expectation_kinds() -> list[ExpectationKind]:
+    return [ExpectationKind("toward", TowardCheck, _toward,
+                            "limbs point at a signal's source (mean angle, degrees)")]
 
 
 @hookimpl

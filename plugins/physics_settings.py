@@ -29,13 +29,13 @@ def declare_behaviour() -> Behaviour:
 class StandsCheck(CheckBase):
     """The creature stands: after ``seconds`` on the floor with relaxed muscles its
     centre of mass keeps at least ``height`` of its start height (and, with
-    ``on``, the body was set down on three cells of that tissue)."""
+    ``resting_on``, the body was set down on three cells of that tissue)."""
 
     kind: Literal["stands"] = Field(description="Stands on the floor, muscles relaxed.")
     seconds: float = Field(default=2.0, gt=0, le=60, description="Simulated time, s.")
     height: float = Field(default=0.8, gt=0, le=1, description="Fraction of the start COM "
                           "height kept at the end.")
-    on: Literal["flesh", "bone", "muscle", "joint", "hoof"] | None = Field(
+    resting_on: Literal["flesh", "bone", "muscle", "joint", "hoof"] | None = Field(
         default=None, description="The tissue of the three cells the body must rest on "
         "(e.g. hoof); default: any.")
     behave_seed: int = Field(default=0, ge=0, description="Seed of the physics run.")
@@ -63,7 +63,8 @@ def _stands(embryo: Any, check: StandsCheck) -> Outcome:
                muscles=False).metrics
     kept = m["com_final_height"] / m["com_start"][2]
     rests = list(m["placement"].get("face_tissues", []))
-    ok = kept >= check.height and (check.on is None or rests == [check.on] * 3)
+    ok = kept >= check.height and (check.resting_on is None
+                                   or rests == [check.resting_on] * 3)
     return Outcome(kept, ok, f"of the COM height kept, resting on {', '.join(rests) or '?'}")
 
 

@@ -157,6 +157,10 @@ class StructureParams(StrictModel):
                                    "sides.")
     gait: Gait = Field(default_factory=Gait, description="Contraction schedule of the "
                        "muscle groups.")
+    reach: int = Field(default=0, ge=0, le=10, description="Hip-spanning muscle: the root "
+                       "module's flesh cells within this many hops (over links through root "
+                       "flesh) of this module's muscle become muscle of the nearest muscle "
+                       "cell's group, so a limb's muscle crosses into the body; 0: off.")
 
 
 @hookimpl
@@ -474,10 +478,110 @@ def _sides(embryo: Any, members: np.ndarray, muscle: np.ndarray, sides: tuple[st
     return side
 
 
+def group_reach(embryo: Any, group: np.ndarray, count: int) -> np.ndarray:
+    """(G,) int64 ``reach`` of each of ``count`` muscle groups (``group``: (N,) group of
+    every cell, −1 none): the largest of the modules its cells grew in."""
+    genome = embryo.genome
+    out = np.zeros(count, dtype=np.int64)
+    for g in range(count):
+        for index in np.unique(embryo.module[group == g]):
+            params = _params(genome, genome.module_names[int(index)])
+            out[g] = max(out[g], params.reach if params is not None else 0)
+    return out
+
+
+def spread_muscle(links: np.ndarray, module: np.ndarray, tissue: np.ndarray,
+                  group: np.ndarray, reach: np.ndarray, positions: np.ndarray,
+                  leg: np.ndarray, side: np.ndarray, normal: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Hip-spanning muscle: root flesh near a leg's muscle becomes muscle of that leg.
+
+    Breadth first from every muscle cell whose group has ``reach`` > 0, over
+    links into cells of the root module (module 0, any tissue: the hip's bone
+    socket is crossed): a root flesh cell d hops from the nearest such muscle
+    (d ≤ that group's reach) becomes muscle of that muscle's leg (of several
+    neighbours one layer nearer, the one of lowest index decides:
+    deterministic); bone, joint and hoof stay. Its side is that of the leg's
+    muscle centre it lies on along ``normal`` (the root's ``sides[0]`` →
+    ``sides[1]`` direction): side 0 ahead of the centre, 1 behind, so the
+    front and back of the hip extend the leg's two groups.
+
+    Args:
+        links: (E, 2) cell indices. module: (N,) module index of each cell.
+        tissue: (N,) int8 tissue codes. group: (N,) int64 muscle group (−1 none).
+        reach: (G,) int64 hops per group. positions: (N, D) cell centres.
+        leg: (G,) int64 label of the leg (limb) each group belongs to.
+        side: (G,) int64 side of each group (0 or 1). normal: (D,) direction.
+
+    Returns:
+        (N,) int8 tissue and (N,) int64 muscle group, new arrays.
+    """
+    tissue, group = tissue.copy(), group.copy()
+    mine = group >= 0
+    legs = int(leg.max()) + 1 if len(leg) else 0
+    centre = np.zeros((legs, positions.shape[1]))
+    for k in range(legs):
+        centre[k] = positions[mine & (leg[np.maximum(group, 0)] == k)].mean(axis=0)
+    by_side = np.full((legs, 2), -1, dtype=np.int64)
+    for g in range(len(leg))[::-1]:
+        by_side[leg[g], side[g]] = g
+    depth = np.where(mine & (reach[np.maximum(group, 0)] > 0), 0, -1)
+    carry = np.where(depth == 0, reach[np.maximum(group, 0)], 0)
+    reached = np.where(mine, group, -1)
+    frontier = depth == 0
+    both = np.concatenate([links, links[:, ::-1]])
+    d = 0
+    while frontier.any():
+        a, b = both[:, 0], both[:, 1]
+        go = frontier[a] & (depth[a] < carry[a]) & (depth[b] < 0) & (module[b] == 0)
+        a, b = a[go], b[go]
+        if not len(b):
+            break
+        order = np.lexsort((a, b))
+        a, b = a[order], b[order]
+        first = np.r_[True, b[1:] != b[:-1]]
+        d += 1
+        new = b[first]
+        carry[new], depth[new], reached[new] = carry[a[first]], d, reached[a[first]]
+        flesh = new[tissue[new] == FLESH]
+        k = leg[reached[flesh]]
+        behind = ((positions[flesh] - centre[k]) @ normal < 0).astype(np.int64)
+        chosen = by_side[k, behind]
+        group[flesh] = np.where(chosen >= 0, chosen, reached[flesh])
+        tissue[flesh] = MUSCLE
+        frontier = np.zeros(len(tissue), dtype=bool)
+        frontier[new] = True
+    return tissue, group
+
+
+def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+    """(G,) leg label and (G,) side (0: the first of its module's ``sides``, 1: the
+    second) of each muscle group named ``REGION.SIDE``, and the (D,) direction from
+    the root's first side source to its second (zeros without those sources)."""
+    leg = np.unique([name.rpartition(".")[0] for name in names],
+                    return_inverse=True)[1].astype(np.int64).reshape(-1)
+    genome = embryo.genome
+    pairs = {name: _params(genome, name).sides for name in genome.module_names
+             if _params(genome, name) is not None}
+    first = next(iter(pairs.values()), ("F", "B"))
+    side = np.array([0 if name.rpartition(".")[2] == first[0] else 1 for name in names],
+                    dtype=np.int64)
+    ends = [np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
+            for a in first]
+    normal = (embryo.positions[ends[0][0]] - embryo.positions[ends[1][0]]
+              if all(len(e) for e in ends) else np.zeros(embryo.dim))
+    return leg, side, normal
+
+
 @hookimpl
 def on_finish(ctx, embryo) -> None:
     tissue = tissues(embryo)
     group, names, schedules = muscle_groups(embryo, tissue)
+    reach = group_reach(embryo, group, len(names))
+    if reach.any():
+        tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
+                                      embryo.positions, *_legs_and_sides(embryo, names))
     embryo.columns["tissue"] = tissue
     embryo.columns["muscle_group"] = group
     embryo.structure = {

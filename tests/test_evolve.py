@@ -80,7 +80,7 @@ def test_every_body_plan_operator_gives_a_valid_genome(quadruped_data):
     plan = BodyPlan.of(base)
     assert plan.triggers == (("WSF", "short_limb"), ("WSB", "long_limb"),
                              ("ESF", "long_limb"), ("ESB", "short_limb"))
-    assert dict(plan.g_max) == {"body": 6, "short_limb": 10, "long_limb": 14}
+    assert dict(plan.g_max) == {"body": 6, "short_limb": 12, "long_limb": 12}
     assert set(plan.applicable()) == {"move", "add", "remove", "swap", "limb_size",
                                       "body_size"}
     rng = np.random.default_rng(3)

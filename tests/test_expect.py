@@ -190,3 +190,17 @@ def test_seeds_grow_as_dask_tasks_with_the_same_outcomes(tmp_path):
         there = run_expectations(path, client=client)
     assert there.checks[0].outcomes == here.checks[0].outcomes
     assert there.passed and sorted(there.checks[0].outcomes) == [0, 1, 2]
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/testing.md"])
+def test_the_expect_examples_of_the_docs_are_valid(page):
+    """Every ```yaml block holding an expect: block, put into the quadruped, validates
+    (a key such as `on:` would be YAML's True and fail)."""
+    text = (ROOT / page).read_text()
+    blocks = [b.split("```", 1)[0] for b in text.split("```yaml\n")[1:]]
+    blocks = [b for b in blocks if b.startswith("expect:")]
+    assert blocks, f"{page} shows no expect: block"
+    genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    for block in blocks:
+        genome["expect"] = yaml.safe_load(block)["expect"]
+        morphogen.load_genome(genome)

@@ -190,7 +190,7 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
 
     base = yaml.safe_load(QUADRUPED.read_text())
     grown = {}
-    for label, extra in (("plain", {}),
+    for label, extra in (("plain", {"shared_heading": False, "splay": None}),
                          ("splayed", {"shared_heading": True,
                                       "splay": {"W-E": 1.0, "F-B": 1.0}})):
         genome = yaml.safe_load(yaml.safe_dump(base))

@@ -78,16 +78,17 @@ def test_legs_and_body_stay_sorted(grown):
 
 
 def test_legs_run_straight_along_the_body_s_n_axis(grown):
-    """Limb polarity starts as the body's S-N gradient (heading, tilted outward)
-    and persists, and the tip is the leading face along it, so every leg is a
-    straight column hanging below the body (16/16 seeds measured)."""
+    """Limb polarity starts as the body's S-N gradient (heading, tilted outward and
+    splayed from the body's mid-planes, one heading per leg) and persists, and the
+    tip is the leading face along it, so every leg is a straight column hanging
+    below the body, within 60 degrees of the S-N axis."""
     from morphogen.physics.from_embryo import upright
 
     embryo, _ = grown
     x = upright(embryo)   # +z: the body's S -> N axis
     for cells in [p for p in _pieces(embryo, embryo.module > 0) if len(p) >= 5]:
         axis = np.linalg.svd(x[cells] - x[cells].mean(axis=0), full_matrices=False)[2][0]
-        assert abs(axis[2]) >= 0.6, "a leg runs along the body's S-N axis"
+        assert abs(axis[2]) >= 0.5, "a leg runs along the body's S-N axis"
         assert x[cells, 2].max() < body_top_of_legs(x, embryo), "it hangs below the body"
         assert x[cells, 2].min() < x[embryo.module == 0, 2].min() - 3.0, "well below"
 
