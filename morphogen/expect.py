@@ -187,6 +187,22 @@ def module_pieces(embryo: Any, modules: Sequence[str], min_cells: int = 1
     return sorted(pieces, key=len, reverse=True)
 
 
+def piece_headings(embryo: Any, modules: Sequence[str], min_cells: int = 1
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Where each connected piece of ``modules`` (a limb) starts and points: its base
+    (the mean of its 3 cells nearest the root module's centre, (dim,)) and the unit
+    vector from the base to its tip (its cell farthest from that centre, (dim,)),
+    pieces largest first."""
+    centre = embryo.positions[embryo.module == 0].mean(axis=0)
+    found = []
+    for piece in module_pieces(embryo, modules, min_cells):
+        x = embryo.positions[piece]
+        order = np.argsort(np.linalg.norm(x - centre, axis=1))
+        base, tip = x[order[:3]].mean(axis=0), x[order[-1]]
+        found.append((base, (tip - base) / np.linalg.norm(tip - base)))
+    return found
+
+
 def elongation(points: np.ndarray) -> float:
     """Length over width of (n, dim) points: sqrt of the largest over the second
     largest variance along their principal axes (inf for a line, 1 for a ball)."""

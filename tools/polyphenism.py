@@ -48,22 +48,17 @@ def grow(genome_path: str, world: str, seed: int) -> Any:
 
 
 def one(genome_path: str, world: str, seed: int) -> dict[str, Any]:
-    from morphogen.expect import module_pieces
+    from morphogen.expect import piece_headings
 
     embryo = grow(genome_path, world, seed)
-    centre = embryo.positions[embryo.module == 0].mean(axis=0)
+    headings = piece_headings(embryo, list(LIMBS), 5)
     angles: dict[str, list[float]] = {w: [] for w in WORLDS}
-    for piece in module_pieces(embryo, list(LIMBS), 5):
-        x = embryo.positions[piece]
-        order = np.argsort(np.linalg.norm(x - centre, axis=1))
-        base, tip = x[order[:3]].mean(axis=0), x[order[-1]]
-        heading = (tip - base) / np.linalg.norm(tip - base)
+    for base, heading in headings:
         for w in WORLDS:
             to = light_of(w) - base
             angles[w].append(float(np.degrees(np.arccos(np.clip(
                 heading @ to / np.linalg.norm(to), -1.0, 1.0)))))
-    return {"world": world, "seed": seed, "cells": embryo.n_cells,
-            "legs": len(module_pieces(embryo, list(LIMBS), 5)),
+    return {"world": world, "seed": seed, "cells": embryo.n_cells, "legs": len(headings),
             "regions": len({t for t in np.unique(embryo.cell_type)
                                 if embryo.type_names[t].startswith("body.")}),
             "angle_to": {w: float(np.mean(a)) for w, a in angles.items()}}
