@@ -34,6 +34,13 @@ def disc(disc_path):
     return morphogen.develop(disc_path, seed=0)
 
 
+@pytest.fixture(scope="session")
+def quadruped0():
+    """The shipped quadruped grown at seed 0, once per test process: tests that
+    change it must put it back."""
+    return morphogen.develop(GENOMES / "quadruped.yaml", seed=0)
+
+
 @pytest.fixture(scope="module")
 def client():
     """A Dask client of an embedded 2-worker LocalCluster, as sweeps make it

@@ -76,29 +76,28 @@ def _cli(out: Path, *extra: str) -> list[str]:
             "--out", str(out), "--quiet", *extra]
 
 
-def test_kill_9_at_random_points_then_resume_gives_the_same_embryo(tmp_path):
+def test_kill_9_at_a_random_point_then_resume_gives_the_same_embryo(tmp_path):
     reference = tmp_path / "whole"
     subprocess.run(_cli(reference), check=True, capture_output=True)
     rng = np.random.default_rng(0)
-    for trial in range(2):
-        out = tmp_path / f"killed{trial}"
-        proc = subprocess.Popen(_cli(out, "--checkpoint-every", "40"),
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        marker = out / checkpoint.FILE_NAME
-        deadline = time.monotonic() + 120
-        while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
-        time.sleep(float(rng.uniform(0.0, 1.5)))
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        assert marker.exists()
-        assert not list(out.glob(".*")), "no half-written temporary file is left as good"
-        resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
-                                  "--seed", "2", "--resume", str(out), "--quiet"],
-                                 capture_output=True, text=True)
-        assert resumed.returncode == 0, resumed.stderr
-        _same_embryo(out, reference)
+    out = tmp_path / "killed"  # one kill a run; the physical-phase test kills another
+    proc = subprocess.Popen(_cli(out, "--checkpoint-every", "40"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    marker = out / checkpoint.FILE_NAME
+    deadline = time.monotonic() + 120
+    while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    time.sleep(float(rng.uniform(0.0, 1.5)))
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert marker.exists()
+    assert not list(out.glob(".*")), "no half-written temporary file is left as good"
+    resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
+                              "--seed", "2", "--resume", str(out), "--quiet"],
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    _same_embryo(out, reference)
 
 
 def test_a_damaged_or_foreign_checkpoint_exits_2(tmp_path, capsys):

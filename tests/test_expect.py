@@ -93,8 +93,8 @@ def test_quorum_lets_a_check_fail_in_some_seeds(tmp_path):
     assert not run_expectations(path).passed
 
 
-def test_the_embryo_kinds_measure_the_quadruped():
-    embryo = morphogen.develop(ROOT / "genomes" / "quadruped.yaml", seed=0)
+def test_the_embryo_kinds_measure_the_quadruped(quadruped0):
+    embryo = quadruped0
     kinds = {k.name: k for k in PluginRegistry().expectation_kinds()}
     genome = load_genome(ROOT / "genomes" / "quadruped.yaml")
 

@@ -27,8 +27,8 @@ GENOME = str(Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml")
 
 
 @pytest.fixture(scope="module")
-def embryo():
-    return morphogen.develop(GENOME, seed=0)
+def embryo(quadruped0):
+    return quadruped0
 
 
 @pytest.fixture(scope="module")
@@ -272,8 +272,9 @@ def test_cli_rerun_records_the_behaviour_pose_by_pose(tmp_path, capsys):
     from morphogen.record.readback import read_recording
 
     rrd = tmp_path / "q.rrd"
-    assert main(["run", GENOME, "--out", str(tmp_path), "--physics", "floor", "--seconds",
-                 "0.5", "--rerun", str(rrd), "--quiet"]) == 0
+    # 300 steps: a young body, without legs yet, is enough to record its poses
+    assert main(["run", GENOME, "--out", str(tmp_path), "--steps", "300", "--physics", "floor",
+                 "--seconds", "0.5", "--rerun", str(rrd), "--quiet"]) == 0
     dev, phys = read_recording(rrd), read_recording(companion_path(rrd))
     assert phys.recording_id == dev.recording_id
     cells = phys.series[("/physics/cells", "Points3D:positions")].values

@@ -10,7 +10,6 @@ import yaml
 from morphogen.plugins import structure
 from morphogen.plugins.structure import BONE, FLESH, MUSCLE, spread_muscle
 
-import morphogen
 from morphogen.genome import load_genome
 
 QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
@@ -61,8 +60,8 @@ def test_spread_muscle_leaves_limb_flesh_alone():
 
 
 @pytest.fixture(scope="module")
-def seed0():
-    return morphogen.develop(QUADRUPED, seed=0)
+def seed0(quadruped0):
+    return quadruped0
 
 
 def test_reach_grows_each_leg_s_muscle_into_the_body(seed0):
