@@ -31,12 +31,13 @@ expect:
     - {name: several hundred cells, kind: cells, min: 350, max: 600}
     - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}
     - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
-       min_elongation: 2.0}
+       min_elongation: 2.0, quorum: 0.9}
     - {name: paired short legs, kind: symmetric_pieces, modules: [short_limb], max_ratio: 1.4,
        quorum: 0.75}
     - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.4,
        quorum: 0.75}
-    - {name: stands on its hooves, kind: stands, seconds: 2, height: 0.8, resting_on: hoof}
+    - {name: stands on its hooves, kind: stands, seconds: 2, height: 0.8, resting_on: hoof,
+       quorum: 0.9}
 modules:
   body:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}

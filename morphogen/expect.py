@@ -356,9 +356,13 @@ class CheckReport:
         return dict(sorted(out.items()))
 
     def worst(self) -> str:
-        """The value of the first failing seed, or the smallest value when all pass."""
+        """The value of the first failing seed, or when all pass the range of the
+        values (a kind does not say whether larger is better)."""
         bad = self.failing()
         if bad:
             return next(iter(bad.values()))
         values = [o.value for o in self.outcomes.values()]
-        return f"{min(values):g}" if values else "-"
+        if not values:
+            return "-"
+        low, high = min(values), max(values)
+        return f"{low:g}" if low == high else f"{low:g} to {high:g}"

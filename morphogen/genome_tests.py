@@ -159,11 +159,11 @@ def _collect(result: GenomeReport, seeds: list[int], done: Any,
 
 
 def format_report(report: GenomeReport) -> str:
-    """A markdown table: one row per check, passes / seeds, quorum, worst value,
-    the failing seeds."""
+    """A markdown table: one row per check, passes / seeds, quorum, the values (their
+    range, or the first failing one), the failing seeds."""
     lines = [f"{report.path} ({report.name or 'unnamed'}): seeds "
              f"{_seed_text(report.seeds)}, {report.seconds:.1f} s",
-             "| check | kind | passed | quorum | worst | failing seeds |",
+             "| check | kind | passed | quorum | values (or the first failure) | failing seeds |",
              "|---|---|---:|---:|---|---|"]
     for c in report.checks:
         failing = c.failing()
