@@ -203,6 +203,18 @@ def piece_headings(embryo: Any, modules: Sequence[str], min_cells: int = 1
     return found
 
 
+def mean_angle_to(headings: Sequence[tuple[np.ndarray, np.ndarray]], point: Any) -> float:
+    """Mean angle, degrees, between each limb's heading and the direction from its
+    base to ``point`` (dim,) (``headings`` from :func:`piece_headings`)."""
+    target = np.asarray(point, dtype=np.float64)
+    angles = []
+    for base, heading in headings:
+        to = target - base
+        angles.append(np.degrees(np.arccos(np.clip(heading @ to / np.linalg.norm(to),
+                                                   -1.0, 1.0))))
+    return float(np.mean(angles))
+
+
 def elongation(points: np.ndarray) -> float:
     """Length over width of (n, dim) points: sqrt of the largest over the second
     largest variance along their principal axes (inf for a line, 1 for a ball)."""

@@ -26,7 +26,8 @@ end of a step. A plane's solid side is the one its normal points away from.
 A signal is a point source (``signals: [{name: light, at: [0, 0, 12]}]``):
 every cell senses its distance to it, in the column ``env:light`` (length
 units, updated every step), which a tip division's ``heading`` reads like a
-gradient (``heading: {N: 1, S: -1, env:light: -2}``: also toward the light).
+gradient (``heading: {N: 1, S: -1, env:light: -2}``: also toward the light)
+and a GRN segmentation gene reads as an input (``weights: {env:light: -1}``).
 """
 
 from __future__ import annotations
@@ -150,7 +151,7 @@ class TowardCheck(CheckBase):
 
 
 def _toward(embryo: Any, check: TowardCheck) -> Outcome:
-    from morphogen.expect import piece_headings
+    from morphogen.expect import mean_angle_to, piece_headings
 
     env = _environment(embryo.genome)
     source = next((s for s in (env.signals if env is not None else ())
@@ -160,13 +161,9 @@ def _toward(embryo: Any, check: TowardCheck) -> Outcome:
     headings = piece_headings(embryo, check.modules, check.min_cells)
     if not headings:
         return Outcome(float("nan"), False, "no piece")
-    angles = []
-    for base, heading in headings:
-        to = np.asarray(source.at, float) - base
-        angles.append(np.degrees(np.arccos(np.clip(heading @ to / np.linalg.norm(to), -1, 1))))
-    mean = float(np.mean(angles))
+    mean = mean_angle_to(headings, source.at)
     return Outcome(mean, mean <= check.within,
-                   f"mean angle to {check.signal}, degrees, of {len(angles)} pieces")
+                   f"mean angle to {check.signal}, degrees, of {len(headings)} pieces")
 
 
 @hookimpl

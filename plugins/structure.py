@@ -562,9 +562,8 @@ def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarr
     leg = np.unique([name.rpartition(".")[0] for name in names],
                     return_inverse=True)[1].astype(np.int64).reshape(-1)
     genome = embryo.genome
-    pairs = {name: _params(genome, name).sides for name in genome.module_names
-             if _params(genome, name) is not None}
-    first = next(iter(pairs.values()), ("F", "B"))
+    found = (_params(genome, name) for name in genome.module_names)
+    first = next((p.sides for p in found if p is not None), ("F", "B"))
     side = np.array([0 if name.rpartition(".")[2] == first[0] else 1 for name in names],
                     dtype=np.int64)
     ends = [np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))

@@ -48,20 +48,14 @@ def grow(genome_path: str, world: str, seed: int) -> Any:
 
 
 def one(genome_path: str, world: str, seed: int) -> dict[str, Any]:
-    from morphogen.expect import piece_headings
+    from morphogen.expect import mean_angle_to, piece_headings
 
     embryo = grow(genome_path, world, seed)
     headings = piece_headings(embryo, list(LIMBS), 5)
-    angles: dict[str, list[float]] = {w: [] for w in WORLDS}
-    for base, heading in headings:
-        for w in WORLDS:
-            to = light_of(w) - base
-            angles[w].append(float(np.degrees(np.arccos(np.clip(
-                heading @ to / np.linalg.norm(to), -1.0, 1.0)))))
     return {"world": world, "seed": seed, "cells": embryo.n_cells, "legs": len(headings),
             "regions": len({t for t in np.unique(embryo.cell_type)
                                 if embryo.type_names[t].startswith("body.")}),
-            "angle_to": {w: float(np.mean(a)) for w, a in angles.items()}}
+            "angle_to": {w: mean_angle_to(headings, light_of(w)) for w in WORLDS}}
 
 
 def picture(genome_path: str, seed: int, path: Path) -> Path:

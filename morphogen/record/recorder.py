@@ -385,13 +385,16 @@ class Recorder:
         steps.append(t)
         values.append(float(value))
 
-    def _text(self, t: int, stage: str, line: str, entity: str | None = None) -> None:
-        steps, lines = self._texts.setdefault(entity or f"/log/{stage}", ([], []))
-        steps.append(t)
-        lines.append(line)
+    def _text(self, t: int, stage: str, line: str) -> None:
+        self._line(f"/log/{stage}", t, line)
 
     def _event(self, t: int, line: str) -> None:
-        self._text(t, "", line, entity="/events")
+        self._line("/events", t, line)
+
+    def _line(self, entity: str, t: int, line: str) -> None:
+        steps, lines = self._texts.setdefault(entity, ([], []))
+        steps.append(t)
+        lines.append(line)
 
     def _flush(self) -> None:
         rr, rec = self._rr, self._rec
