@@ -49,21 +49,31 @@ def genome_digest(genome: Any) -> str:
 
 def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
     """Write the run's whole state to ``path`` (see the module)."""
+    arrays, meta = capture(sim)
+    arrays["meta"] = np.array(json.dumps(meta))
+    return atomic_savez(path, compressed=False, **arrays)
+
+
+def capture(sim: Simulation, *, digest: str | None = None
+            ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The run's whole state in memory: the arrays (copies) and the meta that
+    :func:`save` writes, and :func:`apply` puts into a run. ``digest``: the
+    genome's :func:`genome_digest`, when the caller has it (a capture every step)."""
     state = sim.state
     arrays: dict[str, np.ndarray] = {"positions": state.positions.copy()}
     arrays.update({f"column {name}": state.column(name).copy() for name in state.columns})
     graph = sim.graph
     if graph is not None:
-        arrays["graph links"] = graph.links
-        arrays["graph reference"] = graph.reference
+        arrays["graph links"] = graph.links.copy()
+        arrays["graph reference"] = graph.reference.copy()
         built_with = graph.memo("links").get("module")
         if built_with is not None:
-            arrays["graph module"] = built_with
+            arrays["graph module"] = np.array(built_with)
     fire = sim._fire
     if fire is not None and fire.velocity is not None:
-        arrays["fire velocity"] = fire.velocity
+        arrays["fire velocity"] = fire.velocity.copy()
     meta = {
-        "format": FORMAT, "genome": genome_digest(sim.genome), "seed": sim.seed,
+        "format": FORMAT, "genome": digest or genome_digest(sim.genome), "seed": sim.seed,
         "step": sim.step, "born": sim.born, "last_speed": sim.last_speed,
         "stop_reason": sim.stop_reason,
         "n": state.n, "next_id": state.next_id,
@@ -76,8 +86,7 @@ def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
                                            "downhill": fire.downhill,
                                            "iterations": fire.iterations},
     }
-    arrays["meta"] = np.array(json.dumps(meta))
-    return atomic_savez(path, compressed=False, **arrays)
+    return arrays, json.loads(json.dumps(meta))  # the meta as the file would give it back
 
 
 def load(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -107,13 +116,27 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
     Raises:
         CheckpointError: the file is bad, or belongs to another genome or seed.
     """
-    from morphogen.neighbors import LinkGraph
-
     arrays, meta = load(path)
     if meta["genome"] != genome_digest(sim.genome) or meta["seed"] != sim.seed:
         raise CheckpointError(f"{path}: the checkpoint is of another genome or seed "
                               f"(seed {meta['seed']}); resume with the run's own genome file "
                               "and --seed")
+    apply(sim, arrays, meta, source=str(path))
+
+
+def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], *,
+          source: str = "<state>") -> None:
+    """Put a captured state (:func:`capture`, or a file's :func:`load`) into the new
+    run ``sim``, whatever its genome (:func:`restore` checks that it is the run's own;
+    :mod:`morphogen.fork` that the genomes agree on everything the state depends on).
+
+    Raises:
+        CheckpointError: the state's columns are not the run's, or its arrays are
+        damaged (``source`` named).
+    """
+    from morphogen.neighbors import LinkGraph
+
+    path = source
     state = sim.state
     if meta["columns"] != list(state.columns):
         raise CheckpointError(f"{path}: its columns differ from this run's plugins' "
@@ -123,7 +146,7 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
         state._reserve(n)
         state.n = n
         state.next_id = int(meta["next_id"])
-        state.positions = arrays["positions"]
+        state.positions = arrays["positions"].copy()
         for name in state.columns:
             state.column(name)[...] = arrays[f"column {name}"]
     except (KeyError, ValueError) as exc:
@@ -135,15 +158,17 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
     sim.rng.bit_generator.state = meta["rng"]
     sim.graph = None
     if meta["graph"] is not None:
-        sim.graph = LinkGraph(links=arrays["graph links"], n_cells=int(meta["graph"]["n_cells"]),
-                              reference=arrays["graph reference"],
+        sim.graph = LinkGraph(links=arrays["graph links"].copy(),
+                              n_cells=int(meta["graph"]["n_cells"]),
+                              reference=arrays["graph reference"].copy(),
                               built_step=int(meta["graph"]["built_step"]))
         if "graph module" in arrays:
-            sim.graph.memo("links")["module"] = arrays["graph module"]
+            sim.graph.memo("links")["module"] = arrays["graph module"].copy()
     sim.integrator.restore_memory(meta["integrator"], sim.graph)
     if sim._fire is not None and meta["fire"] is not None:
         fire = sim._fire
-        fire.velocity = arrays.get("fire velocity")
+        velocity = arrays.get("fire velocity")
+        fire.velocity = None if velocity is None else velocity.copy()
         fire.step, fire.alpha = float(meta["fire"]["step"]), float(meta["fire"]["alpha"])
         fire.downhill, fire.iterations = int(meta["fire"]["downhill"]), int(
             meta["fire"]["iterations"])

@@ -240,6 +240,10 @@ def _add_search_parsers(sub: Any) -> None:
                        "each, or one for all); repeat for more axes")
     sweep.add_argument("--repeats", type=_positive_int, default=16,
                        help="evaluations (seeds) per grid point (default 16)")
+    sweep.add_argument("--no-fork", action="store_true",
+                       help="grow every evaluation from one cell (by default, values of an "
+                       "axis inside a module founded during development, e.g. a limb's "
+                       "g_max, grow their shared prefix once: the same embryos, bit for bit)")
 
     evolve = sub.add_parser("evolve", help="evolutionary search (CMA-ES + body-plan "
                             "mutations) on Dask")
@@ -280,7 +284,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,
         seconds=args.seconds, seed=args.seed, fitness=args.fitness, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet,
-        plots=not args.no_plots))
+        plots=not args.no_plots, fork=not args.no_fork))
     if isinstance(outcome, int):
         return outcome
     lines = [f"sweep       {len(outcome.summary)} points x {args.repeats} seeds; "

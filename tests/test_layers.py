@@ -9,8 +9,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Core modules and what they may not import (the floors above them).
-CORE = ["genome.py", "scheduler.py", "state.py", "neighbors.py", "delaunay.py", "births.py",
-        "integrate.py", "relax.py", "context.py", "hookspecs.py", "behaviour.py",
+CORE = ["genome.py", "scheduler.py", "fork.py", "state.py", "neighbors.py", "delaunay.py",
+        "births.py", "integrate.py", "relax.py", "context.py", "hookspecs.py", "behaviour.py",
         "checkpoint.py", "atomic.py", "embryo.py", "errors.py"]
 ABOVE = ("morphogen.plugins", "morphogen.physics", "morphogen.search", "morphogen.record")
 

@@ -8,14 +8,16 @@ It runs ``morphogen sweep genomes/quadruped.yaml`` with
 
 - body size: ``modules.body.behaviours.gradients.g_max`` = 4, 5, 6, 7, 8
   (the quadruped's is 6);
-- limb size: both limb modules' ``g_max`` tied, the long limb 4 hops longer
-  than the short one as in the quadruped (10/14): 6/10, 8/12, 10/14, 12/16,
-  14/18 (the paper varies one limb g_max, optimum near 12);
+- limb size: both limb modules' ``g_max`` tied and equal, as in the quadruped
+  (12): 6, 8, 10, 12, 14 (the paper varies one limb g_max, optimum near 12);
 - task ``stairs`` (the paper's challenge), fitness ``straightness``, 16 seeds
   (0-15) per pair, ``--seconds`` of physics (default 10).
 
 Extra options (``--seconds``, ``--workers``, ``--scheduler``, ``--resume``,
-``--repeats``, ``--quiet``) are passed on.
+``--repeats``, ``--quiet``, ``--no-fork``) are passed on. The limb sizes of one
+body size and seed share their growth up to the legs' founding (``morphogen
+sweep`` forks them). ``tools/fig6_report.py DIR`` makes the heat maps, line
+plots and statistics of the results.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import sys
 
 BODY = "modules.body.behaviours.gradients.g_max=4,5,6,7,8"
 LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
-         "modules.long_limb.behaviours.gradients.g_max=6/10,8/12,10/14,12/16,14/18")
+         "modules.long_limb.behaviours.gradients.g_max=6,8,10,12,14")
 
 
 def command(extra: list[str]) -> list[str]:

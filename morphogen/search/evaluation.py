@@ -71,6 +71,65 @@ def _error_text(exc: BaseException) -> str:
     return text if len(text) <= 400 else text[:397] + "..."
 
 
+def _new_row(spec: EvalSpec) -> dict[str, Any]:
+    row: dict[str, Any] = {"key": spec.key, "status": "failed", "fitness": math.nan,
+                           "n_cells": 0, "error": "", "develop_s": 0.0, "behave_s": 0.0,
+                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    row.update({m: None for m in METRICS})
+    return row
+
+
+def _record_error(row: dict[str, Any], spec: EvalSpec, stage: str, exc: BaseException) -> None:
+    from morphogen.errors import GenomeError, UsageError
+
+    if stage == "genome" and isinstance(exc, (GenomeError, UsageError)):
+        text = str(exc).replace("\n  <genome mapping>: ", "; ").replace(
+            "<genome mapping>", f"{spec.source} with its overrides")
+        row["error"] = " ".join(text.split())[:400]
+    else:
+        row["error"] = f"{stage} (seed {spec.seed}): {_error_text(exc)}"
+
+
+def _load(spec: EvalSpec) -> Any:
+    """The spec's genome with its overrides, validated (raises GenomeError, UsageError)."""
+    from morphogen.genome import load_genome
+    from morphogen.search.paths import apply_overrides
+    from morphogen.search.tasks import registry
+
+    registry().get_fitness(spec.fitness)
+    return load_genome(apply_overrides(spec.genome, list(spec.overrides)))
+
+
+def _behave_and_score(spec: EvalSpec, embryo: Any, row: dict[str, Any]) -> None:
+    """Fill ``row`` from the born ``embryo``: its behaviour, metrics and fitness.
+
+    Raises:
+        whatever the physical phase or the fitness raises (the caller records it).
+    """
+    import morphogen
+    from morphogen.search.tasks import registry
+
+    fitness = registry().get_fitness(spec.fitness)
+    row["n_cells"] = int(embryo.n_cells)
+    t0 = time.perf_counter()
+    scene: Any = dict(spec.scene) if isinstance(spec.scene, Mapping) else spec.scene
+    result = morphogen.behave(embryo, scene, seconds=spec.seconds, seed=spec.seed)
+    row["behave_s"] = time.perf_counter() - t0
+    metrics = result.metrics
+    for m in METRICS:
+        row[m] = _row_value(m, metrics.get(m))
+    if metrics.get("nan_or_explosion"):
+        row["status"] = "unstable"
+        row["error"] = (f"physics: NaN or explosion before {spec.seconds:g} s "
+                        f"(stopped at {metrics.get('sim_seconds', 0):.3g} s)")
+        return
+    value = float(fitness.function(metrics, result))
+    if not math.isfinite(value):
+        raise ValueError(f"fitness {spec.fitness} is not finite ({value!r})")
+    row["fitness"] = value
+    row["status"] = "ok"
+
+
 def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
     """Run one evaluation; a plain dict row (never raises for a bad genome).
 
@@ -82,55 +141,75 @@ def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
         ``develop_s`` and ``behave_s`` (wall seconds), ``worker``
         (host:pid).
     """
-    from morphogen.search.paths import apply_overrides
+    import morphogen
 
-    row: dict[str, Any] = {"key": spec.key, "status": "failed", "fitness": math.nan,
-                           "n_cells": 0, "error": "", "develop_s": 0.0, "behave_s": 0.0,
-                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
-    row.update({m: None for m in METRICS})
+    row = _new_row(spec)
     stage = "genome"
     try:
-        import morphogen
-        from morphogen.genome import load_genome
-        from morphogen.search.tasks import registry
-
-        fitness = registry().get_fitness(spec.fitness)
-        data = apply_overrides(spec.genome, list(spec.overrides))
-        genome = load_genome(data)
+        genome = _load(spec)
         stage = "develop"
         t0 = time.perf_counter()
         embryo = morphogen.develop(genome, seed=spec.seed)
         row["develop_s"] = time.perf_counter() - t0
-        row["n_cells"] = int(embryo.n_cells)
         stage = "behave"
-        t0 = time.perf_counter()
-        scene: Any = dict(spec.scene) if isinstance(spec.scene, Mapping) else spec.scene
-        result = morphogen.behave(embryo, scene, seconds=spec.seconds, seed=spec.seed)
-        row["behave_s"] = time.perf_counter() - t0
-        metrics = result.metrics
-        for m in METRICS:
-            row[m] = _row_value(m, metrics.get(m))
-        if metrics.get("nan_or_explosion"):
-            row["status"] = "unstable"
-            row["error"] = (f"physics: NaN or explosion before {spec.seconds:g} s "
-                            f"(stopped at {metrics.get('sim_seconds', 0):.3g} s)")
-            return row
-        stage = "fitness"
-        value = float(fitness.function(metrics, result))
-        if not math.isfinite(value):
-            raise ValueError(f"fitness {spec.fitness} is not finite ({value!r})")
-        row["fitness"] = value
-        row["status"] = "ok"
+        _behave_and_score(spec, embryo, row)
     except Exception as exc:  # recorded, not raised: one bad genome must not stop a sweep
-        from morphogen.errors import GenomeError, UsageError
-
-        if stage == "genome" and isinstance(exc, (GenomeError, UsageError)):
-            text = str(exc).replace("\n  <genome mapping>: ", "; ").replace(
-                "<genome mapping>", f"{spec.source} with its overrides")
-            row["error"] = " ".join(text.split())[:400]
-        else:
-            row["error"] = f"{stage} (seed {spec.seed}): {_error_text(exc)}"
+        _record_error(row, spec, stage, exc)
     return row
+
+
+def evaluate_family(specs: Sequence[EvalSpec]) -> list[dict[str, Any]]:
+    """Run evaluations of one seed whose genomes share a development prefix
+    (:mod:`morphogen.fork`): the prefix grows once, each genome from there.
+
+    The rows are those :func:`evaluate_spec` gives for each spec, in order
+    (the embryos are the same, bit for bit), except ``develop_s``: the first
+    valid spec's includes the shared prefix, the others' only their own growth.
+    A spec whose genome does not validate is a failed row; when the genomes
+    may not share a prefix, each is grown from one cell.
+    """
+    from morphogen import fork
+    from morphogen.errors import GenomeError
+
+    rows = [_new_row(spec) for spec in specs]
+    genomes: dict[int, Any] = {}
+    for i, spec in enumerate(specs):
+        try:
+            genomes[i] = _load(spec)
+        except Exception as exc:
+            _record_error(rows[i], spec, "genome", exc)
+    prefix: fork.Prefix | None = None
+    t_prefix = 0.0
+    if len({spec.seed for spec in specs}) > 1:
+        raise ValueError(f"evaluate_family: one seed per family, got "
+                         f"{sorted({spec.seed for spec in specs})}")
+    shared = len(genomes) > 1
+    if shared:
+        try:
+            fork.forkable_modules(list(genomes.values()))
+        except GenomeError:
+            shared = False
+    if shared:
+        t0 = time.perf_counter()
+        try:
+            prefix = fork.shared_prefix(list(genomes.values()), seed=specs[0].seed)
+        except Exception as exc:  # as each run from one cell would fail: every row records it
+            for i in genomes:
+                _record_error(rows[i], specs[i], "develop", exc)
+            return rows
+        t_prefix = time.perf_counter() - t0
+    for i, genome in genomes.items():
+        spec, row, stage = specs[i], rows[i], "develop"
+        try:
+            t0 = time.perf_counter()
+            embryo = fork.develop_from(prefix, genome, seed=spec.seed)
+            row["develop_s"] = time.perf_counter() - t0 + t_prefix
+            t_prefix = 0.0
+            stage = "behave"
+            _behave_and_score(spec, embryo, row)
+        except Exception as exc:  # recorded, not raised
+            _record_error(row, spec, stage, exc)
+    return rows
 
 
 def evaluate(genome: Any, *, task: str = "walk", seconds: float = 10.0, seed: int = 0,

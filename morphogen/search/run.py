@@ -152,12 +152,14 @@ class SearchRun:
                                  enabled=self.progress)
         self._bar.draw(force=True)
 
-    def evaluate(self, specs: Sequence[EvalSpec], meta: Mapping[str, Mapping[str, Any]],
+    def evaluate(self, specs: Sequence[EvalSpec | tuple[EvalSpec, ...]],
+                 meta: Mapping[str, Mapping[str, Any]],
                  batch: str | None = None) -> None:
         """Run ``specs`` on Dask; append each row, with its ``meta[key]`` cells, as it finishes.
 
         Args:
-            specs: the evaluations not yet in the table (none: nothing starts).
+            specs: the evaluations not yet in the table (none: nothing starts); a
+                tuple is a family sharing a development prefix (one task).
             meta: the table cells each key adds to its result row (varied
                 values, seed, ...).
             batch: names this batch in the Dask keys (a generation), if several.

@@ -1,7 +1,8 @@
 """Evaluations on Dask: an embedded LocalCluster by default, or an existing cluster.
 
 No job queue of our own: every evaluation is one ``Client.submit`` of
-:func:`morphogen.search.evaluation.evaluate_spec` and results are taken in
+:func:`morphogen.search.evaluation.evaluate_spec` (a family sharing a
+development prefix, one of ``evaluate_family``) and results are taken in
 completion order from ``distributed.as_completed``. Fault tolerance is the
 scheduler's: a worker that dies mid-evaluation has its tasks rescheduled on
 another worker (a Nanny restarts the dead process in a LocalCluster); a task
@@ -19,7 +20,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-from morphogen.search.evaluation import EvalSpec, evaluate_spec
+from morphogen.search.evaluation import EvalSpec, evaluate_family, evaluate_spec
 
 #: How long to try reaching an existing scheduler before giving up.
 CONNECT_TIMEOUT = "10s"
@@ -79,20 +80,23 @@ class DaskRunner:
         """Workers the scheduler knows now."""
         return len(self.client.scheduler_info(n_workers=-1)["workers"]) if self.client else 0
 
-    def run(self, specs: Sequence[EvalSpec], token: str,
+    def run(self, specs: Sequence[EvalSpec | tuple[EvalSpec, ...]], token: str,
             function: Callable[[EvalSpec], dict[str, Any]] = evaluate_spec,
             ) -> Iterator[dict[str, Any]]:
         """Submit every spec; yield result rows as they finish (completion order).
 
         Args:
-            specs: the evaluations (their keys unique).
+            specs: the evaluations (their keys unique); a tuple of specs is a
+                family of one seed sharing a development prefix, one task of
+                :func:`morphogen.search.evaluation.evaluate_family`.
             token: prefix making the Dask keys unique to this run.
-            function: the evaluation (picklable by reference).
+            function: the evaluation of a single spec (picklable by reference).
 
         Yields:
             One row per spec; a task lost to ``KilledWorker`` yields a failed
-            row naming it (any other Dask error, e.g. a lost scheduler, raises:
-            what finished is already in the table, ``--resume`` goes on).
+            row for each of its specs (any other Dask error, e.g. a lost
+            scheduler, raises: what finished is already in the table,
+            ``--resume`` goes on).
         """
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
@@ -101,16 +105,20 @@ class DaskRunner:
             return
         assert self.client is not None, "use DaskRunner in a with block"
         futures = {}
-        for spec in specs:
-            fut = self.client.submit(function, spec, key=f"{token}-{spec.key}", pure=False)
-            futures[fut] = spec
+        for unit in specs:
+            family = unit if isinstance(unit, tuple) else (unit,)
+            fn: Callable[..., Any] = evaluate_family if isinstance(unit, tuple) else function
+            fut = self.client.submit(fn, unit, key=f"{token}-{family[0].key}", pure=False)
+            futures[fut] = family
         done = as_completed(list(futures))
         for fut in done:
-            spec = futures.pop(fut)
+            family = futures.pop(fut)
             try:
-                row = fut.result()
+                result = fut.result()
+                rows = result if isinstance(result, list) else [result]
             except KilledWorker as exc:  # it killed several workers: record, go on
-                row = {"key": spec.key, "status": "failed", "fitness": float("nan"),
-                       "error": f"dask: {type(exc).__name__}: {exc}"[:400]}
+                rows = [{"key": spec.key, "status": "failed", "fitness": float("nan"),
+                         "error": f"dask: {type(exc).__name__}: {exc}"[:400]}
+                        for spec in family]
             fut.release()
-            yield row
+            yield from rows

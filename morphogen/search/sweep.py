@@ -75,7 +75,7 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
               repeats: int = 16, task: str = "stairs", seconds: float = 10.0, seed: int = 0,
               fitness: str | None = None, scheduler: str | None = None,
               workers: int | None = None, resume: bool = False, progress: bool = True,
-              client: Any = None, plots: bool = True) -> SweepOutcome:
+              client: Any = None, plots: bool = True, fork: bool = True) -> SweepOutcome:
     """Run (or resume) a sweep; see the module docstring.
 
     Args:
@@ -97,6 +97,10 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
         client: an existing ``distributed.Client`` (tests; overrides
             scheduler and workers).
         plots: write the PNG heat map and line plots (needs matplotlib).
+        fork: evaluations of one seed that differ only on axes inside modules
+            founded during development (:func:`fork_axes`) grow their shared
+            prefix once (:mod:`morphogen.fork`; the same embryos, bit for bit);
+            False grows every evaluation from one cell.
 
     Raises:
         GenomeError: a bad genome file.
@@ -128,7 +132,7 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
                                   scene=scene, fitness=fit, seconds=seconds,
                                   source=str(genome)))
         run.start_progress(len(plan), done=len(plan) - len(specs))
-        run.evaluate(specs, meta)
+        run.evaluate(families(specs, plan, fork_axes(data, varies)) if fork else specs, meta)
     files = run.finish()
     summary = summarize(run.table, varies, repeats)
     files["summary"] = write_summary(summary, varies, run.folder / "summary.csv")
@@ -139,6 +143,36 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
                                  repeats=repeats))
     return SweepOutcome(table=run.table.path, summary=summary, files=files,
                         evaluated=run.evaluated)
+
+
+def fork_axes(genome: dict[str, Any], varies: Sequence[Vary]) -> list[bool]:
+    """For each axis, whether all its paths lie inside one non-root module and
+    outside its ``sa`` block: values along it share development until that module
+    is founded (the rule of :mod:`morphogen.fork`)."""
+    modules = list(genome.get("modules") or {})
+    root = modules[0] if modules else None
+
+    def inside(path: str) -> bool:
+        parts = path.split(".")
+        return (len(parts) >= 3 and parts[0] == "modules" and parts[1] in modules
+                and parts[1] != root and parts[2] != "sa")
+
+    return [all(inside(p) for p in v.paths) for v in varies]
+
+
+def families(specs: Sequence[EvalSpec], plan: Sequence[tuple[int, tuple[int, ...], int, int]],
+             forkable: Sequence[bool]) -> list[EvalSpec | tuple[EvalSpec, ...]]:
+    """The specs grouped into families: one seed and one value on every axis that
+    is not forkable (a family of one is a lone spec), in the order of the first
+    member of each."""
+    if not any(forkable):
+        return list(specs)
+    where = {str(index): (tuple(a for a, f in zip(point, forkable, strict=True) if not f), s)
+             for index, point, _, s in plan}
+    groups: dict[tuple[Any, ...], list[EvalSpec]] = {}
+    for spec in specs:
+        groups.setdefault(where[spec.key], []).append(spec)
+    return [tuple(g) if len(g) > 1 else g[0] for g in groups.values()]
 
 
 def _check_axes(varies: Sequence[Vary]) -> None:
