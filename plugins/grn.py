@@ -352,6 +352,28 @@ def socket_column(module: str) -> str:
     return f"socket:{module}"
 
 
+def _detached(sockets: np.ndarray, linked: np.ndarray, i: np.ndarray,
+              j: np.ndarray) -> np.ndarray:
+    """(N,) bool: socket cells with no path through socket cells to one still linked
+    to the sub-module (the usual answer, none, without labelling the pieces).
+
+    Args:
+        sockets, linked: (N,) bool; ``linked`` ⊂ ``sockets``.
+        i, j: (L,) int link ends.
+    """
+    both = sockets[i] & sockets[j]
+    si, sj = i[both], j[both]
+    reached = linked.copy()
+    count = int(reached.sum())
+    while True:
+        reached[si[reached[sj]]] = True
+        reached[sj[reached[si]]] = True
+        now = int(reached.sum())
+        if now == count:
+            return sockets & ~reached
+        count = now
+
+
 def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
                    identity: np.ndarray) -> None:
     """Regrow lost sub-modules from their sockets.
@@ -378,7 +400,7 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
         linked[j[mine[j] & limb[i]]] = True
         socket[linked] = t
         sockets = mine & (socket == t)
-        if not sockets.any():
+        if not sockets.any() or not _detached(sockets, linked, i, j).any():
             continue
         piece = region_pieces(ctx.links, sockets, ctx.n_cells)
         attached = np.unique(piece[linked & sockets])

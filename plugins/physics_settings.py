@@ -56,26 +56,38 @@ class WalksCheck(CheckBase):
     behave_seed: int = Field(default=0, ge=0, description="Seed of the physics run.")
 
 
-def _stands(embryo: Any, check: StandsCheck) -> Outcome:
-    from morphogen.physics import behave
-
-    m = behave(embryo, "floor", seconds=check.seconds, seed=check.behave_seed,
-               muscles=False).metrics
-    kept = m["com_final_height"] / m["com_start"][2]
-    rests = list(m["placement"].get("face_tissues", []))
+def stand_verdict(metrics: dict[str, Any], check: StandsCheck) -> Outcome:
+    """Whether a run with relaxed muscles (``behave(..., muscles=False)``'s metrics)
+    stood by ``check``: the share of its COM height kept, and the verdict."""
+    kept = metrics["com_final_height"] / metrics["com_start"][2]
+    rests = list(metrics["placement"].get("face_tissues", []))
     ok = kept >= check.height and (check.resting_on is None
                                    or rests == [check.resting_on] * 3)
     return Outcome(kept, ok, f"of the COM height kept, resting on {', '.join(rests) or '?'}")
 
 
-def _walks(embryo: Any, check: WalksCheck) -> Outcome:
-    from morphogen.physics import behave
-
-    m = behave(embryo, check.scene, seconds=check.seconds, seed=check.behave_seed).metrics
+def walk_verdict(metrics: dict[str, Any], check: WalksCheck) -> Outcome:
+    """Whether a run of the gait (``behave``'s metrics) walked by ``check``: the body
+    lengths covered, and the verdict (it also needs the COM kept up, no blow-up)."""
+    m = metrics
     lengths = m["distance"] / m["body_length"] if m["body_length"] > 0 else 0.0
     low = m["com_min_height"] / m["com_start"][2]
     ok = lengths >= check.body_lengths and low >= check.height and not m["nan_or_explosion"]
     return Outcome(lengths, ok, f"body lengths (lowest COM {low:.0%} of its start)")
+
+
+def _stands(embryo: Any, check: StandsCheck) -> Outcome:
+    from morphogen.physics import behave
+
+    return stand_verdict(behave(embryo, "floor", seconds=check.seconds,
+                                seed=check.behave_seed, muscles=False).metrics, check)
+
+
+def _walks(embryo: Any, check: WalksCheck) -> Outcome:
+    from morphogen.physics import behave
+
+    return walk_verdict(behave(embryo, check.scene, seconds=check.seconds,
+                               seed=check.behave_seed).metrics, check)
 
 
 @hookimpl

@@ -19,6 +19,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from morphogen.plugins.physics_settings import WalksCheck
+
 from morphogen.hookspecs import hookimpl
 from morphogen.search.tasks import Fitness, Task
 
@@ -38,8 +40,8 @@ def distance(metrics: Mapping[str, Any], result: Any) -> float:
 
 
 #: upright_distance: the share of its start height the COM must keep to count in full
-#: (the walks criterion of tools/walk_seeds.py and of the ``walks`` expectation).
-UPRIGHT = 0.7
+#: (the default of the ``walks`` expectation, which tools/walk_seeds.py applies).
+UPRIGHT: float = WalksCheck.model_fields["height"].default
 
 
 def upright_distance(metrics: Mapping[str, Any], result: Any) -> float:

@@ -7,12 +7,12 @@ Reads ``DIR/results.csv`` of the body size x limb size sweep and writes
 - ``DIR/fig6_heatmaps.png``: mean straightness (the ``straightness`` fitness:
   0 for a body whose centre of mass moved less than a quarter of its body
   length, so that standing still does not score), mean climb (COM rise from
-  the settled height to the end, m) and the share of bodies that moved, per
+  the settled height: its highest rise, m) and the share of bodies that moved, per
   body g_max (rows) x limb g_max (columns);
 - ``DIR/fig6_lines.png``: the paper's two line plots, fitness against body
   size (one line per limb size) and against limb size (one line per body
   size), mean with a 95% confidence interval (t-based, over the seeds), and
-  the same for climb;
+  the same for the climb;
 - ``DIR/fig6_report.md`` (also printed): the tables and the statistics:
   Spearman's rho and its p-value between body g_max and the fitness (all
   bodies, and per limb size), Kruskal-Wallis over limb sizes (pooled, and
@@ -49,7 +49,8 @@ def read(folder: Path) -> list[dict[str, Any]]:
                     "seed": int(r["seed"]), "fitness": float(r["fitness"]),
                     "climb": float(r["climb"] or "nan"),
                     "distance": float(r["distance"] or "nan"),
-                    "moved": r["moved"] == "True", "cells": int(r["n_cells"]),
+                    "climb_max": float(r["climb_max"] or "nan"),
+                    "moved": r["moved"].lower() == "true", "cells": int(r["n_cells"]),
                     "steps": int(float(r["steps_reached"] or 0))})
     return out
 
@@ -126,7 +127,7 @@ def heatmaps(rows: list[dict[str, Any]], bodies: list[int], limbs: list[int],
     import matplotlib.pyplot as plt
 
     panels = (("fitness", "straightness (0 if it did not move)", "{:.2f}"),
-              ("climb", "climb: COM rise, m", "{:.3f}"),
+              ("climb_max", "climb: highest COM rise, m", "{:.3f}"),
               ("moved", "share that moved ≥ ¼ body length", "{:.0%}"))
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     for ax, (key, title, fmt) in zip(axes, panels, strict=True):
@@ -158,7 +159,8 @@ def lines(rows: list[dict[str, Any]], bodies: list[int], limbs: list[int],
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
-    for row, (key, label) in enumerate((("fitness", "straightness"), ("climb", "climb, m"))):
+    for row, (key, label) in enumerate((("fitness", "straightness"),
+                                        ("climb_max", "highest COM rise, m"))):
         for col, (xs, others, xname, oname, pick) in enumerate((
                 (bodies, limbs, "body g_max", "limb", lambda b, o: (b, o)),
                 (limbs, bodies, "limb g_max", "body", lambda limb, o: (o, limb)))):
@@ -183,14 +185,19 @@ def lines(rows: list[dict[str, Any]], bodies: list[int], limbs: list[int],
 def report(rows: list[dict[str, Any]]) -> str:
     bodies = sorted({r["body"] for r in rows})
     limbs = sorted({r["limb"] for r in rows})
-    out = [f"{len(rows)} successful evaluations; body g_max {bodies}, limb g_max {limbs}", ""]
+    reached = sum(r["steps"] > 0 for r in rows)
+    out = [f"{len(rows)} successful evaluations; body g_max {bodies}, limb g_max {limbs}; "
+           f"{reached} reached a step of the stairs", ""]
     for key, name, fmt in (("fitness", "Straightness (0 for a body that did not move)", ".2f"),
-                           ("climb", "Climb (COM rise, m)", ".3f"),
+                           ("climb_max", "Climb (the highest COM rise over the settled "
+                            "height, m)", ".3f"),
+                           ("climb", "COM rise at the end (m; negative: it sank or fell)",
+                            ".3f"),
                            ("distance", "Net distance (m)", ".2f")):
         out += [f"**{name}**, mean ± std over the seeds:", ""]
         out += table(rows, bodies, limbs, key, fmt)
         out.append("")
-        if key == "distance":
+        if key in ("distance", "climb"):
             continue
         s = statistics(rows, bodies, limbs, key)
         rho, p, n = s["spearman_all"]

@@ -33,11 +33,6 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-STAND_HEIGHT = 0.8   # of the start COM height, after 2 s with relaxed muscles
-WALK_HEIGHT = 0.7    # of the start COM height, kept over the 10 s walk
-WALK_LENGTHS = 1.0   # body lengths in 10 s
-
-
 def seed_list(text: str) -> list[int]:
     """'0-15' or '0,3,5' → seeds."""
     seeds: list[int] = []
@@ -61,10 +56,6 @@ def apply_override(genome: dict[str, Any], assignment: str) -> None:
     node[parts[-1]] = yaml.safe_load(value)
 
 
-def on_hooves(placement: dict[str, Any]) -> bool:
-    return list(placement.get("face_tissues", [])) == ["hoof"] * 3
-
-
 def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
     import morphogen
 
@@ -77,21 +68,27 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, A
 
 def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
     """The born embryo 2 s on the floor with relaxed muscles (does it stand?), then
-    10 s of its gait (does it walk?): the criteria of the module docstring."""
+    10 s of its gait (does it walk?): the criteria of the module docstring, which are
+    the ``stands`` (on hooves) and ``walks`` expectation kinds with their defaults."""
+    from morphogen.plugins.physics_settings import (
+        StandsCheck,
+        WalksCheck,
+        stand_verdict,
+        walk_verdict,
+    )
+
     from morphogen.physics import behave
 
     stand = behave(embryo, "floor", seconds=2.0, seed=behave_seed, muscles=False).metrics
     walk = behave(embryo, "floor", seconds=10.0, seed=behave_seed).metrics
-    h0, h_stand = stand["com_start"][2], stand["com_final_height"]
-    w0 = walk["com_start"][2]
-    lengths = walk["distance"] / walk["body_length"]
+    stood = stand_verdict(stand, StandsCheck(kind="stands", resting_on="hoof"))
+    walked = walk_verdict(walk, WalksCheck(kind="walks"))
     return {
-        "stand_height": h_stand / h0, "rests_on": stand["placement"].get("face_tissues", []),
-        "stands": bool(h_stand >= STAND_HEIGHT * h0 and on_hooves(stand["placement"])),
-        "distance_m": walk["distance"], "body_lengths": lengths, "sway_m": walk["sway"],
-        "com_start": w0, "com_end": walk["com_final_height"],
-        "com_min": walk["com_min_height"],
-        "walks": bool(lengths >= WALK_LENGTHS and walk["com_min_height"] >= WALK_HEIGHT * w0),
+        "stand_height": stood.value, "rests_on": stand["placement"].get("face_tissues", []),
+        "stands": bool(stood.passed),
+        "distance_m": walk["distance"], "body_lengths": walked.value, "sway_m": walk["sway"],
+        "com_start": walk["com_start"][2], "com_end": walk["com_final_height"],
+        "com_min": walk["com_min_height"], "walks": bool(walked.passed),
     }
 
 
