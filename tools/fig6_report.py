@@ -225,6 +225,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="the sweep's --out folder")
     args = parser.parse_args(argv)
+    if not (args.folder / "results.csv").is_file():
+        parser.error(f"{args.folder}: no results.csv (the --out folder of "
+                     "tools/fig6_sweep.py)")
     rows = read(args.folder)
     if not rows:
         parser.error(f"{args.folder}/results.csv: no successful evaluation")
