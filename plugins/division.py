@@ -190,6 +190,9 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     value = sum(w * counters[a].astype(np.float64) for a, w in field.heading.items())
     grad = _unit(_fresh_gradient(ctx, value, valid, fresh, cells))
     for (a, b), w in splay.items():
+        if field.splay_frame == "axes":
+            grad = grad + w * _pole_side(ctx, a, b, counters, cells)
+            continue
         away = np.abs(counters[a].astype(np.float64) - counters[b])
         grad = grad + w * _unit(_fresh_gradient(ctx, away, valid, fresh, cells))
     if field.outward:
@@ -233,6 +236,24 @@ def _fresh_gradient(ctx, value: np.ndarray, valid: np.ndarray, fresh: np.ndarray
     np.add.at(rhs, i, dx * dc[:, None])
     np.add.at(rhs, j, dx * dc[:, None])
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
+
+
+def _pole_side(ctx, a: str, b: str, counters: dict[str, np.ndarray],
+               cells: np.ndarray) -> np.ndarray:
+    """(k, dim) the unit vector from the root's ``b`` source to its ``a`` source,
+    signed toward the pole each of ``cells`` is nearer by its counters (0 on a tie,
+    or when a source has no cell)."""
+    ends = []
+    for letter in (a, b):
+        name = f"source:{letter}"
+        where = (np.flatnonzero(ctx.column(name)) if name in ctx.columns
+                 else np.zeros(0, np.int64))
+        if not len(where):
+            return np.zeros((len(cells), ctx.dim))
+        ends.append(ctx.positions[where].mean(axis=0))
+    axis = _unit((ends[0] - ends[1])[None, :])[0]
+    side = np.sign(counters[b][cells].astype(np.float64) - counters[a][cells])
+    return side[:, None] * axis[None, :]
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -81,6 +81,12 @@ class TipDivision(StrictModel):
         "between the A and B poles, toward whichever pole the cell is nearer (the "
         "gradient of |g_A - g_B|), so limbs founded on either side of the body splay "
         "symmetrically (e.g. {W-E: 0.5, F-B: 0.5}).")
+    splay_frame: Literal["gradient", "axes"] = Field(default="gradient", description=
+        "How splay finds the direction away from the mid-plane: gradient: the local "
+        "gradient of |g_A - g_B| over the cell's links (hop counts, coarse near a "
+        "corner); axes: the straight line from the root's B source to its A source, "
+        "signed toward the pole the cell is nearer (g_A < g_B: toward A), the same "
+        "for every cell on one side.")
     shared_heading: bool = Field(default=False, description="The cells that join this "
         "module together, in one connected piece, start with one polarity: the mean of "
         "their own headings, so a limb grows straight from its whole founding patch.")

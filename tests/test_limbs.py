@@ -218,3 +218,39 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
         return float(np.linalg.norm(lateral, axis=1).mean())
 
     assert feet_out(grown["splayed"]) > 1.2 * feet_out(grown["plain"])
+
+
+def _feet_ahead(genome: dict, seed: int) -> list[float]:
+    """|x| of each leg's lowest cell in the body's frame (x ahead), development units."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    import morphogen
+    from morphogen.physics import body_from_embryo
+
+    body = body_from_embryo(morphogen.develop(genome, seed=seed))
+    a, b = body.links[:, 0], body.links[:, 1]
+    inside = (body.module[a] == body.module[b]) & (body.module[a] > 0)
+    graph = coo_matrix((np.ones(int(inside.sum())), (a[inside], b[inside])),
+                       shape=(body.n, body.n))
+    piece = connected_components(graph, directed=False)[1]
+    out = []
+    for p in np.unique(piece[body.module > 0]):
+        cells = np.flatnonzero(piece == p)
+        if len(cells) >= 5:
+            out.append(abs(float(body.positions[cells[np.argmin(body.positions[cells, 2])], 0])))
+    return out
+
+
+def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
+    # seed 8 of the quadruped: with the splay of the hop-count gradient one leg grows
+    # sideways, its foot 1.8 units from the body's F-B mid-plane (docs/physics.md)
+    import yaml
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome.pop("expect")
+    assert min(_feet_ahead(genome, 8)) < 2.5
+    for limb in ("short_limb", "long_limb"):
+        genome["modules"][limb]["division"]["splay_frame"] = "axes"
+    feet = _feet_ahead(genome, 8)
+    assert len(feet) == 4 and min(feet) > 3.0, feet
