@@ -136,10 +136,9 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
     """
     from morphogen.neighbors import LinkGraph
 
-    path = source
     state = sim.state
     if meta["columns"] != list(state.columns):
-        raise CheckpointError(f"{path}: its columns differ from this run's plugins' "
+        raise CheckpointError(f"{source}: its columns differ from this run's plugins' "
                               "(a plugin was added or removed since)")
     n = int(meta["n"])
     try:
@@ -150,7 +149,7 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
         for name in state.columns:
             state.column(name)[...] = arrays[f"column {name}"]
     except (KeyError, ValueError) as exc:
-        raise CheckpointError(f"{path}: damaged cell state ({exc})") from None
+        raise CheckpointError(f"{source}: damaged cell state ({exc})") from None
     sim.step = int(meta["step"])
     sim.stop_reason = str(meta.get("stop_reason", ""))
     sim.born = bool(meta["born"])

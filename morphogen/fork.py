@@ -9,8 +9,8 @@ holds, :func:`morphogen.checkpoint.capture`), and grows every genome from it.
 Each embryo is the one :func:`morphogen.develop` grows from one cell, bit for
 bit (``tests/test_fork.py`` compares them over a grid of limb sizes).
 
-What may differ between the genomes of a family (:func:`forkable_modules`,
-checked by :func:`forkable_modules`): anything inside ``modules.<name>`` of a
+What may differ between the genomes of a family (checked by
+:func:`forkable_modules`): anything inside ``modules.<name>`` of a
 module that is not the root module (the first, where development starts), except
 its ``sa`` block: the self-assembly parameters of every module are read by
 the mechanics of every step (the interaction cut-offs are the smallest over
@@ -23,10 +23,16 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from morphogen.embryo import Embryo
 from morphogen.errors import GenomeError
 from morphogen.genome import load_genome
+
+
+def _loaded(genomes: Sequence[Any]) -> list[Any]:
+    """The genomes validated: loaded ones as they are, paths and mappings loaded."""
+    return [g if isinstance(g, BaseModel) else load_genome(g) for g in genomes]
 
 
 def forkable_modules(genomes: Sequence[Any]) -> tuple[str, ...]:
@@ -92,7 +98,7 @@ def shared_prefix(genomes: Sequence[Any], *, seed: int = 0) -> Prefix | None:
     from morphogen import checkpoint
     from morphogen.scheduler import Simulation
 
-    genomes = [load_genome(g) for g in genomes]
+    genomes = _loaded(genomes)
     modules = forkable_modules(genomes)
     sim = Simulation(genomes[0], seed=seed)
     index = [sim.module_names.index(m) for m in modules]
@@ -137,7 +143,7 @@ def develop_family(genomes: Sequence[Any], *, seed: int = 0) -> Iterator[Embryo]
     Raises:
         GenomeError: genomes that may not share a prefix.
     """
-    genomes = [load_genome(g) for g in genomes]
+    genomes = _loaded(genomes)
     prefix = shared_prefix(genomes, seed=seed) if len(genomes) > 1 else None
     for genome in genomes:
         yield develop_from(prefix, genome, seed=seed)

@@ -79,10 +79,11 @@ def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
 
     from morphogen.physics import behave
 
-    stand = behave(embryo, "floor", seconds=2.0, seed=behave_seed, muscles=False).metrics
-    walk = behave(embryo, "floor", seconds=10.0, seed=behave_seed).metrics
-    stood = stand_verdict(stand, StandsCheck(kind="stands", resting_on="hoof"))
-    walked = walk_verdict(walk, WalksCheck(kind="walks"))
+    stands, walks = StandsCheck(kind="stands", resting_on="hoof"), WalksCheck(kind="walks")
+    stand = behave(embryo, "floor", seconds=stands.seconds, seed=behave_seed,
+                   muscles=False).metrics
+    walk = behave(embryo, walks.scene, seconds=walks.seconds, seed=behave_seed).metrics
+    stood, walked = stand_verdict(stand, stands), walk_verdict(walk, walks)
     return {
         "stand_height": stood.value, "rests_on": stand["placement"].get("face_tissues", []),
         "stands": bool(stood.passed),

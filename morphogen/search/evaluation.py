@@ -171,6 +171,9 @@ def evaluate_family(specs: Sequence[EvalSpec]) -> list[dict[str, Any]]:
     from morphogen import fork
     from morphogen.errors import GenomeError
 
+    seeds = sorted({spec.seed for spec in specs})
+    if len(seeds) > 1:
+        raise ValueError(f"evaluate_family: one seed per family, got {seeds}")
     rows = [_new_row(spec) for spec in specs]
     genomes: dict[int, Any] = {}
     for i, spec in enumerate(specs):
@@ -180,19 +183,12 @@ def evaluate_family(specs: Sequence[EvalSpec]) -> list[dict[str, Any]]:
             _record_error(rows[i], spec, "genome", exc)
     prefix: fork.Prefix | None = None
     t_prefix = 0.0
-    if len({spec.seed for spec in specs}) > 1:
-        raise ValueError(f"evaluate_family: one seed per family, got "
-                         f"{sorted({spec.seed for spec in specs})}")
-    shared = len(genomes) > 1
-    if shared:
-        try:
-            fork.forkable_modules(list(genomes.values()))
-        except GenomeError:
-            shared = False
-    if shared:
+    if len(genomes) > 1:
         t0 = time.perf_counter()
         try:
-            prefix = fork.shared_prefix(list(genomes.values()), seed=specs[0].seed)
+            prefix = fork.shared_prefix(list(genomes.values()), seed=seeds[0])
+        except GenomeError:  # genomes that may not share a prefix: each from one cell
+            prefix = None
         except Exception as exc:  # as each run from one cell would fail: every row records it
             for i in genomes:
                 _record_error(rows[i], specs[i], "develop", exc)

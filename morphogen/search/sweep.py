@@ -146,9 +146,9 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
 
 
 def fork_axes(genome: dict[str, Any], varies: Sequence[Vary]) -> list[bool]:
-    """For each axis, whether all its paths lie inside one non-root module and
-    outside its ``sa`` block: values along it share development until that module
-    is founded (the rule of :mod:`morphogen.fork`)."""
+    """For each axis, whether all its paths lie inside non-root modules, outside
+    their ``sa`` blocks: values along it share development until such a module is
+    founded (the rule of :mod:`morphogen.fork`)."""
     modules = list(genome.get("modules") or {})
     root = modules[0] if modules else None
 
