@@ -151,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             genome = yaml.safe_load(f)
         genome.pop("expect", None)
         for assignment in args.set:
-            apply_override(genome, assignment)
+            genome = apply_override(genome, assignment)
     except (ValueError, OSError) as exc:
         parser.error(str(exc))
     if args.jobs < 1:

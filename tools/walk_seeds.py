@@ -44,16 +44,21 @@ def seed_list(text: str) -> list[int]:
     return seeds
 
 
-def apply_override(genome: dict[str, Any], assignment: str) -> None:
-    """Set a dotted genome field from ``KEY=VALUE`` (VALUE read as YAML)."""
+def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
+    """A copy of ``genome`` with a dotted field set from ``KEY=VALUE`` (VALUE read as
+    YAML). The copy shares no block with the file's anchors: setting a field of one
+    module never changes another module that reused the block (``*limb_structure``),
+    as in ``morphogen sweep``."""
+    from morphogen.errors import GenomeError
+    from morphogen.search.paths import apply_overrides
+
     key, sep, value = assignment.partition("=")
     if not sep or not key:
         raise ValueError(f"--set {assignment!r}: expected KEY=VALUE")
-    node = genome
-    parts = key.split(".")
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
-    node[parts[-1]] = yaml.safe_load(value)
+    try:
+        return apply_overrides(genome, [(key, yaml.safe_load(value))])
+    except GenomeError as exc:
+        raise ValueError(f"--set {assignment!r}: {exc}") from None
 
 
 def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
@@ -107,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.genome) as f:
             genome = yaml.safe_load(f)
         for assignment in args.set:
-            apply_override(genome, assignment)
+            genome = apply_override(genome, assignment)
     except (ValueError, OSError) as exc:
         parser.error(str(exc))
     rows = []

@@ -1,0 +1,45 @@
+"""``--set`` of tools/walk_seeds.py and tools/regeneration.py: a copy of the genome
+with one field set, like ``morphogen sweep``'s overrides (a YAML anchor's block stays
+with the other module that reuses it)."""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("morphogen_tools_walk_seeds",
+                                               ROOT / "tools" / "walk_seeds.py")
+assert _spec is not None and _spec.loader is not None
+walk_seeds = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = walk_seeds
+_spec.loader.exec_module(walk_seeds)
+
+GAIT = "modules.short_limb.behaviours.structure.gait.period"
+
+
+def test_set_changes_one_module_and_leaves_the_file_data_alone():
+    genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    before = copy.deepcopy(genome)
+    changed = walk_seeds.apply_override(genome, f"{GAIT}=0.3")
+    limbs = changed["modules"]
+    assert limbs["short_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.3
+    # the long limb reuses the short limb's structure block through an anchor
+    assert limbs["long_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.45
+    assert genome == before
+
+
+def test_set_reads_a_yaml_value_and_names_a_bad_path():
+    genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    changed = walk_seeds.apply_override(
+        genome, "modules.long_limb.division.splay={W-E: 0.2, F-B: 0.7}")
+    assert changed["modules"]["long_limb"]["division"]["splay"] == {"W-E": 0.2, "F-B": 0.7}
+    with pytest.raises(ValueError, match=r"modules\.wing"):
+        walk_seeds.apply_override(genome, "modules.wing.division.kind=tip")
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        walk_seeds.apply_override(genome, "physics.horseshoe")
