@@ -78,6 +78,13 @@ def test_no_cell_near_the_world_is_parked():
                 close |= np.all((xs > a - 2 * plan.radius) & (xs < b + 2 * plan.radius), axis=1)
             assert not np.any(close & ~world._in_world), f"step {step}"
             parked_share.append(1.0 - world._in_world.mean())
+            if step == 399:  # a parked cell sleeps where it was put
+                parked = np.flatnonzero(~world._in_world)
+                for i in parked[:5].tolist():
+                    bid = int(world._sphere_ids[i])
+                    where = pybullet.getBasePositionAndOrientation(
+                        bid, physicsClientId=world.cid)[0]
+                    assert np.allclose(where, world._parking[i])
     assert np.mean(parked_share) > 0.5
 
 
@@ -127,6 +134,19 @@ def test_compiled_and_numpy_loops_agree():
                    0.1, lo, hi, *outs[1])
     assert np.allclose(outs[0][0], outs[1][0], atol=1e-14)
     assert np.array_equal(outs[0][2], outs[1][2]) and outs[0][2].any() and not outs[0][2].all()
+    q = rng.normal(size=(3, 4))
+    states = [np.concatenate([com, q / np.linalg.norm(q, axis=1, keepdims=True),
+                              np.zeros((3, 9))], axis=1) for _ in range(2)]
+    poses = [(np.zeros((m, 3)), np.zeros((m, 3))) for _ in range(2)]
+    sp._poses_numpy(states[0], x, cells, owner, v, 1e-3, *poses[0])
+    sp.rigid_poses(states[1], x, cells, owner, v, 1e-3, *poses[1])
+    assert np.allclose(states[0], states[1], rtol=0, atol=1e-15)
+    rot = states[0][:, 7:].reshape(3, 3, 3)
+    assert np.allclose(rot @ rot.transpose(0, 2, 1), np.eye(3), atol=1e-12)
+    # the compiled loop adds a rotation's terms in numpy's einsum order: the same bits
+    # where numpy's einsum takes that order (tools/bench_physics.py's machines)
+    np.testing.assert_array_max_ulp(poses[0][0][cells], poses[1][0][cells], maxulp=2)
+    np.testing.assert_array_max_ulp(poses[0][1][cells], poses[1][1][cells], maxulp=2**20)
 
 
 def test_hinge_joints_hold_their_pivots():

@@ -18,9 +18,10 @@ FIXED constraints.
 A cell that cannot touch a world body during the next step (nothing but
 gravity and its springs act on it) is advanced with PyBullet's own update,
 bit for bit (:func:`morphogen.physics.springs.free_flight`), and parked in
-PyBullet, far away and colliding with nothing, until it comes near the world
-again (:meth:`World.advance`): PyBullet steps only the bone bodies and the
-cells at the world.
+PyBullet, far away, asleep and colliding with nothing, until it comes near the
+world again (:meth:`World.advance`): PyBullet steps only the bone bodies and
+the cells at the world. The rigid bodies' cells are placed from their poses
+by a compiled loop (:func:`morphogen.physics.springs.rigid_poses`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from morphogen.physics.body import BONE, HOOF, JOINT
 from morphogen.physics.plan import Plan
 from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
-from morphogen.physics.springs import body_wrench, free_flight, spring_forces
+from morphogen.physics.springs import body_wrench, free_flight, rigid_poses, spring_forces
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 
@@ -61,22 +62,6 @@ def collision_cells(local: np.ndarray, limit: int = MAX_COMPOUND_CHILDREN) -> np
         chosen.append(nxt)
         dist = np.minimum(dist, np.linalg.norm(local - local[nxt], axis=1))
     return np.sort(np.array(chosen))
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(B, 4) quaternions (x, y, z, w) to (B, 3, 3) rotation matrices."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.empty((len(q), 3, 3))
-    out[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    out[:, 0, 1] = 2 * (x * y - z * w)
-    out[:, 0, 2] = 2 * (x * z + y * w)
-    out[:, 1, 0] = 2 * (x * y + z * w)
-    out[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    out[:, 1, 2] = 2 * (y * z - x * w)
-    out[:, 2, 0] = 2 * (x * z - y * w)
-    out[:, 2, 1] = 2 * (y * z + x * w)
-    out[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
 
 
 def matrix_to_quat(r: np.ndarray) -> list[float]:
@@ -240,8 +225,12 @@ class World:
         self._damp = (1.0 - s.linear_damping) ** self.h
         self._gravity = np.array([0.0, 0.0, -self.scene.gravity])
         self._com = np.array([plan.bodies[b].com for b in self._compound_body]).reshape(-1, 3)
+        self._states = np.zeros((len(compound_cells), 16))
         self._fixed_boxes: list[Any] | None = None
         self._no_box = np.zeros((0, 3))
+        self._static_boxes = (self._no_box, self._no_box)
+        self._gravity_set = 0  # how often the world's gravity was set
+        self._parked_under = np.zeros(len(sphere_bodies), np.int64)  # ... when each was parked
         self._movable: list[int] = []
         n = len(sphere_bodies)
         self._near = np.zeros(n, bool)
@@ -270,6 +259,7 @@ class World:
         g = self.scene.gravity * fraction
         self._gravity = np.array([0.0, 0.0, -g])
         p.setGravity(0, 0, -g, physicsClientId=self.cid)
+        self._gravity_set += 1
 
     def ball_position(self) -> np.ndarray | None:
         if self.ball is None:
@@ -288,7 +278,15 @@ class World:
                     self._movable.append(wb)
                 else:
                     self._fixed_boxes.append(p.getAABB(wb, physicsClientId=cid))
-        boxes = self._fixed_boxes + [p.getAABB(wb, physicsClientId=cid) for wb in self._movable]
+            if not self._movable:  # all static: the same corners at every step
+                self._static_boxes = self._corners(self._fixed_boxes)
+        if not self._movable:
+            return self._static_boxes
+        return self._corners(self._fixed_boxes + [p.getAABB(wb, physicsClientId=cid)
+                                                  for wb in self._movable])
+
+    def _corners(self, boxes: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+        """(B, 3) lower and upper corners of PyBullet's AABBs ``boxes``, m."""
         if not boxes:
             return self._no_box, self._no_box
         arr = np.array(boxes, float)
@@ -344,31 +342,47 @@ class World:
             new[cell] = get(bid, cid)[0]
         vel[cells] = (new[cells] - x[cells]) / h
         if len(self._compound_ids):
-            states = [get(bid, cid) for bid in self._compound_ids]
-            self._com = np.array([st[0] for st in states])
-            rot = quat_to_matrix(np.array([st[1] for st in states]))
-            cc, owner = self._compound_all, self._compound_owner
-            new[cc] = self._com[owner] + np.einsum("nij,nj->ni", rot[owner], plan.local[cc])
-            vel[cc] = (new[cc] - x[cc]) / h
+            states = self._states
+            states[:, :7] = [pos + orn for pos, orn in (get(bid, cid)
+                                                        for bid in self._compound_ids)]
+            rigid_poses(states, plan.local, self._compound_all, self._compound_owner, x, h,
+                        new, vel)
+            self._com = states[:, :3].copy()
         self.v = vel
         self.x = new
 
     def _swap(self, need: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
         """Put the sphere cells that ``need`` (n,) PyBullet back at their state
-        ``x``, ``v`` ((M, 3), m and m/s) and park the others."""
+        ``x``, ``v`` ((M, 3), m and m/s) and park the others.
+
+        A parked body sleeps (PyBullet neither moves it nor updates it), so a
+        world of mostly parked cells steps at the cost of the few in it. PyBullet
+        gives a new world gravity to the bodies awake only: a body that slept
+        through a change of gravity (the settling ramp) gets it when it wakes.
+        """
+        if not (need ^ self._in_world).any():  # no cell comes or goes (most steps)
+            return
         cid, sc, ids = self.cid, self._sphere_cell, self._sphere_ids
-        mask = p.setCollisionFilterGroupMask
-        for i in np.flatnonzero(need & ~self._in_world).tolist():
+        mask, dynamics = p.setCollisionFilterGroupMask, p.changeDynamics
+        back = np.flatnonzero(need & ~self._in_world)
+        for i in back.tolist():
             bid, c = int(ids[i]), int(sc[i])
             p.resetBasePositionAndOrientation(bid, x[c].tolist(), [0, 0, 0, 1], cid)
             p.resetBaseVelocity(bid, v[c].tolist(), [0, 0, 0], cid)
             mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
-        for i in np.flatnonzero(~need & self._in_world).tolist():
+            dynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                     physicsClientId=cid)
+        if np.any(self._parked_under[back] != self._gravity_set):
+            p.setGravity(*self._gravity.tolist(), physicsClientId=cid)
+        away = np.flatnonzero(~need & self._in_world)
+        for i in away.tolist():
             bid = int(ids[i])
             mask(bid, -1, 0, 0, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, self._parking[i].tolist(), [0, 0, 0, 1],
                                               cid)
             p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
+            dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
+        self._parked_under[away] = self._gravity_set
         self._in_world = need.copy()
 
     def ground_forces(self) -> np.ndarray:

@@ -85,6 +85,51 @@ def _predict_loop(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.nda
         near[i] = hit
 
 
+def _poses_loop(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                x: np.ndarray, h: float, new: np.ndarray,
+                vel: np.ndarray) -> None:  # pragma: no cover - compiled
+    for o in range(states.shape[0]):
+        qx, qy, qz, qw = states[o, 3], states[o, 4], states[o, 5], states[o, 6]
+        states[o, 7] = 1 - 2 * (qy * qy + qz * qz)
+        states[o, 8] = 2 * (qx * qy - qz * qw)
+        states[o, 9] = 2 * (qx * qz + qy * qw)
+        states[o, 10] = 2 * (qx * qy + qz * qw)
+        states[o, 11] = 1 - 2 * (qx * qx + qz * qz)
+        states[o, 12] = 2 * (qy * qz - qx * qw)
+        states[o, 13] = 2 * (qx * qz - qy * qw)
+        states[o, 14] = 2 * (qy * qz + qx * qw)
+        states[o, 15] = 1 - 2 * (qx * qx + qy * qy)
+    for i in range(cells.shape[0]):
+        c = cells[i]
+        o = owner[i]
+        lx, ly, lz = local[c, 0], local[c, 1], local[c, 2]
+        for k in range(3):
+            r = 7 + 3 * k
+            # the terms added in the order of numpy's einsum for a 3-term contraction
+            turned = (states[o, r] * lx + states[o, r + 2] * lz) + states[o, r + 1] * ly
+            new[c, k] = states[o, k] + turned
+            vel[c, k] = (new[c, k] - x[c, k]) / h
+
+
+def _poses_numpy(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                 x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
+    q = states[:, 3:7]
+    qx, qy, qz, qw = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    rot = np.empty((len(q), 3, 3))
+    rot[:, 0, 0] = 1 - 2 * (qy * qy + qz * qz)
+    rot[:, 0, 1] = 2 * (qx * qy - qz * qw)
+    rot[:, 0, 2] = 2 * (qx * qz + qy * qw)
+    rot[:, 1, 0] = 2 * (qx * qy + qz * qw)
+    rot[:, 1, 1] = 1 - 2 * (qx * qx + qz * qz)
+    rot[:, 1, 2] = 2 * (qy * qz - qx * qw)
+    rot[:, 2, 0] = 2 * (qx * qz - qy * qw)
+    rot[:, 2, 1] = 2 * (qy * qz + qx * qw)
+    rot[:, 2, 2] = 1 - 2 * (qx * qx + qy * qy)
+    states[:, 7:16] = rot.reshape(-1, 9)
+    new[cells] = states[owner, :3] + np.einsum("nij,nj->ni", rot[owner], local[cells])
+    vel[cells] = (new[cells] - x[cells]) / h
+
+
 def _predict_numpy(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.ndarray,
                    inv_mass: np.ndarray, damp: float, gravity: np.ndarray, h: float,
                    margin: float, lo: np.ndarray, hi: np.ndarray, new: np.ndarray,
@@ -130,7 +175,7 @@ _chosen: tuple[Callable[..., None], ...] | None = None
 def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
-        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy)
+        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -138,7 +183,8 @@ def _kernels() -> tuple[Callable[..., None], ...]:
                 pass
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
-                               for fn in (_forces_loop, _wrench_loop, _predict_loop))
+                               for fn in (_forces_loop, _wrench_loop, _predict_loop,
+                                          _poses_loop))
         _chosen = chosen
     return _chosen
 
@@ -156,6 +202,8 @@ def load() -> None:
         kernels[2](x, x, x, np.zeros(1, np.int64), one, 1.0, np.zeros(3), 1.0, 1.0,
                    np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
                    np.zeros(1, bool))
+        kernels[3](np.zeros((1, 16)), x, np.zeros(1, np.int64), np.zeros(1, np.int64), x,
+                   1.0, np.zeros((2, 3)), np.zeros((2, 3)))
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -206,3 +254,21 @@ def free_flight(x: np.ndarray, v: np.ndarray, force: np.ndarray, cells: np.ndarr
     """
     _kernels()[2](x, v, force, cells, inv_mass, damp, gravity, h, margin, lo, hi, new,
                   vel, near)
+
+
+def rigid_poses(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
+    """Where the cells of the rigid bodies are after a step, and their velocities.
+
+    Args:
+        states: (B, 16) each body's centre of mass (m, columns 0-2) and
+            orientation quaternion (x, y, z, w; columns 3-6) as PyBullet gives
+            them; columns 7-15 receive its rotation matrix, row by row.
+        local: (M, 3) every cell's offset in its body's frame, m.
+        cells: (K,) int64 cells of the bodies; ``owner`` (K,) their body index.
+        x: (M, 3) positions before the step, m; h: the step, s.
+        new, vel: (M, 3) outputs, written at ``cells`` only: the positions
+            (centre + rotation · offset, m) and the finite-difference
+            velocities (new − x)/h, m/s.
+    """
+    _kernels()[3](states, local, cells, owner, x, h, new, vel)
