@@ -434,6 +434,31 @@ def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str
     return group, names, schedules
 
 
+def gait_schedules(genome: Any, embryo: Any) -> list[dict[str, float]]:
+    """The schedules ``genome``'s gaits give the muscle groups of a born ``embryo``.
+
+    A group takes the gait of the module it was made in (the limb its muscle
+    grew in; the root module for the root's own muscle), as at birth, so that
+    an embryo grown with another gait (or other physics) can be given this
+    genome's: the rest of development never reads the gait.
+
+    Returns:
+        One dict (period, phase, amplitude, duty) per name of
+        ``embryo.structure['muscle_groups']``, in order.
+    """
+    group = embryo.columns["muscle_group"]
+    out = []
+    for g, name in enumerate(embryo.structure.get("muscle_groups", [])):
+        modules = np.unique(embryo.module[group == g])
+        made_in = int(modules[modules > 0].min()) if (modules > 0).any() else 0
+        params = _params(genome, genome.module_names[made_in])
+        if params is None:
+            raise ValueError(f"muscle group {name}: module "
+                             f"{genome.module_names[made_in]!r} has no structure")
+        out.append(params.gait.schedule(name))
+    return out
+
+
 def _region_name(embryo: Any, members: np.ndarray, i: np.ndarray, j: np.ndarray,
                  letters: list[str]) -> str:
     """The root-module region a piece borders, e.g. ``WSF``, from the root's counters."""

@@ -185,3 +185,35 @@ def test_a_candidates_score_is_the_mean_lower_quartile_or_worst_of_its_seeds():
     with pytest.raises(SystemExit) as exit_:
         evolve.parse_args(["g.yaml", "--out", "x", "--budget", "4", "--score", "median"])
     assert exit_.value.code == 2
+
+
+def test_a_worker_grows_a_seed_once_while_only_gaits_and_physics_vary():
+    """Development never reads the gaits, the physics or the expectations: a process
+    keeps its born embryos, and an evaluation that differs from a kept one only there
+    gets that embryo with its own schedules, the row it would get when grown."""
+    from morphogen.search import evaluation as ev
+
+    data = yaml.safe_load(QUADRUPED.read_text().replace("gradients: {g_max: 6}",
+                                                        "gradients: {g_max: 5}"))
+    assert data["modules"]["body"]["behaviours"]["gradients"]["g_max"] == 5  # legged, 249 cells
+    gait = ("modules.short_limb.behaviours.structure.gait.period", 0.3)
+    stiff = ("physics.muscle_stiffness", 15000.0)
+
+    def spec(*overrides):
+        return ev.EvalSpec(key="k", genome=data, overrides=overrides, seed=1, scene="floor",
+                           fitness="distance", seconds=1.5)
+
+    ev._BORN.clear()
+    grown = ev.evaluate_spec(spec(gait, stiff))
+    ev._BORN.clear()
+    base = ev.evaluate_spec(spec())
+    reborn = ev.evaluate_spec(spec(gait, stiff))
+    assert len(ev._BORN) == 1  # the second evaluation grew nothing
+    timed = {"develop_s", "behave_s", "worker"}
+    assert grown["status"] == "ok"
+    assert {k: v for k, v in reborn.items() if k not in timed} == \
+        {k: v for k, v in grown.items() if k not in timed}
+    assert reborn["distance"] != base["distance"]  # its own gait and physics did behave
+    ev.evaluate_spec(spec(("modules.body.behaviours.gradients.g_max", 4)))
+    assert len(ev._BORN) == 2  # a development gene: grown anew
+    ev._BORN.clear()

@@ -11,10 +11,13 @@ error), never an exception.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import os
 import socket
 import time
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -100,6 +103,65 @@ def _load(spec: EvalSpec) -> Any:
     return load_genome(apply_overrides(spec.genome, list(spec.overrides)))
 
 
+#: Embryos born in this process (a worker), by what their development read (see
+#: :func:`development_key`), most recent last: a search that varies only what is
+#: read after birth (the physics, the gaits) grows each seed once per worker.
+_BORN: OrderedDict[str, Any] = OrderedDict()
+#: How many born embryos a process keeps.
+BORN_CACHE = 16
+
+
+def development_key(spec: EvalSpec) -> str:
+    """What the development of ``spec`` reads, as text: its genome data after the
+    overrides without the fields read only after birth (``physics``, ``expect`` and
+    every module's ``behaviours.structure.gait``), and its seed. Two specs with the
+    same key grow the same embryo, bit for bit, but for its muscle schedules."""
+    from morphogen.search.paths import apply_overrides
+
+    data = apply_overrides(spec.genome, list(spec.overrides))
+    data.pop("physics", None)
+    data.pop("expect", None)
+    for module in (data.get("modules") or {}).values():
+        structure = ((module or {}).get("behaviours") or {}).get("structure")
+        if isinstance(structure, dict):
+            structure.pop("gait", None)
+    return json.dumps([data, spec.seed], sort_keys=True)
+
+
+def _born(spec: EvalSpec, genome: Any) -> Any:
+    """The embryo of ``spec``'s validated ``genome``: grown, or, when this process
+    has grown one with the same :func:`development_key`, that one with this
+    genome's gaits and physics (a copy: the kept embryo is never handed out)."""
+    import morphogen
+
+    key = development_key(spec)
+    kept = _BORN.get(key)
+    if kept is None:
+        embryo = morphogen.develop(genome, seed=spec.seed)
+        _BORN[key] = embryo
+        while len(_BORN) > BORN_CACHE:
+            _BORN.popitem(last=False)
+        return _reborn(embryo, genome)
+    _BORN.move_to_end(key)
+    return _reborn(kept, genome)
+
+
+def _reborn(embryo: Any, genome: Any) -> Any:
+    """A copy of a born ``embryo`` (its arrays copied) carrying ``genome`` and the
+    muscle schedules of ``genome``'s gaits."""
+    structure = dict(embryo.structure)
+    if "muscle_groups" in structure:
+        from morphogen.plugins.structure import gait_schedules
+
+        structure["schedules"] = gait_schedules(genome, embryo)
+    return dataclasses.replace(
+        embryo, positions=embryo.positions.copy(), links=embryo.links.copy(),
+        cell_type=embryo.cell_type.copy(), module=embryo.module.copy(),
+        gradients={k: v.copy() for k, v in embryo.gradients.items()},
+        columns={k: v.copy() for k, v in embryo.columns.items()},
+        genome=genome, structure=structure)
+
+
 def _behave_and_score(spec: EvalSpec, embryo: Any, row: dict[str, Any]) -> None:
     """Fill ``row`` from the born ``embryo``: its behaviour, metrics and fitness.
 
@@ -138,18 +200,17 @@ def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
         explosion; ``failed``: the genome did not validate, develop or
         behave), ``fitness`` (float, NaN unless ok), the :data:`METRICS`
         (m, dimensionless), ``n_cells``, ``error`` (one line, '' if none),
-        ``develop_s`` and ``behave_s`` (wall seconds), ``worker``
-        (host:pid).
+        ``develop_s`` and ``behave_s`` (wall seconds; ``develop_s`` is about 0
+        when this process had grown the embryo already, see
+        :func:`development_key`), ``worker`` (host:pid).
     """
-    import morphogen
-
     row = _new_row(spec)
     stage = "genome"
     try:
         genome = _load(spec)
         stage = "develop"
         t0 = time.perf_counter()
-        embryo = morphogen.develop(genome, seed=spec.seed)
+        embryo = _born(spec, genome)
         row["develop_s"] = time.perf_counter() - t0
         stage = "behave"
         _behave_and_score(spec, embryo, row)
