@@ -29,7 +29,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import export_revision, parse_cases, run_child
+from same_embryos import export_or_exit, parse_cases, run_child
 
 DEFAULT_CASES = [f"quadruped:{s}" for s in range(3)]
 DEFAULT_SCENES = ["floor", "stairs", "ball"]
@@ -96,10 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     runs: dict[str, list[float]] = {"revision": [], "working tree": []}
     with tempfile.TemporaryDirectory(prefix="same_behaviour_") as tmp:
         work = Path(tmp)
-        try:
-            old = export_revision(args.against, work / "src")
-        except ValueError as exc:
-            parser.error(str(exc))
+        old = export_or_exit(parser, args.against, work / "src")
         try:
             log(f"{len(cases)} creatures x {len(args.scenes)} scenes with the revision's code")
             before = behaviours(cases, args.scenes, args.seconds, old, work)

@@ -96,6 +96,14 @@ def export_revision(revision: str, into: Path) -> Path:
     return into
 
 
+def export_or_exit(parser: argparse.ArgumentParser, revision: str, into: Path) -> Path:
+    """:func:`export_revision`, or exit 2 through ``parser`` naming the bad revision."""
+    try:
+        return export_revision(revision, into)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
 def python_env(source: Path | None) -> dict[str, str]:
     """The environment of a child interpreter: ``source`` first on its path, or as is."""
     env = dict(os.environ)
@@ -205,10 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="same_embryos_") as tmp:
         work = Path(tmp)
-        try:
-            old = export_revision(args.against, work / "src")
-        except ValueError as exc:
-            parser.error(str(exc))
+        old = export_or_exit(parser, args.against, work / "src")
         try:
             rows = compare(cases, old, work)
             times = (timing(str(Path(timed).resolve()), args.time, old, work,
