@@ -229,8 +229,6 @@ class World:
         self._fixed_boxes: list[Any] | None = None
         self._no_box = np.zeros((0, 3))
         self._static_boxes = (self._no_box, self._no_box)
-        self._gravity_set = 0  # how often the world's gravity was set
-        self._parked_under = np.zeros(len(sphere_bodies), np.int64)  # ... when each was parked
         self._movable: list[int] = []
         n = len(sphere_bodies)
         self._near = np.zeros(n, bool)
@@ -259,7 +257,6 @@ class World:
         g = self.scene.gravity * fraction
         self._gravity = np.array([0.0, 0.0, -g])
         p.setGravity(0, 0, -g, physicsClientId=self.cid)
-        self._gravity_set += 1
 
     def ball_position(self) -> np.ndarray | None:
         if self.ball is None:
@@ -357,8 +354,8 @@ class World:
 
         A parked body sleeps (PyBullet neither moves it nor updates it), so a
         world of mostly parked cells steps at the cost of the few in it. PyBullet
-        gives a new world gravity to the bodies awake only: a body that slept
-        through a change of gravity (the settling ramp) gets it when it wakes.
+        gives a world gravity to the bodies awake only, so it is set again
+        when a body wakes (it may have slept through the settling ramp).
         """
         if not (need ^ self._in_world).any():  # no cell comes or goes (most steps)
             return
@@ -372,7 +369,7 @@ class World:
             mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                      physicsClientId=cid)
-        if np.any(self._parked_under[back] != self._gravity_set):
+        if len(back):  # PyBullet sets a world gravity on the bodies awake only
             p.setGravity(*self._gravity.tolist(), physicsClientId=cid)
         away = np.flatnonzero(~need & self._in_world)
         for i in away.tolist():
@@ -382,7 +379,6 @@ class World:
                                               cid)
             p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
-        self._parked_under[away] = self._gravity_set
         self._in_world = need.copy()
 
     def ground_forces(self) -> np.ndarray:

@@ -93,14 +93,21 @@ def _record_error(row: dict[str, Any], spec: EvalSpec, stage: str, exc: BaseExce
         row["error"] = f"{stage} (seed {spec.seed}): {_error_text(exc)}"
 
 
-def _load(spec: EvalSpec) -> Any:
-    """The spec's genome with its overrides, validated (raises GenomeError, UsageError)."""
-    from morphogen.genome import load_genome
+def _data(spec: EvalSpec) -> Any:
+    """The spec's genome data with its overrides (a plain copy)."""
     from morphogen.search.paths import apply_overrides
+
+    return apply_overrides(spec.genome, list(spec.overrides))
+
+
+def _load(spec: EvalSpec, data: Any = None) -> Any:
+    """The spec's genome with its overrides (``data``: :func:`_data`'s, when at hand),
+    validated (raises GenomeError, UsageError)."""
+    from morphogen.genome import load_genome
     from morphogen.search.tasks import registry
 
     registry().get_fitness(spec.fitness)
-    return load_genome(apply_overrides(spec.genome, list(spec.overrides)))
+    return load_genome(_data(spec) if data is None else data)
 
 
 #: Embryos born in this process (a worker), by what their development read (see
@@ -111,38 +118,38 @@ _BORN: OrderedDict[str, Any] = OrderedDict()
 BORN_CACHE = 16
 
 
-def development_key(spec: EvalSpec) -> str:
-    """What the development of ``spec`` reads, as text: its genome data after the
-    overrides without the fields read only after birth (``physics``, ``expect`` and
-    every module's ``behaviours.structure.gait``), and its seed. Two specs with the
-    same key grow the same embryo, bit for bit, but for its muscle schedules."""
-    from morphogen.search.paths import apply_overrides
+def development_key(data: Any, seed: int) -> str:
+    """What a development reads, as text: genome ``data`` (with its overrides; not
+    modified) without the fields read only after birth (``physics``, ``expect`` and
+    every module's ``behaviours.structure.gait``), and the ``seed``. Two evaluations
+    with the same key grow the same embryo, bit for bit, but for its muscle
+    schedules."""
+    from morphogen.search.paths import plain
 
-    data = apply_overrides(spec.genome, list(spec.overrides))
+    data = plain(data)
     data.pop("physics", None)
     data.pop("expect", None)
     for module in (data.get("modules") or {}).values():
         structure = ((module or {}).get("behaviours") or {}).get("structure")
         if isinstance(structure, dict):
             structure.pop("gait", None)
-    return json.dumps([data, spec.seed], sort_keys=True)
+    return json.dumps([data, seed], sort_keys=True)
 
 
-def _born(spec: EvalSpec, genome: Any) -> Any:
-    """The embryo of ``spec``'s validated ``genome``: grown, or, when this process
-    has grown one with the same :func:`development_key`, that one with this
-    genome's gaits and physics (a copy: the kept embryo is never handed out)."""
+def _born(key: str, genome: Any, seed: int) -> Any:
+    """The embryo of the validated ``genome`` at ``seed``: grown, or, when this
+    process has grown one with the same :func:`development_key` ``key``, that one
+    with this genome's gaits and physics (a copy: the kept embryo is never handed
+    out)."""
     import morphogen
 
-    key = development_key(spec)
     kept = _BORN.get(key)
     if kept is None:
-        embryo = morphogen.develop(genome, seed=spec.seed)
-        _BORN[key] = embryo
+        kept = _BORN[key] = morphogen.develop(genome, seed=seed)
         while len(_BORN) > BORN_CACHE:
             _BORN.popitem(last=False)
-        return _reborn(embryo, genome)
-    _BORN.move_to_end(key)
+    else:
+        _BORN.move_to_end(key)
     return _reborn(kept, genome)
 
 
@@ -207,10 +214,12 @@ def evaluate_spec(spec: EvalSpec) -> dict[str, Any]:
     row = _new_row(spec)
     stage = "genome"
     try:
-        genome = _load(spec)
+        data = _data(spec)
+        key = development_key(data, spec.seed)
+        genome = _load(spec, data)
         stage = "develop"
         t0 = time.perf_counter()
-        embryo = _born(spec, genome)
+        embryo = _born(key, genome, spec.seed)
         row["develop_s"] = time.perf_counter() - t0
         stage = "behave"
         _behave_and_score(spec, embryo, row)
