@@ -1,8 +1,10 @@
 """numba-compiled per-link loops (imported by :mod:`morphogen.kernels` only, on demand).
 
-Each loop does the operations of the numpy expression it replaces, summing
-each cell's forces in link order like the sparse product, so results agree
-with the numpy path to the last bit or two (see ``tests/test_neighbors.py``).
+Each loop does the operations of the numpy expression it replaces in the
+same order: squares added as numpy's einsum adds them on this machine
+(probed by :func:`morphogen.kernels.einsum_middle_last`), each cell's forces
+summed in link order like the sparse product, so results are the numpy
+path's bit for bit (see ``tests/test_neighbors.py``).
 No ``fastmath``: runs stay bit-reproducible.
 ``cache=True`` keeps the machine code in ``__pycache__`` after the first
 compilation (a few seconds, once per installation and numba version).
@@ -18,8 +20,9 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def link_vectors(x, links):  # pragma: no cover - compiled
-    """(E, dim) x[j] − x[i] and (E,) their lengths."""
+def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
+    """(E, dim) x[j] − x[i] and (E,) their lengths, the squares added as numpy's
+    einsum adds them (``middle_last``: (x² + z²) + y² in 3D; else in order)."""
     n_links = links.shape[0]
     dim = x.shape[1]
     vec = np.empty((n_links, dim))
@@ -27,11 +30,14 @@ def link_vectors(x, links):  # pragma: no cover - compiled
     for e in range(n_links):
         i = links[e, 0]
         j = links[e, 1]
-        s = 0.0
         for a in range(dim):
-            d = x[j, a] - x[i, a]
-            vec[e, a] = d
-            s += d * d
+            vec[e, a] = x[j, a] - x[i, a]
+        if dim == 3 and middle_last:
+            s = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
+        else:
+            s = 0.0
+            for a in range(dim):
+                s += vec[e, a] * vec[e, a]
         r[e] = np.sqrt(s)
     return vec, r
 
@@ -101,3 +107,61 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
             if abs(gx * gx + gy * gy + gz * gz - radius2) <= tolerance * lift:
                 return True
     return False
+
+
+@njit(cache=True, nogil=True)
+def core_sweeps(x, links, cand, target, rc, sweeps, middle_last):  # pragma: no cover
+    """Up to ``sweeps`` Jacobi sweeps of the solid-core projection over links ``cand``.
+
+    The loop of :func:`plugins.adhesion._core_sweeps`, bit for bit: lengths as
+    numpy's einsum adds the squares (``middle_last``: (x² + z²) + y² in 3D),
+    each cell's pushes summed in link order from 0, then added to it at once.
+    ``x`` (N, dim) is moved in place. Returns the sweeps run, or −(sweeps run
+    + 1) when a sweep found coincident ends (the caller draws their direction).
+    """
+    dim = x.shape[1]
+    n_cand = cand.shape[0]
+    vec = np.empty((n_cand, dim))
+    length = np.empty(n_cand)
+    plus = np.zeros((x.shape[0], dim))
+    minus = np.zeros((x.shape[0], dim))
+    stamp = np.full(x.shape[0], -1, dtype=np.int64)
+    for done in range(1, sweeps + 1):
+        violated = 0
+        for c in range(n_cand):
+            i = links[cand[c], 0]
+            j = links[cand[c], 1]
+            for a in range(dim):
+                vec[c, a] = x[j, a] - x[i, a]
+            if dim == 3 and middle_last:
+                s = (vec[c, 0] * vec[c, 0] + vec[c, 2] * vec[c, 2]) + vec[c, 1] * vec[c, 1]
+            else:
+                s = 0.0
+                for a in range(dim):
+                    s += vec[c, a] * vec[c, a]
+            length[c] = np.sqrt(s)
+            if length[c] < rc[c]:
+                violated += 1
+                if length[c] == 0.0:
+                    return -done
+        if violated == 0:
+            return done
+        for c in range(n_cand):
+            if length[c] < rc[c]:
+                i = links[cand[c], 0]
+                j = links[cand[c], 1]
+                scale = 0.5 * (target[c] - length[c]) / length[c]
+                for a in range(dim):
+                    push = scale * vec[c, a]
+                    plus[j, a] += push
+                    minus[i, a] += push
+        for c in range(n_cand):
+            for end in range(2):
+                cell = links[cand[c], end]
+                if stamp[cell] != done:
+                    stamp[cell] = done
+                    for a in range(dim):
+                        x[cell, a] += plus[cell, a] - minus[cell, a]
+                        plus[cell, a] = 0.0
+                        minus[cell, a] = 0.0
+    return sweeps

@@ -26,10 +26,11 @@ stay Qhull's in every case:
   every pair of tetrahedra sharing a face, the opposite vertex's distance
   from the first one's circumsphere in the lifted space where the Delaunay
   test is a plane test (Qhull's), with the points scaled into the unit ball,
-  is at most :data:`COSPHERICAL` (numpy below ``kernels.MIN_CELLS`` points,
-  a compiled loop from there on). Rounding in Qhull's own tests is ~10^-15
-  there; nearly flat tetrahedra on the hull, with huge circumspheres, are
-  not mistaken for ties as a test relative to the radius would.
+  is at most :data:`COSPHERICAL` (a compiled loop from ``kernels.MIN_CELLS``
+  points on, numpy below: the same operations in the same order). Rounding
+  in Qhull's own tests is ~10^-15 there; nearly flat tetrahedra on the
+  hull, with huge circumspheres, are not mistaken for ties as a test
+  relative to the radius would.
 """
 
 from __future__ import annotations

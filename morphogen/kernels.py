@@ -1,20 +1,19 @@
-"""Per-link hot loops, compiled with numba for large graphs.
+"""Per-link hot loops, compiled with numba.
 
-Measuring every link (x[j] − x[i] and its length) and scattering spring forces
-back to cells are the inner loops of the mechanics. Below :data:`MIN_CELLS`
-cells they run as numpy/scipy.sparse expressions; from :data:`MIN_CELLS` on,
-as numba-compiled loops (``morphogen._numba_kernels``), about twice as fast
-for the whole mechanics at 10^5 cells. They do the same operations without
-``fastmath``; link vectors are identical, lengths and forces agree to the last
-bit or two (numpy's einsum adds the squares in another order; see
-``tests/test_neighbors.py``).
+Measuring every link (x[j] − x[i] and its length), scattering spring forces
+back to cells, pushing cells out of each other's solid core and the Delaunay
+tie check are the inner loops of development. With numba installed they run
+as compiled loops (``morphogen._numba_kernels``) from :data:`MIN_CELLS` cells
+on; they do the
+numpy expressions' operations in the same order, without ``fastmath``, so
+the results are the numpy path's bit for bit (numpy's einsum adds three
+squares in an order of its own, probed once by :func:`einsum_middle_last`;
+see ``tests/test_neighbors.py``). Without numba, where the probe finds an
+order the loops cannot follow, or with the environment variable
+``MORPHOGEN_NUMBA=0``, the numpy path is used: the same embryos, slower.
 
-numba is imported on the first use above the threshold only, so small runs
-(growing ``genomes/blob.yaml`` to 600 cells) never import it. The choice
-depends on the number of cells alone, so a run takes the same path at every
-step with the same cell count, and a genome and seed give bit-identical
-results run to run. Without numba installed, or with the environment
-variable ``MORPHOGEN_NUMBA=0``, the numpy path is used at every size.
+numba (about 0.25 s to import) is loaded on the first use, so small runs
+(growing ``genomes/blob.yaml`` for a few dozen steps) never import it.
 """
 
 from __future__ import annotations
@@ -25,8 +24,10 @@ from typing import Any
 
 import numpy as np
 
-#: Graphs of at least this many cells use the compiled loops.
-MIN_CELLS = 10_000
+#: Graphs of at least this many cells use the compiled loops. The results are
+#: the same either way; below it, a run too short to repay numba's load (about
+#: 0.25 s) never imports it. A benchmark sets it to compare the two paths.
+MIN_CELLS = 256
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
@@ -62,7 +63,7 @@ def available() -> bool:
 
 def enabled(n_cells: int) -> bool:
     """Whether a graph of ``n_cells`` cells uses the compiled loops (imports numba if so)."""
-    return n_cells >= MIN_CELLS and _load() is not None
+    return n_cells >= MIN_CELLS and exact_available()
 
 
 def _params(value: Any) -> np.ndarray:
@@ -78,7 +79,8 @@ def link_vectors(x: np.ndarray, links: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """
     mod = _load()
     return mod.link_vectors(np.ascontiguousarray(x, dtype=np.float64),
-                            np.ascontiguousarray(links, dtype=np.int64))
+                            np.ascontiguousarray(links, dtype=np.int64),
+                            bool(einsum_middle_last()))
 
 
 def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: int, k: Any,
@@ -107,3 +109,58 @@ def nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndar
                                        np.ascontiguousarray(tets, dtype=np.int64),
                                        np.ascontiguousarray(neighbours, dtype=np.int64),
                                        float(tolerance)))
+
+
+_einsum_order: list[bool | None] = []  # empty: not probed yet
+
+
+def einsum_middle_last() -> bool | None:
+    """How numpy's ``einsum("ij,ij->i")`` adds the squares of 3-vectors on this machine.
+
+    True: (x² + z²) + y² (its SIMD loop); False: in order; None: neither, or
+    2-vectors not in order (no compiled loop gives its bits, so the numpy
+    path is kept). Probed once, on random vectors of four magnitudes.
+    """
+    if not _einsum_order:
+        scale = 10.0 ** np.arange(-2, 2)[np.arange(4096) % 4, None]
+        v = np.random.default_rng(12345).standard_normal((4096, 3)) * scale
+        got = np.einsum("ij,ij->i", v, v)
+        flat = np.einsum("ij,ij->i", v[:, :2], v[:, :2])
+        sq = v * v
+        order: bool | None = None
+        if np.array_equal(flat, sq[:, 0] + sq[:, 1]):
+            if np.array_equal(got, (sq[:, 0] + sq[:, 2]) + sq[:, 1]):
+                order = True
+            elif np.array_equal(got, (sq[:, 0] + sq[:, 1]) + sq[:, 2]):
+                order = False
+        _einsum_order.append(order)
+    return _einsum_order[0]
+
+
+def exact_available() -> bool:
+    """Whether the compiled loops can give the numpy path's bits here (numba
+    importable, not disabled, and :func:`einsum_middle_last` known)."""
+    return _load() is not None and einsum_middle_last() is not None
+
+
+def core_sweeps(x: np.ndarray, links: np.ndarray, cand: np.ndarray, rc: np.ndarray,
+                sweeps: int) -> int:
+    """Compiled solid-core sweeps over links ``cand``, moving ``x`` in place, bit for bit
+    those of :func:`plugins.adhesion._core_sweeps`.
+
+    Args:
+        x: (N, dim) C-contiguous float64 positions (modified).
+        links: (E, 2) int64 pairs. cand: (L,) int64 indices of the links to sweep.
+        rc: (L,) core radius of each candidate link.
+        sweeps: most sweeps.
+
+    Returns:
+        The sweeps run, or −k when sweep k found coincident ends (sweeps before
+        it done, that one not).
+    """
+    mod = _load()
+    rc = np.ascontiguousarray(rc, dtype=np.float64)
+    middle_last = einsum_middle_last()
+    return int(mod.core_sweeps(x, np.ascontiguousarray(links, dtype=np.int64),
+                               np.ascontiguousarray(cand, dtype=np.int64), rc * (1 + 1e-9), rc,
+                               int(sweeps), bool(middle_last)))

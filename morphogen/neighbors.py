@@ -5,7 +5,8 @@ The triangulation itself is :mod:`morphogen.delaunay` (Qhull or TetGen).
 The graph keeps sparse incidence matrices so that per-link quantities are
 gathered and scattered with one sparse product each (no Python loops, no
 ``np.add.at``); from ``kernels.MIN_CELLS`` cells on, link vectors are measured
-by compiled loops instead (:mod:`morphogen.kernels`). Link vectors and lengths
+and forces scattered by compiled loops instead, with the same bits
+(:mod:`morphogen.kernels`). Link vectors and lengths
 at given positions are memoised (:meth:`LinkGraph.measure`).
 """
 

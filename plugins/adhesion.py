@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 from pydantic import ConfigDict, Field, model_validator
 
-from morphogen import Behaviour, hookimpl
+from morphogen import Behaviour, hookimpl, kernels
 from morphogen.genome import StrictModel, radius_problems
 from morphogen.neighbors import mean_table, pair_values
 
@@ -147,8 +147,6 @@ def cell_forces(ctx) -> np.ndarray | None:
     graph, vec, r = _link_state(ctx)
     k, r_e, r_0 = _params(ctx, graph, "k", "r_e", "r_0")
     if graph.compiled:  # large graphs: the same sum as one compiled loop
-        from morphogen import kernels
-
         return kernels.spring_forces(vec, r, graph.links, graph.n_cells, k, r_e, r_0)
     tension = np.where(r <= r_0, k * (r - r_e) / np.maximum(r, 1e-300), 0.0)
     return -np.asarray(graph.scatter @ (vec * tension[:, None]))
@@ -262,8 +260,9 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
     Returns:
         (N, dim) corrected positions.
     """
-    x = x.copy()
+    x = np.array(x, dtype=np.float64, order="C")
     links = graph.links
+    compiled = kernels.enabled(len(x))
     sweeps = 0
     while sweeps < max_sweeps:
         r = _lengths(graph, x)
@@ -272,11 +271,18 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
             break
         margin = float(np.max(r_c[close] - r[close]))
         cand = np.flatnonzero(r < r_c + 2.0 * margin)
+        budget = min(sweeps_per_pass, max_sweeps - sweeps)
+        if compiled:
+            done = kernels.core_sweeps(x, links, cand, r_c[cand], budget)
+            if done > 0:
+                sweeps += done
+                continue
+            sweeps += -done - 1  # sweep −done met coincident ends: that one in numpy
+            budget = 1
         # a pass moves only the candidates' ends: sweep a copy of just those cells
         cells, ends = np.unique(links[cand], return_inverse=True)
         local = x[cells]
-        sweeps += _core_sweeps(local, ends.reshape(-1, 2), r_c[cand],
-                               min(sweeps_per_pass, max_sweeps - sweeps), rng)
+        sweeps += _core_sweeps(local, ends.reshape(-1, 2), r_c[cand], budget, rng)
         x[cells] = local
     return x
 

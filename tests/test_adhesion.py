@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import morphogen
+from morphogen import kernels
 
 SA = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.0, "delta": 0.5}
 
@@ -58,3 +59,29 @@ def test_pair_equilibrium_distance_is_used():
 def test_bad_pair_overrides_are_genome_errors(pairs, message, tmp_path):
     with pytest.raises(morphogen.GenomeError, match=message):
         morphogen.load_genome(_pair_genome(pairs))
+
+
+# --- the solid-core projection: compiled and numpy sweeps -----------------------------
+
+@pytest.mark.skipif(not kernels.exact_available(), reason="numba not installed")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_compiled_core_projection_is_the_numpy_one(dim, monkeypatch):
+    """Jammed cells (and two exactly coincident) pushed apart: the same bits both ways."""
+    from morphogen.plugins import adhesion
+
+    from morphogen.neighbors import build_graph
+
+    monkeypatch.setattr(kernels, "MIN_CELLS", 0)
+    rng = np.random.default_rng(dim)
+    x = rng.uniform(0, 6.0 if dim == 3 else 12.0, (300, dim))
+    x[17] = x[3]  # coincident ends: a random direction drawn from the generator
+    graph = build_graph(x, 1.4, np.zeros(len(x), np.int16), 0)
+    r_c = np.full(graph.n_links, 0.6)
+    compiled = adhesion.project_solid_core(x, graph, r_c, 64, np.random.default_rng(9))
+    monkeypatch.setattr(kernels, "MIN_CELLS", 10**9)
+    numpy_path = adhesion.project_solid_core(x, graph, r_c, 64, np.random.default_rng(9))
+    np.testing.assert_array_equal(compiled, numpy_path)
+    vec = compiled[graph.links[:, 1]] - compiled[graph.links[:, 0]]
+    before = np.linalg.norm(x[graph.links[:, 1]] - x[graph.links[:, 0]], axis=1)
+    assert (before < 0.6).sum() > 10
+    assert (np.linalg.norm(vec, axis=1) < 0.6 * 0.999).sum() < (before < 0.6 * 0.999).sum() / 4

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import itertools
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,10 +204,10 @@ def test_compiled_kernels_agree_with_numpy(dim, per_link):
     r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
     vec_c, r_c = kernels.link_vectors(x, graph.links)
     np.testing.assert_array_equal(vec_c, vec)
-    np.testing.assert_allclose(r_c, r, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(r_c, r)  # einsum's order of the squares, probed
     f = _numpy_forces(graph, vec, r, k, r_e, r_0)
     f_c = kernels.spring_forces(vec_c, r_c, graph.links, graph.n_cells, k, r_e, r_0)
-    assert np.abs(f_c - f).max() <= 1e-12 * np.abs(f).max()
+    np.testing.assert_array_equal(f_c, f)
 
 
 @needs_numba
@@ -240,7 +242,7 @@ def test_compiled_path_keeps_the_physics(dim, monkeypatch):
     sim._update_links()
     assert not sim.graph.compiled
     f_numpy = sim.total_force(x)
-    assert np.abs(f - f_numpy).max() <= 1e-12 * np.abs(f).max()
+    np.testing.assert_array_equal(f, f_numpy)
 
 
 @needs_numba
@@ -254,12 +256,34 @@ def test_compiled_runs_are_bit_identical(monkeypatch, blob_path):
     np.testing.assert_array_equal(a.links, b.links)
 
 
+@needs_numba
+@pytest.mark.parametrize("genome", ["blob", "disc2d"])
+def test_numpy_path_grows_the_compiled_paths_embryo(genome, tmp_path):
+    """MORPHOGEN_NUMBA=0 (numpy everywhere) grows the same embryo, bit for bit."""
+    code = ("import sys, numpy as np, morphogen\n"
+            f"e = morphogen.develop('genomes/{genome}.yaml', seed=2)\n"
+            "np.savez(sys.argv[1], x=e.positions, links=e.links)\n"
+            "from morphogen import kernels\n"
+            "print(kernels.available())\n")
+    root = Path(__file__).resolve().parents[1]
+    used = []
+    for flag in ("1", "0"):
+        env = dict(os.environ, MORPHOGEN_NUMBA=flag)
+        done = subprocess.run([sys.executable, "-c", code, str(tmp_path / f"{flag}.npz")],
+                              capture_output=True, text=True, check=True, env=env, cwd=root)
+        used.append(done.stdout.split()[-1])
+    assert used == ["True", "False"]  # its 300-600 cells: compiled from MIN_CELLS on
+    a, b = np.load(tmp_path / "1.npz"), np.load(tmp_path / "0.npz")
+    np.testing.assert_array_equal(a["x"], b["x"])
+    np.testing.assert_array_equal(a["links"], b["links"])
+
+
 def test_small_graphs_do_not_import_numba():
     code = ("import sys\n"
             "import numpy as np\n"
             "from morphogen.neighbors import build_graph\n"
-            "x = np.random.default_rng(0).uniform(0, 10, (1000, 3))\n"
-            "g = build_graph(x, 1.4, np.zeros(1000, np.int16), 0)\n"
+            "x = np.random.default_rng(0).uniform(0, 10, (200, 3))\n"
+            "g = build_graph(x, 1.4, np.zeros(200, np.int16), 0)\n"
             "g.measure(x)\n"
             "print(g.compiled, 'numba' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
