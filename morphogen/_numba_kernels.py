@@ -110,58 +110,95 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def core_sweeps(x, links, cand, target, rc, sweeps, middle_last):  # pragma: no cover
-    """Up to ``sweeps`` Jacobi sweeps of the solid-core projection over links ``cand``.
+def _length(vec, e, middle_last):  # pragma: no cover - compiled
+    """|vec[e]| with the squares added as numpy's einsum adds them."""
+    dim = vec.shape[1]
+    if dim == 3 and middle_last:
+        s = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
+    else:
+        s = 0.0
+        for a in range(dim):
+            s += vec[e, a] * vec[e, a]
+    return np.sqrt(s)
 
-    The loop of :func:`plugins.adhesion._core_sweeps`, bit for bit: lengths as
-    numpy's einsum adds the squares (``middle_last``: (x² + z²) + y² in 3D),
-    each cell's pushes summed in link order from 0, then added to it at once.
-    ``x`` (N, dim) is moved in place. Returns the sweeps run, or −(sweeps run
-    + 1) when a sweep found coincident ends (the caller draws their direction).
+
+@njit(cache=True, nogil=True)
+def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  # pragma: no cover
+    """The passes of :func:`plugins.adhesion.project_solid_core`, bit for bit, moving
+    ``x`` (N, dim) in place from ``sweeps`` sweeps done until none is violated or
+    ``max_sweeps`` are spent.
+
+    A pass measures every link, takes the links within twice the worst
+    shortfall of violation as candidates and sweeps them (Jacobi: each
+    violated link moves both ends apart by half its shortfall, to
+    target = r_c·(1 + 1e−9); each cell's pushes summed in link order from 0,
+    then added to it at once) up to ``per_pass`` times or until none is
+    violated. Returns (0, sweeps done, −, 0) when done, or (1, sweeps done,
+    the pass's candidates, sweeps left in it) when a sweep met coincident
+    ends: the caller draws their directions and finishes the pass.
     """
+    n_links = links.shape[0]
     dim = x.shape[1]
-    n_cand = cand.shape[0]
-    vec = np.empty((n_cand, dim))
-    length = np.empty(n_cand)
-    plus = np.zeros((x.shape[0], dim))
-    minus = np.zeros((x.shape[0], dim))
-    stamp = np.full(x.shape[0], -1, dtype=np.int64)
-    for done in range(1, sweeps + 1):
-        violated = 0
-        for c in range(n_cand):
-            i = links[cand[c], 0]
-            j = links[cand[c], 1]
+    n_cells = x.shape[0]
+    vec = np.empty((n_links, dim))
+    length = np.empty(n_links)
+    plus = np.zeros((n_cells, dim))
+    minus = np.zeros((n_cells, dim))
+    stamp = np.full(n_cells, -1, dtype=np.int64)
+    tick = 0
+    while sweeps < max_sweeps:
+        margin = -1.0
+        for e in range(n_links):
             for a in range(dim):
-                vec[c, a] = x[j, a] - x[i, a]
-            if dim == 3 and middle_last:
-                s = (vec[c, 0] * vec[c, 0] + vec[c, 2] * vec[c, 2]) + vec[c, 1] * vec[c, 1]
-            else:
-                s = 0.0
+                vec[e, a] = x[links[e, 1], a] - x[links[e, 0], a]
+            length[e] = _length(vec, e, middle_last)
+            if length[e] < rc[e] and rc[e] - length[e] > margin:
+                margin = rc[e] - length[e]
+        if margin < 0.0:
+            break
+        n_cand = 0
+        for e in range(n_links):
+            if length[e] < rc[e] + 2.0 * margin:
+                n_cand += 1
+        cand = np.empty(n_cand, dtype=np.int64)
+        n_cand = 0
+        for e in range(n_links):
+            if length[e] < rc[e] + 2.0 * margin:
+                cand[n_cand] = e
+                n_cand += 1
+        budget = min(per_pass, max_sweeps - sweeps)
+        used = budget
+        for done in range(1, budget + 1):
+            violated = 0
+            for c in range(n_cand):
+                e = cand[c]
                 for a in range(dim):
-                    s += vec[c, a] * vec[c, a]
-            length[c] = np.sqrt(s)
-            if length[c] < rc[c]:
-                violated += 1
-                if length[c] == 0.0:
-                    return -done
-        if violated == 0:
-            return done
-        for c in range(n_cand):
-            if length[c] < rc[c]:
-                i = links[cand[c], 0]
-                j = links[cand[c], 1]
-                scale = 0.5 * (target[c] - length[c]) / length[c]
-                for a in range(dim):
-                    push = scale * vec[c, a]
-                    plus[j, a] += push
-                    minus[i, a] += push
-        for c in range(n_cand):
-            for end in range(2):
-                cell = links[cand[c], end]
-                if stamp[cell] != done:
-                    stamp[cell] = done
+                    vec[e, a] = x[links[e, 1], a] - x[links[e, 0], a]
+                length[e] = _length(vec, e, middle_last)
+                if length[e] < rc[e]:
+                    violated += 1
+                    if length[e] == 0.0:
+                        return 1, sweeps + done - 1, cand, budget - done + 1
+            if violated == 0:
+                used = done
+                break
+            for c in range(n_cand):
+                e = cand[c]
+                if length[e] < rc[e]:
+                    scale = 0.5 * (rc[e] * (1 + 1e-9) - length[e]) / length[e]
                     for a in range(dim):
-                        x[cell, a] += plus[cell, a] - minus[cell, a]
-                        plus[cell, a] = 0.0
-                        minus[cell, a] = 0.0
-    return sweeps
+                        push = scale * vec[e, a]
+                        plus[links[e, 1], a] += push
+                        minus[links[e, 0], a] += push
+            tick += 1
+            for c in range(n_cand):
+                for end in range(2):
+                    cell = links[cand[c], end]
+                    if stamp[cell] != tick:
+                        stamp[cell] = tick
+                        for a in range(dim):
+                            x[cell, a] += plus[cell, a] - minus[cell, a]
+                            plus[cell, a] = 0.0
+                            minus[cell, a] = 0.0
+        sweeps += used
+    return 0, sweeps, np.empty(0, dtype=np.int64), 0

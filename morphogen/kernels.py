@@ -143,24 +143,25 @@ def exact_available() -> bool:
     return _load() is not None and einsum_middle_last() is not None
 
 
-def core_sweeps(x: np.ndarray, links: np.ndarray, cand: np.ndarray, rc: np.ndarray,
-                sweeps: int) -> int:
-    """Compiled solid-core sweeps over links ``cand``, moving ``x`` in place, bit for bit
-    those of :func:`plugins.adhesion._core_sweeps`.
+def core_projection(x: np.ndarray, links: np.ndarray, rc: np.ndarray, max_sweeps: int,
+                    sweeps: int, sweeps_per_pass: int) -> tuple[int, int, np.ndarray, int]:
+    """Compiled passes of :func:`plugins.adhesion.project_solid_core`, bit for bit,
+    moving ``x`` in place.
 
     Args:
         x: (N, dim) C-contiguous float64 positions (modified).
-        links: (E, 2) int64 pairs. cand: (L,) int64 indices of the links to sweep.
-        rc: (L,) core radius of each candidate link.
-        sweeps: most sweeps.
+        links: (E, 2) int64 pairs. rc: (E,) core radius per link.
+        max_sweeps: most sweeps in all. sweeps: sweeps already done.
+        sweeps_per_pass: sweeps over one candidate set before re-measuring.
 
     Returns:
-        The sweeps run, or −k when sweep k found coincident ends (sweeps before
-        it done, that one not).
+        (0, sweeps done, −, 0) when no link is violated or the sweeps are
+        spent; (1, sweeps done, (L,) the pass's candidate links, sweeps left in
+        the pass) when a sweep met coincident ends, which need random directions.
     """
     mod = _load()
-    rc = np.ascontiguousarray(rc, dtype=np.float64)
-    middle_last = einsum_middle_last()
-    return int(mod.core_sweeps(x, np.ascontiguousarray(links, dtype=np.int64),
-                               np.ascontiguousarray(cand, dtype=np.int64), rc * (1 + 1e-9), rc,
-                               int(sweeps), bool(middle_last)))
+    status, done, cand, left = mod.core_projection(
+        x, np.ascontiguousarray(links, dtype=np.int64),
+        np.ascontiguousarray(rc, dtype=np.float64), int(max_sweeps), int(sweeps),
+        int(sweeps_per_pass), bool(einsum_middle_last()))
+    return int(status), int(done), cand, int(left)

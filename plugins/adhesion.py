@@ -262,8 +262,16 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
     """
     x = np.array(x, dtype=np.float64, order="C")
     links = graph.links
-    compiled = kernels.enabled(len(x))
     sweeps = 0
+    if kernels.enabled(len(x)):
+        while sweeps < max_sweeps:
+            status, sweeps, cand, left = kernels.core_projection(
+                x, links, r_c, max_sweeps, sweeps, sweeps_per_pass)
+            if status == 0:
+                break
+            # a sweep met coincident ends: the rest of its pass draws their directions
+            sweeps += _sweep_candidates(x, links, cand, r_c, left, rng)
+        return x
     while sweeps < max_sweeps:
         r = _lengths(graph, x)
         close = r < r_c
@@ -271,20 +279,20 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
             break
         margin = float(np.max(r_c[close] - r[close]))
         cand = np.flatnonzero(r < r_c + 2.0 * margin)
-        budget = min(sweeps_per_pass, max_sweeps - sweeps)
-        if compiled:
-            done = kernels.core_sweeps(x, links, cand, r_c[cand], budget)
-            if done > 0:
-                sweeps += done
-                continue
-            sweeps += -done - 1  # sweep −done met coincident ends: that one in numpy
-            budget = 1
-        # a pass moves only the candidates' ends: sweep a copy of just those cells
-        cells, ends = np.unique(links[cand], return_inverse=True)
-        local = x[cells]
-        sweeps += _core_sweeps(local, ends.reshape(-1, 2), r_c[cand], budget, rng)
-        x[cells] = local
+        sweeps += _sweep_candidates(x, links, cand, r_c,
+                                    min(sweeps_per_pass, max_sweeps - sweeps), rng)
     return x
+
+
+def _sweep_candidates(x: np.ndarray, links: np.ndarray, cand: np.ndarray, r_c: np.ndarray,
+                      sweeps: int, rng: np.random.Generator) -> int:
+    """:func:`_core_sweeps` over links ``cand`` of ``x`` (moved in place); returns the
+    sweeps run. A pass moves only the candidates' ends: it sweeps a copy of just those."""
+    cells, ends = np.unique(links[cand], return_inverse=True)
+    local = x[cells]
+    done = _core_sweeps(local, ends.reshape(-1, 2), r_c[cand], sweeps, rng)
+    x[cells] = local
+    return done
 
 
 def _lengths(graph, x: np.ndarray) -> np.ndarray:
