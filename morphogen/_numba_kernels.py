@@ -110,19 +110,6 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def _length(vec, e, middle_last):  # pragma: no cover - compiled
-    """|vec[e]| with the squares added as numpy's einsum adds them."""
-    dim = vec.shape[1]
-    if dim == 3 and middle_last:
-        s = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
-    else:
-        s = 0.0
-        for a in range(dim):
-            s += vec[e, a] * vec[e, a]
-    return np.sqrt(s)
-
-
-@njit(cache=True, nogil=True)
 def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  # pragma: no cover
     """The passes of :func:`plugins.adhesion.project_solid_core`, bit for bit, moving
     ``x`` (N, dim) in place from ``sweeps`` sweeps done until none is violated or
@@ -146,12 +133,17 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
     minus = np.zeros((n_cells, dim))
     stamp = np.full(n_cells, -1, dtype=np.int64)
     tick = 0
+    swapped = dim == 3 and middle_last  # einsum's (x² + z²) + y²
     while sweeps < max_sweeps:
         margin = -1.0
         for e in range(n_links):
+            sq = 0.0
             for a in range(dim):
                 vec[e, a] = x[links[e, 1], a] - x[links[e, 0], a]
-            length[e] = _length(vec, e, middle_last)
+                sq += vec[e, a] * vec[e, a]
+            if swapped:
+                sq = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
+            length[e] = np.sqrt(sq)
             if length[e] < rc[e] and rc[e] - length[e] > margin:
                 margin = rc[e] - length[e]
         if margin < 0.0:
@@ -161,39 +153,46 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
             if length[e] < rc[e] + 2.0 * margin:
                 n_cand += 1
         cand = np.empty(n_cand, dtype=np.int64)
+        ends = np.empty((n_cand, 2), dtype=np.int64)
+        core = np.empty(n_cand)
         n_cand = 0
         for e in range(n_links):
             if length[e] < rc[e] + 2.0 * margin:
                 cand[n_cand] = e
+                ends[n_cand, 0] = links[e, 0]
+                ends[n_cand, 1] = links[e, 1]
+                core[n_cand] = rc[e]
                 n_cand += 1
         budget = min(per_pass, max_sweeps - sweeps)
         used = budget
         for done in range(1, budget + 1):
             violated = 0
             for c in range(n_cand):
-                e = cand[c]
+                sq = 0.0
                 for a in range(dim):
-                    vec[e, a] = x[links[e, 1], a] - x[links[e, 0], a]
-                length[e] = _length(vec, e, middle_last)
-                if length[e] < rc[e]:
+                    vec[c, a] = x[ends[c, 1], a] - x[ends[c, 0], a]
+                    sq += vec[c, a] * vec[c, a]
+                if swapped:
+                    sq = (vec[c, 0] * vec[c, 0] + vec[c, 2] * vec[c, 2]) + vec[c, 1] * vec[c, 1]
+                length[c] = np.sqrt(sq)
+                if length[c] < core[c]:
                     violated += 1
-                    if length[e] == 0.0:
+                    if length[c] == 0.0:
                         return 1, sweeps + done - 1, cand, budget - done + 1
             if violated == 0:
                 used = done
                 break
             for c in range(n_cand):
-                e = cand[c]
-                if length[e] < rc[e]:
-                    scale = 0.5 * (rc[e] * (1 + 1e-9) - length[e]) / length[e]
+                if length[c] < core[c]:
+                    scale = 0.5 * (core[c] * (1 + 1e-9) - length[c]) / length[c]
                     for a in range(dim):
-                        push = scale * vec[e, a]
-                        plus[links[e, 1], a] += push
-                        minus[links[e, 0], a] += push
+                        push = scale * vec[c, a]
+                        plus[ends[c, 1], a] += push
+                        minus[ends[c, 0], a] += push
             tick += 1
             for c in range(n_cand):
                 for end in range(2):
-                    cell = links[cand[c], end]
+                    cell = ends[c, end]
                     if stamp[cell] != tick:
                         stamp[cell] = tick
                         for a in range(dim):
