@@ -25,8 +25,10 @@ from typing import Any
 import numpy as np
 
 #: Graphs of at least this many cells use the compiled loops. The results are
-#: the same either way; below it, a run too short to repay numba's load (about
-#: 0.25 s) never imports it. A benchmark sets it to compare the two paths.
+#: the same either way; below it, a run too short to repay numba's load (0.5-1 s
+#: in a fresh process: the import and its first compilation context) never
+#: imports it. The quadruped (443 cells) grows faster with them, load
+#: included. A benchmark sets it to compare the two paths.
 MIN_CELLS = 256
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
