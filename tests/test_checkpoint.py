@@ -21,6 +21,7 @@ from morphogen.scheduler import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 QUADRUPED = str(ROOT / "genomes" / "quadruped.yaml")
+KILLED_SEED = "7"  # the seed of 0-15 that grows in fewest steps (891)
 VOLATILE = {"timings", "timings_s", "time", "wall_seconds"}  # measurements, not results
 
 
@@ -72,7 +73,7 @@ def test_rkc_resumes_with_its_spectral_estimate(tmp_path):
 
 
 def _cli(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "morphogen.cli", "run", QUADRUPED, "--seed", "2",
+    return [sys.executable, "-m", "morphogen.cli", "run", QUADRUPED, "--seed", KILLED_SEED,
             "--out", str(out), "--quiet", *extra]
 
 
@@ -94,7 +95,7 @@ def test_kill_9_at_a_random_point_then_resume_gives_the_same_embryo(tmp_path):
     assert marker.exists()
     assert not list(out.glob(".*")), "no half-written temporary file is left as good"
     resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
-                              "--seed", "2", "--resume", str(out), "--quiet"],
+                              "--seed", KILLED_SEED, "--resume", str(out), "--quiet"],
                              capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     _same_embryo(out, reference)
@@ -150,7 +151,7 @@ def test_kill_9_in_the_physical_phase_then_resume_gives_the_same_behaviour(tmp_p
     proc.wait()
     assert killed_in_physics, "the kill was meant to land in the physical phase"
     resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
-                              "--seed", "2", "--resume", str(out), "--quiet", *physics],
+                              "--seed", KILLED_SEED, "--resume", str(out), "--quiet", *physics],
                              capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     _same_embryo(out, reference)

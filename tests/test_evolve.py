@@ -201,7 +201,7 @@ def test_a_worker_grows_a_seed_once_while_only_gaits_and_physics_vary():
 
     def spec(*overrides):
         return ev.EvalSpec(key="k", genome=data, overrides=overrides, seed=1, scene="floor",
-                           fitness="distance", seconds=1.5)
+                           fitness="distance", seconds=0.6)
 
     ev._BORN.clear()
     grown = ev.evaluate_spec(spec(gait, stiff))

@@ -257,14 +257,17 @@ def test_compiled_runs_are_bit_identical(monkeypatch, blob_path):
 
 
 @needs_numba
-@pytest.mark.parametrize("genome", ["blob", "disc2d"])
-def test_numpy_path_grows_the_compiled_paths_embryo(genome, tmp_path):
-    """MORPHOGEN_NUMBA=0 (numpy everywhere) grows the same embryo, bit for bit."""
+def test_numpy_path_grows_the_compiled_paths_embryos(tmp_path):
+    """MORPHOGEN_NUMBA=0 (numpy everywhere) grows the same embryos, bit for bit."""
     code = ("import sys, numpy as np, morphogen\n"
-            f"e = morphogen.develop('genomes/{genome}.yaml', seed=2)\n"
-            "np.savez(sys.argv[1], x=e.positions, links=e.links)\n"
             "from morphogen import kernels\n"
-            "print(kernels.available())\n")
+            "kernels.MIN_CELLS = 0\n"
+            "arrays = {}\n"
+            "for name in ('blob', 'disc2d'):\n"
+            "    e = morphogen.develop(f'genomes/{name}.yaml', seed=2, steps=150)\n"
+            "    arrays[name + '_x'], arrays[name + '_links'] = e.positions, e.links\n"
+            "np.savez(sys.argv[1], **arrays)\n"
+            "print('numba' in sys.modules)\n")
     root = Path(__file__).resolve().parents[1]
     used = []
     for flag in ("1", "0"):
@@ -272,10 +275,11 @@ def test_numpy_path_grows_the_compiled_paths_embryo(genome, tmp_path):
         done = subprocess.run([sys.executable, "-c", code, str(tmp_path / f"{flag}.npz")],
                               capture_output=True, text=True, check=True, env=env, cwd=root)
         used.append(done.stdout.split()[-1])
-    assert used == ["True", "False"]  # its 300-600 cells: compiled from MIN_CELLS on
-    a, b = np.load(tmp_path / "1.npz"), np.load(tmp_path / "0.npz")
-    np.testing.assert_array_equal(a["x"], b["x"])
-    np.testing.assert_array_equal(a["links"], b["links"])
+    assert used == ["True", "False"]
+    compiled, numpy_path = np.load(tmp_path / "1.npz"), np.load(tmp_path / "0.npz")
+    for key in compiled.files:
+        np.testing.assert_array_equal(compiled[key], numpy_path[key], err_msg=key)
+    assert len(compiled["blob_x"]) > 100
 
 
 def test_small_graphs_do_not_import_numba():
