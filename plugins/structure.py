@@ -388,21 +388,18 @@ def _nearest_path(adjacency: sp.csr_matrix, sources: np.ndarray,
     return None
 
 
-def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str],
-                                                             list[dict[str, float]]]:
-    """Muscle group of every muscle cell, the group names and their schedules.
+def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Muscle group of every muscle cell and the group names.
 
     Returns:
-        (N,) int64 group index (−1 outside muscles), the names
+        (N,) int64 group index (−1 outside muscles) and the names
         (``REGION.SIDE``, in order of first appearance over the modules and
-        pieces) and one schedule dict (period, phase, amplitude, duty) per
-        group.
+        pieces); :func:`gait_schedules` gives their schedules.
     """
     genome = embryo.genome
     root = genome.module_names[0]
     group = np.full(embryo.n_cells, -1, dtype=np.int64)
     names: list[str] = []
-    schedules: list[dict[str, float]] = []
     root_letters = [a.source for a in axes_of(genome, root)]
     source_of = {a: np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
                  for a in root_letters}
@@ -430,8 +427,7 @@ def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str
                     continue
                 group[chosen] = len(names)
                 names.append(name)
-                schedules.append(params.gait.schedule(name))
-    return group, names, schedules
+    return group, names
 
 
 def gait_schedules(genome: Any, embryo: Any) -> list[dict[str, float]]:
@@ -601,7 +597,7 @@ def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarr
 @hookimpl
 def on_finish(ctx, embryo) -> None:
     tissue = tissues(embryo)
-    group, names, schedules = muscle_groups(embryo, tissue)
+    group, names = muscle_groups(embryo, tissue)
     reach = group_reach(embryo, group, len(names))
     if reach.any():
         tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
@@ -611,5 +607,5 @@ def on_finish(ctx, embryo) -> None:
     embryo.structure = {
         "tissues": {name: int((tissue == code).sum()) for code, name in enumerate(TISSUES)},
         "muscle_groups": names,
-        "schedules": schedules,
     }
+    embryo.structure["schedules"] = gait_schedules(embryo.genome, embryo)
