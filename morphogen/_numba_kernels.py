@@ -201,3 +201,85 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
                             minus[cell, a] = 0.0
         sweeps += used
     return 0, sweeps, np.empty(0, dtype=np.int64), 0
+
+
+@njit(cache=True, nogil=True)
+def _block_sum(a, lo, n):  # pragma: no cover - compiled
+    """Σ a[lo:lo + n], n ≤ 128, as numpy's pairwise sum adds a block: from 0 below 8
+    values, else eight running sums, combined pairwise, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True, nogil=True)
+def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """Σ a[lo:lo + n] as ``np.sum`` adds a float64 array: blocks of at most 128
+    (:func:`_block_sum`), larger spans split in halves at a multiple of 8 and the
+    halves' sums added. numpy's recursion, run on an explicit stack (numba cannot
+    cache a recursive function)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    start = np.empty(64, dtype=np.int64)
+    size = np.empty(64, dtype=np.int64)
+    half = np.empty(64, dtype=np.int64)
+    stage = np.zeros(64, dtype=np.int64)   # 0 new, 1 left half running, 2 right half
+    left = np.empty(64)
+    top = 0
+    start[0], size[0] = lo, n
+    while True:
+        m = size[top]
+        if m > 128:
+            h = m // 2
+            h -= h % 8
+            half[top], stage[top] = h, 1
+            top += 1
+            start[top], size[top], stage[top] = start[top - 1], h, 0
+            continue
+        value = _block_sum(a, start[top], m)
+        top -= 1
+        while top >= 0 and stage[top] == 2:
+            value = left[top] + value
+            top -= 1
+        if top < 0:
+            return value
+        left[top], stage[top] = value, 2
+        top += 1
+        start[top] = start[top - 1] + half[top - 1]
+        size[top] = size[top - 1] - half[top - 1]
+        stage[top] = 0
+
+
+@njit(cache=True, nogil=True)
+def spring_energy(r, half_k, r_e, r_0, floor):  # pragma: no cover - compiled
+    """Σ half_k ((min(r, r_0) − r_e)² − floor) over the links, summed as ``np.sum``."""
+    n_links = r.shape[0]
+    sk = 1 if half_k.shape[0] > 1 else 0
+    se = 1 if r_e.shape[0] > 1 else 0
+    s0 = 1 if r_0.shape[0] > 1 else 0
+    sf = 1 if floor.shape[0] > 1 else 0
+    v = np.empty(n_links)
+    for e in range(n_links):
+        d = min(r[e], r_0[e * s0]) - r_e[e * se]
+        v[e] = half_k[e * sk] * (d * d - floor[e * sf])
+    return _pairwise_sum(v, 0, n_links)

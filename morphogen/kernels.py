@@ -102,7 +102,6 @@ def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: in
                              _params(k), _params(r_e), _params(r_0))
 
 
-
 def nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
                        tolerance: float) -> bool:
     """Compiled :func:`morphogen.delaunay._nearly_cospherical` (same arguments, tolerance)."""
@@ -167,3 +166,15 @@ def core_projection(x: np.ndarray, links: np.ndarray, rc: np.ndarray, max_sweeps
         np.ascontiguousarray(rc, dtype=np.float64), int(max_sweeps), int(sweeps),
         int(sweeps_per_pass), bool(einsum_middle_last()))
     return int(status), int(done), cand, int(left)
+
+
+def spring_energy(r: np.ndarray, half_k: Any, r_e: Any, r_0: Any, floor: Any) -> float:
+    """Σ half_k ((min(r, r_0) − r_e)² − floor) over the (E,) link lengths ``r``, compiled,
+    summed as ``np.sum`` sums (pairwise): the numpy expression's value, bit for bit.
+
+    Args:
+        r: (E,) link lengths. half_k, r_e, r_0, floor: floats or (E,) per-link values.
+    """
+    mod = _load()
+    return float(mod.spring_energy(np.ascontiguousarray(r, dtype=np.float64), _params(half_k),
+                                   _params(r_e), _params(r_0), _params(floor)))

@@ -159,6 +159,8 @@ def potential_energy(ctx) -> float | None:
         return 0.0
     graph, _, r = _link_state(ctx)
     half_k, r_e, r_0, floor = _params(ctx, graph, "half_k", "r_e", "r_0", "floor")
+    if graph.compiled:
+        return kernels.spring_energy(r, half_k, r_e, r_0, floor)
     v = half_k * ((np.minimum(r, r_0) - r_e) ** 2 - floor)
     return float(np.sum(v))
 
