@@ -161,6 +161,15 @@ class StructureParams(StrictModel):
                        "module's flesh cells within this many hops (over links through root "
                        "flesh) of this module's muscle become muscle of the nearest muscle "
                        "cell's group, so a limb's muscle crosses into the body; 0: off.")
+    muscle_cells: int = Field(default=0, ge=0, le=1000, description="Matched leg muscle: "
+                              "every piece of this module (each leg) gets exactly this many "
+                              "muscle cells (more only if its own muscle field gives more): "
+                              "its own muscle, then the root module's flesh nearest (in hops, "
+                              "through the root, bone sockets crossed) to its muscle, or to its "
+                              "cells linked to the root where it has none. The leg's muscle is "
+                              "cut into its two sides at the median along the sides direction "
+                              "(its own axis projected out), so both groups are of one size on "
+                              "every leg; reach is then not used. 0: off.")
 
 
 @hookimpl
@@ -430,6 +439,17 @@ def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str
     return group, names
 
 
+def _group_module(module: np.ndarray, group: np.ndarray, g: int) -> int:
+    """The module muscle group ``g`` was made in: the lowest limb module among its
+    cells (a hip-spanning group reaches into the root), else the root (0).
+
+    Args:
+        module: (N,) module index per cell. group: (N,) muscle group per cell.
+    """
+    modules = np.unique(module[group == g])
+    return int(modules[modules > 0].min()) if (modules > 0).any() else 0
+
+
 def gait_schedules(genome: Any, embryo: Any) -> list[dict[str, float]]:
     """The schedules ``genome``'s gaits give the muscle groups of a born ``embryo``.
 
@@ -444,9 +464,11 @@ def gait_schedules(genome: Any, embryo: Any) -> list[dict[str, float]]:
     """
     group = embryo.columns["muscle_group"]
     out = []
+    recorded = embryo.structure.get("group_modules")
     for g, name in enumerate(embryo.structure.get("muscle_groups", [])):
-        modules = np.unique(embryo.module[group == g])
-        made_in = int(modules[modules > 0].min()) if (modules > 0).any() else 0
+        # matched muscle records it: a group may lie in the root only
+        made_in = int(recorded[g]) if recorded is not None else _group_module(
+            embryo.module, group, g)
         params = _params(genome, genome.module_names[made_in])
         if params is None:
             raise ValueError(f"muscle group {name}: module "
@@ -594,18 +616,115 @@ def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarr
     return leg, side, normal
 
 
+def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: list[str]
+                   ) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
+    """Every leg of a module with ``muscle_cells`` > 0 gets that many muscle cells in two
+    groups of one size (see :class:`StructureParams`).
+
+    Returns:
+        The (N,) tissue and (N,) group (new arrays), the group names (legs without
+        ``muscle_cells`` keep theirs; empty groups dropped) and the module index
+        each group's gait comes from (:func:`gait_schedules` reads it).
+    """
+    genome = embryo.genome
+    root = genome.module_names[0]
+    tissue, group = tissue.copy(), group.copy()
+    made_in = [_group_module(embryo.module, group, g) for g in range(len(names))]
+    names = list(names)
+    root_cells = embryo.module == 0
+    i, j = embryo.links[:, 0], embryo.links[:, 1]
+    n = embryo.n_cells
+    adjacency = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+    adjacency.sort_indices()
+    ptr, ind = adjacency.indptr, adjacency.indices
+    root_letters = [a.source for a in axes_of(genome, root)]
+    x = embryo.positions
+    for index, module in enumerate(genome.module_names):
+        params = _params(genome, module)
+        region = embryo.module == index
+        if not index or params is None or not params.muscle_cells or not region.any():
+            continue
+        first, second = [np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
+                         for a in params.sides]
+        piece = pieces(embryo.links, region)
+        for label in np.unique(piece[region]):
+            members = region & (piece == label)
+            own = members & (tissue == MUSCLE)
+            start = np.flatnonzero(own) if own.any() else np.flatnonzero(
+                members & (np.bincount(np.r_[i[root_cells[j]], j[root_cells[i]]],
+                                       minlength=n) > 0))
+            need = params.muscle_cells - int(own.sum())
+            chosen: list[int] = np.flatnonzero(own).tolist()
+            seen = np.zeros(n, dtype=bool)
+            seen[start] = True
+            frontier: list[int] = start.tolist()
+            while need > 0 and frontier:
+                following: list[int] = []
+                for c in frontier:
+                    for d in ind[ptr[c]:ptr[c + 1]]:
+                        if seen[d] or not root_cells[d]:
+                            continue
+                        seen[d] = True
+                        following.append(int(d))
+                following.sort()
+                for d in following:
+                    if need > 0 and tissue[d] == FLESH:
+                        chosen.append(d)
+                        need -= 1
+                frontier = following
+            picked = np.array(sorted(chosen), dtype=np.int64)
+            if not len(picked):
+                continue
+            tissue[picked] = MUSCLE
+            cells = np.flatnonzero(members)
+            centre = x[cells].mean(axis=0)
+            axis = (np.linalg.svd(x[cells] - centre, full_matrices=False)[2][0]
+                    if len(cells) > 1 else np.zeros(embryo.dim))
+            normal = (x[first[0]] - x[second[0]] if len(first) and len(second)
+                      else np.zeros(embryo.dim))
+            normal = normal - (normal @ axis) * axis
+            ahead = (x[picked] - x[picked].mean(axis=0)) @ normal
+            order = picked[np.lexsort((picked, -ahead))]
+            region_name = _region_name(embryo, members, i, j, root_letters)
+            for s, part in zip(params.sides, (order[:(len(order) + 1) // 2],
+                                              order[(len(order) + 1) // 2:]), strict=True):
+                if not len(part):
+                    continue
+                name = f"{region_name}.{s}"
+                if name not in names:
+                    names.append(name)
+                    made_in.append(index)
+                g = names.index(name)
+                group[part] = g
+                made_in[g] = index
+    used = np.zeros(len(names), dtype=bool)
+    used[group[group >= 0]] = True
+    new_index = np.cumsum(used) - 1
+    group = np.where(group >= 0, new_index[np.maximum(group, 0)], -1)
+    keep = np.flatnonzero(used)
+    return tissue, group, [names[k] for k in keep], [made_in[k] for k in keep]
+
+
 @hookimpl
 def on_finish(ctx, embryo) -> None:
     tissue = tissues(embryo)
     group, names = muscle_groups(embryo, tissue)
-    reach = group_reach(embryo, group, len(names))
-    if reach.any():
-        tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
-                                      embryo.positions, *_legs_and_sides(embryo, names))
+    genome = embryo.genome
+    recorded: dict[str, Any] = {}
+    if any(p is not None and p.muscle_cells
+           for p in (_params(genome, m) for m in genome.module_names)):
+        tissue, group, names, made_in = matched_muscle(embryo, tissue, group, names)
+        recorded["group_modules"] = made_in
+    else:
+        reach = group_reach(embryo, group, len(names))
+        if reach.any():
+            tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
+                                          embryo.positions, *_legs_and_sides(embryo, names))
     embryo.columns["tissue"] = tissue
     embryo.columns["muscle_group"] = group
     embryo.structure = {
         "tissues": {name: int((tissue == code).sum()) for code, name in enumerate(TISSUES)},
         "muscle_groups": names,
+        **recorded,
     }
-    embryo.structure["schedules"] = gait_schedules(embryo.genome, embryo)
+    embryo.structure["schedules"] = gait_schedules(genome, embryo)

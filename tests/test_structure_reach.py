@@ -97,3 +97,39 @@ def test_reach_grows_each_leg_s_muscle_into_the_body(seed0):
         front, back = (names.index(f"{leg}.{s}") for s in "FB")
         assert x_ahead[new & (g == front)].mean() > x_ahead[new & (g == back)].mean()
     assert set(sides) == {"F", "B"}
+
+
+def test_muscle_cells_gives_every_leg_two_groups_of_one_size(seed0):
+    """``structure.muscle_cells``: each leg the same muscle, cut in two equal sides."""
+    t = seed0.columns["tissue"].copy()
+    g = seed0.columns["muscle_group"].copy()
+    shipped = dict(seed0.structure)
+    data = yaml.safe_load(QUADRUPED.read_text())
+    for limb in ("short_limb", "long_limb"):
+        data["modules"][limb]["behaviours"]["structure"]["muscle_cells"] = 20
+    genome = seed0.genome
+    try:
+        seed0.genome = load_genome(data)
+        structure.on_finish(None, seed0)
+        mt = seed0.columns["tissue"].copy()
+        mg = seed0.columns["muscle_group"].copy()
+        names = list(seed0.structure["muscle_groups"])
+        made_in = list(seed0.structure["group_modules"])
+        schedules = structure.gait_schedules(seed0.genome, seed0)
+        own = list(seed0.structure["schedules"])
+    finally:
+        seed0.genome = genome
+        structure.on_finish(None, seed0)
+    assert (seed0.columns["tissue"] == t).all() and (seed0.columns["muscle_group"] == g).all()
+    assert seed0.structure == shipped and "group_modules" not in seed0.structure
+    legs = sorted({n[:-2] for n in names})
+    assert len(legs) == 4 and sorted(names) == sorted(f"{leg}.{s}" for leg in legs for s in "FB")
+    counts = np.bincount(mg[mg >= 0], minlength=len(names))
+    assert (counts == 10).all()  # 20 a leg, 10 a side, on every leg
+    assert ((mt == MUSCLE) == (mg >= 0)).all()
+    assert set(made_in) == {1, 2} and schedules == own  # each group keeps its limb's gait
+    x_ahead = seed0.positions @ (seed0.positions[seed0.columns["source:F"]].mean(axis=0)
+                                 - seed0.positions[seed0.columns["source:B"]].mean(axis=0))
+    for leg in legs:
+        front, back = (names.index(f"{leg}.{s}") for s in "FB")
+        assert x_ahead[mg == front].mean() > x_ahead[mg == back].mean()
