@@ -6,10 +6,10 @@ description: >
   division field, 2 subtypes each; alike in size, two modules so that
   neighbouring legs repel instead of fusing), each triggered in two bottom
   corners of the body: four legs, each grown straight on one heading and
-  splayed from the body's mid-planes. Structural fields (paper Fig. 4e-g)
+  splayed from the body's own axes. Structural fields (paper Fig. 4e-g)
   make a skeleton: a bone plate under the body joined to a bone rod along
-  each leg; muscle at the base of each leg reaching into the hip, split into
-  a front and a back group that contract on a walking schedule; hooves with
+  each leg; the same muscle at every leg's hip, split into a front and a
+  back group of one size that contract on a walking schedule; hooves with
   horseshoes.
 dimensions: 3
 run:
@@ -106,7 +106,7 @@ modules:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: short_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
                leading: true, radius: 1, outward: 1.0, shared_heading: true,
-               splay: {W-E: 0.5, F-B: 0.5}}
+               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes}
     behaviours:
       gradients:
         g_max: 12
@@ -119,32 +119,32 @@ modules:
       structure: &limb_structure
         # a rod from base to far end, all but its last cell (the foot stays hoof)
         bone: [{path: [S, S.tip], weights: {S.tip: 1}, min: 1}]
-        # the hip: the rod's end at the body and its neighbours (the muscle around it
-        # stays muscle, so it crosses the hip and swings the leg)
-        joint: [{path: [S, S.tip], width: 1, weights: {S: 1}, max: 1}]
+        # the hip: the rod's first two cells at the body and their neighbours within
+        # two links (a wide, soft joint that carries the body under strong strokes)
+        joint: [{path: [S, S.tip], width: 2, weights: {S: 1}, max: 2}]
         muscle: [{weights: {S: 1}, max: 5}]                   # the trunk (bone stays bone)
         hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
-        # hip-spanning muscle: the body's flesh within 2 hops of the leg's muscle
-        # joins it (front or back group), so the leg swings under the body's weight
-        reach: 2
+        # matched muscle: every leg gets 24 muscle cells, its own and then the body's
+        # flesh nearest its hip, cut into front and back groups of 12, so every leg
+        # swings with the same strength however the legs grew
+        muscle_cells: 24
         # a trot: the diagonal pairs (WSF + ESB, WSB + ESF) swing in antiphase, each
-        # leg's front and back muscles alternating, each on for 40% of the cycle (a
-        # pause between the strokes). Chosen on the seed-0 quadruped, where every
-        # behave seed and the neighbouring gaits walk too (tools/bench_physics.py);
-        # stronger or longer strokes topple it
+        # leg's front and back muscles alternating, each on for 35% of the cycle (a
+        # pause between the strokes): short strong strokes, chosen over development
+        # seeds 0-15 (docs/physics.md)
         gait:
-          period: 0.45
-          amplitude: 0.35
+          period: 0.3
+          amplitude: 0.8
           groups:
-            WSF.F: {phase: 0.0, duty: 0.4}
-            WSF.B: {phase: 0.5, duty: 0.4}
-            ESB.F: {phase: 0.0, duty: 0.4}
-            ESB.B: {phase: 0.5, duty: 0.4}
-            WSB.F: {phase: 0.5, duty: 0.4}
-            WSB.B: {phase: 0.0, duty: 0.4}
-            ESF.F: {phase: 0.5, duty: 0.4}
-            ESF.B: {phase: 0.0, duty: 0.4}
+            WSF.F: {phase: 0.0, duty: 0.35}
+            WSF.B: {phase: 0.5, duty: 0.35}
+            ESB.F: {phase: 0.0, duty: 0.35}
+            ESB.B: {phase: 0.5, duty: 0.35}
+            WSB.F: {phase: 0.5, duty: 0.35}
+            WSB.B: {phase: 0.0, duty: 0.35}
+            ESF.F: {phase: 0.5, duty: 0.35}
+            ESF.B: {phase: 0.0, duty: 0.35}
       grn: &limb_grn
         segmentation:
           - {name: proximal, weights: {S: -1}, threshold: -4.5}   # g_S <= 4
@@ -155,7 +155,7 @@ modules:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: long_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
                leading: true, radius: 1, outward: 1.0, shared_heading: true,
-               splay: {W-E: 0.5, F-B: 0.5}}
+               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes}
     behaviours:
       gradients:
         g_max: 12

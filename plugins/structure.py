@@ -162,14 +162,14 @@ class StructureParams(StrictModel):
                        "flesh) of this module's muscle become muscle of the nearest muscle "
                        "cell's group, so a limb's muscle crosses into the body; 0: off.")
     muscle_cells: int = Field(default=0, ge=0, le=1000, description="Matched leg muscle: "
-                              "every piece of this module (each leg) gets exactly this many "
-                              "muscle cells (more only if its own muscle field gives more): "
-                              "its own muscle, then the root module's flesh nearest (in hops, "
-                              "through the root, bone sockets crossed) to its muscle, or to its "
-                              "cells linked to the root where it has none. The leg's muscle is "
+                              "every piece of this module (each leg) is given up to this many "
+                              "muscle cells: its own muscle, then the root module's flesh "
+                              "nearest to it breadth first through root cells only (from its "
+                              "cells linked to the root where it has no muscle); a leg whose "
+                              "muscle borders no root cell keeps its own. The leg's muscle is "
                               "cut into its two sides at the median along the sides direction "
-                              "(its own axis projected out), so both groups are of one size on "
-                              "every leg; reach is then not used. 0: off.")
+                              "(its own axis projected out), two groups of one size; reach is "
+                              "then not used. 0: off.")
 
 
 @hookimpl
@@ -697,6 +697,8 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
                 g = names.index(name)
                 group[part] = g
                 made_in[g] = index
+    if not names:  # no leg has grown muscle yet (development stopped early)
+        return tissue, group, names, made_in
     used = np.zeros(len(names), dtype=bool)
     used[group[group >= 0]] = True
     new_index = np.cumsum(used) - 1
