@@ -249,8 +249,10 @@ def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
 
     genome = yaml.safe_load(QUADRUPED.read_text())
     genome.pop("expect")
+    for limb in ("short_limb", "long_limb"):
+        genome["modules"][limb]["division"]["splay_frame"] = "gradient"
     assert min(_feet_ahead(genome, 8)) < 2.5
     for limb in ("short_limb", "long_limb"):
-        genome["modules"][limb]["division"]["splay_frame"] = "axes"
+        genome["modules"][limb]["division"]["splay_frame"] = "axes"  # as shipped
     feet = _feet_ahead(genome, 8)
     assert len(feet) == 4 and min(feet) > 3.0, feet

@@ -26,11 +26,11 @@ GAIT = "modules.short_limb.behaviours.structure.gait.period"
 def test_set_changes_one_module_and_leaves_the_file_data_alone():
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
     before = copy.deepcopy(genome)
-    changed = walk_seeds.apply_override(genome, f"{GAIT}=0.3")
+    changed = walk_seeds.apply_override(genome, f"{GAIT}=0.6")
     limbs = changed["modules"]
-    assert limbs["short_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.3
+    assert limbs["short_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.6
     # the long limb reuses the short limb's structure block through an anchor
-    assert limbs["long_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.45
+    assert limbs["long_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.3
     assert genome == before
 
 
