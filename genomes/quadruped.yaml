@@ -24,7 +24,7 @@ numerics:
 # a body of the paper's size; its 27 regions, of which the four bottom corners become
 # legs (23 stay body regions); four legs, each pair of like length; it stands on its
 # hooves. Over seeds 0-15 (`morphogen test genomes/quadruped.yaml --seeds 16`): four
-# legs in 15, pairs within 40% in 15 and 16, stands in 15 (tools/walk_seeds.py).
+# legs in 15, pairs within 40% in 15 and 14, stands in 15 (tools/walk_seeds.py).
 expect:
   seeds: 2
   checks:
