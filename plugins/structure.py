@@ -57,6 +57,7 @@ The plugin writes, at birth, the embryo columns ``tissue`` ((N,) int8 codes
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -348,13 +349,8 @@ def _connect(links: np.ndarray, region: np.ndarray, bone: np.ndarray) -> np.ndar
     skeleton by the cells of one shortest hop path (breadth-first, visiting
     neighbours in index order: deterministic).
     """
-    n = len(region)
     i, j = links[:, 0], links[:, 1]
-    inside = region[i] & region[j]
-    adjacency = sp.csr_matrix((np.ones(2 * int(inside.sum())),
-                               (np.r_[i[inside], j[inside]], np.r_[j[inside], i[inside]])),
-                              shape=(n, n))
-    adjacency.sort_indices()
+    adjacency = _adjacency(links[region[i] & region[j]], len(region))
     out = bone & region
     region_piece = connected_components(adjacency, directed=False)[1]
     for rp in np.unique(region_piece[out]):
@@ -370,6 +366,15 @@ def _connect(links: np.ndarray, region: np.ndarray, bone: np.ndarray) -> np.ndar
                 break
             out[path] = True
     return out
+
+
+def _adjacency(links: np.ndarray, n: int) -> sp.csr_matrix:
+    """(n, n) symmetric adjacency of the (E, 2) ``links``, each row's neighbours in
+    index order (breadth-first searches over it are deterministic)."""
+    i, j = links[:, 0], links[:, 1]
+    adjacency = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
+    adjacency.sort_indices()
+    return adjacency
 
 
 def _nearest_path(adjacency: sp.csr_matrix, sources: np.ndarray,
@@ -609,11 +614,16 @@ def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarr
     first = next((p.sides for p in found if p is not None), ("F", "B"))
     side = np.array([0 if name.rpartition(".")[2] == first[0] else 1 for name in names],
                     dtype=np.int64)
+    return leg, side, _side_direction(embryo, first)
+
+
+def _side_direction(embryo: Any, sides: Sequence[str]) -> np.ndarray:
+    """(D,) from the root's source of ``sides[1]`` to its source of ``sides[0]``
+    (zeros without those sources)."""
     ends = [np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
-            for a in first]
-    normal = (embryo.positions[ends[0][0]] - embryo.positions[ends[1][0]]
-              if all(len(e) for e in ends) else np.zeros(embryo.dim))
-    return leg, side, normal
+            for a in sides]
+    return (embryo.positions[ends[0][0]] - embryo.positions[ends[1][0]]
+            if all(len(e) for e in ends) else np.zeros(embryo.dim))
 
 
 def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: list[str]
@@ -634,9 +644,9 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
     root_cells = embryo.module == 0
     i, j = embryo.links[:, 0], embryo.links[:, 1]
     n = embryo.n_cells
-    adjacency = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
-    adjacency.sort_indices()
+    adjacency = _adjacency(embryo.links, n)
     ptr, ind = adjacency.indptr, adjacency.indices
+    linked_to_root = np.bincount(np.r_[i[root_cells[j]], j[root_cells[i]]], minlength=n) > 0
     root_letters = [a.source for a in axes_of(genome, root)]
     x = embryo.positions
     for index, module in enumerate(genome.module_names):
@@ -644,15 +654,12 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
         region = embryo.module == index
         if not index or params is None or not params.muscle_cells or not region.any():
             continue
-        first, second = [np.flatnonzero(embryo.columns.get(f"source:{a}", np.zeros(0, bool)))
-                         for a in params.sides]
+        sides_direction = _side_direction(embryo, params.sides)
         piece = pieces(embryo.links, region)
         for label in np.unique(piece[region]):
             members = region & (piece == label)
             own = members & (tissue == MUSCLE)
-            start = np.flatnonzero(own) if own.any() else np.flatnonzero(
-                members & (np.bincount(np.r_[i[root_cells[j]], j[root_cells[i]]],
-                                       minlength=n) > 0))
+            start = np.flatnonzero(own if own.any() else members & linked_to_root)
             need = params.muscle_cells - int(own.sum())
             chosen: list[int] = np.flatnonzero(own).tolist()
             seen = np.zeros(n, dtype=bool)
@@ -680,9 +687,7 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
             centre = x[cells].mean(axis=0)
             axis = (np.linalg.svd(x[cells] - centre, full_matrices=False)[2][0]
                     if len(cells) > 1 else np.zeros(embryo.dim))
-            normal = (x[first[0]] - x[second[0]] if len(first) and len(second)
-                      else np.zeros(embryo.dim))
-            normal = normal - (normal @ axis) * axis
+            normal = sides_direction - (sides_direction @ axis) * axis
             ahead = (x[picked] - x[picked].mean(axis=0)) @ normal
             order = picked[np.lexsort((picked, -ahead))]
             region_name = _region_name(embryo, members, i, j, root_letters)
