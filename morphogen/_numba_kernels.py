@@ -127,54 +127,28 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
     n_links = links.shape[0]
     dim = x.shape[1]
     n_cells = x.shape[0]
-    vec = np.empty((n_links, dim))
-    length = np.empty(n_links)
     plus = np.zeros((n_cells, dim))
     minus = np.zeros((n_cells, dim))
     stamp = np.full(n_cells, -1, dtype=np.int64)
     tick = 0
-    swapped = dim == 3 and middle_last  # einsum's (x² + z²) + y²
     while sweeps < max_sweeps:
         margin = -1.0
+        length = link_vectors(x, links, middle_last)[1]
         for e in range(n_links):
-            sq = 0.0
-            for a in range(dim):
-                vec[e, a] = x[links[e, 1], a] - x[links[e, 0], a]
-                sq += vec[e, a] * vec[e, a]
-            if swapped:
-                sq = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
-            length[e] = np.sqrt(sq)
             if length[e] < rc[e] and rc[e] - length[e] > margin:
                 margin = rc[e] - length[e]
         if margin < 0.0:
             break
-        n_cand = 0
-        for e in range(n_links):
-            if length[e] < rc[e] + 2.0 * margin:
-                n_cand += 1
-        cand = np.empty(n_cand, dtype=np.int64)
-        ends = np.empty((n_cand, 2), dtype=np.int64)
-        core = np.empty(n_cand)
-        n_cand = 0
-        for e in range(n_links):
-            if length[e] < rc[e] + 2.0 * margin:
-                cand[n_cand] = e
-                ends[n_cand, 0] = links[e, 0]
-                ends[n_cand, 1] = links[e, 1]
-                core[n_cand] = rc[e]
-                n_cand += 1
+        cand = np.nonzero(length < rc + 2.0 * margin)[0]
+        ends = links[cand]
+        core = rc[cand]
+        n_cand = len(cand)
         budget = min(per_pass, max_sweeps - sweeps)
         used = budget
         for done in range(1, budget + 1):
             violated = 0
+            vec, length = link_vectors(x, ends, middle_last)
             for c in range(n_cand):
-                sq = 0.0
-                for a in range(dim):
-                    vec[c, a] = x[ends[c, 1], a] - x[ends[c, 0], a]
-                    sq += vec[c, a] * vec[c, a]
-                if swapped:
-                    sq = (vec[c, 0] * vec[c, 0] + vec[c, 2] * vec[c, 2]) + vec[c, 1] * vec[c, 1]
-                length[c] = np.sqrt(sq)
                 if length[c] < core[c]:
                     violated += 1
                     if length[c] == 0.0:

@@ -4,15 +4,14 @@ Measuring every link (x[j] − x[i] and its length), scattering spring forces
 back to cells, pushing cells out of each other's solid core and the Delaunay
 tie check are the inner loops of development. With numba installed they run
 as compiled loops (``morphogen._numba_kernels``) from :data:`MIN_CELLS` cells
-on; they do the
-numpy expressions' operations in the same order, without ``fastmath``, so
-the results are the numpy path's bit for bit (numpy's einsum adds three
+on; they do the numpy expressions' operations in the same order, without
+``fastmath``, so the results are the numpy path's bit for bit (numpy's einsum adds three
 squares in an order of its own, probed once by :func:`einsum_middle_last`;
 see ``tests/test_neighbors.py``). Without numba, where the probe finds an
 order the loops cannot follow, or with the environment variable
 ``MORPHOGEN_NUMBA=0``, the numpy path is used: the same embryos, slower.
 
-numba (about 0.25 s to import) is loaded on the first use, so small runs
+numba is loaded on the first use (see :data:`MIN_CELLS`), so small runs
 (growing ``genomes/blob.yaml`` for a few dozen steps) never import it.
 """
 
