@@ -29,7 +29,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import export_or_exit, parse_cases, run_child
+from same_embryos import add_comparison_args, checked_cases, export_or_exit, run_child
 
 DEFAULT_CASES = [f"quadruped:{s}" for s in range(3)]
 DEFAULT_SCENES = ["floor", "stairs", "ball"]
@@ -72,26 +72,18 @@ def behaviours(cases: list[tuple[str, int]], scenes: list[str], seconds: float,
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--against", required=True, metavar="REV",
-                        help="git revision whose code is compared with the working tree's")
-    parser.add_argument("--cases", nargs="+", default=DEFAULT_CASES, metavar="GENOME:SEED",
-                        help="genomes (names in genomes/ or YAML paths) and development seeds")
+    add_comparison_args(parser, DEFAULT_CASES,
+                        "genomes (names in genomes/ or YAML paths) and development seeds",
+                        "also time the first case in the first scene N times per version")
     parser.add_argument("--scenes", nargs="+", default=DEFAULT_SCENES,
                         help="scenes (presets or scene files) each case behaves in")
     parser.add_argument("--seconds", type=float, default=10.0,
                         help="simulated seconds of each behaviour (default 10)")
-    parser.add_argument("--time", type=int, default=0, metavar="N",
-                        help="also time the first case in the first scene N times per version")
     parser.add_argument("--out", type=Path, default=Path("out/same_behaviour"))
     args = parser.parse_args(argv)
-    if args.time < 0:
-        parser.error("--time must be >= 0")
+    cases = checked_cases(parser, args)
     if not args.seconds > 0:
         parser.error("--seconds must be > 0")
-    try:
-        cases = parse_cases(args.cases)
-    except ValueError as exc:
-        parser.error(str(exc))
     args.out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[float]] = {"revision": [], "working tree": []}
     with tempfile.TemporaryDirectory(prefix="same_behaviour_") as tmp:

@@ -186,25 +186,38 @@ def timing(genome: str, repeats: int, old: Path, work: Path,
             for label, rs in runs.items()}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def add_comparison_args(parser: argparse.ArgumentParser, cases: list[str], cases_help: str,
+                        time_help: str) -> None:
+    """The flags both comparison tools take: ``--against``, ``--cases``, ``--time``."""
     parser.add_argument("--against", required=True, metavar="REV",
                         help="git revision whose code is compared with the working tree's")
-    parser.add_argument("--cases", nargs="+", default=DEFAULT_CASES, metavar="GENOME:SEED",
-                        help="genomes (names in genomes/ or YAML paths) and seeds to grow")
-    parser.add_argument("--time", type=int, default=0, metavar="N",
-                        help="also time genomes/quadruped.yaml, seed 0, N times per version")
+    parser.add_argument("--cases", nargs="+", default=cases, metavar="GENOME:SEED",
+                        help=cases_help)
+    parser.add_argument("--time", type=int, default=0, metavar="N", help=time_help)
+
+
+def checked_cases(parser: argparse.ArgumentParser, args: argparse.Namespace
+                  ) -> list[tuple[str, int]]:
+    """The parsed ``--cases``, or exit 2 through ``parser`` on a bad case or ``--time``."""
+    if args.time < 0:
+        parser.error("--time must be >= 0")
+    try:
+        return parse_cases(args.cases)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    add_comparison_args(parser, DEFAULT_CASES,
+                        "genomes (names in genomes/ or YAML paths) and seeds to grow",
+                        "also time genomes/quadruped.yaml, seed 0, N times per version")
     parser.add_argument("--time-genome", default=None, metavar="FILE[:NEW_FILE]",
                         help="time this genome instead of the quadruped; with :NEW_FILE the "
                         "working tree grows NEW_FILE (a variant with a new setting)")
     parser.add_argument("--out", type=Path, default=Path("out/same_embryos"))
     args = parser.parse_args(argv)
-    if args.time < 0:
-        parser.error("--time must be >= 0")
-    try:
-        cases = parse_cases(args.cases)
-    except ValueError as exc:
-        parser.error(str(exc))
+    cases = checked_cases(parser, args)
     timed, _, timed_new = (args.time_genome or str(ROOT / "genomes" / "quadruped.yaml")
                            ).partition(":")
     for path in filter(None, (timed, timed_new)):
