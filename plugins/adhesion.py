@@ -275,7 +275,9 @@ def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,
             sweeps += _sweep_candidates(x, links, cand, r_c, left, rng)
         return x
     while sweeps < max_sweeps:
-        r = _lengths(graph, x)
+        # through the graph's memo: the first pass reuses the trial positions'
+        # measure, the last one is the measure the step's core check reuses
+        r = graph.measure(x)[1]
         close = r < r_c
         if not close.any():
             break
@@ -295,19 +297,6 @@ def _sweep_candidates(x: np.ndarray, links: np.ndarray, cand: np.ndarray, r_c: n
     done = _core_sweeps(local, ends.reshape(-1, 2), r_c[cand], sweeps, rng)
     x[cells] = local
     return done
-
-
-def _lengths(graph, x: np.ndarray) -> np.ndarray:
-    """(E,) link lengths at ``x`` as √(einsum) of the link vectors.
-
-    Through the graph's memo where that measures so (numpy path): the first
-    pass reuses the trial positions' measure and the last one is the measure
-    the step's core check and the next forces reuse.
-    """
-    if graph.compiled:  # the memo's lengths come from the compiled loop there
-        vec = graph.vectors(x)
-        return np.sqrt(np.einsum("ij,ij->i", vec, vec))
-    return graph.measure(x)[1]
 
 
 def _core_sweeps(x: np.ndarray, pairs: np.ndarray, rc: np.ndarray, sweeps: int,
