@@ -82,6 +82,11 @@ class GRNParams(StrictModel):
     trigger_when: Literal["grown", "always"] = Field(
         default="grown", description="'grown': once no cell of the module can divide; "
         "'always': as soon as cells express the identity.")
+    trigger_patch: int | None = Field(default=None, ge=0, description="Found each "
+        "sub-module on a patch of this many links around the region's outermost cell (the "
+        "one farthest from the module's centre) instead of on the whole region, so that a "
+        "limb starts the same size however many cells its corner region got. None: the "
+        "whole region.")
     retrigger: bool = Field(default=False, description="Regrow lost sub-modules: the cells "
                             "linked to a sub-module this module triggered remember it (their "
                             "socket), and a socket whose sub-module was cut away switches to "
@@ -308,6 +313,8 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
         chosen = cells[identity == names.index(gene)]
         if not len(chosen):
             continue
+        if params.trigger_patch is not None:
+            chosen = _stump(ctx, chosen, cells, params.trigger_patch)
         _switch(ctx, chosen, modules.index(target))
         switched = True
     triggered[cells[module[cells] == m]] = True
@@ -331,10 +338,10 @@ def _switch(ctx, cells: np.ndarray, target: int) -> None:
 STUMP_HOPS = 1
 
 
-def _stump(ctx, socket: np.ndarray, body: np.ndarray) -> np.ndarray:
-    """The cells of a lost ``socket`` piece that regrow its limb: those within
-    :data:`STUMP_HOPS` links (inside the piece) of its cell farthest from the
-    centre of the ``body`` module's cells."""
+def _stump(ctx, socket: np.ndarray, body: np.ndarray, hops: int = STUMP_HOPS) -> np.ndarray:
+    """The cells of ``socket`` (indices) that found or regrow a limb: those within
+    ``hops`` links (inside ``socket``) of its cell farthest from the centre of the
+    ``body`` module's cells (indices or an (N,) mask)."""
     from morphogen.plugins.meristem import widen
 
     x = ctx.positions
@@ -344,7 +351,7 @@ def _stump(ctx, socket: np.ndarray, body: np.ndarray) -> np.ndarray:
     inside[socket] = True
     start = np.zeros(ctx.n_cells, bool)
     start[tip] = True
-    return np.flatnonzero(widen(start, ctx.links, inside, STUMP_HOPS))
+    return np.flatnonzero(widen(start, ctx.links, inside, hops))
 
 
 def socket_column(module: str) -> str:

@@ -97,6 +97,32 @@ def test_identity_triggers_a_sub_module_that_grows_from_its_tip():
     assert cross.sum() < 0.1 * len(embryo.links)
 
 
+def test_a_trigger_patch_founds_the_sub_module_on_the_regions_outermost_cell():
+    whole = morphogen.develop(_budding_genome(), seed=0)
+    genome = _budding_genome()
+    genome["modules"]["body"]["behaviours"]["grn"]["trigger_patch"] = 0
+    one = morphogen.develop(genome, seed=0)
+    tip = whole.type_names.index("body.tip")
+    # the rest of the region stays body (a region of about ten cells)
+    assert np.sum(one.module == 0) >= np.sum(whole.module == 0) + 5
+    bud = one.module == 1
+    assert 20 < bud.sum() < np.sum(whole.module == 1), "it grew, from a smaller patch"
+    assert np.sum(one.cell_type == tip) > 0
+
+
+def test_the_founding_patch_is_the_outermost_cell_and_its_neighbours_in_the_region():
+    from types import SimpleNamespace
+
+    from morphogen.plugins.grn import _stump
+
+    line = SimpleNamespace(positions=np.array([[float(i), 0.0, 0.0] for i in range(6)]),
+                           links=np.array([[i, i + 1] for i in range(5)]), n_cells=6)
+    region, body = np.array([2, 3, 4, 5]), np.arange(6)
+    assert _stump(line, region, body, 0).tolist() == [5], "farthest from the centre"
+    assert _stump(line, region, body, 2).tolist() == [3, 4, 5]
+    assert _stump(line, np.array([0, 1, 2]), body, 5).tolist() == [0, 1, 2], "inside only"
+
+
 def test_grn_cross_references_are_checked():
     genome = _budding_genome()
     genome["modules"]["body"]["behaviours"]["grn"]["triggers"] = {"tip": "wing"}

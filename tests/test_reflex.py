@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -24,6 +26,20 @@ def test_find_legs_names_each_leg_and_its_rear_group():
         assert legs.stroke_centre[leg] == pytest.approx((s.phase + s.duty / 2) % 1.0)
     assert np.all(legs.cell_leg[body.module == 0] == -1)
     assert np.all(legs.cell_leg[body.module > 0] >= 0)
+
+
+def test_a_leg_whose_muscle_lies_in_the_body_still_reads_its_own_clock():
+    body = quadruped()
+    # leg 0 keeps none of its muscle: its two groups lie wholly in the body's flesh
+    # at its hip, as structure.muscle_cells grows them
+    group = body.muscle_group.copy()
+    group[(body.module == 1) & (group >= 0)] = -1
+    hip_only = dataclasses.replace(body, muscle_group=group)
+    assert not np.any(hip_only.muscle_group[hip_only.module == 1] >= 0)
+    legs = find_legs(hip_only)
+    assert legs.count == 4
+    np.testing.assert_array_equal(legs.group_leg, find_legs(body).group_leg)
+    np.testing.assert_array_equal(legs.cell_leg, find_legs(body).cell_leg)
 
 
 def test_clocks_run_at_one_without_load_and_stop_in_a_loaded_stroke():

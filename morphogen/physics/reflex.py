@@ -52,9 +52,12 @@ class Legs:
 
 def find_legs(body: PhysicalBody) -> Legs:
     """The legs of ``body``: connected pieces of cells outside the root module
-    (over links within one module) that hold muscle. A leg's retractor is its
-    muscle group lying farthest back (smallest mean x, the body's frame: +x
-    ahead); its power stroke is that group's on-window."""
+    (over links within one module) that move a muscle group. A group goes with
+    the piece holding most of its cells or, when it lies wholly in the root
+    (the body's flesh at a hip, ``structure.muscle_cells``), with the piece
+    nearest its cells' centre. A leg's retractor is its muscle group lying
+    farthest back (smallest mean x, the body's frame: +x ahead); its power
+    stroke is that group's on-window."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -64,20 +67,28 @@ def find_legs(body: PhysicalBody) -> Legs:
     graph = coo_matrix((np.ones(int(inside.sum())), (a[inside], b[inside])), shape=(n, n))
     piece = connected_components(graph, directed=False)[1]
     limb = body.module > 0
-    muscled = np.unique(piece[limb & (body.muscle_group >= 0)])
-    leg_of_piece = np.full(piece.max() + 1, -1, np.int64)
-    leg_of_piece[muscled] = np.arange(len(muscled))
-    cell_leg = np.where(limb, leg_of_piece[piece], -1)
     groups = len(body.schedules)
-    group_leg = np.full(groups, -1, np.int64)
+    group_piece = np.full(groups, -1, np.int64)
     mean_x = np.full(groups, np.inf)
     for g in range(groups):
         cells = np.flatnonzero(body.muscle_group == g)
-        legs_of = cell_leg[cells]
-        legs_of = legs_of[legs_of >= 0]
-        if len(legs_of):  # a group shared by two pieces goes with the larger share
-            group_leg[g] = np.bincount(legs_of).argmax()
-            mean_x[g] = body.positions[cells, 0].mean()
+        if not len(cells):
+            continue
+        mean_x[g] = body.positions[cells, 0].mean()
+        in_limb = cells[limb[cells]]
+        if len(in_limb):  # a group shared by two pieces goes with the larger share
+            group_piece[g] = np.bincount(piece[in_limb]).argmax()
+        elif limb.any():
+            centre = body.positions[cells].mean(axis=0)
+            limb_cells = np.flatnonzero(limb)
+            gap = np.einsum("ij,ij->i", body.positions[limb_cells] - centre,
+                            body.positions[limb_cells] - centre)
+            group_piece[g] = piece[limb_cells[np.argmin(gap)]]
+    muscled = np.unique(group_piece[group_piece >= 0])
+    leg_of_piece = np.full(piece.max() + 1, -1, np.int64)
+    leg_of_piece[muscled] = np.arange(len(muscled))
+    cell_leg = np.where(limb, leg_of_piece[piece], -1)
+    group_leg = np.where(group_piece >= 0, leg_of_piece[np.maximum(group_piece, 0)], -1)
     centre = np.zeros(len(muscled))
     period = np.ones(len(muscled))
     for leg in range(len(muscled)):
