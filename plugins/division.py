@@ -13,6 +13,7 @@ cells want to divide than ``run.max_cells`` allows, a random subset does.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 from morphogen.plugins.division_fields import (
@@ -187,7 +188,8 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     if not fresh.any():
         return
     cells = np.flatnonzero(fresh)
-    value = sum(w * counters[a].astype(np.float64) for a, w in field.heading.items())
+    value = cast(np.ndarray, sum(w * counters[a].astype(np.float64)
+                                 for a, w in field.heading.items()))
     grad = _unit(_fresh_gradient(ctx, value, valid, fresh, cells))
     for (a, b), w in splay.items():
         if field.splay_frame == "axes":

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -678,8 +678,8 @@ def _parent_bias(ctx, m: int, cells: np.ndarray, axes: list[Axis]) -> np.ndarray
             continue
         counters = [ctx.column(axis_name(genome, root, letter)) for letter in axis.seek.parent]
         valid = (module == 0) & np.all(np.stack(counters) >= 0, axis=0)
-        value = sum(w * c.astype(np.float64) for w, c in zip(axis.seek.parent.values(),
-                                                              counters, strict=True))
+        value = cast(np.ndarray, sum(w * c.astype(np.float64) for w, c in zip(
+            axis.seek.parent.values(), counters, strict=True)))
         ends = np.concatenate([local[i[(local[i] >= 0) & valid[j]]],
                                local[j[(local[j] >= 0) & valid[i]]]])
         vals = np.concatenate([value[j[(local[i] >= 0) & valid[j]]],
