@@ -257,3 +257,47 @@ def spring_energy(r, half_k, r_e, r_0, floor):  # pragma: no cover - compiled
         d = min(r[e], r_0[e * s0]) - r_e[e * se]
         v[e] = half_k[e * sk] * (d * d - floor[e * sf])
     return _pairwise_sum(v, 0, n_links)
+
+
+@njit(cache=True, nogil=True)
+def relative_max_move(x, reference, middle_last):  # pragma: no cover - compiled
+    """max_i |d_i − mean(d)|², d = x − reference, as numpy computes it: the column sums
+    of d pairwise (``np.sum`` of each column), the squares in einsum's order; NaN if
+    any square is NaN (as ``np.max``)."""
+    n, dim = x.shape
+    d = np.empty((n, dim))
+    for i in range(n):
+        for a in range(dim):
+            d[i, a] = x[i, a] - reference[i, a]
+    mean = np.empty(dim)
+    for a in range(dim):
+        mean[a] = _pairwise_sum(d[:, a], 0, n) / n
+    best = 0.0
+    for i in range(n):
+        if dim == 3:
+            u = d[i, 0] - mean[0]
+            v = d[i, 1] - mean[1]
+            w = d[i, 2] - mean[2]
+            s = (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+        else:
+            s = 0.0
+            for a in range(dim):
+                u = d[i, a] - mean[a]
+                s += u * u
+        if s != s:
+            return s
+        if s > best:
+            best = s
+    return best
+
+
+@njit(cache=True, nogil=True)
+def euler_update(x, h, mobility, force):  # pragma: no cover - compiled
+    """x + (h · mobility[:, None]) · force, as numpy evaluates the expression."""
+    n, dim = x.shape
+    out = np.empty((n, dim))
+    for i in range(n):
+        hm = h * mobility[i]
+        for a in range(dim):
+            out[i, a] = x[i, a] + hm * force[i, a]
+    return out

@@ -168,6 +168,6 @@ class StageContext:
         if on is None:
             on = self._enabled_modules = np.array([p is not None for p in self.module_params],
                                                   dtype=bool)
-        if not len(on):
+        if not len(on) or on.all():
             return np.ones(self.n_cells, dtype=bool)
         return on[self.module]

@@ -67,6 +67,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from morphogen import kernels
+
 ForceFn = Callable[[np.ndarray], np.ndarray]
 JacobianFn = Callable[[np.ndarray], "sp.spmatrix | sp.sparray | None"]
 
@@ -335,8 +337,12 @@ class ExplicitEuler(Integrator):
         self.stats.steps += 1
         h = dt / self.substeps
         mobility = system.mobility
+        compiled = len(x) >= kernels.MIN_CELLS and kernels.exact_available()
         for _ in range(self.substeps):
-            x = x + h * mobility[:, None] * system.force(x)
+            if compiled:
+                x = kernels.euler_update(x, h, mobility, system.force(x))
+            else:
+                x = x + h * mobility[:, None] * system.force(x)
         self.stats.force_evals += self.substeps
         self.stats.substeps += self.substeps
         self.stats.last_substep = h

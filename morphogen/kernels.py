@@ -177,3 +177,24 @@ def spring_energy(r: np.ndarray, half_k: Any, r_e: Any, r_0: Any, floor: Any) ->
     mod = _load()
     return float(mod.spring_energy(np.ascontiguousarray(r, dtype=np.float64), _params(half_k),
                                    _params(r_e), _params(r_0), _params(floor)))
+
+
+def relative_max_move(x: np.ndarray, reference: np.ndarray) -> float:
+    """Largest |d_i − mean(d)| over the cells, d = x − reference ((N, dim) each, N ≥ 1),
+    compiled: :meth:`morphogen.neighbors.LinkGraph.max_displacement`'s value with
+    ``relative=True``, bit for bit."""
+    mod = _load()
+    worst = mod.relative_max_move(np.ascontiguousarray(x, dtype=np.float64),
+                                  np.ascontiguousarray(reference, dtype=np.float64),
+                                  bool(einsum_middle_last()))
+    return float(np.sqrt(worst))
+
+
+def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """(N, dim) ``x + h * mobility[:, None] * force``, compiled, bit for bit: one
+    explicit Euler substep of h (time) with mobilities (N,) and forces (N, dim)."""
+    mod = _load()
+    return mod.euler_update(np.ascontiguousarray(x, dtype=np.float64), float(h),
+                            np.ascontiguousarray(mobility, dtype=np.float64),
+                            np.ascontiguousarray(force, dtype=np.float64))
+

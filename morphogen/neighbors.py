@@ -157,6 +157,8 @@ class LinkGraph:
             cells: (N,) bool, the cells to measure (and to take the mean over);
                 None: all.
         """
+        if relative and cells is None and self.compiled and len(positions):
+            return kernels.relative_max_move(positions, self.reference)
         d = positions - self.reference
         if cells is not None:
             d = d[cells]

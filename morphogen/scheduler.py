@@ -64,6 +64,16 @@ MAX_STEP_MOVE = 1.0
 MIN_LINKS_KEPT = 0.5
 
 
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array ``a`` is finite: ``np.isfinite(a).all()``,
+    in one sum when it is finite (a NaN or an infinity makes the sum non-finite; only
+    an overflow of finite values needs the entrywise test)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = a.sum()
+    return bool(np.isfinite(total) or np.isfinite(a).all())
+
+
 class Simulation:
     """One development run of a genome.
 
@@ -363,7 +373,7 @@ class Simulation:
                 if not np.issubdtype(f.dtype, np.floating):
                     raise PluginError(f"plugin {name!r}: cell_forces returned dtype "
                                       f"{f.dtype}, expected float")
-                if not np.isfinite(f).all():
+                if not all_finite(f):
                     bad = np.flatnonzero(~np.isfinite(f).all(axis=1))
                     raise PluginError(f"plugin {name!r}: cell_forces at step {self.step} "
                                       f"returned non-finite forces for {len(bad)} cells "
@@ -476,7 +486,7 @@ class Simulation:
                 new = self.integrator.advance(x, self.system(), self.dt)
             except IntegrationError as exc:
                 raise self._unstable(str(exc), exc.cells, exc.suggested_dt) from None
-            if check_energy and np.isfinite(new).all():
+            if check_energy and all_finite(new):
                 e1 = self._energy_at(new)
                 self._energy_memo = (self.graph, e1, new)
                 slack = self.integrator.energy_slack(len(x), self._k_max, self._r_e_min)
@@ -498,12 +508,14 @@ class Simulation:
                                       f"{out.shape}, expected {new.shape}")
                 new = out
                 constrained = True
-        if not np.isfinite(new).all():
+        if not all_finite(new):
             finite = np.isfinite(new).all(axis=1)
             worst = np.flatnonzero(~finite)[:10].tolist()
             raise self._unstable(f"non-finite positions in {int((~finite).sum())} cells", worst)
+        move = None  # (N,) squared moves of the step, when the guard measured them
         if guard and len(x):
-            move = np.einsum("ij,ij->i", new - x, new - x)
+            moved = new - x
+            move = np.einsum("ij,ij->i", moved, moved)
             bound = MAX_STEP_MOVE * self._r_e_min
             if move.max() > bound * bound:
                 raise self._unstable(f"a cell moved {np.sqrt(move.max()):.3g} in one mechanics "
@@ -517,12 +529,15 @@ class Simulation:
                 raise self._unstable(f"linked cells closer than r_c/2 = {limit:g} "
                                      f"(closest {r.min():.3g})",
                                      list(dict.fromkeys(close.tolist())))
-        moved = new - x
         if speed is not None:  # FIRE: the overdamped speed at the step's start
             self.last_speed = speed
+        elif not len(x):
+            self.last_speed = 0.0
         else:
-            self.last_speed = float(np.sqrt(np.max(np.einsum("ij,ij->i", moved, moved)))
-                                    ) / self.dt if len(x) else 0.0
+            if move is None:
+                moved = new - x
+                move = np.einsum("ij,ij->i", moved, moved)
+            self.last_speed = float(np.sqrt(np.max(move))) / self.dt
         self.state.positions = new
         if constrained and self._impls["constrain_positions"]:
             self._energy_memo = None  # the projection moved cells: energy changed

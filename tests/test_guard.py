@@ -235,3 +235,12 @@ def test_the_cli_saves_the_last_good_state_when_a_plugin_raises(tmp_path, capsys
     assert "ZeroDivisionError" in err and "last_good.npz" in err
     with np.load(tmp_path / "o" / "last_good.npz") as saved:
         assert int(saved["step"]) == 3 and saved["positions"].shape == (20, 3)
+
+
+def test_all_finite_is_the_entrywise_test():
+    from morphogen.scheduler import all_finite
+
+    for a in ([], [1.0, 2.0], [1.0, np.nan], [np.inf, 1.0], [-np.inf], [np.inf, -np.inf],
+              [1e308, 1e308, -1e308], [np.nan, 1e308, 1e308]):
+        x = np.array(a, dtype=np.float64)
+        assert all_finite(x) == bool(np.isfinite(x).all()), a

@@ -210,6 +210,40 @@ def test_compiled_kernels_agree_with_numpy(dim, per_link):
     np.testing.assert_array_equal(f_c, f)
 
 
+def _numpy_relative_move(x: np.ndarray, reference: np.ndarray) -> float:
+    d = x - reference
+    d -= np.array([d[:, a].sum() for a in range(d.shape[1])]) / len(d)
+    return float(np.sqrt(np.max(np.einsum("ij,ij->i", d, d))))
+
+
+@needs_numba
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_compiled_skin_check_is_numpys_value(dim):
+    rng = np.random.default_rng(dim)
+    for n in [*range(1, 140), 1000, 4097, 65537]:
+        x = rng.standard_normal((n, dim)) * 10 + 100
+        reference = x + rng.standard_normal((n, dim)) * 0.01 + 0.3
+        assert kernels.relative_max_move(x, reference) == _numpy_relative_move(x, reference)
+    x[5, 1] = np.nan
+    assert np.isnan(kernels.relative_max_move(x, reference))
+    graph, y = _graph(n=400, dim=dim, seed=dim)
+    moved = y + rng.normal(0, 0.05, y.shape)
+    assert graph.compiled
+    assert graph.max_displacement(moved, relative=True) == _numpy_relative_move(
+        moved, graph.reference)
+
+
+@needs_numba
+def test_the_compiled_euler_substep_is_numpys_expression():
+    rng = np.random.default_rng(3)
+    for n, dim in [(1, 3), (300, 2), (5000, 3)]:
+        x = rng.standard_normal((n, dim)) * 50
+        force = rng.standard_normal((n, dim)) * 1e3
+        mobility = rng.uniform(0.1, 3.0, n)
+        np.testing.assert_array_equal(kernels.euler_update(x, 0.037, mobility, force),
+                                      x + 0.037 * mobility[:, None] * force)
+
+
 @needs_numba
 @pytest.mark.parametrize("dim", [2, 3])
 def test_compiled_path_keeps_the_physics(dim, monkeypatch):
