@@ -30,14 +30,20 @@ def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
     for e in range(n_links):
         i = links[e, 0]
         j = links[e, 1]
+        if dim == 3:  # unrolled: the same operations, fewer loop branches
+            u = x[j, 0] - x[i, 0]
+            v = x[j, 1] - x[i, 1]
+            w = x[j, 2] - x[i, 2]
+            vec[e, 0] = u
+            vec[e, 1] = v
+            vec[e, 2] = w
+            s = (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+            r[e] = np.sqrt(s)
+            continue
+        s = 0.0
         for a in range(dim):
             vec[e, a] = x[j, a] - x[i, a]
-        if dim == 3 and middle_last:
-            s = (vec[e, 0] * vec[e, 0] + vec[e, 2] * vec[e, 2]) + vec[e, 1] * vec[e, 1]
-        else:
-            s = 0.0
-            for a in range(dim):
-                s += vec[e, a] * vec[e, a]
+            s += vec[e, a] * vec[e, a]
         r[e] = np.sqrt(s)
     return vec, r
 
@@ -56,10 +62,21 @@ def spring_forces(vec, r, links, n_cells, k, r_e, r_0):  # pragma: no cover - co
             t = k[e * sk] * (re - r_e[e * se]) / max(re, 1e-300)
             i = links[e, 0]
             j = links[e, 1]
-            for a in range(dim):
-                w = vec[e, a] * t
-                f[i, a] += w
-                f[j, a] -= w
+            if dim == 3:  # unrolled: the same operations, fewer loop branches
+                w0 = vec[e, 0] * t
+                w1 = vec[e, 1] * t
+                w2 = vec[e, 2] * t
+                f[i, 0] += w0
+                f[i, 1] += w1
+                f[i, 2] += w2
+                f[j, 0] -= w0
+                f[j, 1] -= w1
+                f[j, 2] -= w2
+            else:
+                for a in range(dim):
+                    w = vec[e, a] * t
+                    f[i, a] += w
+                    f[j, a] -= w
     return f
 
 
