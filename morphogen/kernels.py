@@ -1,8 +1,9 @@
 """Per-link hot loops, compiled with numba.
 
 Measuring every link (x[j] − x[i] and its length), scattering spring forces
-back to cells, pushing cells out of each other's solid core and the Delaunay
-tie check are the inner loops of development. With numba installed they run
+back to cells, pushing cells out of each other's solid core, the Delaunay
+tie check, the skin check's largest relative move and the explicit Euler
+substep are the inner loops of development. With numba installed they run
 as compiled loops (``morphogen._numba_kernels``) from :data:`MIN_CELLS` cells
 on; they do the numpy expressions' operations in the same order, without
 ``fastmath``, so the results are the numpy path's bit for bit (numpy's einsum adds three
