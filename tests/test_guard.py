@@ -100,6 +100,8 @@ def test_an_exploding_body_is_flagged_with_its_fastest_cells():
     assert m["nan_or_explosion"] and m["sim_seconds"] < 0.5
     assert len(m["exploded_cells"]) == 10
     assert np.isfinite(m["com_final_height"])
+    # refined twice (2 -> 4 -> 8 substeps), and still an explosion: that is the result
+    assert [r["substeps"] for r in m["refined"]] == [2, 4] and m["substeps"] == 8
 
 
 # --- genomes are data: no paths out of the run's folder, no alias bombs ------------------

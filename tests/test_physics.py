@@ -305,3 +305,27 @@ def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
     feet = result.final_positions[body.tissue == HOOF, 2]
     assert np.nanmin(feet) == pytest.approx(2 * plan.radius, rel=0.15)
     assert result.metrics["com_final_height"] > 0.8 * result.metrics["com_start"][2]
+
+
+def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
+    # a Fig. 6 body (body g_max 7, legs 6, seed 15) whose trot blows up at 0.13 s
+    # with the shipped 4 substeps and not with 8
+    import yaml
+
+    genome = yaml.safe_load(Path(GENOME).read_text())
+    modules = genome["modules"]
+    modules["body"]["behaviours"]["gradients"]["g_max"] = 7
+    for limb in ("short_limb", "long_limb"):
+        modules[limb]["behaviours"]["gradients"] = {
+            **modules[limb]["behaviours"]["gradients"], "g_max": 6}
+    embryo = morphogen.develop(genome, seed=15)
+    settings = embryo.genome.physics
+    once = morphogen.behave(embryo, "stairs", seconds=0.3,
+                            settings=settings.model_copy(update={"refine": 0})).metrics
+    assert once["nan_or_explosion"] and once["substeps"] == 4 and once["refined"] == []
+    refined = morphogen.behave(embryo, "stairs", seconds=0.3).metrics
+    assert not refined["nan_or_explosion"] and refined["sim_seconds"] == pytest.approx(0.3)
+    assert refined["substeps"] == 8
+    assert [r["substeps"] for r in refined["refined"]] == [4]
+    assert refined["refined"][0]["stopped_at"] == once["sim_seconds"]
+    assert refined["refined"][0]["exploded_cells"] == once["exploded_cells"]

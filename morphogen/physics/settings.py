@@ -106,3 +106,7 @@ class PhysicsSettings(BaseModel):
         "power stroke), so a leg bearing weight is not lifted; 0: the open-loop gait")
     explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
                                    "flags nan_or_explosion and ends the run")
+    refine: int = Field(default=2, ge=0, le=5, description="times a run that blows up "
+        "(nan_or_explosion) is run again from the start with twice the substeps (the "
+        "PyBullet step halved), at most 32 substeps; the metrics record the substeps used "
+        "and each attempt refused (refined); 0: never, the blow-up is the result")

@@ -90,12 +90,45 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         (the run was ended early by a non-finite position, a cell faster than
         ``settings.explosion_speed``, or a cell below the floor by more than
         :data:`WORLD_DEPTH`: it left the world), exploded_cells (the ten fastest cells
-        then, body indices; empty otherwise) and placement (how the body was
-        set down: :class:`Plan`'s ``placement``).
+        then, body indices; empty otherwise), placement (how the body was
+        set down: :class:`Plan`'s ``placement``), substeps (those of the run
+        returned) and refined (one {substeps, stopped_at, exploded_cells} per
+        attempt that blew up and was run again with twice the substeps,
+        ``settings.refine``; wall_seconds counts every attempt). ``on_frame``
+        sees every attempt: after one that blew up, the frames start again
+        from t = 0 (a recording shows the latest frame logged at a time).
     """
+    settings = settings or PhysicsSettings()
+    refused: list[dict[str, Any]] = []
+    wall = 0.0
+    while True:
+        result = _attempt(body, scene, seconds=seconds, seed=seed, settings=settings,
+                          dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
+                          on_frame=on_frame)
+        m = result.metrics
+        wall += m["wall_seconds"]
+        if (not m["nan_or_explosion"] or len(refused) >= settings.refine
+                or settings.substeps * 2 > MAX_SUBSTEPS):
+            break
+        refused.append({"substeps": settings.substeps, "stopped_at": m["sim_seconds"],
+                        "exploded_cells": m["exploded_cells"]})
+        settings = settings.model_copy(update={"substeps": settings.substeps * 2})
+    m["substeps"] = settings.substeps
+    m["refined"] = refused
+    m["wall_seconds"] = wall
+    return result
+
+
+#: The most substeps a refined run may take (PhysicsSettings.substeps' bound).
+MAX_SUBSTEPS = 32
+
+
+def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
+             settings: PhysicsSettings, dissolve_flesh: bool, muscles: bool, progress: bool,
+             on_frame: Callable[[float, np.ndarray], None] | None) -> BehaviourResult:
+    """One run of :func:`behave` at ``settings.substeps``, blow-up or not."""
     from morphogen.physics.bullet import World
 
-    settings = settings or PhysicsSettings()
     progress = progress and sys.stderr.isatty()  # a redrawn line is for terminals, not logs
     scene = load_scene(scene)
     if not seconds > 0:
