@@ -20,6 +20,13 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def _squares3(u, v, w, middle_last):  # pragma: no cover - compiled
+    """u² + v² + w² in the order numpy's einsum adds a 3-vector's squares
+    (``middle_last``: (u² + w²) + v²; else in order)."""
+    return (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+
+
+@njit(cache=True, nogil=True)
 def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
     """(E, dim) x[j] − x[i] and (E,) their lengths, the squares added as numpy's
     einsum adds them (``middle_last``: (x² + z²) + y² in 3D; else in order)."""
@@ -37,7 +44,7 @@ def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
             vec[e, 0] = u
             vec[e, 1] = v
             vec[e, 2] = w
-            s = (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+            s = _squares3(u, v, w, middle_last)
             r[e] = np.sqrt(s)
             continue
         s = 0.0
@@ -295,7 +302,7 @@ def relative_max_move(x, reference, middle_last):  # pragma: no cover - compiled
             u = d[i, 0] - mean[0]
             v = d[i, 1] - mean[1]
             w = d[i, 2] - mean[2]
-            s = (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+            s = _squares3(u, v, w, middle_last)
         else:
             s = 0.0
             for a in range(dim):

@@ -337,7 +337,7 @@ class ExplicitEuler(Integrator):
         self.stats.steps += 1
         h = dt / self.substeps
         mobility = system.mobility
-        compiled = len(x) >= kernels.MIN_CELLS and kernels.exact_available()
+        compiled = kernels.enabled(len(x))
         for _ in range(self.substeps):
             if compiled:
                 x = kernels.euler_update(x, h, mobility, system.force(x))

@@ -198,4 +198,3 @@ def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarra
     return mod.euler_update(np.ascontiguousarray(x, dtype=np.float64), float(h),
                             np.ascontiguousarray(mobility, dtype=np.float64),
                             np.ascontiguousarray(force, dtype=np.float64))
-

@@ -512,10 +512,11 @@ class Simulation:
             finite = np.isfinite(new).all(axis=1)
             worst = np.flatnonzero(~finite)[:10].tolist()
             raise self._unstable(f"non-finite positions in {int((~finite).sum())} cells", worst)
-        move = None  # (N,) squared moves of the step, when the guard measured them
-        if guard and len(x):
+        move = None  # (N,) squared moves of the step: for the guard and the settle speed
+        if len(x) and (guard or speed is None):
             moved = new - x
             move = np.einsum("ij,ij->i", moved, moved)
+        if guard and move is not None:
             bound = MAX_STEP_MOVE * self._r_e_min
             if move.max() > bound * bound:
                 raise self._unstable(f"a cell moved {np.sqrt(move.max()):.3g} in one mechanics "
@@ -531,13 +532,8 @@ class Simulation:
                                      list(dict.fromkeys(close.tolist())))
         if speed is not None:  # FIRE: the overdamped speed at the step's start
             self.last_speed = speed
-        elif not len(x):
-            self.last_speed = 0.0
         else:
-            if move is None:
-                moved = new - x
-                move = np.einsum("ij,ij->i", moved, moved)
-            self.last_speed = float(np.sqrt(np.max(move))) / self.dt
+            self.last_speed = float(np.sqrt(np.max(move))) / self.dt if move is not None else 0.0
         self.state.positions = new
         if constrained and self._impls["constrain_positions"]:
             self._energy_memo = None  # the projection moved cells: energy changed

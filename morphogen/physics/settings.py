@@ -6,6 +6,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+#: The most PyBullet steps per frame (a refined run stops doubling there).
+MAX_SUBSTEPS = 32
+
 
 class PhysicsSettings(BaseModel):
     """How a body is turned into a PyBullet world and stepped.
@@ -37,8 +40,8 @@ class PhysicsSettings(BaseModel):
         "morphogen.physics.placement), so a creature with uneven limbs does not start by "
         "toppling; tall: the stable face farthest below the centre of mass")
     dt: float = Field(default=1 / 240, gt=0, le=0.05, description="time step of a frame, s")
-    substeps: int = Field(default=2, ge=1, le=32, description="PyBullet steps (and spring "
-                          "evaluations) per frame; the PyBullet step is dt/substeps")
+    substeps: int = Field(default=2, ge=1, le=MAX_SUBSTEPS, description="PyBullet steps (and "
+                          "spring evaluations) per frame; the PyBullet step is dt/substeps")
     exact_reads: bool = Field(default=False, description="keep every cell in PyBullet at "
         "every step (the reference); by default a cell that cannot touch a world body in "
         "the next step is advanced here exactly as PyBullet would (free flight under "

@@ -15,7 +15,7 @@ from morphogen.physics.body import PhysicalBody
 from morphogen.physics.metrics import summarize
 from morphogen.physics.plan import make_plan
 from morphogen.physics.scene import Scene, load_scene
-from morphogen.physics.settings import PhysicsSettings
+from morphogen.physics.settings import MAX_SUBSTEPS, PhysicsSettings
 
 
 @dataclass
@@ -117,10 +117,6 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     m["refined"] = refused
     m["wall_seconds"] = wall
     return result
-
-
-#: The most substeps a refined run may take (PhysicsSettings.substeps' bound).
-MAX_SUBSTEPS = 32
 
 
 def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
