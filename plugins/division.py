@@ -188,9 +188,12 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     if not fresh.any():
         return
     cells = np.flatnonzero(fresh)
-    value = cast(np.ndarray, sum(w * counters[a].astype(np.float64)
-                                 for a, w in field.heading.items()))
-    grad = _unit(_fresh_gradient(ctx, value, valid, fresh, cells))
+    if field.heading_frame == "axes":
+        grad = np.repeat(_axes_heading(ctx, field.heading)[None, :], len(cells), axis=0)
+    else:
+        value = cast(np.ndarray, sum(w * counters[a].astype(np.float64)
+                                     for a, w in field.heading.items()))
+        grad = _unit(_fresh_gradient(ctx, value, valid, fresh, cells))
     for (a, b), w in splay.items():
         if field.splay_frame == "axes":
             grad = grad + w * _pole_side(ctx, a, b, counters, cells)
@@ -238,6 +241,22 @@ def _fresh_gradient(ctx, value: np.ndarray, valid: np.ndarray, fresh: np.ndarray
     np.add.at(rhs, i, dx * dc[:, None])
     np.add.at(rhs, j, dx * dc[:, None])
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
+
+
+def _axes_heading(ctx, heading: dict[str, float]) -> np.ndarray:
+    """(dim,) unit Σ_a w_a × the unit vector from the root's ``a`` source to the root
+    module's centre (zeros where a source has no cell or the sum vanishes)."""
+    root = ctx.module == 0
+    centre = ctx.positions[root].mean(axis=0)
+    total = np.zeros(ctx.dim)
+    for letter, weight in heading.items():
+        name = f"source:{letter}"
+        where = (np.flatnonzero(ctx.column(name)) if name in ctx.columns
+                 else np.zeros(0, np.int64))
+        if not len(where):
+            continue
+        total += weight * _unit((centre - ctx.positions[where].mean(axis=0))[None, :])[0]
+    return _unit(total[None, :])[0]
 
 
 def _pole_side(ctx, a: str, b: str, counters: dict[str, np.ndarray],

@@ -87,6 +87,12 @@ class TipDivision(StrictModel):
         "corner); axes: the straight line from the root's B source to its A source, "
         "signed toward the pole the cell is nearer (g_A < g_B: toward A), the same "
         "for every cell on one side.")
+    heading_frame: Literal["gradient", "axes"] = Field(default="gradient", description=
+        "How heading is read: gradient: the local gradient of the weighted counters over "
+        "the cell's links; axes: the weighted sum of the unit vectors from each letter's "
+        "root source to the root module's centre (the way its counter grows across the "
+        "body), the same for every cell, so limbs do not inherit the tilt of the hop "
+        "counts at their corner.")
     shared_heading: bool = Field(default=False, description="The cells that join this "
         "module together, in one connected piece, start with one polarity: the mean of "
         "their own headings, so a limb grows straight from its whole founding patch.")
@@ -98,6 +104,9 @@ class TipDivision(StrictModel):
                              "uses: give persistence too")
         if self.heading is not None and not self.heading:
             raise ValueError("heading needs at least one gradient letter")
+        if self.heading_frame == "axes" and any(a.startswith("env:") for a in self.heading or {}):
+            raise ValueError("heading_frame axes reads the root's sources, which an "
+                             "environment signal (env:...) has none of: use gradient")
         for pair, weight in (self.splay or {}).items():
             a, sep, b = pair.partition("-")
             if not sep or not a or not b or a == b:

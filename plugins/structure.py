@@ -58,7 +58,7 @@ The plugin writes, at birth, the embryo columns ``tissue`` ((N,) int8 codes
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -171,6 +171,12 @@ class StructureParams(StrictModel):
                               "cut into its two sides at the median along the sides direction "
                               "(its own axis projected out), two groups of one size; reach is "
                               "then not used. 0: off.")
+    muscle_from: Literal["muscle", "socket"] = Field(default="muscle", description="Where "
+                              "the matched muscle's search starts: muscle, the leg's own muscle "
+                              "(its cells linked to the root where it has none); socket, its "
+                              "own muscle and every one of its cells linked to the root, so "
+                              "that a leg whose muscle lies a joint cell away from the body "
+                              "gets its muscle_cells too.")
 
 
 @hookimpl
@@ -659,7 +665,9 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
         for label in np.unique(piece[region]):
             members = region & (piece == label)
             own = members & (tissue == MUSCLE)
-            start = np.flatnonzero(own if own.any() else members & linked_to_root)
+            socket = members & linked_to_root
+            start = np.flatnonzero(own | socket if params.muscle_from == "socket"
+                                   else own if own.any() else socket)
             need = params.muscle_cells - int(own.sum())
             chosen: list[int] = np.flatnonzero(own).tolist()
             seen = np.zeros(n, dtype=bool)

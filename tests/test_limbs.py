@@ -256,3 +256,55 @@ def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
         genome["modules"][limb]["division"]["splay_frame"] = "axes"  # as shipped
     feet = _feet_ahead(genome, 8)
     assert len(feet) == 4 and min(feet) > 3.0, feet
+
+
+def test_a_heading_read_from_the_body_axes_is_the_same_for_every_cell():
+    from types import SimpleNamespace
+
+    from morphogen.plugins.division import _axes_heading
+
+    # a root of four cells around the origin, its N source at +z and S source at -z
+    positions = np.array([[0.0, 0, 2], [0, 0, -2], [1, 0, 0], [-1, 0, 0], [5, 5, 5]])
+    columns = {"source:N": np.array([1, 0, 0, 0, 0], bool),
+               "source:S": np.array([0, 1, 0, 0, 0], bool)}
+    ctx = SimpleNamespace(module=np.array([0, 0, 0, 0, 1]), positions=positions,
+                          columns=columns, column=columns.__getitem__, dim=3)
+    # {N: 1, S: -1}: away from N (down) and toward S (down)
+    assert np.allclose(_axes_heading(ctx, {"N": 1.0, "S": -1.0}), [0, 0, -1])
+    assert np.allclose(_axes_heading(ctx, {"S": 1.0}), [0, 0, 1])
+    assert np.allclose(_axes_heading(ctx, {"F": 1.0}), 0)  # no such source: no heading
+
+
+def test_heading_frame_axes_needs_root_sources():
+    with pytest.raises(ValueError, match="heading_frame axes"):
+        TipDivision(kind="tip", column="limb.S", persistence=1.0, heading={"env:light": 1.0},
+                    heading_frame="axes")
+
+
+def test_legs_headed_from_the_body_axes_start_at_one_tilt():
+    """heading_frame axes (outward 0): the four legs of seed 3 start within a few
+    degrees of one tilt from the body's S-N axis; headed by the hop counts' local
+    gradient (outward 1, as shipped) they start 20 degrees apart."""
+    import yaml
+    from morphogen.plugins.meristem import region_pieces
+
+    import morphogen
+
+    base = yaml.safe_load(QUADRUPED.read_text())
+    base.pop("expect")
+    spread = {}
+    for frame, outward in (("gradient", 1.0), ("axes", 0.0)):
+        genome = yaml.safe_load(yaml.safe_dump(base))
+        for limb in ("short_limb", "long_limb"):
+            genome["modules"][limb]["division"].update(heading_frame=frame, outward=outward)
+        embryo = morphogen.develop(genome, seed=3)
+        limb = embryo.module > 0
+        piece = region_pieces(embryo.links, limb, embryo.n_cells)
+        source = {a: embryo.positions[embryo.columns[f"source:{a}"]].mean(axis=0) for a in "SN"}
+        down = (source["S"] - source["N"]) / np.linalg.norm(source["S"] - source["N"])
+        polarity = embryo.columns["polarity"]
+        tilt = [np.degrees(np.arccos(polarity[np.flatnonzero(limb & (piece == p))[0]] @ down))
+                for p in np.unique(piece[limb])]
+        assert len(tilt) == 4
+        spread[frame] = float(np.ptp(tilt))
+    assert spread["axes"] < 10.0 < 15.0 < spread["gradient"], spread
