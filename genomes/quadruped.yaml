@@ -89,6 +89,9 @@ modules:
         # The four bottom (S) corners grow legs; neighbouring legs come from different
         # modules, so that (repelling each other) they never fuse.
         triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
+        # a body grown short on one axis may lack a corner region when it triggers: the
+        # leg is founded on the cell most like that corner instead of not at all
+        trigger_missing: nearest
         # a leg cut away regrows from its socket (morphogen run --ablate long_limb --at end)
         retrigger: true
       structure:

@@ -87,6 +87,13 @@ class GRNParams(StrictModel):
         "one farthest from the module's centre) instead of on the whole region, so that a "
         "limb starts the same size however many cells its corner region got. None: the "
         "whole region.")
+    trigger_missing: Literal["skip", "nearest"] = Field(
+        default="skip", description="A trigger whose identity has no cell when the module "
+        "triggers (its corner never formed in a body that grew short on one axis): 'skip' "
+        "grows no sub-module there; 'nearest' founds it on the module's cell expressing "
+        "that identity most (of those whose own identity triggers nothing, so no other "
+        "limb's region is taken) and the cells within trigger_patch links of it (1 if "
+        "trigger_patch is None).")
     retrigger: bool = Field(default=False, description="Regrow lost sub-modules: the cells "
                             "linked to a sub-module this module triggered remember it (their "
                             "socket), and a socket whose sub-module was cut away switches to "
@@ -311,6 +318,8 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
     switched = False
     for gene, target in params.triggers.items():
         chosen = cells[identity == names.index(gene)]
+        if not len(chosen) and params.trigger_missing == "nearest":
+            chosen = _nearest_patch(ctx, m, cells, params, identity, names.index(gene))
         if not len(chosen):
             continue
         if params.trigger_patch is not None:
@@ -320,6 +329,29 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
     triggered[cells[module[cells] == m]] = True
     if switched:
         ctx.invalidate_links()
+
+
+def _nearest_patch(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray,
+                   gene: int) -> np.ndarray:
+    """Cells (indices) of module ``m`` that found the sub-module of identity gene
+    ``gene`` when no cell has that identity: the free cell (its identity, if any,
+    triggers nothing) expressing ``gene`` most, lowest index on a tie, and the free
+    cells within ``params.trigger_patch`` (default 1) links of it."""
+    from morphogen.plugins.meristem import widen
+
+    names = [g.name for g in params.identity]
+    claimed = np.array([names.index(g) for g in params.triggers])
+    free = cells[~np.isin(identity, claimed) & (ctx.module[cells] == m)]
+    if not len(free):
+        return free
+    column = ctx.column(expression_column(ctx.genome.module_names[m]))
+    level = column[free, len(params.segmentation) + gene]
+    start = np.zeros(ctx.n_cells, bool)
+    start[free[np.argmax(level)]] = True
+    inside = np.zeros(ctx.n_cells, bool)
+    inside[free] = True
+    hops = 1 if params.trigger_patch is None else params.trigger_patch
+    return np.flatnonzero(widen(start, ctx.links, inside, hops))
 
 
 def _switch(ctx, cells: np.ndarray, target: int) -> None:

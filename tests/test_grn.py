@@ -132,3 +132,29 @@ def test_grn_cross_references_are_checked():
     text = str(info.value)
     assert "grn.triggers.tip: 'wing' is not a module" in text
     assert "grn.segmentation.0.weights: 'Q' is not a gradient of module body" in text
+
+
+def test_a_missing_corner_founds_its_limb_on_the_cell_most_like_it():
+    """Seed 19 of the quadruped grows a body short from west to east: when it
+    triggers, two of its four corner regions have no cell. Skipped, it grows two
+    legs and lies on its side; with trigger_missing: nearest it grows four."""
+    from pathlib import Path
+
+    import yaml
+    from morphogen.plugins.meristem import region_pieces
+
+    import morphogen
+
+    genome = yaml.safe_load((Path(__file__).resolve().parents[1] / "genomes"
+                             / "quadruped.yaml").read_text())
+    genome.pop("expect")
+    legs = {}
+    for mode in ("skip", "nearest"):
+        genome["modules"]["body"]["behaviours"]["grn"]["trigger_missing"] = mode
+        embryo = morphogen.develop(genome, seed=19)
+        legs[mode] = 0
+        for index in (1, 2):  # each limb module's pieces of at least 5 cells
+            limb = embryo.module == index
+            piece = region_pieces(embryo.links, limb, embryo.n_cells)
+            legs[mode] += int((np.bincount(piece[limb]) >= 5).sum())
+    assert legs["skip"] == 2 and legs["nearest"] >= 4, legs
