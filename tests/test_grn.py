@@ -148,6 +148,7 @@ def test_a_missing_corner_founds_its_limb_on_the_cell_most_like_it():
     genome = yaml.safe_load((Path(__file__).resolve().parents[1] / "genomes"
                              / "quadruped.yaml").read_text())
     genome.pop("expect")
+    genome["run"]["max_steps"] = 600  # the legs are founded at step 424, then grow
     legs = {}
     for mode in ("skip", "nearest"):
         genome["modules"]["body"]["behaviours"]["grn"]["trigger_missing"] = mode

@@ -292,6 +292,7 @@ def test_legs_headed_from_the_body_axes_start_at_one_tilt():
 
     base = yaml.safe_load(QUADRUPED.read_text())
     base.pop("expect")
+    base["run"]["max_steps"] = 600  # the legs are founded at step 427 and keep their heading
     spread = {}
     for frame, outward in (("gradient", 1.0), ("axes", 0.0)):
         genome = yaml.safe_load(yaml.safe_dump(base))
