@@ -171,12 +171,15 @@ class StructureParams(StrictModel):
                               "cut into its two sides at the median along the sides direction "
                               "(its own axis projected out), two groups of one size; reach is "
                               "then not used. 0: off.")
-    muscle_from: Literal["muscle", "socket"] = Field(default="muscle", description="Where "
-                              "the matched muscle's search starts: muscle, the leg's own muscle "
-                              "(its cells linked to the root where it has none); socket, its "
-                              "own muscle and every one of its cells linked to the root, so "
-                              "that a leg whose muscle lies a joint cell away from the body "
-                              "gets its muscle_cells too.")
+    muscle_from: Literal["muscle", "socket", "hip"] = Field(default="muscle", description=
+        "Where the matched muscle is found: muscle, breadth first from the leg's own muscle "
+        "(its cells linked to the root where it has none); socket, breadth first from its "
+        "own muscle and every one of its cells linked to the root, so that a leg whose "
+        "muscle lies a joint cell away from the body gets its muscle_cells too; hip, the "
+        "root flesh cells nearest (straight-line distance, lowest index on a tie) to the "
+        "centre of those same cells, cut into its two sides along the root's sides axis "
+        "itself (not with the leg's own axis projected out), so every hip's muscle is "
+        "placed and split by the body's frame.")
 
 
 @hookimpl
@@ -632,6 +635,14 @@ def _side_direction(embryo: Any, sides: Sequence[str]) -> np.ndarray:
             if all(len(e) for e in ends) else np.zeros(embryo.dim))
 
 
+def _nearest(x: np.ndarray, free: np.ndarray, centre: np.ndarray, count: int) -> list[int]:
+    """The ``count`` cells of ``free`` (N,) bool nearest ``centre`` (D,) among the (N, D)
+    positions ``x``, nearest first, lowest index on a tie."""
+    pool = np.flatnonzero(free)
+    distance = np.linalg.norm(x[pool] - centre, axis=1)
+    return pool[np.lexsort((pool, distance))][:max(count, 0)].tolist()
+
+
 def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: list[str]
                    ) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
     """Every leg of a module with ``muscle_cells`` > 0 gets that many muscle cells in two
@@ -666,13 +677,17 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
             members = region & (piece == label)
             own = members & (tissue == MUSCLE)
             socket = members & linked_to_root
-            start = np.flatnonzero(own | socket if params.muscle_from == "socket"
+            start = np.flatnonzero(own | socket if params.muscle_from in ("socket", "hip")
                                    else own if own.any() else socket)
             need = params.muscle_cells - int(own.sum())
             chosen: list[int] = np.flatnonzero(own).tolist()
             seen = np.zeros(n, dtype=bool)
             seen[start] = True
             frontier: list[int] = start.tolist()
+            if params.muscle_from == "hip":
+                chosen += _nearest(x, root_cells & (tissue == FLESH), x[start].mean(axis=0),
+                                   need)
+                frontier = []
             while need > 0 and frontier:
                 following: list[int] = []
                 for c in frontier:
@@ -695,7 +710,8 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
             centre = x[cells].mean(axis=0)
             axis = (np.linalg.svd(x[cells] - centre, full_matrices=False)[2][0]
                     if len(cells) > 1 else np.zeros(embryo.dim))
-            normal = sides_direction - (sides_direction @ axis) * axis
+            normal = (sides_direction if params.muscle_from == "hip"
+                      else sides_direction - (sides_direction @ axis) * axis)
             ahead = (x[picked] - x[picked].mean(axis=0)) @ normal
             order = picked[np.lexsort((picked, -ahead))]
             region_name = _region_name(embryo, members, i, j, root_letters)

@@ -158,3 +158,23 @@ def test_matched_muscle_from_the_socket_reaches_legs_whose_muscle_lies_off_the_b
     legs = per_leg(g, list(finished["muscle_groups"]))
     assert len(legs) == 4 and all(c == [12, 12] for c in legs.values()), legs
     assert ((t == MUSCLE) == (g >= 0)).all()
+
+
+def test_matched_muscle_at_the_hip_is_the_nearest_flesh_split_by_the_body_axis(seed0):
+    """muscle_from: hip: each leg's 24 muscle cells are the root flesh nearest its
+    hip, its front group ahead of its back group along the body's F-B axis."""
+    before = structure.tissues(seed0)
+    t, g, finished = _finished_with(seed0, muscle_from="hip")
+    names = list(finished["muscle_groups"])
+    legs = sorted({n[:-2] for n in names})
+    assert len(legs) == 4
+    x_ahead = seed0.positions @ (seed0.positions[seed0.columns["source:F"]].mean(axis=0)
+                                 - seed0.positions[seed0.columns["source:B"]].mean(axis=0))
+    root_flesh = (seed0.module == 0) & (before == FLESH)
+    for leg in legs:
+        front, back = (names.index(f"{leg}.{s}") for s in "FB")
+        mine = (g == front) | (g == back)
+        assert mine.sum() == 24 and (g == front).sum() == (g == back).sum() == 12
+        assert not (mine & (seed0.module == 0) & ~root_flesh).any()  # bone stays bone
+        assert x_ahead[g == front].min() >= x_ahead[g == back].max() - 1e-9
+    assert ((t == MUSCLE) == (g >= 0)).all()
