@@ -64,7 +64,6 @@ MAX_STEP_MOVE = 1.0
 MIN_LINKS_KEPT = 0.5
 
 
-
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of the float array ``a`` is finite: ``np.isfinite(a).all()``,
     in one sum when it is finite (a NaN or an infinity makes the sum non-finite; only

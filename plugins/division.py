@@ -250,13 +250,17 @@ def _axes_heading(ctx, heading: dict[str, float]) -> np.ndarray:
     centre = ctx.positions[root].mean(axis=0)
     total = np.zeros(ctx.dim)
     for letter, weight in heading.items():
-        name = f"source:{letter}"
-        where = (np.flatnonzero(ctx.column(name)) if name in ctx.columns
-                 else np.zeros(0, np.int64))
-        if not len(where):
-            continue
-        total += weight * _unit((centre - ctx.positions[where].mean(axis=0))[None, :])[0]
+        source = _source_position(ctx, letter)
+        if source is not None:
+            total += weight * _unit((centre - source)[None, :])[0]
     return _unit(total[None, :])[0]
+
+
+def _source_position(ctx, letter: str) -> np.ndarray | None:
+    """(dim,) mean position of the root's ``letter`` source cells; None without any."""
+    name = f"source:{letter}"
+    where = np.flatnonzero(ctx.column(name)) if name in ctx.columns else np.zeros(0, np.int64)
+    return ctx.positions[where].mean(axis=0) if len(where) else None
 
 
 def _pole_side(ctx, a: str, b: str, counters: dict[str, np.ndarray],
@@ -264,14 +268,9 @@ def _pole_side(ctx, a: str, b: str, counters: dict[str, np.ndarray],
     """(k, dim) the unit vector from the root's ``b`` source to its ``a`` source,
     signed toward the pole each of ``cells`` is nearer by its counters (0 on a tie,
     or when a source has no cell)."""
-    ends = []
-    for letter in (a, b):
-        name = f"source:{letter}"
-        where = (np.flatnonzero(ctx.column(name)) if name in ctx.columns
-                 else np.zeros(0, np.int64))
-        if not len(where):
-            return np.zeros((len(cells), ctx.dim))
-        ends.append(ctx.positions[where].mean(axis=0))
+    ends = [_source_position(ctx, letter) for letter in (a, b)]
+    if ends[0] is None or ends[1] is None:
+        return np.zeros((len(cells), ctx.dim))
     axis = _unit((ends[0] - ends[1])[None, :])[0]
     side = np.sign(counters[b][cells].astype(np.float64) - counters[a][cells])
     return side[:, None] * axis[None, :]

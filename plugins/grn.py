@@ -318,12 +318,12 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
     switched = False
     for gene, target in params.triggers.items():
         chosen = cells[identity == names.index(gene)]
-        if not len(chosen) and params.trigger_missing == "nearest":
+        if len(chosen) and params.trigger_patch is not None:
+            chosen = _stump(ctx, chosen, cells, params.trigger_patch)
+        elif not len(chosen) and params.trigger_missing == "nearest":
             chosen = _nearest_patch(ctx, m, cells, params, identity, names.index(gene))
         if not len(chosen):
             continue
-        if params.trigger_patch is not None:
-            chosen = _stump(ctx, chosen, cells, params.trigger_patch)
         _switch(ctx, chosen, modules.index(target))
         switched = True
     triggered[cells[module[cells] == m]] = True
@@ -337,8 +337,6 @@ def _nearest_patch(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: 
     ``gene`` when no cell has that identity: the free cell (its identity, if any,
     triggers nothing) expressing ``gene`` most, lowest index on a tie, and the free
     cells within ``params.trigger_patch`` (default 1) links of it."""
-    from morphogen.plugins.meristem import widen
-
     names = [g.name for g in params.identity]
     claimed = np.array([names.index(g) for g in params.triggers])
     free = cells[~np.isin(identity, claimed) & (ctx.module[cells] == m)]
@@ -346,11 +344,19 @@ def _nearest_patch(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: 
         return free
     column = ctx.column(expression_column(ctx.genome.module_names[m]))
     level = column[free, len(params.segmentation) + gene]
-    start = np.zeros(ctx.n_cells, bool)
-    start[free[np.argmax(level)]] = True
-    inside = np.zeros(ctx.n_cells, bool)
-    inside[free] = True
     hops = 1 if params.trigger_patch is None else params.trigger_patch
+    return _patch(ctx, free[np.argmax(level)], free, hops)
+
+
+def _patch(ctx, centre: int, within: np.ndarray, hops: int) -> np.ndarray:
+    """Cells (indices) of ``within`` (indices) at most ``hops`` links from cell
+    ``centre`` over links inside ``within``."""
+    from morphogen.plugins.meristem import widen
+
+    inside = np.zeros(ctx.n_cells, bool)
+    inside[within] = True
+    start = np.zeros(ctx.n_cells, bool)
+    start[centre] = True
     return np.flatnonzero(widen(start, ctx.links, inside, hops))
 
 
@@ -374,16 +380,10 @@ def _stump(ctx, socket: np.ndarray, body: np.ndarray, hops: int = STUMP_HOPS) ->
     """The cells of ``socket`` (indices) that found or regrow a limb: those within
     ``hops`` links (inside ``socket``) of its cell farthest from the centre of the
     ``body`` module's cells (indices or an (N,) mask)."""
-    from morphogen.plugins.meristem import widen
-
     x = ctx.positions
     centre = x[body].mean(axis=0)
     tip = socket[np.argmax(np.einsum("ij,ij->i", x[socket] - centre, x[socket] - centre))]
-    inside = np.zeros(ctx.n_cells, bool)
-    inside[socket] = True
-    start = np.zeros(ctx.n_cells, bool)
-    start[tip] = True
-    return np.flatnonzero(widen(start, ctx.links, inside, hops))
+    return _patch(ctx, tip, socket, hops)
 
 
 def socket_column(module: str) -> str:

@@ -643,6 +643,38 @@ def _nearest(x: np.ndarray, free: np.ndarray, centre: np.ndarray, count: int) ->
     return pool[np.lexsort((pool, distance))][:max(count, 0)].tolist()
 
 
+def _nearest_by_hops(ptr: np.ndarray, ind: np.ndarray, root: np.ndarray, free: np.ndarray,
+                     start: np.ndarray, count: int) -> list[int]:
+    """Up to ``count`` cells of ``free`` (N,) bool found breadth first from the cells
+    ``start`` (indices) over links into ``root`` (N,) bool cells (CSR ``ptr``, ``ind``),
+    nearest layer first, lowest index first within a layer."""
+    seen = np.zeros(len(root), dtype=bool)
+    seen[start] = True
+    frontier: list[int] = start.tolist()
+    found: list[int] = []
+    while len(found) < count and frontier:
+        following: list[int] = []
+        for c in frontier:
+            for d in ind[ptr[c]:ptr[c + 1]]:
+                if seen[d] or not root[d]:
+                    continue
+                seen[d] = True
+                following.append(int(d))
+        following.sort()
+        found += [d for d in following if free[d]][:count - len(found)]
+        frontier = following
+    return found
+
+
+def _without_axis(direction: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(D,) ``direction`` with the principal axis of the (k, D) ``points`` projected
+    out (unchanged for fewer than two points)."""
+    if len(points) < 2:
+        return direction
+    axis = np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][0]
+    return direction - (direction @ axis) * axis
+
+
 def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: list[str]
                    ) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
     """Every leg of a module with ``muscle_cells`` > 0 gets that many muscle cells in two
@@ -680,38 +712,17 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
             start = np.flatnonzero(own | socket if params.muscle_from in ("socket", "hip")
                                    else own if own.any() else socket)
             need = params.muscle_cells - int(own.sum())
-            chosen: list[int] = np.flatnonzero(own).tolist()
-            seen = np.zeros(n, dtype=bool)
-            seen[start] = True
-            frontier: list[int] = start.tolist()
-            if params.muscle_from == "hip":
-                chosen += _nearest(x, root_cells & (tissue == FLESH), x[start].mean(axis=0),
-                                   need)
-                frontier = []
-            while need > 0 and frontier:
-                following: list[int] = []
-                for c in frontier:
-                    for d in ind[ptr[c]:ptr[c + 1]]:
-                        if seen[d] or not root_cells[d]:
-                            continue
-                        seen[d] = True
-                        following.append(int(d))
-                following.sort()
-                for d in following:
-                    if need > 0 and tissue[d] == FLESH:
-                        chosen.append(d)
-                        need -= 1
-                frontier = following
+            free = root_cells & (tissue == FLESH)
+            found = (_nearest(x, free, x[start].mean(axis=0), need)
+                     if params.muscle_from == "hip"
+                     else _nearest_by_hops(ptr, ind, root_cells, free, start, need))
+            chosen = np.flatnonzero(own).tolist() + found
             picked = np.array(sorted(chosen), dtype=np.int64)
             if not len(picked):
                 continue
             tissue[picked] = MUSCLE
-            cells = np.flatnonzero(members)
-            centre = x[cells].mean(axis=0)
-            axis = (np.linalg.svd(x[cells] - centre, full_matrices=False)[2][0]
-                    if len(cells) > 1 else np.zeros(embryo.dim))
             normal = (sides_direction if params.muscle_from == "hip"
-                      else sides_direction - (sides_direction @ axis) * axis)
+                      else _without_axis(sides_direction, x[np.flatnonzero(members)]))
             ahead = (x[picked] - x[picked].mean(axis=0)) @ normal
             order = picked[np.lexsort((picked, -ahead))]
             region_name = _region_name(embryo, members, i, j, root_letters)
