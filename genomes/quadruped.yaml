@@ -5,12 +5,12 @@ description: >
   27 cell types from three segmentation pairs) and two limb modules (tip
   division field, 2 subtypes each; alike in size, two modules so that
   neighbouring legs repel instead of fusing), each triggered in two bottom
-  corners of the body: four legs, each grown straight on one heading and
-  splayed from the body's own axes. Structural fields (paper Fig. 4e-g)
-  make a skeleton: a bone plate under the body joined to a bone rod along
-  each leg; the same muscle at every leg's hip, split into a front and a
-  back group of one size that contract on a walking schedule; hooves with
-  horseshoes.
+  corners of the body: four legs, each grown straight on one heading read
+  from the body's own axes and splayed from them. Structural fields (paper
+  Fig. 4e-g) make a skeleton: a bone plate under the body joined to a bone
+  rod along each leg; the same muscle at every leg's hip, split into a front
+  and a back group of one size that contract on a walking schedule; hinged
+  hips; hooves with horseshoes.
 dimensions: 3
 run:
   max_steps: 4000
@@ -24,7 +24,7 @@ numerics:
 # a body of the paper's size; its 27 regions, of which the four bottom corners become
 # legs (23 stay body regions); four legs, each pair of like length; it stands on its
 # hooves. Over seeds 0-15 (`morphogen test genomes/quadruped.yaml --seeds 16`): four
-# legs in 15, pairs within 40% in 15 and 14, stands in 15 (tools/walk_seeds.py).
+# legs in 16, pairs within 40% in 15 and 15, stands in 16 (tools/walk_seeds.py).
 expect:
   seeds: 2
   checks:
@@ -108,8 +108,8 @@ modules:
   short_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: short_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
-               leading: true, radius: 1, outward: 1.0, shared_heading: true,
-               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes}
+               leading: true, radius: 1, outward: 0.0, shared_heading: true,
+               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes, heading_frame: axes}
     behaviours:
       gradients:
         g_max: 12
@@ -129,25 +129,25 @@ modules:
         hoof: [{weights: {S.tip: 1}, max: 1}]                 # the foot
         sides: [F, B]
         # matched muscle: every leg gets 24 muscle cells, its own and then the body's
-        # flesh nearest its hip, cut into front and back groups of 12, so every leg
-        # swings with the same strength however the legs grew
+        # flesh nearest its hip, cut into front and back groups of 12 along the body's
+        # F-B axis, so every leg swings with the same strength however the legs grew
         muscle_cells: 24
+        muscle_from: hip
         # a trot: the diagonal pairs (WSF + ESB, WSB + ESF) swing in antiphase, each
-        # leg's front and back muscles alternating, each on for 35% of the cycle (a
-        # pause between the strokes): short strong strokes, chosen over development
-        # seeds 0-15 (docs/physics.md)
+        # leg's front and back muscles alternating, each on for 20% of the cycle (a
+        # pause between the strokes): short strong strokes (docs/physics.md)
         gait:
-          period: 0.3
+          period: 0.25
           amplitude: 0.8
           groups:
-            WSF.F: {phase: 0.0, duty: 0.35}
-            WSF.B: {phase: 0.5, duty: 0.35}
-            ESB.F: {phase: 0.0, duty: 0.35}
-            ESB.B: {phase: 0.5, duty: 0.35}
-            WSB.F: {phase: 0.5, duty: 0.35}
-            WSB.B: {phase: 0.0, duty: 0.35}
-            ESF.F: {phase: 0.5, duty: 0.35}
-            ESF.B: {phase: 0.0, duty: 0.35}
+            WSF.F: {phase: 0.0, duty: 0.2}
+            WSF.B: {phase: 0.5, duty: 0.2}
+            ESB.F: {phase: 0.0, duty: 0.2}
+            ESB.B: {phase: 0.5, duty: 0.2}
+            WSB.F: {phase: 0.5, duty: 0.2}
+            WSB.B: {phase: 0.0, duty: 0.2}
+            ESF.F: {phase: 0.5, duty: 0.2}
+            ESF.B: {phase: 0.0, duty: 0.2}
       grn: &limb_grn
         segmentation:
           - {name: proximal, weights: {S: -1}, threshold: -4.5}   # g_S <= 4
@@ -157,8 +157,8 @@ modules:
   long_limb:
     sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.2, delta: 0.5, k: 1.0, gamma: 1.0}
     division: {kind: tip, column: long_limb.S, persistence: 1.0, heading: {N: 1, S: -1},
-               leading: true, radius: 1, outward: 1.0, shared_heading: true,
-               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes}
+               leading: true, radius: 1, outward: 0.0, shared_heading: true,
+               splay: {W-E: 0.5, F-B: 0.5}, splay_frame: axes, heading_frame: axes}
     behaviours:
       gradients:
         g_max: 12
@@ -178,6 +178,9 @@ physics:
   cell_mass: 0.03
   muscle_stiffness: 20000.0
   joint_stiffness: 8000.0
+  # each hip is also a hinge on the body's W-E axis: the legs swing fore and aft on
+  # their springs but cannot splay, so the body does not sink into the splits
+  joints: spring_hinge
   flesh_stiffness: 1200.0
   # horseshoes: each hoof collides as a sphere of two cell radii, rigid with its leg
   horseshoe: 2.0

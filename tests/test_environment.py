@@ -152,6 +152,7 @@ def test_cells_sense_a_signal_and_legs_grow_toward_it():
 def test_a_heading_may_read_only_signals_the_environment_has(tmp_path):
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
     genome["modules"]["long_limb"]["division"]["heading"]["env:heat"] = -1.0
+    genome["modules"]["long_limb"]["division"]["heading_frame"] = "gradient"  # reads signals
     genome["plugins"] = {"environment": {"signals": [{"name": "light", "at": [0, 0, 9]}]}}
     with pytest.raises(morphogen.GenomeError, match=r"long_limb\.division\.heading: 'env:heat'"):
         morphogen.load_genome(genome)

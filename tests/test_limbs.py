@@ -190,8 +190,11 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
 
     base = yaml.safe_load(QUADRUPED.read_text())
     grown = {}
-    for label, extra in (("plain", {"shared_heading": False, "splay": None}),
-                         ("splayed", {"shared_heading": True,
+    # headed by the hop counts' local gradient (a heading from the axes is the same
+    # for every cell, shared or not)
+    local = {"heading_frame": "gradient", "outward": 1.0}
+    for label, extra in (("plain", {**local, "shared_heading": False, "splay": None}),
+                         ("splayed", {**local, "shared_heading": True,
                                       "splay": {"W-E": 1.0, "F-B": 1.0}})):
         genome = yaml.safe_load(yaml.safe_dump(base))
         for limb in ("short_limb", "long_limb"):
@@ -243,17 +246,19 @@ def _feet_ahead(genome: dict, seed: int) -> list[float]:
 
 
 def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
-    # seed 8 of the quadruped: with the splay of the hop-count gradient one leg grows
-    # sideways, its foot 1.8 units from the body's F-B mid-plane (docs/physics.md)
+    # seed 8 of the quadruped headed by the hop counts' local gradient (the genome
+    # before heading_frame axes): with the splay of the hop-count gradient too one leg
+    # grows sideways, its foot 1.8 units from the body's F-B mid-plane (docs/physics.md)
     import yaml
 
     genome = yaml.safe_load(QUADRUPED.read_text())
     genome.pop("expect")
     for limb in ("short_limb", "long_limb"):
+        genome["modules"][limb]["division"].update(heading_frame="gradient", outward=1.0)
         genome["modules"][limb]["division"]["splay_frame"] = "gradient"
     assert min(_feet_ahead(genome, 8)) < 2.5
     for limb in ("short_limb", "long_limb"):
-        genome["modules"][limb]["division"]["splay_frame"] = "axes"  # as shipped
+        genome["modules"][limb]["division"]["splay_frame"] = "axes"
     feet = _feet_ahead(genome, 8)
     assert len(feet) == 4 and min(feet) > 3.0, feet
 
@@ -284,7 +289,7 @@ def test_heading_frame_axes_needs_root_sources():
 def test_legs_headed_from_the_body_axes_start_at_one_tilt():
     """heading_frame axes (outward 0): the four legs of seed 3 start within a few
     degrees of one tilt from the body's S-N axis; headed by the hop counts' local
-    gradient (outward 1, as shipped) they start 20 degrees apart."""
+    gradient (outward 1, as in the genome before) they start 20 degrees apart."""
     import yaml
     from morphogen.plugins.meristem import region_pieces
 

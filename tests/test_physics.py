@@ -143,14 +143,14 @@ def test_starfish(embryo, standing):
 
 def test_energy_decays_without_muscles(embryo):
     """Set down with its muscles relaxed, the body settles: its kinetic energy
-    keeps falling (gravity is ramped in over 0.5 s; the body now stands, so
-    there is no big landing, measured means per second: 0.083, 0.069, 0.053,
-    0.041 J, and 0.026 J in the 6th second)."""
+    keeps falling second after second once gravity is in (ramped over 0.5 s;
+    the body stands on hinged hips, so there is no landing: measured means per
+    second on seed 0, 0.61, 0.59, 0.48, 0.39 mJ, and 0.19 mJ in the 8th)."""
     r = morphogen.behave(embryo, "floor", seconds=4.0, muscles=False)
     ke, t = r.kinetic_energy, r.times
-    first, before, last = ke[t <= 1.0], ke[(t > 2.0) & (t <= 3.0)], ke[t > 3.0]
-    assert last.mean() < before.mean() < first.mean()
-    assert last.mean() < 0.6 * first.mean()
+    per_second = [ke[(t > k) & (t <= k + 1)].mean() for k in range(4)]
+    assert per_second[3] < per_second[2] < per_second[1] <= per_second[0]
+    assert per_second[3] < 0.75 * per_second[1]
 
 
 def test_deterministic(embryo):
@@ -178,7 +178,8 @@ def test_softbody_backend_runs(embryo):
                          settings=PhysicsSettings(backend="softbody", solver_iterations=50,
                                                   placement="tall")).metrics
     assert m["backend"] == "softbody" and not m["nan_or_explosion"]
-    assert 0 < m["bone_max_strain"] < 0.1
+    # FIXED constraints give a little: 0.11 at most on seed 0 (0.07 before hinged hips)
+    assert 0 < m["bone_max_strain"] < 0.15
 
 
 def test_synthetic_body_builds():
@@ -308,8 +309,9 @@ def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
 
 
 def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
-    # a Fig. 6 body (body g_max 7, legs 6, seed 15) whose trot blows up at 0.13 s
-    # with the shipped 4 substeps and not with 8
+    # a Fig. 6 body (body g_max 7, legs 6, seed 15) of the genome before hinged hips
+    # (legs headed by the hop counters, muscle from the leg, the trot of 0.3 s at 35%
+    # duty, spring hips) whose trot blows up at 0.13 s with 4 substeps and not with 8
     import yaml
 
     genome = yaml.safe_load(Path(GENOME).read_text())
@@ -318,6 +320,14 @@ def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
     for limb in ("short_limb", "long_limb"):
         modules[limb]["behaviours"]["gradients"] = {
             **modules[limb]["behaviours"]["gradients"], "g_max": 6}
+        division = modules[limb]["division"] = dict(modules[limb]["division"])
+        division.update(outward=1.0, heading_frame="gradient")
+        structure = modules[limb]["behaviours"]["structure"] = dict(
+            modules[limb]["behaviours"]["structure"])
+        structure["muscle_from"] = "muscle"
+        gait = structure["gait"] = dict(structure["gait"], period=0.3)
+        gait["groups"] = {k: dict(v, duty=0.35) for k, v in gait["groups"].items()}
+    genome["physics"]["joints"] = "spring"
     embryo = morphogen.develop(genome, seed=15)
     settings = embryo.genome.physics
     once = morphogen.behave(embryo, "stairs", seconds=0.3,

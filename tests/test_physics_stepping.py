@@ -149,13 +149,23 @@ def test_compiled_and_numpy_loops_agree():
     np.testing.assert_array_max_ulp(poses[0][1][cells], poses[1][1][cells], maxulp=2**20)
 
 
-def test_hinge_joints_hold_their_pivots():
-    """``joints: hinge``: each leg of the synthetic quadruped hangs on two ball joints
-    on the body's W-E axis; after 1 s of the gait both pivots of every hinge still
-    coincide on the two bodies (within a millimetre), and the legs swing."""
+@pytest.mark.parametrize("joints", ["hinge", "spring_hinge"])
+def test_hinge_joints_hold_their_pivots(joints):
+    """``joints: hinge`` and ``spring_hinge``: each leg of the synthetic quadruped hangs
+    on two ball joints on the body's W-E axis; after 1 s of the gait both pivots of
+    every hinge still coincide on the two bodies (within a millimetre), and the legs
+    swing. ``spring_hinge`` keeps the joint links as springs beside the ball joints,
+    ``hinge`` drops them."""
     body = quadruped()
-    settings = PhysicsSettings(joints="hinge")
+    settings = PhysicsSettings(joints=joints)
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    springs = make_plan(body, PhysicsSettings(), dissolve_flesh=False,
+                        rng=np.random.default_rng(0))
+    assert not springs.hinges
+    joint_springs = int((springs.stiffness == settings.joint_stiffness).sum())
+    assert joint_springs > 0
+    dropped = 0 if joints == "spring_hinge" else joint_springs
+    assert len(plan.springs) == len(springs.springs) - dropped
     assert len(plan.hinges) >= 4  # every leg at least one (a leg may meet two body pieces)
     assert all(np.allclose(np.abs(h.axis), [0, 1, 0]) for h in plan.hinges)
     swing = []

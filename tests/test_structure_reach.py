@@ -142,9 +142,9 @@ def test_muscle_cells_gives_every_leg_two_groups_of_one_size(seed0):
 
 
 def test_matched_muscle_from_the_socket_reaches_legs_whose_muscle_lies_off_the_body(seed0):
-    """On seed 0 two legs' own muscle lies a joint cell away from the body, so from
-    their muscle the search finds no root flesh and they keep one cell each; from
-    every leg cell linked to the body (muscle_from: socket) each leg gets its 24."""
+    """On seed 0 a leg's own muscle may lie a joint cell away from the body, so from
+    its muscle (muscle_from: muscle) the search finds no root flesh and it keeps a
+    few cells; from every leg cell linked to the body (socket) each leg gets its 24."""
     def per_leg(groups: np.ndarray, names: list[str]) -> dict[str, list[int]]:
         counts = np.bincount(groups[groups >= 0], minlength=len(names))
         legs: dict[str, list[int]] = {}
@@ -152,7 +152,7 @@ def test_matched_muscle_from_the_socket_reaches_legs_whose_muscle_lies_off_the_b
             legs.setdefault(name.rpartition(".")[0], []).append(int(counts[k]))
         return legs
 
-    _, g, shipped = _finished_with(seed0)
+    _, g, shipped = _finished_with(seed0, muscle_from="muscle")
     assert min(sum(c) for c in per_leg(g, list(shipped["muscle_groups"])).values()) < 24
     t, g, finished = _finished_with(seed0, muscle_from="socket")
     legs = per_leg(g, list(finished["muscle_groups"]))

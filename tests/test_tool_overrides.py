@@ -30,7 +30,7 @@ def test_set_changes_one_module_and_leaves_the_file_data_alone():
     limbs = changed["modules"]
     assert limbs["short_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.6
     # the long limb reuses the short limb's structure block through an anchor
-    assert limbs["long_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.3
+    assert limbs["long_limb"]["behaviours"]["structure"]["gait"]["period"] == 0.25
     assert genome == before
 
 

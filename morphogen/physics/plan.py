@@ -107,8 +107,8 @@ class Plan:
         radius: sphere radius of a cell, m.
         radii: (M,) collision radius of every active cell, m (``radius``, or
             ``settings.horseshoe`` × it for a hoof cell).
-        hinges: the articulations made hinges (``settings.joints == "hinge"``);
-            their joint links are not springs.
+        hinges: the articulations made hinges (``settings.joints`` "hinge" or
+            "spring_hinge"); with "hinge" their joint links are not springs.
         placement: how the body was set down: ``mode`` (``settings.placement``),
             ``tilt_deg`` (the rest face's normal from straight down in the
             upright frame: 0 upright, 90 on its side), ``face_tissues`` (the
@@ -262,7 +262,7 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
         bodies.append(rb)
 
     hinges = _hinges(links[kind == JOINT], x, cell_body, bodies, lateral, radius) \
-        if settings.joints == "hinge" else []
+        if settings.joints != "spring" else []
     elastic = np.isin(kind, (FLESH, MUSCLE, HOOF) if settings.joints == "hinge"
                       else (FLESH, MUSCLE, HOOF, JOINT))
     springs = links[elastic]

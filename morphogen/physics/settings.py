@@ -28,12 +28,14 @@ class PhysicsSettings(BaseModel):
         "body (bone exactly rigid), other cells are spheres, joints are point-to-point "
         "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
         "(bone slightly elastic, slower). Elastic links are the same springs in both.")
-    joints: Literal["spring", "hinge"] = Field(default="spring",
+    joints: Literal["spring", "hinge", "spring_hinge"] = Field(default="spring",
         description="the articulations between two parts' skeletons (a limb at the "
         "body): spring: their joint links are stiff springs (joint_stiffness), which "
         "bend every way; hinge: two ball joints on the body's W-E axis through the "
         "articulation (PyBullet constraints, solved implicitly), so a limb swings fore "
-        "and aft only and cannot splay")
+        "and aft only and cannot splay, held up by its muscles alone; spring_hinge: both, "
+        "the springs resisting the swing and the ball joints the splay and twist (the "
+        "legs cannot do the splits)")
     placement: Literal["upright", "stable", "tall"] = Field(default="stable",
         description="upright: the body as turned (its lowest cell on the floor); stable: "
         "set down on the stable face of its convex hull closest to upright (see "
