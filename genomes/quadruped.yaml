@@ -24,9 +24,10 @@ numerics:
 # a body of the paper's size; its 27 regions, of which the four bottom corners become
 # legs (23 stay body regions); four legs, each pair of like length; it stands on its
 # hooves. Over seeds 0-15 (`morphogen test genomes/quadruped.yaml --seeds 16`): four
-# legs in 16, pairs within 40% in 15 and 15, stands in 16 (tools/walk_seeds.py).
+# legs in 16, pairs within 40% in 15 and 15 (seed 3's short pair 1.74, seed 0's long
+# pair 1.46), stands in 16 (tools/walk_seeds.py); checked here on seeds 0-3.
 expect:
-  seeds: 2
+  seeds: 4
   checks:
     - {name: several hundred cells, kind: cells, min: 350, max: 600}
     - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}
