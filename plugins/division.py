@@ -247,8 +247,10 @@ def _axes_heading(ctx, heading: dict[str, float]) -> np.ndarray:
     """(dim,) unit Σ_a w_a × the unit vector from the root's ``a`` source to the root
     module's centre (zeros where a source has no cell or the sum vanishes)."""
     root = ctx.module == 0
-    centre = ctx.positions[root].mean(axis=0)
     total = np.zeros(ctx.dim)
+    if not root.any():  # no root cells (cut away): no sources, no heading
+        return total
+    centre = ctx.positions[root].mean(axis=0)
     for letter, weight in heading.items():
         source = _source_position(ctx, letter)
         if source is not None:
