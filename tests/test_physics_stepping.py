@@ -17,6 +17,7 @@ pybullet = pytest.importorskip("pybullet")
 
 from morphogen.physics import PhysicsSettings, behave, load_scene  # noqa: E402
 from morphogen.physics import springs as sp  # noqa: E402
+from morphogen.physics.body import HOOF  # noqa: E402
 from morphogen.physics.bullet import World  # noqa: E402
 from morphogen.physics.plan import make_plan  # noqa: E402
 from morphogen.physics.testing import quadruped  # noqa: E402
@@ -187,3 +188,50 @@ def test_hinge_joints_hold_their_pivots(joints):
                 ends.append(np.asarray(pos) + pivots @ rot.T)
             assert np.abs(ends[0] - ends[1]).max() < 1e-3
     assert np.ptp(np.array(swing)[:, 0]) > 1e-3
+
+
+def test_ratchet_hooves_grip_backwards_and_glide_ahead():
+    """``hoof_grip`` 2, ``hoof_glide`` 0.25: a hoof sliding against the body's forward
+    direction (+x, the body set down upright) gets twice ``hoof_friction``, one sliding
+    ahead a quarter of it; the direction turns with the leg that carries the hoof, so
+    after a quarter turn about the vertical, ahead is +y."""
+    body = quadruped()
+    settings = PhysicsSettings(horseshoe=2.0, hoof_grip=2.0, hoof_glide=0.25,
+                               placement="upright")
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    shod = [b for b, rb in enumerate(plan.bodies) if (plan.tissue[rb.cells] == HOOF).any()
+            and len(rb.cells) > 1]
+    held = np.concatenate([plan.bodies[b].cells for b in shod])
+    assert set(np.flatnonzero(plan.tissue == HOOF)) <= set(held)  # every hoof shod
+    mu = settings.hoof_friction
+    with World(plan, load_scene("floor"), settings) as world:
+        def friction(b: int) -> float:
+            return pybullet.getDynamicsInfo(world.ids[b], -1, physicsClientId=world.cid)[1]
+
+        def slide(b: int, velocity: list[float]) -> None:
+            world.v[plan.bodies[b].cells] = velocity
+            world.grip_hooves()
+
+        for b in shod:
+            slide(b, [-0.1, 0.02, 0.0])
+            assert friction(b) == pytest.approx(2.0 * mu)
+            slide(b, [0.1, 0.3, 0.0])
+            assert friction(b) == pytest.approx(0.25 * mu)
+        b = shod[0]
+        pos, _ = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
+        turned = pybullet.getQuaternionFromEuler([0.0, 0.0, np.pi / 2])
+        _, quat = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
+        _, both = pybullet.multiplyTransforms([0, 0, 0], turned, [0, 0, 0], quat)
+        pybullet.resetBasePositionAndOrientation(world.ids[b], pos, both, world.cid)
+        slide(b, [0.3, -0.1, 0.0])  # ahead along x, backwards along the turned leg's y
+        assert friction(b) == pytest.approx(2.0 * mu)
+        slide(b, [-0.3, 0.1, 0.0])
+        assert friction(b) == pytest.approx(0.25 * mu)
+
+
+def test_a_ratchet_hoof_needs_a_leg_to_carry_it():
+    with pytest.raises(ValueError, match="horseshoe > 1"):
+        PhysicsSettings(hoof_grip=2.0)
+    with pytest.raises(ValueError, match="backend: constraints"):
+        PhysicsSettings(hoof_glide=0.5, horseshoe=2.0, backend="softbody")
+    assert not PhysicsSettings(horseshoe=2.0).ratchet

@@ -249,6 +249,40 @@ class World:
         self.x = plan.x0.copy()
         self.v = np.zeros_like(plan.x0)
         self.force = np.zeros_like(plan.x0)
+        self._ratchet_hooves()
+
+    def _ratchet_hooves(self) -> None:
+        """The hooves that grip (``settings.ratchet``): for each rigid body holding
+        hoof cells, its PyBullet id, its hoof cells and the body's forward
+        direction in the rigid body's own frame."""
+        plan = self.plan
+        self._hooves: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._hoof_mu: dict[int, float] = {}
+        if not self.settings.ratchet:
+            return
+        for b in self._compound_body.tolist():
+            rb = plan.bodies[b]
+            hoof = rb.cells[plan.tissue[rb.cells] == HOOF]
+            if len(hoof):
+                self._hooves.append((self.ids[b], hoof, rb.rotation.T @ plan.forward))
+
+    def grip_hooves(self) -> None:
+        """Set each ratchet hoof's friction for the next frame: ``hoof_grip`` ×
+        ``hoof_friction`` while the hoof slides backwards (its velocity against
+        the forward direction its leg now carries, on the floor's plane),
+        ``hoof_glide`` × it otherwise. Local: each hoof reads its own leg's
+        pose and its own cells' motion."""
+        s, cid = self.settings, self.cid
+        for bid, cells, ahead_local in self._hooves:
+            turn = np.array(p.getMatrixFromQuaternion(
+                p.getBasePositionAndOrientation(bid, cid)[1])).reshape(3, 3)
+            ahead = turn @ ahead_local
+            velocity = self.v[cells].mean(axis=0)
+            backwards = velocity[0] * ahead[0] + velocity[1] * ahead[1] < 0.0
+            mu = s.hoof_friction * (s.hoof_grip if backwards else s.hoof_glide)
+            if self._hoof_mu.get(bid) != mu:
+                p.changeDynamics(bid, -1, lateralFriction=mu, physicsClientId=cid)
+                self._hoof_mu[bid] = mu
 
     # --- stepping ---------------------------------------------------------
 

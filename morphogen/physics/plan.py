@@ -114,6 +114,8 @@ class Plan:
             upright frame: 0 upright, 90 on its side), ``face_tissues`` (the
             tissues of the face's three corner cells) and ``stable_face``
             (False: none found, set down as grown; None in upright mode).
+        forward: (3,) unit vector, the body's forward direction (+x of the
+            upright frame) in the world as it is set down.
     """
 
     active: np.ndarray
@@ -133,6 +135,7 @@ class Plan:
     radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
     hinges: list[Hinge] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
+    forward: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
 
 
 def _rigid(cells: np.ndarray, x: np.ndarray, mass: float, radius: float) -> RigidBody:
@@ -202,6 +205,7 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
 
     x = body.positions[active] * settings.cell_size
     lateral = np.array([0.0, 1.0, 0.0])  # the body's W-E axis (see from_embryo.upright)
+    forward = np.array([1.0, 0.0, 0.0])
     placement: dict[str, Any] = {"mode": settings.placement, "tilt_deg": 0.0,
                                  "face_tissues": [], "stable_face": None}
     if settings.placement != "upright":  # the whole body's rest face, also when dissolved
@@ -209,6 +213,7 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
         face = rest_face(body.positions, prefer)
         x = x @ face.rotation.T
         lateral = face.rotation @ lateral
+        forward = face.rotation @ forward
         placement.update(tilt_deg=face.tilt_deg, face_tissues=[
             TISSUE_NAMES[t] for t in body.tissue[face.vertices]], stable_face=face.found)
     if settings.jitter > 0:
@@ -284,4 +289,5 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
                 local=local, springs=springs.reshape(-1, 2), rest=rest, stiffness=stiffness,
                 damping=damping, spring_group=spring_group.astype(np.int64),
                 fixed=fixed.reshape(-1, 2), bone_pairs=bone_links.reshape(-1, 2),
-                radius=radius, radii=radii, hinges=hinges, placement=placement)
+                radius=radius, radii=radii, hinges=hinges, placement=placement,
+                forward=forward)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 #: The most PyBullet steps per frame (a refined run stops doubling there).
 MAX_SUBSTEPS = 32
@@ -84,6 +84,13 @@ class PhysicsSettings(BaseModel):
         "of a hoof cell, in cell radii: above 1 every foot rests on wider, harder "
         "'saucers' (the paper's horseshoes; a hoof cell does not roll, so a wider one is "
         "a wider contact); its friction is hoof_friction")
+    hoof_grip: float = Field(default=1.0, ge=0, le=10, description="a ratchet hoof (like "
+        "a ski's skin or an earthworm's setae): the factor on hoof_friction while the hoof "
+        "slides backwards, against the body's forward direction as its own leg carries it; "
+        "with hoof_glide, needs horseshoe > 1 (a hoof rigid with its leg); 1 and 1: an "
+        "ordinary hoof")
+    hoof_glide: float = Field(default=1.0, ge=0, le=10, description="the ratchet hoof's "
+        "factor on hoof_friction while the hoof slides ahead or stands (see hoof_grip)")
     bone_rolling_friction: float = Field(default=0.05, ge=0, description="rolling and spinning "
                                          "friction of bone bodies, m: a bone end touching the "
                                          "floor resists tipping like a flat foot of about this "
@@ -115,3 +122,16 @@ class PhysicsSettings(BaseModel):
         "(nan_or_explosion) is run again from the start with twice the substeps (the "
         "PyBullet step halved), at most 32 substeps; the metrics record the substeps used "
         "and each attempt refused (refined); 0: never, the blow-up is the result")
+
+    @model_validator(mode="after")
+    def _ratchet_needs_a_shod_leg(self) -> PhysicsSettings:
+        if self.ratchet and (self.horseshoe == 1.0 or self.backend != "constraints"):
+            raise ValueError("hoof_grip and hoof_glide need a hoof rigid with its leg "
+                             "(horseshoe > 1 and backend: constraints): its direction "
+                             "ahead is read from the leg's orientation")
+        return self
+
+    @property
+    def ratchet(self) -> bool:
+        """Whether hooves grip differently backwards and ahead (hoof_grip, hoof_glide)."""
+        return self.hoof_grip != 1.0 or self.hoof_glide != 1.0
