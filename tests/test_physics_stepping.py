@@ -218,9 +218,8 @@ def test_ratchet_hooves_grip_backwards_and_glide_ahead():
             slide(b, [0.1, 0.3, 0.0])
             assert friction(b) == pytest.approx(0.25 * mu)
         b = shod[0]
-        pos, _ = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
+        pos, quat = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
         turned = pybullet.getQuaternionFromEuler([0.0, 0.0, np.pi / 2])
-        _, quat = pybullet.getBasePositionAndOrientation(world.ids[b], world.cid)
         _, both = pybullet.multiplyTransforms([0, 0, 0], turned, [0, 0, 0], quat)
         pybullet.resetBasePositionAndOrientation(world.ids[b], pos, both, world.cid)
         slide(b, [0.3, -0.1, 0.0])  # ahead along x, backwards along the turned leg's y

@@ -271,7 +271,8 @@ class World:
         ``hoof_friction`` while the hoof slides backwards (its velocity against
         the forward direction its leg now carries, on the floor's plane),
         ``hoof_glide`` × it otherwise. Local: each hoof reads its own leg's
-        pose and its own cells' motion."""
+        pose and its own cells' motion. Nothing to do without ``settings.ratchet``
+        (no hooves are listed)."""
         s, cid = self.settings, self.cid
         for bid, cells, ahead_local in self._hooves:
             turn = np.array(p.getMatrixFromQuaternion(

@@ -181,8 +181,7 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
                 u = min(t / settings.gravity_ramp, 1.0) if settings.gravity_ramp > 0 else 1.0
                 world.set_gravity(0.5 - 0.5 * np.cos(np.pi * u))
             drive.set_rest(t, rest)
-            if settings.ratchet:
-                world.grip_hooves()
+            world.grip_hooves()
             for _ in range(sub):
                 world.advance(rest)
             x_prev, x, v = x, world.x, world.v
