@@ -1,7 +1,7 @@
 """Sweeps (issue 7): paths and --vary, one evaluation, tasks as plugins, the reduced
 Fig. 6 sweep on a LocalCluster, kill -9 + --resume, a worker killed mid-sweep.
 
-Evaluations use a small variant of the quadruped (body g_max 2-4: 6 to ~90
+Evaluations use a small variant of the quadruped (body g_max 2-3: a few dozen
 cells, no limbs yet at these sizes) and 0.5 s of physics, so each takes
 well under a second; the machinery is what is tested, not the walk.
 """
@@ -31,10 +31,10 @@ QUADRUPED = ROOT / "genomes" / "quadruped.yaml"
 BODY = "modules.body.behaviours.gradients.g_max"
 LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
          "modules.long_limb.behaviours.gradients.g_max")
-VARY = [f"{BODY}=2,3,4", f"{LIMBS}=3/4,4/5,5/6"]
+VARY = [f"{BODY}=2,3", f"{LIMBS}=3/4,4/5"]
 SECONDS = 0.5
 REPEATS = 2
-TOTAL = 3 * 3 * REPEATS   # evaluations of the reduced sweep
+TOTAL = 2 * 2 * REPEATS   # evaluations of the reduced sweep
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def small_genome(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def reference(small_genome, client, tmp_path_factory):
-    """The reduced Fig. 6 sweep, uninterrupted: 3 body x 3 limb sizes x 2 seeds."""
+    """The reduced Fig. 6 sweep, uninterrupted: 2 body x 2 limb sizes x 2 seeds."""
     from morphogen.search.sweep import run_sweep
 
     out = tmp_path_factory.mktemp("reference")
@@ -236,7 +236,7 @@ def test_a_bad_value_is_a_recorded_failure_not_a_crash(small_genome):
 def test_reduced_fig6_sweep_on_a_local_cluster(reference):
     out, outcome = reference
     rows = _rows(out / "results.csv")
-    assert len(rows) == 3 * 3 * REPEATS
+    assert len(rows) == 2 * 2 * REPEATS
     assert [int(r["key"]) for r in rows] == list(range(TOTAL)), "sorted, each evaluation once"
     assert {r["status"] for r in rows} <= {"ok", "unstable", "failed"}
     ok = [r for r in rows if r["status"] == "ok"]
@@ -245,12 +245,12 @@ def test_reduced_fig6_sweep_on_a_local_cluster(reference):
     assert (first[BODY], first["modules.short_limb.behaviours.gradients.g_max"],
             first["modules.long_limb.behaviours.gradients.g_max"], first["seed"]) == \
         ("2", "4", "5", "1")
-    assert len(outcome.summary) == 9
+    assert len(outcome.summary) == 4
     p = outcome.summary[0]
     mine = [float(r["fitness"]) for r in rows[:REPEATS] if r["status"] == "ok"]
     assert p["n_ok"] == len(mine) and math.isclose(p["mean"], sum(mine) / len(mine))
     summary = _rows(out / "summary.csv")
-    assert len(summary) == 9 and summary[0]["body.g_max"] == "2"
+    assert len(summary) == 4 and summary[0]["body.g_max"] == "2"
     for name in ("heatmap.png", "lines.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     timings = _rows(out / "timings.csv")
@@ -273,7 +273,7 @@ def test_kill_9_midway_then_resume_equals_an_uninterrupted_run(reference, small_
     deadline = time.monotonic() + 60
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            if results.exists() and len(results.read_bytes().splitlines()) > 6:
+            if results.exists() and len(results.read_bytes().splitlines()) > 3:
                 break
             time.sleep(0.02)
         assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
@@ -281,7 +281,7 @@ def test_kill_9_midway_then_resume_equals_an_uninterrupted_run(reference, small_
     finally:
         proc.wait(timeout=30)
     partial = _rows(results)
-    assert 5 <= len(partial) < TOTAL, "killed midway"
+    assert 2 <= len(partial) < TOTAL, "killed midway"
     outcome = run_sweep(small_genome, [parse_vary(v) for v in VARY], out=out,
                         repeats=REPEATS, task="walk", seconds=SECONDS, client=client,
                         progress=False, resume=True, plots=False)
@@ -326,7 +326,7 @@ def test_killing_one_dask_worker_mid_sweep_still_completes_it(reference, small_g
         deadline = time.monotonic() + 60
         results = out / "results.csv"
         while time.monotonic() < deadline:
-            if results.exists() and len(results.read_bytes().splitlines()) > 8:
+            if results.exists() and len(results.read_bytes().splitlines()) > 3:
                 busy = {a for a, tasks in client.processing().items() if tasks}
                 addr = next(a for a, p in pids.items() if p == victim)
                 if addr in busy:

@@ -6,7 +6,10 @@ working tree's), and compares every array of the embryos: positions, links,
 cell types, modules, every column and gradient, the step count, stop reason
 and energy. With ``--time N`` it also times the quadruped (seed 0) N times
 per version, alternating the two so that both see the same machine load, and
-prints the medians with the per-stage times. Writes ``DIR/same_embryos.json``.
+prints the medians with the per-stage times; ``--warm`` times each growth
+after a whole growth in the same process (numba's loops loaded, as in a
+sweep's worker) instead of after a 50-step warm-up. Writes
+``DIR/same_embryos.json``.
 
     .venv/bin/python tools/same_embryos.py --against e77968a
     .venv/bin/python tools/same_embryos.py --against HEAD~1 --time 4 --cases quadruped:0
@@ -58,13 +61,15 @@ for genome, seed in cases:
     np.savez(f"{out}/{name}_{seed}.npz", **arrays)
 """
 
-#: Run in a fresh interpreter: one timed growth after a short warm-up.
+#: Run in a fresh interpreter: one timed growth after a warm-up of 50 steps (the
+#: imports), or with ``warm`` of a whole growth (also numba's compiled loops, which
+#: load at 256 cells), at seed 1.
 TIME = r"""
 import json, sys, time, yaml, morphogen
 with open(sys.argv[1]) as f:
     genome = yaml.safe_load(f)
 genome.pop("expect", None)  # what the genome is for: not read by development
-morphogen.develop(genome, seed=1, steps=50)
+morphogen.develop(genome, seed=1, steps=None if sys.argv[2:] == ["warm"] else 50)
 t0 = time.perf_counter()
 e = morphogen.develop(genome, seed=0)
 print(json.dumps({"wall": time.perf_counter() - t0, **e.timings}))
@@ -170,17 +175,19 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
 
 
 def timing(genome: str, repeats: int, old: Path, work: Path,
-           new_genome: str | None = None) -> dict[str, dict[str, float]]:
+           new_genome: str | None = None, warm: bool = False) -> dict[str, dict[str, float]]:
     """Median wall and stage seconds per version, runs alternating between the two.
 
     ``new_genome``: the working tree grows this genome instead (e.g. the same
-    genome with a setting the revision does not know).
+    genome with a setting the revision does not know). ``warm``: each timed
+    growth follows a whole growth in its process (a long-lived worker's case).
     """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
     for k in range(repeats):
         for label, source, path in (("revision", old, genome),
                                     ("working tree", None, new_genome or genome)):
-            runs[label].append(json.loads(run_child(TIME, [path], source, work)))
+            runs[label].append(json.loads(run_child(TIME, [path, *(["warm"] if warm else [])],
+                                                    source, work)))
         log(f"timing: {k + 1}/{repeats} pairs")
     return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
             for label, rs in runs.items()}
@@ -215,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-genome", default=None, metavar="FILE[:NEW_FILE]",
                         help="time this genome instead of the quadruped; with :NEW_FILE the "
                         "working tree grows NEW_FILE (a variant with a new setting)")
+    parser.add_argument("--warm", action="store_true",
+                        help="time each growth after a whole growth in the same process "
+                        "(numba loaded), not after a 50-step warm-up")
     parser.add_argument("--out", type=Path, default=Path("out/same_embryos"))
     args = parser.parse_args(argv)
     cases = checked_cases(parser, args)
@@ -230,12 +240,13 @@ def main(argv: list[str] | None = None) -> int:
         try:
             rows = compare(cases, old, work)
             times = (timing(str(Path(timed).resolve()), args.time, old, work,
-                            str(Path(timed_new).resolve()) if timed_new else None)
+                            str(Path(timed_new).resolve()) if timed_new else None, args.warm)
                      if args.time else {})
         except RuntimeError as exc:
             print(f"same_embryos: a version failed to grow an embryo:\n{exc}", file=sys.stderr)
             return 1
     report = {"against": args.against, "cases": rows, "timing": times, "repeats": args.time,
+              "warm": args.warm,
               "timed": [timed, timed_new or timed]}
     (args.out / "same_embryos.json").write_text(json.dumps(report, indent=1) + "\n")
     print(f"Embryos of the working tree against {args.against}\n")
@@ -246,7 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     if times:
         label = Path(timed).stem + (f" (working tree: {Path(timed_new).stem})" if timed_new
                                     else "")
-        print(f"\n{label}, seed 0: medians of {args.time} alternating runs, s\n")
+        warm = " after a whole growth (warm)" if args.warm else ""
+        print(f"\n{label}, seed 0: medians of {args.time} alternating runs{warm}, s\n")
         print(f"| | {args.against} | working tree |\n|---|---:|---:|")
         for key in times["revision"]:
             print(f"| {key} | {times['revision'][key]:.3f} | {times['working tree'][key]:.3f} |")

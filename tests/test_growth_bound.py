@@ -1,0 +1,64 @@
+"""tools/growth_bound.py: a growth's wall time split into links, settling and the rest,
+and the bound on the speed-up that faster links and settling alone can give."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+_spec = importlib.util.spec_from_file_location("morphogen_tools_growth_bound",
+                                               ROOT / "tools" / "growth_bound.py")
+assert _spec is not None and _spec.loader is not None
+growth_bound = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = growth_bound
+_spec.loader.exec_module(growth_bound)
+
+
+@pytest.fixture(scope="module")
+def small_blob(tmp_path_factory) -> Path:
+    data = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
+    data["run"]["max_cells"] = 40
+    path = tmp_path_factory.mktemp("growth_bound") / "blob40.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_the_split_adds_up_finds_the_last_birth_and_bounds_the_revision(small_blob, tmp_path,
+                                                                       capsys):
+    import morphogen
+
+    assert growth_bound.main(["--against", "HEAD", "--genome", str(small_blob), "--time", "1",
+                              "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "growth_bound.json").read_text())
+    for split in report["split"].values():
+        parts = split["neighbours"] + split["settling_other"] + split["rest"]
+        assert split["wall"] == pytest.approx(parts, rel=1e-9)
+        assert min(split["neighbours"], split["settling_other"], split["rest"]) > 0
+        assert split["cells"] == 40
+        assert 0 < split["last_birth_step"] < split["steps"], "it settles after its last birth"
+    rev = report["split"]["revision"]
+    assert report["bound"] == pytest.approx(rev["wall"] / rev["rest"]) and report["bound"] > 1
+    assert "at most" in capsys.readouterr().out
+    data = yaml.safe_load(small_blob.read_text())
+    data.pop("expect")
+    last = rev["last_birth_step"]
+    assert len(morphogen.develop(data, seed=0, steps=last).positions) == 40
+    assert len(morphogen.develop(data, seed=0, steps=last - 1).positions) < 40
+
+
+def test_bad_arguments_exit_2_naming_them(small_blob, tmp_path, capsys):
+    for bad, named in ((["--time", "0"], "--time"),
+                       (["--genome", str(tmp_path / "none.yaml")], "none.yaml"),
+                       (["--against", "no-such-revision"], "no-such-revision")):
+        args = ["--against", "HEAD", "--genome", str(small_blob), *bad]
+        with pytest.raises(SystemExit) as exit_info:
+            growth_bound.main(args)
+        assert exit_info.value.code == 2
+        assert named in capsys.readouterr().err
