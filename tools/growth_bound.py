@@ -22,16 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import export_or_exit, run_child
+from same_embryos import alternating, export_or_exit
 
 #: Run in a fresh interpreter: one growth after a warm-up, its time split by stage and
 #: by phase (up to and including the last birth, then settling), s.
@@ -63,20 +61,9 @@ print(json.dumps({"wall": wall, "steps": len(marks), "last_birth_step": last + 1
 """
 
 
-def log(message: str) -> None:
-    """One progress line on stderr."""
-    print(f"[growth_bound {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
-
-
 def split(genome: Path, repeats: int, old: Path, work: Path) -> dict[str, dict[str, float]]:
     """Median split of ``repeats`` growths per version (alternating), s."""
-    runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
-    for k in range(repeats):
-        for label, source in (("revision", old), ("working tree", None)):
-            runs[label].append(json.loads(run_child(SPLIT, [str(genome)], source, work)))
-        log(f"{k + 1}/{repeats} pairs")
-    return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
-            for label, rs in runs.items()}
+    return alternating(SPLIT, str(genome), repeats, old, work, what="growth_bound")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -174,23 +174,35 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
     return rows
 
 
-def timing(genome: str, repeats: int, old: Path, work: Path,
-           new_genome: str | None = None, warm: bool = False) -> dict[str, dict[str, float]]:
-    """Median wall and stage seconds per version, runs alternating between the two.
+def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
+                new_genome: str | None = None, extra: tuple[str, ...] = (),
+                what: str = "timing") -> dict[str, dict[str, float]]:
+    """Medians of the JSON numbers that ``code`` prints, per version, over ``repeats``
+    runs alternating between the revision (``old``) and the working tree.
 
-    ``new_genome``: the working tree grows this genome instead (e.g. the same
-    genome with a setting the revision does not know). ``warm``: each timed
-    growth follows a whole growth in its process (a long-lived worker's case).
+    ``code`` runs as ``python -c code GENOME *extra``; ``new_genome``: the working
+    tree runs on this genome instead (e.g. the same genome with a setting the
+    revision does not know).
     """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
     for k in range(repeats):
         for label, source, path in (("revision", old, genome),
                                     ("working tree", None, new_genome or genome)):
-            runs[label].append(json.loads(run_child(TIME, [path, *(["warm"] if warm else [])],
-                                                    source, work)))
-        log(f"timing: {k + 1}/{repeats} pairs")
+            runs[label].append(json.loads(run_child(code, [path, *extra], source, work)))
+        log(f"{what}: {k + 1}/{repeats} pairs")
     return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
             for label, rs in runs.items()}
+
+
+def timing(genome: str, repeats: int, old: Path, work: Path,
+           new_genome: str | None = None, warm: bool = False) -> dict[str, dict[str, float]]:
+    """Median wall and stage seconds per version, runs alternating between the two.
+
+    ``new_genome``: as in :func:`alternating`. ``warm``: each timed growth follows
+    a whole growth in its process (a long-lived worker's case).
+    """
+    return alternating(TIME, genome, repeats, old, work, new_genome,
+                       ("warm",) if warm else ())
 
 
 def add_comparison_args(parser: argparse.ArgumentParser, cases: list[str], cases_help: str,
