@@ -12,7 +12,6 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
 _spec = importlib.util.spec_from_file_location("morphogen_tools_growth_bound",
                                                ROOT / "tools" / "growth_bound.py")
 assert _spec is not None and _spec.loader is not None

@@ -49,7 +49,8 @@ t0 = time.perf_counter()
 sim.run(progress=mark)
 wall = time.perf_counter() - t0
 cells = np.array([m[0] for m in marks])
-last = int(np.flatnonzero(cells != cells[-1])[-1]) + 1 if (cells != cells[-1]).any() else 0
+before_last = np.flatnonzero(cells != cells[-1])  # steps before the final count
+last = int(before_last[-1]) + 1 if len(before_last) else 0
 at_last = marks[last]
 settle = marks[-1][1] - at_last[1]
 settle_links = marks[-1][2]["neighbours"] - at_last[2]["neighbours"]
