@@ -23,13 +23,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import alternating, export_or_exit
+from same_embryos import alternating, revision_workspace
 
 #: Run in a fresh interpreter: one growth after a warm-up, its time split by stage and
 #: by phase (up to and including the last birth, then settling), s.
@@ -81,9 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.genome.is_file():
         parser.error(f"--genome: no genome file {args.genome}")
     args.out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="growth_bound_") as tmp:
-        work = Path(tmp)
-        old = export_or_exit(parser, args.against, work / "src")
+    with revision_workspace(parser, args.against, "growth_bound") as (old, work):
         try:
             times = split(args.genome.resolve(), args.time, old, work)
         except RuntimeError as exc:

@@ -22,14 +22,13 @@ import argparse
 import json
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import add_comparison_args, checked_cases, export_or_exit, run_child
+from same_embryos import add_comparison_args, checked_cases, revision_workspace, run_child
 
 DEFAULT_CASES = [f"quadruped:{s}" for s in range(3)]
 DEFAULT_SCENES = ["floor", "stairs", "ball"]
@@ -86,9 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--seconds must be > 0")
     args.out.mkdir(parents=True, exist_ok=True)
     runs: dict[str, list[float]] = {"revision": [], "working tree": []}
-    with tempfile.TemporaryDirectory(prefix="same_behaviour_") as tmp:
-        work = Path(tmp)
-        old = export_or_exit(parser, args.against, work / "src")
+    with revision_workspace(parser, args.against, "same_behaviour") as (old, work):
         try:
             log(f"{len(cases)} creatures x {len(args.scenes)} scenes with the revision's code")
             before = behaviours(cases, args.scenes, args.seconds, old, work)

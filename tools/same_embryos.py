@@ -23,6 +23,7 @@ bad arguments.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import os
@@ -33,6 +34,7 @@ import sys
 import tarfile
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -101,12 +103,19 @@ def export_revision(revision: str, into: Path) -> Path:
     return into
 
 
-def export_or_exit(parser: argparse.ArgumentParser, revision: str, into: Path) -> Path:
-    """:func:`export_revision`, or exit 2 through ``parser`` naming the bad revision."""
-    try:
-        return export_revision(revision, into)
-    except ValueError as exc:
-        parser.error(str(exc))
+@contextlib.contextmanager
+def revision_workspace(parser: argparse.ArgumentParser, revision: str,
+                       tool: str) -> Iterator[tuple[Path, Path]]:
+    """A scratch folder holding the revision's source: yields ``(source, work)``,
+    the folder to put on ``PYTHONPATH`` and the folder to run children in; removed
+    afterwards. Exits 2 through ``parser`` naming a revision git does not know."""
+    with tempfile.TemporaryDirectory(prefix=f"{tool}_") as tmp:
+        work = Path(tmp)
+        try:
+            source = export_revision(revision, work / "src")
+        except ValueError as exc:
+            parser.error(str(exc))
+        yield source, work
 
 
 def python_env(source: Path | None) -> dict[str, str]:
@@ -246,9 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         if not Path(path).is_file():
             parser.error(f"--time-genome: no genome file {path}")
     args.out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="same_embryos_") as tmp:
-        work = Path(tmp)
-        old = export_or_exit(parser, args.against, work / "src")
+    with revision_workspace(parser, args.against, "same_embryos") as (old, work):
         try:
             rows = compare(cases, old, work)
             times = (timing(str(Path(timed).resolve()), args.time, old, work,
