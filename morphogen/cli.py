@@ -264,6 +264,11 @@ def _add_search_parsers(sub: Any) -> None:
     evolve.add_argument("--score", choices=("mean", "q25", "min"), default="mean",
                         help="a candidate's score from its repeats' fitness: mean, q25 (the "
                         "lower quartile: robust to development) or min (default mean)")
+    evolve.add_argument("--failed-repeat", choices=("fail", "worst"), default="fail",
+                        help="a repeat that blew up or raised: fail fails its candidate "
+                        "(it ranks last); worst counts it as the generation's lowest "
+                        "fitness, so one accident among many seeds costs one poor body "
+                        "(default fail)")
     evolve.add_argument("--structure-rate", type=float, default=0.25,
                         help="probability that a candidate's body plan is mutated (limb "
                         "triggers moved, added, removed, swapped; body or limb g_max +-1; "
@@ -310,6 +315,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     outcome = _search_call(args, lambda: run_evolve(
         args.genome, out=args.out, task=args.task, budget=args.budget,
         population=args.population, sigma=args.sigma, repeats=args.repeats, score=args.score,
+        failed_repeat=args.failed_repeat,
         structure_rate=args.structure_rate, seed=args.seed, params=params,
         fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet, keep=args.keep,

@@ -135,6 +135,15 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
     assert best.modules["body"].behaviours.gradients.g_max >= 3
     assert (out / "best_2.yaml").exists() and (out / "evolve.png").exists()
     assert str(outcome.best_score) in (out / "best.yaml").read_text().splitlines()[0]
+    # mean.yaml: CMA-ES's mean after the last generation, in the genes' ranges and not
+    # one of the evaluated candidates
+    load_genome(out / "mean.yaml")
+    mean = yaml.safe_load((out / "mean.yaml").read_text())
+    genes = find_genes(yaml.safe_load(small_genome.read_text()), ())
+    point = [get_path(mean, g.name) for g in genes]
+    assert all(g.lo <= v <= g.hi for g, v in zip(genes, point, strict=True))
+    assert all(point != [float(r[g.name]) for g in genes] for r in rows)
+    assert "generation 2 (12 evaluations)" in (out / "mean.yaml").read_text()
     history = _rows(out / "generations.csv")
     assert [float(h["best_so_far"]) for h in history] == sorted(
         float(h["best_so_far"]) for h in history)
@@ -150,6 +159,7 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
     assert resumed.evaluated == 7
     assert (again / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
     assert (again / "best.yaml").read_bytes() == (out / "best.yaml").read_bytes()
+    assert (again / "mean.yaml").read_bytes() == (out / "mean.yaml").read_bytes()
 
     with pytest.raises(UsageError, match="different run"):
         run_evolve(small_genome, out=again, resume=True, **{**kwargs, "seed": 6})
@@ -185,6 +195,27 @@ def test_a_candidates_score_is_the_mean_lower_quartile_or_worst_of_its_seeds():
     with pytest.raises(SystemExit) as exit_:
         evolve.parse_args(["g.yaml", "--out", "x", "--budget", "4", "--score", "median"])
     assert exit_.value.code == 2
+
+
+def test_a_failed_repeat_fails_its_candidate_or_counts_as_the_generations_worst():
+    from morphogen.cli import build_parser
+    from morphogen.search.evolve import FAILED_REPEATS, fill_failed, run_evolve
+
+    nan = math.nan
+    generation = [[2.0, nan, 4.0], [1.5, 3.0, 5.0], [nan, nan, nan]]
+    failed = fill_failed(generation, "fail")
+    assert math.isnan(failed[0][1]) and failed[1] == [1.5, 3.0, 5.0]
+    worst = fill_failed(generation, "worst")
+    assert worst[0] == [2.0, 1.5, 4.0] and worst[1] == [1.5, 3.0, 5.0]
+    assert all(map(math.isnan, worst[2])), "a candidate with no success has failed"
+    assert generation[0][1] != generation[0][1], "the input is not changed"
+    assert all(map(math.isnan, fill_failed([[nan], [nan]], "worst")[0]))
+    evolve = next(a for a in build_parser()._subparsers._group_actions[0].choices.values()
+                  if a.prog.endswith("evolve"))
+    assert tuple(next(a.choices for a in evolve._actions
+                      if a.dest == "failed_repeat")) == FAILED_REPEATS
+    with pytest.raises(UsageError, match="--failed-repeat 'skip'"):
+        run_evolve("unread.yaml", out="unwritten", failed_repeat="skip")
 
 
 def test_a_worker_grows_a_seed_once_while_only_gaits_and_physics_vary():

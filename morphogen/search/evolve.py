@@ -8,7 +8,11 @@ it (one operator of :mod:`morphogen.search.bodyplan`). Every candidate is
 evaluated ``repeats`` times (seeds ``seed`` ... ``seed + repeats - 1``, the
 same for all candidates), on Dask; its score is the mean fitness (or, with
 ``score``, the lower quartile or the worst: robust to development) when every
-repeat succeeded, else it has failed. CMA-ES is told the scores (failed
+repeat succeeded, else it has failed. With ``failed_repeat="worst"`` a failed
+repeat (a run that blew up or raised) instead counts as the lowest fitness
+of the generation's successful runs: over many seeds one integrator
+accident then costs a candidate one poor body rather than its place, while
+a genome that blows up often still sinks. CMA-ES is told the scores (failed
 candidates rank below the generation's worst). A mutated plan becomes the
 current plan when its candidate is the generation's best and beats every
 candidate before it. The search stops when ``budget`` evaluations are spent
@@ -24,7 +28,13 @@ the recorded run is detected instead of mixing two runs.
 
 Writes ``DIR/results.csv`` (one row per evaluation), ``DIR/generations.csv``,
 ``DIR/best_1.yaml`` ... (the best genomes, valid genome files; ``best.yaml``
-is the first) and ``DIR/evolve.png``.
+is the first), ``DIR/mean.yaml`` and ``DIR/evolve.png``. ``mean.yaml`` is
+the search distribution's mean (CMA-ES's ``xfavorite``) on the current body
+plan: when a score is noisy (a mean over a few development seeds) the best
+scored candidate is picked partly for its luck on those seeds (the winner's
+curse), and the mean, which no single lucky score moved, is the better guess
+of a genome that carries over to other seeds. It was never evaluated itself:
+measure it on held-out seeds (``tools/walk_seeds.py``).
 """
 
 from __future__ import annotations
@@ -129,6 +139,7 @@ class Search:
     history: list[dict[str, Any]] = field(default_factory=list)
 
     score: str = "mean"
+    failed_repeat: str = "fail"
 
     def key(self, cand: Candidate, repeat: int) -> str:
         """The results.csv key of one evaluation of ``cand``."""
@@ -179,9 +190,11 @@ def evaluate(run: SearchRun, search: Search, cands: Sequence[Candidate]) -> None
     run.evaluate(specs, meta, batch=str(cands[0].generation) if cands else None)
     for c in cands:
         c.rows = [run.table.rows[search.key(c, r)] for r in range(search.repeats)]
-        ok = all(r["status"] == "ok" for r in c.rows)
-        c.score = (reduce_repeats([parse_float(r["fitness"]) for r in c.rows], search.score)
-                   if ok else math.nan)
+    fitness = [[parse_float(r["fitness"]) if r["status"] == "ok" else math.nan
+                for r in c.rows] for c in cands]
+    for c, scores in zip(cands, fill_failed(fitness, search.failed_repeat), strict=True):
+        c.score = math.nan if any(map(math.isnan, scores)) else reduce_repeats(scores,
+                                                                               search.score)
 
 
 def tell(search: Search, gen: int, cands: Sequence[Candidate]) -> None:
@@ -213,6 +226,25 @@ def tell(search: Search, gen: int, cands: Sequence[Candidate]) -> None:
 SCORES = ("mean", "q25", "min")
 
 
+#: What a failed repeat does: fail its candidate, or count as the generation's worst.
+FAILED_REPEATS = ("fail", "worst")
+
+
+def fill_failed(fitness: Sequence[Sequence[float]], failed_repeat: str) -> list[list[float]]:
+    """A generation's fitness, one list of repeats per candidate (NaN: a failed
+    repeat), with the failed repeats filled in for ``failed_repeat="worst"``:
+    each becomes the lowest fitness of the generation's successful repeats. A
+    candidate none of whose repeats succeeded keeps its NaNs (it has failed), and
+    so does every failed repeat with ``"fail"``."""
+    filled = [list(f) for f in fitness]
+    ok = [v for f in filled for v in f if not math.isnan(v)]
+    if failed_repeat == "fail" or not ok:
+        return filled
+    worst = min(ok)
+    return [f if all(map(math.isnan, f)) else [worst if math.isnan(v) else v for v in f]
+            for f in filled]
+
+
 def reduce_repeats(fitness: Sequence[float], score: str) -> float:
     """One candidate's score from the fitness of its repeats (development seeds):
     ``mean``, ``q25`` (numpy's linear lower quartile) or ``min``."""
@@ -223,13 +255,19 @@ def reduce_repeats(fitness: Sequence[float], score: str) -> float:
     return float(np.min(fitness))
 
 
-def _check_settings(budget: int, sigma: float, repeats: int, structure_rate: float) -> None:
+def _check_settings(budget: int, sigma: float, repeats: int, structure_rate: float,
+                    score: str, failed_repeat: str) -> None:
     """Refuse settings no search can run with.
 
     Raises:
         UsageError: naming the argument.
     """
     check_repeats(repeats)
+    if score not in SCORES:
+        raise UsageError(f"--score {score!r}: expected one of {', '.join(SCORES)}")
+    if failed_repeat not in FAILED_REPEATS:
+        raise UsageError(f"--failed-repeat {failed_repeat!r}: expected one of "
+                         f"{', '.join(FAILED_REPEATS)}")
     if not 0 <= structure_rate <= 1:
         raise UsageError(f"--structure-rate must be in [0, 1], got {structure_rate}")
     if not sigma > 0:
@@ -254,7 +292,7 @@ def _strategy(genes: Sequence[Gene], sigma: float, population: int,
 
 def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budget: int = 64,
                population: int | None = None, sigma: float = 0.2, repeats: int = 1,
-               score: str = "mean",
+               score: str = "mean", failed_repeat: str = "fail",
                structure_rate: float = 0.25, seed: int = 0,
                params: Sequence[tuple[str, tuple[float, float] | None]] = (),
                fitness: str | None = None, seconds: float = 10.0,
@@ -277,6 +315,9 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
         repeats: evaluations (development seeds) per candidate.
         score: how the repeats make a candidate's score: ``mean``, ``q25`` or
             ``min`` (recorded in ``evolve.json`` unless ``mean``).
+        failed_repeat: ``fail`` (a failed repeat fails its candidate) or
+            ``worst`` (it counts as the generation's lowest successful
+            fitness; recorded in ``evolve.json`` unless ``fail``).
         structure_rate: probability that a candidate's body plan is mutated.
         seed: seeds the run's one generator, and the first evaluation seed.
         params: gene patterns and ranges (:func:`morphogen.search.genes.parse_param`).
@@ -293,9 +334,7 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
     """
     from morphogen.search.tasks import registry
 
-    _check_settings(budget, sigma, repeats, structure_rate)
-    if score not in SCORES:
-        raise UsageError(f"--score {score!r}: expected one of {', '.join(SCORES)}")
+    _check_settings(budget, sigma, repeats, structure_rate, score, failed_repeat)
     aliased, text = read_genome_data(genome)
     genes = find_genes(aliased, params)
     base = plain(aliased)
@@ -306,7 +345,9 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                            task=label, scene=scene, fitness=fit, seconds=seconds,
                            budget=budget, population=lam, sigma=sigma, repeats=repeats,
                            structure_rate=structure_rate, seed=seed,
-                           **({"score": score} if score != "mean" else {}))
+                           **({"score": score} if score != "mean" else {}),
+                           **({"failed_repeat": failed_repeat}
+                              if failed_repeat != "fail" else {}))
     generations = budget // (lam * repeats)
     total = generations * lam * repeats
     with SearchRun(out, "evolve", description, evolve_columns(genes), resume=resume,
@@ -317,7 +358,7 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                         {"scene": scene, "fitness": fit, "seconds": seconds,
                          "source": str(genome)},
                         _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base),
-                        score=score)
+                        score=score, failed_repeat=failed_repeat)
         run.start_progress(total, done=min(len(run.table.rows), total))
         for gen in range(generations):
             if search.es.stop():
@@ -326,10 +367,13 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
             evaluate(run, search, cands)
             tell(search, gen, cands)
             _save_best(run.folder, search.ranking, keep, label, fit, repeats)
+            _save_mean(run.folder, search)
     files = run.finish()
     files["generations"] = _write_history(search.history, run.folder / "generations.csv")
     best = _save_best(run.folder, search.ranking, keep, label, fit, repeats)
     files.update(best)
+    if search.history:
+        files["mean"] = _save_mean(run.folder, search)
     if plots and search.history:
         files["plot"] = _plot(search.history, run.folder / "evolve.png", label, fit)
     best_ever = search.best_ever
@@ -360,6 +404,28 @@ def _save_best(folder: Path, ranking: dict[str, Candidate], keep: int, task: str
             (folder / "best.yaml").write_text(path.read_text())
             files["best"] = folder / "best.yaml"
     return files
+
+
+def _save_mean(folder: Path, search: Search) -> Path:
+    """Write ``mean.yaml``: the genome at the search distribution's mean (see the
+    module docstring), validated first."""
+    from morphogen.genome import load_genome
+
+    data = plain(search.base)
+    search.plan.apply(data, rename=False)
+    x = [float(v) for v in search.es.result.xfavorite][: len(search.genes)]
+    set_genes(data, search.genes, x)
+    search.plan.rename_groups(data)
+    load_genome(data)
+    told = search.history[-1]
+    values = "".join(f"#   {g.name}: {g.value(xi)!r}\n"
+                     for g, xi in zip(search.genes, x, strict=True))
+    head = (f"# morphogen evolve: the search distribution's mean after generation "
+            f"{told['generation']} ({told['evaluations']} evaluations), never evaluated "
+            f"itself; body plan: {search.plan.text()}; genes:\n{values}")
+    path = folder / "mean.yaml"
+    path.write_text(head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+    return path
 
 
 def _write_history(history: list[dict[str, Any]], path: Path) -> Path:
