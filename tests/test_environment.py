@@ -135,15 +135,12 @@ def test_one_genome_grows_in_two_worlds_from_the_command_line(tmp_path, capsys):
     assert free[:, 2].min() < -2.0 <= floor[:, 2].min()
 
 
-def test_cells_sense_a_signal_and_legs_grow_toward_it():
-    import importlib.util
+def test_cells_sense_a_signal_and_legs_grow_toward_it(monkeypatch):
+    from tool_module import load_tool
 
-    spec = importlib.util.spec_from_file_location("polyphenism",
-                                                  ROOT / "tools" / "polyphenism.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool("polyphenism")
     below, ahead = (str(ROOT / w) for w in tool.WORLDS)
-    tool.WORLDS = (below, ahead)
+    monkeypatch.setattr(tool, "WORLDS", (below, ahead))
     row = tool.one(str(ROOT / "genomes" / "phototropic.yaml"), ahead, 0)
     assert row["legs"] == 4
     assert row["angle_to"][ahead] < 20 < 60 < row["angle_to"][below]

@@ -4,20 +4,14 @@ tables, statistics and pictures it writes agree with the rows."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
+from tool_module import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("morphogen_tools_fig6_report",
-                                               ROOT / "tools" / "fig6_report.py")
-assert _spec is not None and _spec.loader is not None
-fig6_report = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = fig6_report
-_spec.loader.exec_module(fig6_report)
+fig6_report = load_tool("fig6_report")
 
 
 def test_the_report_of_the_shipped_sweep_agrees_with_its_rows(tmp_path, capsys):

@@ -3,21 +3,15 @@ and the bound on the speed-up that faster links and settling alone can give."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from tool_module import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("morphogen_tools_growth_bound",
-                                               ROOT / "tools" / "growth_bound.py")
-assert _spec is not None and _spec.loader is not None
-growth_bound = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = growth_bound
-_spec.loader.exec_module(growth_bound)
+growth_bound = load_tool("growth_bound")
 
 
 @pytest.fixture(scope="module")

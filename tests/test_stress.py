@@ -9,19 +9,13 @@ stiff springs, the implicit method must not).
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+from tool_module import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("morphogen_tools_stress", ROOT / "tools" /
-                                               "stress.py")
-assert _spec is not None and _spec.loader is not None
-stress = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = stress
-_spec.loader.exec_module(stress)
+stress = load_tool("stress")
 
 SCENES = {scene.name: scene for scene in stress.scenes("ci")}
 CASES = [(name, method) for name, scene in SCENES.items() for method in scene.methods]

@@ -5,20 +5,14 @@ with the other module that reuses it)."""
 from __future__ import annotations
 
 import copy
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from tool_module import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("morphogen_tools_walk_seeds",
-                                               ROOT / "tools" / "walk_seeds.py")
-assert _spec is not None and _spec.loader is not None
-walk_seeds = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = walk_seeds
-_spec.loader.exec_module(walk_seeds)
+walk_seeds = load_tool("walk_seeds")
 
 GAIT = "modules.short_limb.behaviours.structure.gait.period"
 
