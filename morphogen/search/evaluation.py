@@ -114,8 +114,11 @@ def _load(spec: EvalSpec, data: Any = None) -> Any:
 #: :func:`development_key`), most recent last: a search that varies only what is
 #: read after birth (the physics, the gaits) grows each seed once per worker.
 _BORN: OrderedDict[str, Any] = OrderedDict()
-#: How many born embryos a process keeps.
-BORN_CACHE = 16
+#: How many born embryos a process keeps: enough for a search over up to 64 development
+#: seeds (``--repeats``) to grow each seed once per worker (a cache smaller than the
+#: seeds a generation cycles through would miss every time); a quadruped embryo
+#: holds about 0.2 MB of arrays.
+BORN_CACHE = 64
 
 
 def development_key(data: Any, seed: int) -> str:
