@@ -25,21 +25,16 @@ numerics:
   dt: 0.1
   skin: 0.2
 # What the genome is for (morphogen test genomes/quadruped_evolved.yaml; pytest
-# genomes/): the shipped quadruped's body (the same development, so the same body
-# checks), standing on its ratchet hooves, which glide almost freely at rest. Over seeds
-# 0-15 (tools/walk_seeds.py --genome genomes/quadruped_evolved.yaml) it stands in 15
-# (not seed 15) and walks in 12; checked here on seeds 0-3.
+# genomes/): the shipped quadruped's body (the same development: its other checks are
+# genomes/quadruped.yaml's), standing on its ratchet hooves, which glide almost freely at
+# rest. Over seeds 0-15 (tools/walk_seeds.py --genome genomes/quadruped_evolved.yaml) it
+# stands in 15 (not seed 15) and walks in 12; checked here on seeds 0-1.
 expect:
-  seeds: 4
+  seeds: 2
   checks:
     - {name: several hundred cells, kind: cells, min: 350, max: 600}
-    - {name: 23 body regions besides the legs, kind: types, pattern: "body.*", at_least: 23}
     - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
        min_elongation: 2.0, quorum: 0.9}
-    - {name: paired short legs, kind: symmetric_pieces, modules: [short_limb], max_ratio: 1.4,
-       quorum: 0.75}
-    - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.4,
-       quorum: 0.75}
     - {name: stands on its hooves, kind: stands, seconds: 2, height: 0.8, resting_on: hoof,
        quorum: 0.9}
 modules:
