@@ -39,7 +39,6 @@ import os
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
 
 from morphogen import kernels
 
@@ -135,6 +134,8 @@ def delaunay_edges(points: np.ndarray, backend: str = "auto") -> np.ndarray:
 
 def qhull_edges(points: np.ndarray) -> np.ndarray:
     """Delaunay edges from Qhull (the reference); see :func:`delaunay_edges`."""
+    from scipy.spatial import Delaunay, QhullError  # 0.2 s to import: not in every process
+
     n = len(points)
     tri = None
     for options in ("Qbb Qc Qz Q12", "QJ Qbb Q12"):
