@@ -153,12 +153,19 @@ def propose(search: Search, gen: int) -> list[Candidate]:
         cand_plan, op = search.plan, ""
         if k > 0 and search.rng.random() < search.structure_rate:
             cand_plan, op = search.plan.mutate(search.rng)
-        data = plain(search.base)
-        cand_plan.apply(data, rename=False)
-        set_genes(data, search.genes, x[: len(search.genes)])
-        cand_plan.rename_groups(data)
+        data = genome_at(search, cand_plan, [float(v) for v in x])
         cands.append(Candidate(gen, k, np.asarray(x), cand_plan, op, data, _digest(data)))
     return cands
+
+
+def genome_at(search: Search, plan: BodyPlan, x: Sequence[float]) -> dict[str, Any]:
+    """The plain genome data of ``plan`` with the genes at normalised coordinates
+    ``x`` (CMA-ES's point; a dummy last coordinate of a one-gene search is ignored)."""
+    data = plain(search.base)
+    plan.apply(data, rename=False)
+    set_genes(data, search.genes, x[: len(search.genes)])
+    plan.rename_groups(data)
+    return data
 
 
 def evaluate(run: SearchRun, search: Search, cands: Sequence[Candidate]) -> None:
@@ -360,20 +367,18 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                         _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base),
                         score=score, failed_repeat=failed_repeat)
         run.start_progress(total, done=min(len(run.table.rows), total))
+        best: dict[str, Path] = {}
         for gen in range(generations):
             if search.es.stop():
                 break
             cands = propose(search, gen)
             evaluate(run, search, cands)
             tell(search, gen, cands)
-            _save_best(run.folder, search.ranking, keep, label, fit, repeats)
-            _save_mean(run.folder, search)
+            best = {**_save_best(run.folder, search.ranking, keep, label, fit, repeats),
+                    "mean": _save_mean(run.folder, search)}
     files = run.finish()
     files["generations"] = _write_history(search.history, run.folder / "generations.csv")
-    best = _save_best(run.folder, search.ranking, keep, label, fit, repeats)
     files.update(best)
-    if search.history:
-        files["mean"] = _save_mean(run.folder, search)
     if plots and search.history:
         files["plot"] = _plot(search.history, run.folder / "evolve.png", label, fit)
     best_ever = search.best_ever
@@ -411,11 +416,8 @@ def _save_mean(folder: Path, search: Search) -> Path:
     module docstring), validated first."""
     from morphogen.genome import load_genome
 
-    data = plain(search.base)
-    search.plan.apply(data, rename=False)
     x = [float(v) for v in search.es.result.xfavorite][: len(search.genes)]
-    set_genes(data, search.genes, x)
-    search.plan.rename_groups(data)
+    data = genome_at(search, search.plan, x)
     load_genome(data)
     told = search.history[-1]
     values = "".join(f"#   {g.name}: {g.value(xi)!r}\n"
