@@ -19,20 +19,21 @@ demo: $(STAMP)
 	$(BIN)/morphogen run genomes/quadruped.yaml --seed 0 --out out/quadruped \
 	  --png out/quadruped/quadruped.png --color-by tissue --physics floor --seconds 10
 
-# The browser test (tests/test_viewer_browser.py) drives Debian's chromium: installed
-# here when missing, as root (CI); elsewhere that test is skipped with a note.
+# The browser test (tests/test_viewer_browser.py) drives Debian's chromium. `make test`
+# installs nothing outside the repository: without chromium that one test is skipped
+# with a note; `make chromium` (as root) installs it, and .ci/run does.
 CHROMIUM ?= /usr/bin/chromium
 chromium:
 	@test -x $(CHROMIUM) || if [ "$$(id -u)" = 0 ]; then \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
-	else echo "note: $(CHROMIUM) missing and not root: the browser test will be skipped"; fi
+	else echo "make chromium: $(CHROMIUM) missing; run as root to install it"; exit 1; fi
 
 # The suite runs on every core (pytest-xdist); each test is deterministic on its own.
-test: $(STAMP) chromium
+test: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow"
 
 # Everything, the studies marked slow included (one more minute or two).
-test-all: $(STAMP) chromium
+test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 lint: $(STAMP)

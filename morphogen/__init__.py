@@ -27,6 +27,7 @@ __all__ = [
     "__version__",
     "behave",
     "develop",
+    "genome_path",
     "hookimpl",
     "load_genome",
 ]
@@ -36,6 +37,7 @@ __all__ = [
 # can `from morphogen import hookimpl` without a cycle.
 __getattr__ = lazy_exports(__name__, {
     "develop": "morphogen.scheduler",
+    "genome_path": "morphogen.shipped",
     "Simulation": "morphogen.scheduler",
     "load_genome": "morphogen.genome",
     "behave": "morphogen.physics.embryo_run",

@@ -23,6 +23,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from morphogen import extras
 from morphogen.atomic import atomic_savez, atomic_write_text
 from morphogen.checkpoint import CheckpointError
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
@@ -92,10 +93,15 @@ def _port(text: str) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="morphogen", description="Grow multicellular creatures from a "
                      "genome by local rules.")
+    parser.add_argument("--version", action="version", version=f"morphogen {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="develop a genome and write the embryo")
-    run.add_argument("genome", help="genome YAML file")
+    run.add_argument("genome", help="genome YAML file, or the name of a shipped genome "
+                     "(morphogen genomes)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     dest="overrides", help="override a genome field for this run (dotted "
+                     "path, YAML value; repeatable), e.g. --set run.max_cells=300")
     run.add_argument("--seed", type=_non_negative_int, default=0, help="random seed (default 0)")
     run.add_argument("--steps", type=_positive_int, default=None,
                      help="override run.max_steps")
@@ -178,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     sch.add_argument("--out", type=Path, default=None, help="write to this file instead")
 
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
+    sub.add_parser("genomes", help="list the shipped genomes (morphogen run NAME grows one)")
 
     _add_search_parsers(sub)
 
@@ -190,6 +197,17 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--grpc-port", type=_port, default=9876,
                       help="gRPC port serving the recording (default 9876; 0: a free one)")
     return parser
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("morphogen")
+    except PackageNotFoundError:  # a source tree on sys.path, not installed
+        from morphogen import __version__
+
+        return __version__
 
 
 def _scheduler_address(text: str) -> str:
@@ -375,6 +393,9 @@ def _run(args: argparse.Namespace) -> int:
         from morphogen.plugins.environment import with_environment
 
         genome = with_environment(genome, args.environment)
+    if args.overrides:
+        genome = _with_overrides(genome, args.overrides)
+    notes: list[str] = []
     recorder = None
     if args.resume is not None:
         if args.out is not None and Path(args.out) != args.resume:
@@ -392,18 +413,20 @@ def _run(args: argparse.Namespace) -> int:
               "DIR/checkpoint.npz)", file=sys.stderr)
         return EXIT_BAD_INPUT
     rerun_to = args.rerun
-    if rerun_to is None and args.out is not None and args.resume is None:
+    block = None
+    if args.resume is None:
         from morphogen.genome import load_genome
 
         block = getattr(load_genome(genome).plugins, "recorder", None)
-        if block is not None:  # the genome's own recording goes inside the run's folder
-            rerun_to = Path(args.out) / block.path
+    if rerun_to is None and args.out is not None and block is not None:
+        rerun_to = Path(args.out) / block.path  # the genome's recording stays in the run's folder
+    if (rerun_to is not None or block is not None) and not extras.has("record"):
+        notes.append(extras.skipped("recording", "record"))
+        genome, rerun_to = _without_recorder(genome), None
+        args.rerun = None
     if rerun_to is not None:
         from morphogen.record.recorder import recording_setup
-        from morphogen.record.viewer import rerun_missing
 
-        if (missing := rerun_missing()) is not None:
-            raise PluginError(f"--rerun {missing}")
         try:
             genome, recorder = recording_setup(genome, rerun_to)
         except OSError as exc:
@@ -524,12 +547,45 @@ def _run(args: argparse.Namespace) -> int:
                                  getattr(recorder, "id", None) if recorder is not None else None)
     if recorder is not None:
         lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
-    if args.png is not None:
+    if args.png is not None and not extras.has("plot"):
+        notes.append(extras.skipped(f"picture {args.png}", "plot"))
+    elif args.png is not None:
         from morphogen.render import render_png
 
         lines.append(f"picture     {render_png(embryo, args.png, color_by=args.color_by)}")
+    lines += [f"note        {note}" for note in notes]
     print("\n".join(line for line in lines if line))
     return 0
+
+
+def _with_overrides(genome: Any, assignments: Sequence[str]) -> dict[str, Any]:
+    """The genome's data (a file or a mapping) with each ``KEY=VALUE`` of ``--set``
+    applied (KEY a dotted field path, VALUE read as YAML), for validation by the run."""
+    import yaml
+
+    from morphogen.genome import load_genome
+    from morphogen.search.paths import apply_overrides, parse_assignment
+
+    name = "the genome"
+    if isinstance(genome, Path):
+        load_genome(genome)  # the file's own problems, named in the file
+        name, genome = str(genome), yaml.safe_load(genome.read_text(encoding="utf-8"))
+    pairs = [parse_assignment(a) for a in assignments]
+    try:
+        data = apply_overrides(genome, pairs)
+    except GenomeError as exc:
+        raise GenomeError(f"--set {exc}") from None
+    load_genome(data, name=f"{name} with --set {' '.join(assignments)}")
+    return data
+
+
+def _without_recorder(genome: Any) -> Any:
+    """The genome without its ``plugins.recorder`` block (run without rerun-sdk)."""
+    from morphogen.genome import load_genome
+
+    data = load_genome(genome).model_dump(exclude_unset=True)
+    (data.get("plugins") or {}).pop("recorder", None)
+    return data
 
 
 def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
@@ -539,7 +595,6 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
     the development recording ``recording_id``."""
     from morphogen.physics.embryo_run import behave
     from morphogen.physics.from_embryo import body_from_embryo
-    from morphogen.physics.pictures import pose_png, track_png
 
     poses = None
     if args.rerun is not None and recording_id is not None:
@@ -582,7 +637,13 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
             f"{m['exploded_cells']}. {summary_path} and "
             f"{out / 'physics.npz'} hold the run up to then; try a smaller physics.dt or "
             "stiffer solver settings", step=m["steps"], cells=m["exploded_cells"])
-    track, pose = track_png(result, out / "track.png"), pose_png(result, out / "pose.png")
+    if extras.has("plot"):
+        from morphogen.physics.pictures import pose_png, track_png
+
+        pictures = f"  {track_png(result, out / 'track.png')}  {pose_png(result, out / 'pose.png')}"
+    else:
+        pictures = ""
+        print(f"note        {extras.skipped('pictures track.png, pose.png', 'plot')}")
     return [f"physics     {args.physics}: {m['sim_seconds']:g} s simulated in "
             f"{m['wall_seconds']:.1f} s; distance {m['distance']:.3f} m "
             f"(body length {m['body_length']:.3f} m), straightness {m['straightness']:.2f}",
@@ -593,7 +654,7 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
                 f"stairs      {m['steps_reached']} steps reached; COM climb "
                 f"{m['climb']:+.3f} m (highest {m['climb_max']:+.3f} m)"]),
             f"placement   {_placement_line(m['placement'])}",
-            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}  {track}  {pose}"
+            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}{pictures}"
             + (f"  {poses.path} ({poses.poses} poses)" if poses is not None else "")]
 
 
@@ -785,6 +846,19 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_genomes(args: argparse.Namespace) -> int:
+    from morphogen.shipped import shipped_genomes
+
+    found = shipped_genomes()
+    width = max(len(g.name) for g in found)
+    print(f"{'name':<{width}}  dim  cells    description")
+    for g in found:
+        print(f"{g.name:<{width}}  {g.dimensions}D   {g.cells:<7}  {g.summary}")
+    print(f"\n{len(found)} genomes in {found[0].path.parent}; grow one with "
+          "morphogen run NAME --out DIR")
+    return 0
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from morphogen.record import viewer
 
@@ -804,14 +878,25 @@ def _cmd_view(args: argparse.Namespace) -> int:
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
             "plugin": _cmd_plugin,
             "schema": _cmd_schema,
-            "plugins": _cmd_plugins, "view": _cmd_view,
+            "plugins": _cmd_plugins, "genomes": _cmd_genomes, "view": _cmd_view,
             "sweep": _cmd_sweep, "evolve": _cmd_evolve}
+
+
+def _resolve_genome_names(args: argparse.Namespace) -> None:
+    """``GENOME`` arguments that name no file but a shipped genome become its path."""
+    from morphogen.shipped import resolve
+
+    if isinstance(getattr(args, "genome", None), str):
+        args.genome = str(resolve(args.genome))
+    if isinstance(getattr(args, "genomes", None), list):
+        args.genomes = [str(resolve(g)) for g in args.genomes]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``morphogen`` console script."""
     args = build_parser().parse_args(argv)
     try:
+        _resolve_genome_names(args)
         return COMMANDS[args.command](args)
     except (UsageError, GenomeError, PluginError, CheckpointError) as exc:
         saved = getattr(exc, "saved_to", None)

@@ -374,7 +374,9 @@ def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise GenomeError(f"{where}: no such file") from None
+        hint = (" (nor the name of a shipped genome: morphogen genomes lists them)"
+                if len(path.parts) == 1 else "")
+        raise GenomeError(f"{where}: no such file{hint}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}") from None
     try:
@@ -539,7 +541,7 @@ def _format(exc: ValidationError, where: str, root: yaml.Node | None,
 
 def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
                 *, registry: PluginRegistry | None = None,
-                plugins: tuple = ()) -> Any:
+                plugins: tuple = (), name: str | None = None) -> Any:
     """Read and validate a genome.
 
     Args:
@@ -548,6 +550,8 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         registry: the plugins whose parameters may appear; default: built-ins,
             installed entry points and ``plugins``.
         plugins: extra plugin objects (as for ``develop(plugins=...)``).
+        name: what error messages call a mapping or model source (default
+            ``<genome mapping>``), e.g. the file it was read from.
 
     Returns:
         The validated genome model instance.
@@ -559,9 +563,9 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
     model = genome_model(registry)
     root = None
     if isinstance(source, BaseModel):
-        data, where = source.model_dump(exclude_unset=True), "<genome>"
+        data, where = source.model_dump(exclude_unset=True), name or "<genome>"
     elif isinstance(source, Mapping):
-        data, where = dict(source), "<genome mapping>"
+        data, where = dict(source), name or "<genome mapping>"
     elif isinstance(source, (str, os.PathLike)):
         path = Path(source)
         where = str(path)

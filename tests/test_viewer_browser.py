@@ -1,7 +1,7 @@
 """The web viewer in a real browser: a recording of blob shows its cells.
 
 ``morphogen view --web`` serves the recording; headless Debian ``chromium``
-(``/usr/bin/chromium``, installed by ``make test`` / ``.ci/run`` where missing),
+(``/usr/bin/chromium``; ``make chromium`` installs it as root, and ``.ci/run`` does),
 driven by playwright with ``executable_path`` set, opens the printed address
 and screenshots the first frame; the embryo view must be coloured by cells.
 The control, a recording with the same layout and no cells, must not be: the
@@ -45,7 +45,7 @@ def _need_browser() -> None:
     except ImportError:
         missing.append("the playwright package (pip install 'morphogen[browser]')")
     if chromium_path() is None:
-        missing.append("/usr/bin/chromium (apt-get install chromium; make test does it as root)")
+        missing.append("/usr/bin/chromium (`make chromium` as root installs it)")
     if missing:
         message = "needs " + " and ".join(missing)
         if os.environ.get("CI"):
@@ -53,14 +53,14 @@ def _need_browser() -> None:
         pytest.skip(message)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture()
 def browser_ready():
     _need_browser()
 
 
-@pytest.fixture(scope="module")
-def blob_recording(tmp_path_factory, blob_path):
-    path = tmp_path_factory.mktemp("browser") / "blob.rrd"
+@pytest.fixture()
+def blob_recording(tmp_path, blob_path):
+    path = tmp_path / "blob.rrd"
     morphogen.develop(blob_path, seed=0, recorder=Recorder(path))
     return path
 
@@ -80,7 +80,8 @@ def _empty_recording(path: Path) -> Path:
     return path
 
 
-def test_the_web_viewer_shows_the_cells_of_blob(browser_ready, blob_recording, tmp_path):
+def test_the_web_viewer_shows_the_cells_of_blob_and_none_of_an_empty_recording(
+        browser_ready, blob_recording, tmp_path):
     t0 = time.monotonic()
     with ServedRecording(blob_recording) as served:
         assert served.address.startswith("http://127.0.0.1:")
@@ -92,9 +93,7 @@ def test_the_web_viewer_shows_the_cells_of_blob(browser_ready, blob_recording, t
         f"only {100 * fraction:.2f}% of the embryo view {view_region(1280, 800)} is coloured "
         f"(first frame after {first:.1f} s, {time.monotonic() - t0:.1f} s in all); see {shot}")
 
-
-def test_an_empty_recording_shows_no_cells(browser_ready, tmp_path):
-    path = _empty_recording(tmp_path / "empty.rrd")
+    path = _empty_recording(tmp_path / "empty.rrd")  # the control: the same layout, no cells
     with ServedRecording(path) as served:
         png, fraction, _ = screenshot_viewer(served.address, extra_shots=1, timeout=60.0)
     (tmp_path / "empty.png").write_bytes(png)

@@ -49,16 +49,14 @@ def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
     YAML). The copy shares no block with the file's anchors: setting a field of one
     module never changes another module that reused the block (``*limb_structure``),
     as in ``morphogen sweep``."""
-    from morphogen.errors import GenomeError
-    from morphogen.search.paths import apply_overrides
+    from morphogen.errors import GenomeError, UsageError
+    from morphogen.search.paths import apply_overrides, parse_assignment
 
-    key, sep, value = assignment.partition("=")
-    if not sep or not key:
-        raise ValueError(f"--set {assignment!r}: expected KEY=VALUE")
     try:
-        return apply_overrides(genome, [(key, yaml.safe_load(value))])
-    except GenomeError as exc:
-        raise ValueError(f"--set {assignment!r}: {exc}") from None
+        return apply_overrides(genome, [parse_assignment(assignment)])
+    except (GenomeError, UsageError) as exc:
+        raise ValueError(str(exc) if isinstance(exc, UsageError)
+                         else f"--set {assignment!r}: {exc}") from None
 
 
 def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:

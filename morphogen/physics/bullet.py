@@ -29,13 +29,15 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pybullet as p
 
 from morphogen.physics.body import BONE, HOOF, JOINT
 from morphogen.physics.plan import Plan
+from morphogen.physics.quiet import import_pybullet
 from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.springs import body_wrench, free_flight, rigid_poses, spring_forces
+
+p = import_pybullet()
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 

@@ -142,6 +142,23 @@ def apply_overrides(data: Any, overrides: Sequence[tuple[str, Any]]) -> Any:
     return out
 
 
+def parse_assignment(text: str, flag: str = "--set") -> tuple[str, Any]:
+    """``KEY=VALUE`` (a dotted path, a YAML value) as ``(KEY, value)``.
+
+    Raises:
+        UsageError: no ``=``, no key, or a value that is not YAML, naming ``flag``.
+    """
+    from morphogen.errors import UsageError
+
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise UsageError(f"{flag} {text!r}: expected KEY=VALUE, e.g. {flag} run.max_cells=300")
+    try:
+        return key, yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        raise UsageError(f"{flag} {text!r}: the value is not YAML ({exc})") from None
+
+
 def parse_scalar(text: str) -> Any:
     """A value as written: ``'8'`` -> 8, ``'0.5'`` and ``'1e-2'`` -> float, ``'true'`` -> True,
     ``'null'`` -> None; anything else is the text itself (YAML's own rules otherwise)."""

@@ -1,0 +1,1 @@
+"""The shipped worlds (``morphogen run --environment``), package data."""
