@@ -307,7 +307,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,
         seconds=args.seconds, seed=args.seed, fitness=args.fitness, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet,
-        plots=not args.no_plots, fork=not args.no_fork))
+        plots=_plots(args), fork=not args.no_fork))
     if isinstance(outcome, int):
         return outcome
     lines = [f"sweep       {len(outcome.summary)} points x {args.repeats} seeds; "
@@ -337,7 +337,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         structure_rate=args.structure_rate, seed=args.seed, params=params,
         fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet, keep=args.keep,
-        plots=not args.no_plots))
+        plots=_plots(args)))
     if isinstance(outcome, int):
         return outcome
     print(f"evolve      {outcome.generations} generations, {outcome.evaluations} evaluations "
@@ -345,6 +345,16 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
           f"best        {outcome.best_file}\n"
           "wrote       " + "  ".join(str(p) for p in outcome.files.values()))
     return 0
+
+
+def _plots(args: argparse.Namespace) -> bool:
+    """Whether a sweep or search writes its PNGs: unless --no-plots, where matplotlib is."""
+    if args.no_plots:
+        return False
+    if not extras.has("plot"):
+        print(f"note        {extras.skipped('pictures', 'plot')}")
+        return False
+    return True
 
 
 def _search_call(args: argparse.Namespace, call: Any) -> Any:

@@ -134,3 +134,15 @@ def test_the_physical_phase_prints_no_pybullet_banner():
                            "print('imported')"], capture_output=True, text=True, check=True)
     assert done.stdout == "imported\n"
     assert "pybullet build time" not in done.stderr
+
+
+def test_without_matplotlib_sweeps_and_searches_write_no_pictures(monkeypatch, capsys):
+    from argparse import Namespace
+
+    from morphogen.cli import _plots
+
+    assert _plots(Namespace(no_plots=False)) is True
+    assert _plots(Namespace(no_plots=True)) is False
+    monkeypatch.setattr(extras, "has", lambda extra: extra != "plot")
+    assert _plots(Namespace(no_plots=False)) is False
+    assert "pictures skipped: needs matplotlib" in capsys.readouterr().out
