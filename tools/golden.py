@@ -1,0 +1,66 @@
+"""Write or check the golden digests of tests/golden/ (morphogen/golden.py).
+
+    .venv/bin/python tools/golden.py            # check: exit 1 and what changed, if anything
+    .venv/bin/python tools/golden.py --update   # grow everything again and store it
+
+A commit that changes an embryo or the quadruped's walk runs ``--update`` and
+says in its message why the digests changed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from morphogen import golden  # noqa: E402
+from morphogen.shipped import shipped_genomes  # noqa: E402
+
+FOLDER = ROOT / "tests" / "golden"
+
+
+def one(job: tuple[str, Path, int]) -> tuple[str, int, dict[str, Any], dict[str, Any] | None]:
+    name, path, seed = job
+    embryo = golden.grow(path, seed)
+    walk = golden.behaviour_entry(embryo) if name == golden.BEHAVIOUR_GENOME else None
+    return name, seed, golden.embryo_entry(embryo), walk
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--update", action="store_true", help="store what grows now")
+    parser.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    args = parser.parse_args(argv)
+    jobs = [(g.name, g.path, s) for g in shipped_genomes() for s in golden.SEEDS]
+    embryos: dict[str, dict[str, Any]] = {}
+    walks: dict[str, Any] = {}
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for name, seed, entry, walk in pool.map(one, jobs):
+            embryos.setdefault(name, {})[str(seed)] = entry
+            if walk is not None:
+                walks[str(seed)] = walk
+    if args.update:
+        for file, content in ((golden.EMBRYOS_FILE, embryos), (golden.BEHAVIOUR_FILE, walks)):
+            print(f"wrote {golden.write(FOLDER, file, content)}")
+        return 0
+    stored_embryos = golden.read(FOLDER, golden.EMBRYOS_FILE)
+    stored_walks = golden.read(FOLDER, golden.BEHAVIOUR_FILE)
+    changed = [f"{name} seed {seed}: {how}" for name, seeds in embryos.items()
+               for seed, entry in seeds.items()
+               if (how := golden.embryo_difference(stored_embryos.get(name, {}).get(seed, {}),
+                                                   entry))]
+    changed += [f"{golden.BEHAVIOUR_GENOME} walk seed {seed}: {how}"
+                for seed, walk in walks.items()
+                if (how := golden.behaviour_difference(stored_walks.get(seed, {}), walk))]
+    print("\n".join(changed) if changed else f"unchanged: {len(jobs)} embryos, "
+          f"{len(walks)} walks")
+    return 1 if changed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
