@@ -7,7 +7,7 @@ Public API::
     result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
 """
 
-from morphogen._lazy import lazy_exports
+from morphogen.lazy import lazy_exports
 from morphogen.behaviour import Behaviour, Column, DivisionPlan
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 from morphogen.hookspecs import hookimpl

@@ -69,7 +69,7 @@ def capture(sim: Simulation, *, digest: str | None = None
         built_with = graph.memo("links").get("module")
         if built_with is not None:
             arrays["graph module"] = np.array(built_with)
-    fire = sim._fire
+    fire = sim.fire
     if fire is not None and fire.velocity is not None:
         arrays["fire velocity"] = fire.velocity.copy()
     meta = {
@@ -142,7 +142,7 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
                               "(a plugin was added or removed since)")
     n = int(meta["n"])
     try:
-        state._reserve(n)
+        state.reserve(n)
         state.n = n
         state.next_id = int(meta["next_id"])
         state.positions = arrays["positions"].copy()
@@ -164,11 +164,11 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
         if "graph module" in arrays:
             sim.graph.memo("links")["module"] = arrays["graph module"].copy()
     sim.integrator.restore_memory(meta["integrator"], sim.graph)
-    if sim._fire is not None and meta["fire"] is not None:
-        fire = sim._fire
+    if sim.fire is not None and meta["fire"] is not None:
+        fire = sim.fire
         velocity = arrays.get("fire velocity")
         fire.velocity = None if velocity is None else velocity.copy()
         fire.step, fire.alpha = float(meta["fire"]["step"]), float(meta["fire"]["alpha"])
         fire.downhill, fire.iterations = int(meta["fire"]["downhill"]), int(
             meta["fire"]["iterations"])
-    sim._energy_memo = None
+    sim.forget_caches()

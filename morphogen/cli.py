@@ -24,7 +24,6 @@ from typing import Any, NoReturn
 import numpy as np
 
 from morphogen import extras
-from morphogen.atomic import atomic_savez, atomic_write_text
 from morphogen.checkpoint import CheckpointError
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
 
@@ -95,7 +94,14 @@ def build_parser() -> argparse.ArgumentParser:
                      "genome by local rules.")
     parser.add_argument("--version", action="version", version=f"morphogen {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_run_parser(sub)
+    _add_genome_parsers(sub)
+    _add_search_parsers(sub)
+    _add_view_parser(sub)
+    return parser
 
+
+def _add_run_parser(sub: Any) -> None:
     run = sub.add_parser("run", help="develop a genome and write the embryo")
     run.add_argument("genome", help="genome YAML file, or the name of a shipped genome "
                      "(morphogen genomes)")
@@ -137,6 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="let the genome name output paths outside the --out folder "
                      "(absolute or with '..'); refused by default, as a genome is data")
 
+    _add_physics_options(run)
+
+
+def _add_physics_options(run: argparse.ArgumentParser) -> None:
     phys = run.add_argument_group("physical phase (after development)")
     phys.add_argument("--physics", default=None, metavar="SCENE",
                       help="put the born creature into a PyBullet world: floor, stairs, ball, "
@@ -150,6 +160,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help="bone differentiation off (the starfish control)")
     phys.add_argument("--no-muscles", action="store_true", help="muscles stay relaxed")
 
+
+
+def _add_genome_parsers(sub: Any) -> None:
+    """validate, test, plugin new, schema, plugins, genomes."""
     val = sub.add_parser("validate", help="check genome files; exit 2 if any is bad")
     val.add_argument("genomes", nargs="+", help="genome YAML files")
 
@@ -186,8 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
     sub.add_parser("genomes", help="list the shipped genomes (morphogen run NAME grows one)")
 
-    _add_search_parsers(sub)
 
+def _add_view_parser(sub: Any) -> None:
     view = sub.add_parser("view", help="open a recording in the Rerun viewer")
     view.add_argument("recording", type=Path, help=".rrd file (morphogen run --rerun)")
     view.add_argument("--web", action="store_true",
@@ -196,7 +210,6 @@ def build_parser() -> argparse.ArgumentParser:
                       help="HTTP port of the web viewer (default 9090; 0: a free one)")
     view.add_argument("--grpc-port", type=_port, default=9876,
                       help="gRPC port serving the recording (default 9876; 0: a free one)")
-    return parser
 
 
 def _version() -> str:
@@ -307,7 +320,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,
         seconds=args.seconds, seed=args.seed, fitness=args.fitness, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet,
-        plots=_plots(args), fork=not args.no_fork))
+        plots=plots_wanted(args), fork=not args.no_fork))
     if isinstance(outcome, int):
         return outcome
     lines = [f"sweep       {len(outcome.summary)} points x {args.repeats} seeds; "
@@ -337,7 +350,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         structure_rate=args.structure_rate, seed=args.seed, params=params,
         fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,
         workers=args.workers, resume=args.resume, progress=not args.quiet, keep=args.keep,
-        plots=_plots(args)))
+        plots=plots_wanted(args)))
     if isinstance(outcome, int):
         return outcome
     print(f"evolve      {outcome.generations} generations, {outcome.evaluations} evaluations "
@@ -347,7 +360,7 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plots(args: argparse.Namespace) -> bool:
+def plots_wanted(args: argparse.Namespace) -> bool:
     """Whether a sweep or search writes its PNGs: unless --no-plots, where matplotlib is."""
     if args.no_plots:
         return False
@@ -379,148 +392,43 @@ def _search_call(args: argparse.Namespace, call: Any) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    if not args.allow_outside_paths:
-        return _run(args)
-    from morphogen.plugins.recorder import ALLOW_ENV
+    from morphogen.pipeline import RunRequest, run
 
-    previous = os.environ.get(ALLOW_ENV)
-    os.environ[ALLOW_ENV] = "1"
-    try:
-        return _run(args)
-    finally:
-        if previous is None:
-            del os.environ[ALLOW_ENV]
-        else:
-            os.environ[ALLOW_ENV] = previous
+    request = RunRequest(
+        genome=args.genome, seed=args.seed, steps=args.steps, out=args.out,
+        overrides=tuple(args.overrides), environment=args.environment,
+        ablate=tuple(args.ablate), at=tuple(args.at), rerun=args.rerun,
+        checkpoint_every=args.checkpoint_every, resume=args.resume,
+        allow_outside_paths=args.allow_outside_paths, png=args.png, color_by=args.color_by,
+        physics=args.physics, seconds=args.seconds, dissolve=args.dissolve,
+        bone=not args.no_bone, muscles=not args.no_muscles, progress=not args.quiet)
+    result = run(request)
+    lines = _development_lines(result, args.profile)
+    if result.disconnected:
+        print("\n".join(lines))
+        print(f"morphogen run: the embryo ended with no link between its "
+              f"{result.embryo.n_cells} cells (stopped: disconnected): its cells flew apart "
+              "or never met. Outputs are written; set run.expect_disconnected: true if that "
+              "is intended.", file=sys.stderr)
+        return EXIT_UNSTABLE
+    if result.physics is not None:
+        lines += _physics_lines(result)
+    if "recording" in result.files:
+        lines.append(f"recording   {result.files['recording']}  "
+                     f"(morphogen view {result.files['recording']})")
+    if "picture" in result.files:
+        lines.append(f"picture     {result.files['picture']}")
+    lines += [f"note        {note}" for note in result.notes]
+    print("\n".join(lines))
+    return 0
 
 
-def _run(args: argparse.Namespace) -> int:
-    from morphogen.progress import StepProgress
-    from morphogen.scheduler import Simulation
-
-    genome: Any = Path(args.genome)
-    if args.environment is not None:
-        from morphogen.plugins.environment import with_environment
-
-        genome = with_environment(genome, args.environment)
-    if args.overrides:
-        genome = _with_overrides(genome, args.overrides)
-    notes: list[str] = []
-    recorder = None
-    if args.resume is not None:
-        if args.out is not None and Path(args.out) != args.resume:
-            print(f"morphogen run: --resume {args.resume}: the outputs go to that folder; "
-                  f"drop --out {args.out}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        if args.rerun is not None:
-            print("morphogen run: --resume with --rerun: a recording cannot be continued; "
-                  "record the resumed run's outputs with morphogen run again",
-                  file=sys.stderr)
-            return EXIT_BAD_INPUT
-        args.out = args.resume
-    if args.checkpoint_every and args.out is None:
-        print("morphogen run: --checkpoint-every needs --out DIR (the checkpoint is "
-              "DIR/checkpoint.npz)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    rerun_to = args.rerun
-    block = None
-    if args.resume is None:
-        from morphogen.genome import load_genome
-
-        block = getattr(load_genome(genome).plugins, "recorder", None)
-    if rerun_to is None and args.out is not None and block is not None:
-        rerun_to = Path(args.out) / block.path  # the genome's recording stays in the run's folder
-    if (rerun_to is not None or block is not None) and not extras.has("record"):
-        notes.append(extras.skipped("recording", "record"))
-        genome, rerun_to = _without_recorder(genome), None
-        args.rerun = None
-    if rerun_to is not None:
-        from morphogen.record.recorder import recording_setup
-
-        try:
-            genome, recorder = recording_setup(genome, rerun_to)
-        except OSError as exc:
-            print(f"morphogen run: --rerun {rerun_to}: {exc.strerror or exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    sim = Simulation(genome, seed=args.seed, recorder=recorder)
-    if args.color_by == "tissue" and "structure" not in sim.enabled_plugins:
-        print("morphogen run: --color-by tissue: no module of the genome enables the "
-              "structure plugin", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.png is not None and args.color_by not in ("type", "module", "tissue"):
-        from morphogen.render import gradient_key
-
-        try:
-            gradient_key(sim.embryo(), args.color_by)   # a typo fails now, not after the run
-        except MorphogenError as exc:
-            print(f"morphogen run: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    physics_flags = args.dissolve is not None or args.no_bone or args.no_muscles
-    if physics_flags and args.physics is None:
-        print("morphogen run: --dissolve, --no-bone and --no-muscles need --physics SCENE",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
-    scene = None
-    if args.physics is not None:
-        from morphogen.physics.scene import load_scene
-
-        if args.out is None:
-            print("morphogen run: --physics needs --out DIR (it writes summary.json and "
-                  "pictures there)", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        if sim.genome.dimensions != 3:
-            print(f"morphogen run: --physics needs a 3D genome; {args.genome} is "
-                  f"{sim.genome.dimensions}D", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        if "structure" not in sim.enabled_plugins:
-            print(f"morphogen run: --physics: {args.genome} has no structural fields (enable "
-                  "behaviours.structure in a module)", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        try:
-            scene = load_scene(args.physics)   # a bad scene fails now, not after development
-        except GenomeError as exc:
-            raise GenomeError(f"--physics {exc}") from None
-    checkpoint_path = None
-    if args.out is not None and (args.checkpoint_every or args.resume is not None):
-        from morphogen import checkpoint
-
-        checkpoint_path = Path(args.out) / checkpoint.FILE_NAME
-        if args.resume is not None:
-            checkpoint.restore(sim, checkpoint_path)
-    cuts = []
-    if args.ablate or args.at:
-        from morphogen.ablation import parse_cuts
-
-        if args.checkpoint_every or args.resume is not None:
-            print("morphogen run: --ablate with --checkpoint-every or --resume: not "
-                  "supported (a cut run is short; run it whole)", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        cuts = parse_cuts(args.ablate, args.at, args.steps or sim.genome.run.max_steps)
-    progress = None if args.quiet else StepProgress(sim, args.steps)
-    try:
-        if cuts:
-            from morphogen.ablation import develop_with_cuts
-
-            embryo, records = develop_with_cuts(sim, cuts, args.steps, progress=progress)
-            embryo.ablation = records
-        else:
-            embryo = sim.run(args.steps, progress=progress,
-                             checkpoint_every=args.checkpoint_every,
-                             checkpoint_path=checkpoint_path)
-    except (SimulationError, PluginError) as exc:
-        exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[union-attr]
-        raise
-    finally:
-        if progress is not None:
-            progress.close()
-        if recorder is not None:
-            recorder.close()
-    if checkpoint_path is not None and args.checkpoint_every:
-        checkpoint.save(sim, checkpoint_path)  # development done: a resume goes on from here
-    embryo.numerics["stability"] = stability = sim.stability()
+def _development_lines(result: Any, profile: bool) -> list[str]:
+    """The summary of the grown embryo, a line each (with ``--profile``, the stages)."""
+    embryo, request = result.embryo, result.request
     summary = embryo.summary()
     lines = [
-        f"genome      {summary['genome'] or args.genome}  (seed {args.seed})",
+        f"genome      {summary['genome'] or request.genome}  (seed {request.seed})",
         f"cells       {summary['n_cells']}  links {summary['n_links']}  "
         f"dimensions {summary['dimensions']}",
         f"steps       {summary['steps']}  stopped: {summary['stop_reason']}",
@@ -535,126 +443,23 @@ def _run(args: argparse.Namespace) -> int:
              f"({a['stop_reason']})" if "cells_at_end" in a else "")
           for a in summary.get("ablation", [])],
         f"time        {sum(embryo.timings.values()):.3f} s",
-        _numerics_line(embryo.numerics, stability),
+        _numerics_line(embryo.numerics, result.stability),
     ]
-    if args.profile:
+    if profile:
         total = sum(embryo.timings.values()) or 1.0
         lines.append("profile     stage          seconds   share")
         for stage, seconds in embryo.timings.items():
             lines.append(f"            {stage:<12} {seconds:9.4f}  {100 * seconds / total:5.1f}%")
-    if args.out is not None:
-        files = embryo.save(args.out)
-        lines.append(f"wrote       {files['npz']}  {files['summary']}")
-    if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
-        print("\n".join(line for line in lines if line))
-        print(f"morphogen run: the embryo ended with no link between its {embryo.n_cells} "
-              "cells (stopped: disconnected): its cells flew apart or never met. Outputs are "
-              "written; set run.expect_disconnected: true if that is intended.",
-              file=sys.stderr)
-        return EXIT_UNSTABLE
-    if scene is not None:
-        lines += _physical_phase(embryo, scene, args,
-                                 getattr(recorder, "id", None) if recorder is not None else None)
-    if recorder is not None:
-        lines.append(f"recording   {recorder.path}  (morphogen view {recorder.path})")
-    if args.png is not None and not extras.has("plot"):
-        notes.append(extras.skipped(f"picture {args.png}", "plot"))
-    elif args.png is not None:
-        from morphogen.render import render_png
-
-        lines.append(f"picture     {render_png(embryo, args.png, color_by=args.color_by)}")
-    lines += [f"note        {note}" for note in notes]
-    print("\n".join(line for line in lines if line))
-    return 0
+    if "npz" in result.files:
+        lines.append(f"wrote       {result.files['npz']}  {result.files['summary']}")
+    return [line for line in lines if line]
 
 
-def _with_overrides(genome: Any, assignments: Sequence[str]) -> dict[str, Any]:
-    """The genome's data (a file or a mapping) with each ``KEY=VALUE`` of ``--set``
-    applied (KEY a dotted field path, VALUE read as YAML), for validation by the run."""
-    import yaml
-
-    from morphogen.genome import load_genome
-    from morphogen.search.paths import apply_overrides, parse_assignment
-
-    name = "the genome"
-    if isinstance(genome, Path):
-        load_genome(genome)  # the file's own problems, named in the file
-        name, genome = str(genome), yaml.safe_load(genome.read_text(encoding="utf-8"))
-    pairs = [parse_assignment(a) for a in assignments]
-    try:
-        data = apply_overrides(genome, pairs)
-    except GenomeError as exc:
-        raise GenomeError(f"--set {exc}") from None
-    load_genome(data, name=f"{name} with --set {' '.join(assignments)}")
-    return data
-
-
-def _without_recorder(genome: Any) -> Any:
-    """The genome without its ``plugins.recorder`` block (run without rerun-sdk)."""
-    from morphogen.genome import load_genome
-
-    data = load_genome(genome).model_dump(exclude_unset=True)
-    (data.get("plugins") or {}).pop("recorder", None)
-    return data
-
-
-def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
-                    recording_id: str | None = None) -> list[str]:
-    """Run ``morphogen.behave`` and add its metrics to DIR/summary.json; summary lines.
-    With ``--rerun FILE`` the poses go to FILE's companion ``.physics.rrd`` file, in
-    the development recording ``recording_id``."""
-    from morphogen.physics.embryo_run import behave
-    from morphogen.physics.from_embryo import body_from_embryo
-
-    poses = None
-    if args.rerun is not None and recording_id is not None:
-        from morphogen.record.physics import PoseRecorder, companion_path
-
-        body = body_from_embryo(embryo, bone=not args.no_bone)
-        s = embryo.genome.physics
-        poses = PoseRecorder(companion_path(args.rerun), recording_id=recording_id,
-                             tissue=body.tissue, radius=s.cell_radius * s.cell_size)
-    try:
-        result = behave(embryo, scene, seconds=args.seconds, seed=args.seed,
-                        dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
-                        muscles=not args.no_muscles, progress=not args.quiet,
-                        on_frame=poses)
-    finally:
-        if poses is not None:
-            poses.close()
-    metrics = dict(result.metrics)
-    metrics["scene"] = args.physics
-    metrics["controls"] = {"dissolve": args.dissolve, "bone": not args.no_bone,
-                           "muscles": not args.no_muscles}
-    out = Path(args.out)
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text())
-    summary["physics"] = metrics
-    atomic_write_text(summary_path, json.dumps(summary, indent=2, default=_jsonable) + "\n")
-    arrays: dict[str, Any] = {"times": result.times, "com": result.com,
-                              "footprints": result.footprints,
-              "final_positions": result.final_positions,
-              "kinetic_energy": result.kinetic_energy}
-    if result.ball_track is not None:
-        arrays["ball_track"] = result.ball_track
-    atomic_savez(out / "physics.npz", **arrays)
-    m = metrics
-    if m["nan_or_explosion"]:
-        raise SimulationError(
-            f"physical phase: the body exploded at t = {m['sim_seconds']:g} s (a cell faster "
-            f"than physics.explosion_speed = {embryo.genome.physics.explosion_speed:g}, a "
-            "non-finite position, or a cell fallen through the floor); fastest cells "
-            f"{m['exploded_cells']}. {summary_path} and "
-            f"{out / 'physics.npz'} hold the run up to then; try a smaller physics.dt or "
-            "stiffer solver settings", step=m["steps"], cells=m["exploded_cells"])
-    if extras.has("plot"):
-        from morphogen.physics.pictures import pose_png, track_png
-
-        pictures = f"  {track_png(result, out / 'track.png')}  {pose_png(result, out / 'pose.png')}"
-    else:
-        pictures = ""
-        print(f"note        {extras.skipped('pictures track.png, pose.png', 'plot')}")
-    return [f"physics     {args.physics}: {m['sim_seconds']:g} s simulated in "
+def _physics_lines(result: Any) -> list[str]:
+    """The summary of the physical phase, a line each."""
+    m, files = result.physics, result.files
+    written = "  ".join(str(files[k]) for k in ("physics", "track", "pose") if k in files)
+    return [f"physics     {m['scene']}: {m['sim_seconds']:g} s simulated in "
             f"{m['wall_seconds']:.1f} s; distance {m['distance']:.3f} m "
             f"(body length {m['body_length']:.3f} m), straightness {m['straightness']:.2f}",
             f"            COM height {m['com_start'][2]:.3f} -> {m['com_final_height']:.3f} m, "
@@ -664,8 +469,8 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
                 f"stairs      {m['steps_reached']} steps reached; COM climb "
                 f"{m['climb']:+.3f} m (highest {m['climb_max']:+.3f} m)"]),
             f"placement   {_placement_line(m['placement'])}",
-            f"wrote       {summary_path} (physics)  {out / 'physics.npz'}{pictures}"
-            + (f"  {poses.path} ({poses.poses} poses)" if poses is not None else "")]
+            f"wrote       {files['summary']} (physics)  {written}"
+            + (f"  {files['poses']} ({result.poses} poses)" if "poses" in files else "")]
 
 
 def _placement_line(placement: dict[str, Any]) -> str:
@@ -679,14 +484,6 @@ def _placement_line(placement: dict[str, Any]) -> str:
     on = ("three hooves" if tissues == ["hoof"] * 3
           else f"{', '.join(tissues)} cells (not on three hooves)")
     return f"{mode}: rests on {on}, {placement['tilt_deg']:.0f}° from upright"
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def _numerics_line(numerics: dict[str, Any], stability: dict[str, Any]) -> str:
@@ -704,20 +501,6 @@ def _numerics_line(numerics: dict[str, Any], stability: dict[str, Any]) -> str:
             text += f"; Gershgorin-safe {stability['dt_euler_safe']:.3g}"
         text += ")"
     return text
-
-
-def _save_last_good(exc: SimulationError | PluginError, out: Path | None) -> Path | None:
-    """Write ``exc.last_good`` to ``last_good.npz`` in ``out`` (or here); its path."""
-    if not exc.last_good:
-        return None
-    folder = out if out is not None else Path.cwd()
-    try:
-        path = atomic_savez(folder / "last_good.npz", step=np.int64(exc.step or 0),
-                            cells=np.asarray(getattr(exc, "cells", []), dtype=np.int64),
-                            **exc.last_good)
-    except OSError:
-        return None
-    return path
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -925,6 +708,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("morphogen: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, create_model, model_validator
 
-from morphogen.genome import StrictModel
+from morphogen.strict import StrictModel
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,6 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     ValidationError,
     create_model,
@@ -28,30 +27,12 @@ from pydantic import (
 )
 
 from morphogen.errors import GenomeError
+from morphogen.genome_yaml import line_of, read_yaml
 from morphogen.registry import PluginRegistry
+from morphogen.strict import FieldProblems, NoParams, StrictModel
 
-
-class FieldProblems(ValueError):
-    """Problems a model validator found, each at a field path below the model.
-
-    ``problems`` holds ``(loc, message, value)`` triples; the genome error then
-    names ``<model path>.<loc>`` and its line instead of the whole block.
-    """
-
-    def __init__(self, problems: list[tuple[tuple, str, Any]]) -> None:
-        self.problems = problems
-        super().__init__("; ".join(f"{'.'.join(str(p) for p in loc)}: {msg}"
-                                   for loc, msg, _ in problems))
-
-
-class StrictModel(BaseModel):
-    """Base of every genome model: unknown keys and non-finite numbers are errors."""
-
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
-
-
-class NoParams(StrictModel):
-    """Parameters of a behaviour that takes none."""
+__all__ = ["FieldProblems", "NoParams", "StrictModel", "genome_model", "genome_schema",
+           "load_genome", "radius_problems"]
 
 
 def radius_problems(r_c: float | None, r_e: float | None, r_0: float | None,
@@ -316,124 +297,6 @@ def genome_schema(registry: PluginRegistry | None = None) -> dict[str, Any]:
     return schema
 
 
-# --- YAML ------------------------------------------------------------------
-
-class _StrictSafeLoader(yaml.SafeLoader):
-    """Safe YAML (no Python tags) that also refuses duplicate keys."""
-
-
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-
-
-def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    seen: dict[Any, int] = {}
-    for key_node, _ in node.value:
-        if key_node.tag == _MERGE_TAG:  # `<<: *anchor`; construct_mapping merges it below
-            continue
-        if not isinstance(key_node, yaml.ScalarNode):
-            raise yaml.constructor.ConstructorError(
-                "while reading a mapping", node.start_mark,
-                "a key must be a plain name, not a list or mapping", key_node.start_mark)
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                "while reading a mapping", node.start_mark,
-                f"duplicate key {key!r} (first on line {seen[key] + 1})", key_node.start_mark)
-        seen[key] = key_node.start_mark.line
-    return loader.construct_mapping(node, deep=deep)
-
-
-_StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
-
-
-def _line_of(root: yaml.Node | None, path: tuple) -> int | None:
-    """1-based line of the YAML node at ``path`` (or of its deepest existing parent)."""
-    node, line = root, None
-    for key in path:
-        if node is None:
-            break
-        line = node.start_mark.line + 1
-        nxt = None
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                if k.value == str(key):
-                    nxt = v
-                    line = k.start_mark.line + 1
-                    break
-        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int):
-            if 0 <= key < len(node.value):
-                nxt = node.value[key]
-        node = nxt
-    if node is not None:
-        line = node.start_mark.line + 1
-    return line
-
-
-def _read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
-    where = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        hint = (" (nor the name of a shipped genome: morphogen genomes lists them)"
-                if len(path.parts) == 1 else "")
-        raise GenomeError(f"{where}: no such file{hint}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}") from None
-    try:
-        data = yaml.load(text, Loader=_StrictSafeLoader)
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = exc.problem or str(exc)
-        if exc.context and problem.startswith("but "):  # "expected X, but found Y"
-            problem = f"{exc.context}, {problem}"
-        if "constructor" in problem and "tag" in problem:
-            problem += " (genome files are plain data: YAML tags such as !!python/... are refused)"
-        elif "'\\t'" in problem:
-            problem += " (indent with spaces, not tabs)"
-        raise GenomeError(f"{where}: {line}not valid genome YAML: {problem}") from None
-    except yaml.YAMLError as exc:
-        raise GenomeError(f"{where}: not valid YAML: {exc}") from None
-    if data is None:
-        raise GenomeError(f"{where}: the file is empty; a genome needs at least "
-                          "`dimensions` and `modules`")
-    size = _expanded_size(root)
-    if size > MAX_YAML_VALUES:
-        raise GenomeError(f"{where}: expands to more than {MAX_YAML_VALUES:,} values through "
-                          "YAML aliases (*name) of anchors (&name); refused (an alias bomb?)")
-    return data, root
-
-
-#: Most values (scalars, lists, mappings) a genome file may expand to through its aliases.
-MAX_YAML_VALUES = 1_000_000
-
-
-def _expanded_size(root: yaml.Node | None) -> int:
-    """Number of values the YAML tree stands for once every alias is expanded.
-
-    Aliases compose to the same node object, so sizes are memoised per node: the
-    count costs one visit per distinct node however large the expansion.
-    """
-    sizes: dict[int, int] = {}
-
-    def size(node: yaml.Node) -> int:
-        known = sizes.get(id(node))
-        if known is not None:
-            return known
-        sizes[id(node)] = MAX_YAML_VALUES + 1  # a cycle counts as too large
-        if isinstance(node, yaml.MappingNode):
-            total = 1 + sum(size(k) + size(v) for k, v in node.value)
-        elif isinstance(node, yaml.SequenceNode):
-            total = 1 + sum(size(v) for v in node.value)
-        else:
-            total = 1
-        sizes[id(node)] = total = min(total, MAX_YAML_VALUES + 1)
-        return total
-
-    return 0 if root is None else size(root)
-
-
 def _data_loc(data: Any, loc: tuple) -> tuple:
     """``loc`` without the tags pydantic inserts for discriminated unions.
 
@@ -528,7 +391,7 @@ def _format(exc: ValidationError, where: str, root: yaml.Node | None,
     problems = []
     for loc, msg, has_input, value in entries:
         path = ".".join(str(p) for p in loc) or "(top level)"
-        line = _line_of(root, loc) if root is not None else None
+        line = line_of(root, loc) if root is not None else None
         at = f"{where}:{line}" if line else where
         got = ""
         if has_input:
@@ -569,7 +432,7 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
     elif isinstance(source, (str, os.PathLike)):
         path = Path(source)
         where = str(path)
-        data, root = _read_yaml(path)
+        data, root = read_yaml(path)
     else:  # e.g. yaml.safe_load() of a file holding a list: refused as not a mapping below
         data, where = source, "<genome mapping>"
     if not isinstance(data, Mapping):
@@ -586,7 +449,7 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         for problem in problems:
             path = problem.split(":", 1)[0]
             loc = tuple(int(k) if k.isdigit() else k for k in path.split("."))
-            line = _line_of(root, loc) if root is not None else None
+            line = line_of(root, loc) if root is not None else None
             lines.append(f"{where}:{line}: {problem}" if line else f"{where}: {problem}")
         head = f"{where}: {len(lines)} problem{'s' if len(lines) > 1 else ''} in genome"
         raise GenomeError(head + "\n  " + "\n  ".join(lines), source=where, problems=lines)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import typing
 from collections.abc import Iterator, Sequence
@@ -15,6 +16,8 @@ from morphogen.behaviour import Behaviour
 from morphogen.errors import PluginError
 
 ENTRY_POINT_GROUP = "morphogen.plugins"
+#: The entry-point group that names the tuple of built-in plugins (pyproject.toml).
+BUILTIN_GROUP = "morphogen.builtins"
 
 
 @dataclass(frozen=True)
@@ -33,7 +36,7 @@ def new_manager() -> pluggy.PluginManager:
     return pm
 
 
-def _declare(plugin: Any, fallback_name: str) -> Behaviour:
+def declared_behaviour(plugin: Any, fallback_name: str) -> Behaviour:
     """Call a plugin's ``declare_behaviour`` alone and check what it returned."""
     pm = new_manager()
     try:
@@ -52,7 +55,7 @@ def _declare(plugin: Any, fallback_name: str) -> Behaviour:
     return behaviour
 
 
-def _plugin_name(plugin: Any) -> str:
+def plugin_name(plugin: Any) -> str:
     return str(getattr(plugin, "__name__", None) or type(plugin).__name__)
 
 
@@ -82,21 +85,36 @@ def load_entry_points(group: str) -> list[tuple[Any, str]]:
     return found
 
 
+@functools.cache
+def builtin_plugins() -> tuple[Any, ...]:
+    """The built-in plugins, in registration order: the one tuple
+    ``morphogen.plugins.BUILTIN_PLUGINS``, which the package names in its metadata
+    (entry-point group :data:`BUILTIN_GROUP`), so the core never imports the plugins.
+
+    Raises:
+        PluginError: morphogen is not installed, so its metadata names none.
+    """
+    found = [obj for obj, _ in load_entry_points(BUILTIN_GROUP)]
+    if not found:
+        raise PluginError("no built-in plugins: morphogen is not installed (pip install -e "
+                          f". in a source tree); they are found through its {BUILTIN_GROUP!r} "
+                          "entry point")
+    return tuple(plugin for group in found for plugin in group)
+
+
 class PluginRegistry:
     """All plugins available to a run, by behaviour name."""
 
     def __init__(self, extra: Sequence[Any] = ()) -> None:
-        from morphogen.plugins import BUILTIN_PLUGINS
-
         self.entries: dict[str, PluginEntry] = {}
-        sources: list[tuple[Any, str]] = [(p, "builtin") for p in BUILTIN_PLUGINS]
+        sources: list[tuple[Any, str]] = [(p, "builtin") for p in builtin_plugins()]
         sources += load_entry_points(ENTRY_POINT_GROUP)
         sources += [(p, "passed to develop") for p in extra]
         self.extra_names: list[str] = []
         for plugin, origin in sources:
             if any(e.plugin is plugin for e in self.entries.values()):
                 continue  # the same object twice (a built-in passed again) is one plugin
-            behaviour = _declare(plugin, _plugin_name(plugin))
+            behaviour = declared_behaviour(plugin, plugin_name(plugin))
             if behaviour.name in self.entries:
                 other = self.entries[behaviour.name]
                 raise PluginError(

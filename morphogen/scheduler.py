@@ -114,8 +114,9 @@ class Simulation:
         self._r_c_min = float(np.min(self.sa_table["r_c"]))
         self.integrator = make_integrator(self.genome.numerics)
         numerics = self.genome.numerics
-        self._fire = (Fire(self.dt, numerics.fire_dt_max * self.dt)
-                      if numerics.settle == "fire" else None)
+        #: The FIRE minimiser's state while settling (None unless ``numerics.settle: fire``).
+        self.fire = (Fire(self.dt, numerics.fire_dt_max * self.dt)
+                     if numerics.settle == "fire" else None)
         self._energy_memo: tuple[Any, float, np.ndarray] | None = None  # (graph, E, x)
         self._stop_reason = ""
         self._stages: dict[str, Callable[[], None]] = {
@@ -434,6 +435,11 @@ class Simulation:
                       jacobian=self.total_jacobian if self._has_jacobian else None,
                       length=self._r_e_min, key=self.graph)
 
+    def forget_caches(self) -> None:
+        """Drop what is kept only to save work (the energy of the last state): after the
+        state was replaced from outside, e.g. by :func:`morphogen.checkpoint.apply`."""
+        self._energy_memo = None
+
     def stability(self) -> dict[str, Any]:
         """Largest stable dt estimates at the current positions (see ``stability_estimate``)."""
         if not self._impls["cell_forces"] or self.graph is None or self.state.n < 2:
@@ -468,17 +474,17 @@ class Simulation:
             return
         guard = self.genome.numerics.guard
         speed = None
-        if self._impls["cell_forces"] and self._fire is not None and not self._may_divide():
+        if self._impls["cell_forces"] and self.fire is not None and not self._may_divide():
             system = self.system()
             force = system.force(x)
             self.integrator.stats.force_evals += 1
             # the overdamped speed |F_i|/γ_i at the step's start: what an Euler step would move
             speed = float(cell_error(system.mobility[:, None] * force).max()) if len(x) else 0.0
-            new = self._fire.advance(x, force, system.mobility)
+            new = self.fire.advance(x, force, system.mobility)
             self._energy_memo = None
         elif self._impls["cell_forces"]:
-            if self._fire is not None and self._fire.iterations:
-                self._fire.reset()
+            if self.fire is not None and self.fire.iterations:
+                self.fire.reset()
             check_energy = guard and self._conservative and self._impls["potential_energy"]
             e0 = self._energy_before(x) if check_energy else 0.0
             try:
@@ -674,8 +680,8 @@ class Simulation:
             stats = self.integrator.stats
             self.integrator = make_integrator(self.genome.numerics)
             self.integrator.stats = stats
-            if self._fire is not None:
-                self._fire.reset()
+            if self.fire is not None:
+                self.fire.reset()
             if self._impls["on_removed"]:
                 self._call_each("on_removed", cells=cells, positions=last, reason=reason)
         self.stop_reason = ""

@@ -67,7 +67,8 @@ class CellState:
         except KeyError:
             raise KeyError(f"no cell column {name!r}; columns: {', '.join(self._data)}") from None
 
-    def _reserve(self, n_total: int) -> None:
+    def reserve(self, n_total: int) -> None:
+        """Room for ``n_total`` cells in every array (capacity grows by 1.5x and more)."""
         if n_total <= self._capacity:
             return
         new_cap = max(n_total, int(self._capacity * 1.5) + 16)
@@ -96,7 +97,7 @@ class CellState:
         """
         positions = np.asarray(positions, dtype=np.float64).reshape(-1, self.dim)
         m = positions.shape[0]
-        self._reserve(self.n + m)
+        self.reserve(self.n + m)
         new = np.arange(self.n, self.n + m)
         self._pos[new] = positions
         for name, col in self.columns.items():

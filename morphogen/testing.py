@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from morphogen.behaviour import Behaviour
-from morphogen.registry import _declare, _plugin_name
+from morphogen.registry import declared_behaviour, plugin_name
 
 
 def small_genome(dimensions: int = 3, n_cells: int = 40, seed: int = 0,
@@ -62,7 +62,7 @@ def check_plugin(plugin: Any) -> Behaviour:
     from morphogen.errors import PluginError
 
     try:
-        behaviour = _declare(plugin, _plugin_name(plugin))
+        behaviour = declared_behaviour(plugin, plugin_name(plugin))
     except PluginError as exc:
         raise AssertionError(str(exc)) from None
     assert behaviour.name and behaviour.name.isidentifier(), \

@@ -22,8 +22,9 @@ import scipy.sparse as sp
 from pydantic import ConfigDict, Field, model_validator
 
 from morphogen import Behaviour, hookimpl, kernels
-from morphogen.genome import StrictModel, radius_problems
+from morphogen.genome import radius_problems
 from morphogen.neighbors import mean_table, pair_values
+from morphogen.strict import StrictModel
 
 PARAMETERS = ("k", "r_e", "r_0", "r_c")
 

@@ -133,13 +133,13 @@ def plan_divisions(ctx) -> DivisionPlan | None:
             norm = np.linalg.norm(grad, axis=1, keepdims=True)
             base = np.where(norm > 0, grad / np.where(norm > 0, norm, 1), noise[sel])
             if isinstance(field, TipDivision) and field.persistence > 0:
-                base = _persist(ctx.column(POLARITY), mothers[sel], base, field.persistence)
+                base = persisted_axis(ctx.column(POLARITY), mothers[sel], base, field.persistence)
         directions[sel] = base + field.jitter * noise[sel]
     return DivisionPlan(mothers=mothers, directions=directions,
                         spacing=ctx.sa["delta"][mod])
 
 
-def _persist(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
+def persisted_axis(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
              persistence: float) -> np.ndarray:
     """(M, dim) unit division vectors blending the remembered polarity with the local axis.
 
@@ -189,7 +189,7 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
         return
     cells = np.flatnonzero(fresh)
     if field.heading_frame == "axes":
-        grad = np.repeat(_axes_heading(ctx, field.heading)[None, :], len(cells), axis=0)
+        grad = np.repeat(axes_heading(ctx, field.heading)[None, :], len(cells), axis=0)
     else:
         value = cast(np.ndarray, sum(w * counters[a].astype(np.float64)
                                      for a, w in field.heading.items()))
@@ -243,7 +243,7 @@ def _fresh_gradient(ctx, value: np.ndarray, valid: np.ndarray, fresh: np.ndarray
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment[cells], hermitian=True), rhs[cells])
 
 
-def _axes_heading(ctx, heading: dict[str, float]) -> np.ndarray:
+def axes_heading(ctx, heading: dict[str, float]) -> np.ndarray:
     """(dim,) unit Σ_a w_a × the unit vector from the root's ``a`` source to the root
     module's centre (zeros where a source has no cell or the sum vanishes)."""
     root = ctx.module == 0

@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from morphogen.genome import StrictModel
+from morphogen.strict import StrictModel
 
 
 class RandomDivision(StrictModel):

@@ -41,7 +41,7 @@ from pydantic import Field, model_validator
 
 from morphogen import Behaviour, Column, hookimpl
 from morphogen.expect import CheckBase, ExpectationKind, Outcome
-from morphogen.genome import StrictModel
+from morphogen.strict import StrictModel
 
 
 class Plane(StrictModel):
@@ -150,7 +150,7 @@ class TowardCheck(CheckBase):
                            "counted.")
 
 
-def _toward(embryo: Any, check: TowardCheck) -> Outcome:
+def toward_outcome(embryo: Any, check: TowardCheck) -> Outcome:
     from morphogen.expect import mean_angle_to, piece_headings
 
     env = _environment(embryo.genome)
@@ -168,7 +168,7 @@ def _toward(embryo: Any, check: TowardCheck) -> Outcome:
 
 @hookimpl
 def expectation_kinds() -> list[ExpectationKind]:
-    return [ExpectationKind("toward", TowardCheck, _toward,
+    return [ExpectationKind("toward", TowardCheck, toward_outcome,
                             "limbs point at a signal's source (mean angle, degrees)")]
 
 
@@ -335,11 +335,12 @@ def with_environment(genome_path: str | Path, environment_path: str | Path) -> d
     from pydantic import ValidationError
 
     from morphogen.errors import GenomeError
-    from morphogen.genome import _read_yaml, load_genome
+    from morphogen.genome import load_genome
+    from morphogen.genome_yaml import read_yaml
 
     load_genome(genome_path)  # the genome's own problems, named in its own file
-    data, _ = _read_yaml(Path(genome_path))
-    env, _ = _read_yaml(Path(environment_path))
+    data, _ = read_yaml(Path(genome_path))
+    env, _ = read_yaml(Path(environment_path))
     try:
         Environment.model_validate(env)
     except ValidationError as exc:

@@ -40,9 +40,9 @@ from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, Column, hookimpl
-from morphogen.genome import StrictModel
 from morphogen.neighbors import mean_table, pair_values
 from morphogen.rows import any_nonzero
+from morphogen.strict import StrictModel
 
 UNREACHED = np.iinfo(np.int32).max // 2
 OPPOSITE = {"W": "E", "E": "W", "N": "S", "S": "N", "F": "B", "B": "F"}

@@ -33,7 +33,7 @@ from morphogen.plugins.gradients import axes_of, axis_name, concentration
 from pydantic import Field, PrivateAttr, model_validator
 
 from morphogen import Behaviour, Column, hookimpl
-from morphogen.genome import StrictModel
+from morphogen.strict import StrictModel
 
 
 class Gene(StrictModel):
@@ -319,7 +319,7 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
     for gene, target in params.triggers.items():
         chosen = cells[identity == names.index(gene)]
         if len(chosen) and params.trigger_patch is not None:
-            chosen = _stump(ctx, chosen, cells, params.trigger_patch)
+            chosen = stump(ctx, chosen, cells, params.trigger_patch)
         elif not len(chosen) and params.trigger_missing == "nearest":
             chosen = _nearest_patch(ctx, m, cells, params, identity, names.index(gene))
         if not len(chosen):
@@ -376,7 +376,7 @@ def _switch(ctx, cells: np.ndarray, target: int) -> None:
 STUMP_HOPS = 1
 
 
-def _stump(ctx, socket: np.ndarray, body: np.ndarray, hops: int = STUMP_HOPS) -> np.ndarray:
+def stump(ctx, socket: np.ndarray, body: np.ndarray, hops: int = STUMP_HOPS) -> np.ndarray:
     """The cells of ``socket`` (indices) that found or regrow a limb: those within
     ``hops`` links (inside ``socket``) of its cell farthest from the centre of the
     ``body`` module's cells (indices or an (N,) mask)."""
@@ -421,7 +421,7 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
     remembers it (its socket column). A connected piece of socket cells of
     sub-module t with no link to any cell of t any more (the limb was cut away),
     once it can no longer divide, regrows the limb: its outermost cell and its
-    neighbours in the piece (:func:`_stump`) switch to t, like a trigger.
+    neighbours in the piece (:func:`stump`) switch to t, like a trigger.
     """
     from morphogen.plugins.meristem import region_pieces
 
@@ -448,7 +448,7 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
             chosen = np.flatnonzero(lost & (piece == label))
             if can_divide[chosen].any():
                 continue  # still growing back
-            chosen = _stump(ctx, chosen, mine)
+            chosen = stump(ctx, chosen, mine)
             _switch(ctx, chosen, t)
             socket[chosen] = -1
             switched = True

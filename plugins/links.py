@@ -32,8 +32,8 @@ import numpy as np
 from pydantic import Field
 
 from morphogen import Behaviour, hookimpl
-from morphogen.genome import StrictModel
 from morphogen.neighbors import LinkGraph, build_graph, mean_table
+from morphogen.strict import StrictModel
 
 
 class LinksParams(StrictModel):
@@ -75,7 +75,7 @@ def check_genome(genome) -> list[str] | None:
     return None
 
 
-def _cutoff(ctx) -> float | np.ndarray:
+def link_cutoff(ctx) -> float | np.ndarray:
     d = ctx.sa["d"]
     return float(d[0]) if len(d) == 1 else mean_table(d)
 
@@ -88,7 +88,7 @@ def update_links(ctx) -> LinkGraph | None:
     if (graph is None or ctx.born or graph.n_cells != ctx.n_cells or skin == 0
             or graph.max_displacement(x, relative=True) > skin):
         inserted = _insert(ctx, graph, x, skin) if ctx.params.births == "insert" else None
-        new = inserted or build_graph(x, _cutoff(ctx), ctx.module, ctx.step,
+        new = inserted or build_graph(x, link_cutoff(ctx), ctx.module, ctx.step,
                                       ctx.params.backend)
         if ctx.params.births == "insert":  # what the next insertion checks its cut-offs by
             new.memo("links")["module"] = ctx.module.copy()
@@ -116,5 +116,5 @@ def _insert(ctx, graph: LinkGraph | None, x: np.ndarray, skin: float) -> LinkGra
     if not others.any() or graph.max_displacement(x[:n_old], relative=True,
                                                   cells=others) > skin:
         return None
-    return insert_births(graph, x, mothers, _cutoff(ctx), module, ctx.step,
+    return insert_births(graph, x, mothers, link_cutoff(ctx), module, ctx.step,
                          ctx.params.backend, rings=ctx.params.insert_rings)

@@ -68,7 +68,7 @@ from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, hookimpl
-from morphogen.genome import StrictModel
+from morphogen.strict import StrictModel
 
 FLESH, BONE, MUSCLE, JOINT, HOOF = 0, 1, 2, 3, 4
 #: suffix of a letter naming the counter from its piece's far end (see the docstring)

@@ -188,7 +188,7 @@ def test_the_grn_reads_a_signal_as_an_input():
 def test_the_toward_check_measures_the_angle_of_each_limb_to_the_source():
     from types import SimpleNamespace
 
-    from morphogen.plugins.environment import TowardCheck, _toward
+    from morphogen.plugins.environment import TowardCheck, toward_outcome
 
     # a body of 4 cells at the origin and one straight limb of 6 cells along +z
     body = [[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]
@@ -199,10 +199,11 @@ def test_the_toward_check_measures_the_angle_of_each_limb_to_the_source():
     embryo = SimpleNamespace(positions=np.array(body + limb), module=np.array([0] * 4 + [1] * 6),
                              module_names=("body", "limb"), links=np.array(links),
                              n_cells=10, genome=genome)
-    up = _toward(embryo, TowardCheck(kind="toward", modules=["limb"], signal="up", within=20))
-    side = _toward(embryo, TowardCheck(kind="toward", modules=["limb"], signal="side",
-                                       within=20))
+    up = toward_outcome(embryo, TowardCheck(kind="toward", modules=["limb"], signal="up",
+                                            within=20))
+    side = toward_outcome(embryo, TowardCheck(kind="toward", modules=["limb"], signal="side",
+                                              within=20))
     assert up.passed and up.value == pytest.approx(0.0, abs=1e-6)
     assert not side.passed and 80 < side.value < 95
-    assert not _toward(embryo, TowardCheck(kind="toward", modules=["limb"], signal="heat",
+    assert not toward_outcome(embryo, TowardCheck(kind="toward", modules=["limb"], signal="heat",
                                            within=20)).passed

@@ -113,14 +113,14 @@ def test_a_trigger_patch_founds_the_sub_module_on_the_regions_outermost_cell():
 def test_the_founding_patch_is_the_outermost_cell_and_its_neighbours_in_the_region():
     from types import SimpleNamespace
 
-    from morphogen.plugins.grn import _stump
+    from morphogen.plugins.grn import stump
 
     line = SimpleNamespace(positions=np.array([[float(i), 0.0, 0.0] for i in range(6)]),
                            links=np.array([[i, i + 1] for i in range(5)]), n_cells=6)
     region, body = np.array([2, 3, 4, 5]), np.arange(6)
-    assert _stump(line, region, body, 0).tolist() == [5], "farthest from the centre"
-    assert _stump(line, region, body, 2).tolist() == [3, 4, 5]
-    assert _stump(line, np.array([0, 1, 2]), body, 5).tolist() == [0, 1, 2], "inside only"
+    assert stump(line, region, body, 0).tolist() == [5], "farthest from the centre"
+    assert stump(line, region, body, 2).tolist() == [3, 4, 5]
+    assert stump(line, np.array([0, 1, 2]), body, 5).tolist() == [0, 1, 2], "inside only"
 
 
 def test_grn_cross_references_are_checked():

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from morphogen.plugins.division import _persist
+from morphogen.plugins.division import persisted_axis
 from morphogen.plugins.division_fields import TipDivision
 from morphogen.plugins.meristem import widen
 
@@ -28,16 +28,16 @@ def test_widen_grows_a_tip_by_hops_inside_its_region_only():
 def test_polarity_blends_memory_with_the_local_axis():
     polarity = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     axis = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
-    kept = _persist(polarity.copy(), np.array([0, 1]), axis, 1.0)
+    kept = persisted_axis(polarity.copy(), np.array([0, 1]), axis, 1.0)
     assert np.allclose(kept, [[1, 0, 0], [0, 1, 0]]), "no memory yet: the axis"
-    half = _persist(polarity.copy(), np.array([0, 1]), axis, 0.5)
+    half = persisted_axis(polarity.copy(), np.array([0, 1]), axis, 0.5)
     assert np.allclose(half[0], [np.sqrt(0.5), np.sqrt(0.5), 0])
     assert np.allclose(np.linalg.norm(half, axis=1), 1.0)
 
 
 def test_polarity_is_remembered_for_the_daughters():
     polarity = np.zeros((3, 3))
-    _persist(polarity, np.array([2]), np.array([[0.0, 0.0, 2.0]]), 0.7)
+    persisted_axis(polarity, np.array([2]), np.array([[0.0, 0.0, 2.0]]), 0.7)
     assert np.allclose(polarity[2], [0, 0, 1])
 
 
@@ -266,7 +266,7 @@ def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
 def test_a_heading_read_from_the_body_axes_is_the_same_for_every_cell():
     from types import SimpleNamespace
 
-    from morphogen.plugins.division import _axes_heading
+    from morphogen.plugins.division import axes_heading
 
     # a root of four cells around the origin, its N source at +z and S source at -z
     positions = np.array([[0.0, 0, 2], [0, 0, -2], [1, 0, 0], [-1, 0, 0], [5, 5, 5]])
@@ -275,9 +275,9 @@ def test_a_heading_read_from_the_body_axes_is_the_same_for_every_cell():
     ctx = SimpleNamespace(module=np.array([0, 0, 0, 0, 1]), positions=positions,
                           columns=columns, column=columns.__getitem__, dim=3)
     # {N: 1, S: -1}: away from N (down) and toward S (down)
-    assert np.allclose(_axes_heading(ctx, {"N": 1.0, "S": -1.0}), [0, 0, -1])
-    assert np.allclose(_axes_heading(ctx, {"S": 1.0}), [0, 0, 1])
-    assert np.allclose(_axes_heading(ctx, {"F": 1.0}), 0)  # no such source: no heading
+    assert np.allclose(axes_heading(ctx, {"N": 1.0, "S": -1.0}), [0, 0, -1])
+    assert np.allclose(axes_heading(ctx, {"S": 1.0}), [0, 0, 1])
+    assert np.allclose(axes_heading(ctx, {"F": 1.0}), 0)  # no such source: no heading
 
 
 def test_heading_frame_axes_needs_root_sources():

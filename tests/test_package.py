@@ -139,10 +139,10 @@ def test_the_physical_phase_prints_no_pybullet_banner():
 def test_without_matplotlib_sweeps_and_searches_write_no_pictures(monkeypatch, capsys):
     from argparse import Namespace
 
-    from morphogen.cli import _plots
+    from morphogen.cli import plots_wanted
 
-    assert _plots(Namespace(no_plots=False)) is True
-    assert _plots(Namespace(no_plots=True)) is False
+    assert plots_wanted(Namespace(no_plots=False)) is True
+    assert plots_wanted(Namespace(no_plots=True)) is False
     monkeypatch.setattr(extras, "has", lambda extra: extra != "plot")
-    assert _plots(Namespace(no_plots=False)) is False
+    assert plots_wanted(Namespace(no_plots=False)) is False
     assert "pictures skipped: needs matplotlib" in capsys.readouterr().out

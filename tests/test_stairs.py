@@ -20,7 +20,7 @@ from morphogen.physics.metrics import (
     summarize,
 )
 from morphogen.physics.scene import STAIRS_GAP, Stairs, load_scene, stairs_start, step_edges
-from morphogen.search.evaluation import METRICS, _row_value
+from morphogen.search.evaluation import METRICS, row_value
 
 CUBE = np.array([[x, y, z] for x in (-0.1, 0.1) for y in (-0.05, 0.05) for z in (0.0, 0.1)])
 
@@ -170,10 +170,10 @@ def test_without_stairs_there_are_no_steps():
 def test_the_new_metrics_go_into_result_rows():
     assert {"moved", "climb", "climb_max", "steps_reached"} <= set(METRICS)
     m = metrics_of(track(np.linspace(0.0, 0.7, 20)), Stairs())  # short of the 1st step
-    row = {k: _row_value(k, m.get(k)) for k in METRICS}
+    row = {k: row_value(k, m.get(k)) for k in METRICS}
     assert row["moved"] is True and row["steps_reached"] == 0
     assert type(row["steps_reached"]) is int and type(row["climb"]) is float
-    assert _row_value("steps_reached", None) is None and _row_value("moved", None) is False
+    assert row_value("steps_reached", None) is None and row_value("moved", None) is False
 
 
 def test_the_stairs_fitness_functions_are_registered():

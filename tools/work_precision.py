@@ -548,13 +548,13 @@ def stale_links(sim: Simulation) -> dict[str, float]:
     Returns the fraction of force-bearing links (r ≤ r_0) that differ, and the RMS
     force difference relative to the RMS force magnitude of bearing links (k r_e).
     """
-    from morphogen.plugins.links import _cutoff  # the links plugin's cut-off rule
+    from morphogen.plugins.links import link_cutoff
 
     from morphogen.neighbors import build_graph
 
     x = sim.state.positions.copy()
     ctx = next(iter(sim._contexts.values()))
-    fresh = build_graph(x, _cutoff(ctx), sim.state.column("module"), sim.step)
+    fresh = build_graph(x, link_cutoff(ctx), sim.state.column("module"), sim.step)
     r_0 = float(sim.sa_table["r_0"].min())
 
     def bearing(graph: Any) -> set[tuple[int, int]]:

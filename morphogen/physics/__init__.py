@@ -12,7 +12,7 @@ imported on first use (so that the genome schema can use
 
 from __future__ import annotations
 
-from morphogen._lazy import lazy_exports
+from morphogen.lazy import lazy_exports
 
 _HOMES = {
     "behave": "morphogen.physics.embryo_run",

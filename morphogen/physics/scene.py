@@ -133,7 +133,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 def _describe(exc: ValidationError, where: str, root: Any) -> GenomeError:
-    from morphogen.genome import _line_of  # private helper, same house style
+    from morphogen.genome_yaml import line_of
 
     problems = []
     for err in exc.errors(include_url=False):
@@ -142,7 +142,7 @@ def _describe(exc: ValidationError, where: str, root: Any) -> GenomeError:
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
-        line = _line_of(root, loc) if root is not None else None
+        line = line_of(root, loc) if root is not None else None
         at = f"{where}:{line}" if line else where
         got = ""
         if err["type"] != "missing" and "input" in err:
@@ -162,7 +162,7 @@ def load_scene(source: str | os.PathLike | Mapping[str, Any] | Scene) -> Scene:
     """
     import yaml
 
-    from morphogen.genome import _StrictSafeLoader
+    from morphogen.genome_yaml import StrictSafeLoader
 
     if isinstance(source, Scene):
         return source
@@ -179,7 +179,7 @@ def load_scene(source: str | os.PathLike | Mapping[str, Any] | Scene) -> Scene:
                               source=where)
         try:
             text = path.read_text(encoding="utf-8")
-            data = yaml.load(text, Loader=_StrictSafeLoader)
+            data = yaml.load(text, Loader=StrictSafeLoader)
             root = yaml.compose(text, Loader=yaml.SafeLoader)
         except (OSError, UnicodeDecodeError) as exc:
             raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}",

@@ -19,7 +19,7 @@ and a search share: folder, table, progress, Dask), ``sweep``, ``plots``,
 
 from __future__ import annotations
 
-from morphogen._lazy import lazy_exports
+from morphogen.lazy import lazy_exports
 
 _HOMES = {
     "evaluate": "morphogen.search.evaluation",

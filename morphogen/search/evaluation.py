@@ -35,7 +35,7 @@ FLAG_METRICS = frozenset({"moved", "nan_or_explosion"})
 COUNT_METRICS = frozenset({"steps_reached"})
 
 
-def _row_value(name: str, value: Any) -> float | int | bool | None:
+def row_value(name: str, value: Any) -> float | int | bool | None:
     """A metric as a result-row cell: bool, int or float (None stays None)."""
     if name in FLAG_METRICS:
         return bool(value)
@@ -189,7 +189,7 @@ def _behave_and_score(spec: EvalSpec, embryo: Any, row: dict[str, Any]) -> None:
     row["behave_s"] = time.perf_counter() - t0
     metrics = result.metrics
     for m in METRICS:
-        row[m] = _row_value(m, metrics.get(m))
+        row[m] = row_value(m, metrics.get(m))
     if metrics.get("nan_or_explosion"):
         row["status"] = "unstable"
         row["error"] = (f"physics: NaN or explosion before {spec.seconds:g} s "

@@ -1,0 +1,435 @@
+"""One run, from a request to its outputs: develop, write, behave, draw.
+
+``morphogen run`` is this module behind an argument parser: :func:`run` takes a
+:class:`RunRequest` (what the flags say) and returns a :class:`RunResult` (what
+was grown and written), raising :class:`~morphogen.errors.UsageError` for a
+request that cannot run, :class:`~morphogen.errors.GenomeError` for a bad
+genome and :class:`~morphogen.errors.SimulationError` for an unstable run
+(its last good state written to ``last_good.npz`` in the run's folder)::
+
+    from morphogen.pipeline import RunRequest, run
+
+    result = run(RunRequest("quadruped", out=Path("out/q"), physics="floor", seconds=2))
+    result.embryo.n_cells, result.physics["distance"], result.files["summary"]
+
+The stages: the genome (a file or shipped name, ``environment`` and ``overrides``
+applied), the recording, development (cuts, checkpoints, resume), the embryo's
+files, the physical phase (its metrics added to ``summary.json``,
+``physics.npz``, the track and pose pictures) and the picture of the embryo.
+Optional extras that are missing skip their output with a note.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from morphogen import extras
+from morphogen.atomic import atomic_savez, atomic_write_text
+from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What one run is asked to do (the flags of ``morphogen run``).
+
+    Attributes:
+        genome: a genome file, or the name of a shipped genome.
+        seed: the run's random seed.
+        steps: overrides ``run.max_steps``.
+        out: the run's folder (``embryo.npz``, ``summary.json``, ...); None: no files.
+        overrides: ``KEY=VALUE`` assignments of genome fields (``--set``).
+        environment: an environment file replacing ``plugins.environment``.
+        ablate, at: cuts during development, each selector with its step or ``end``.
+        rerun: record every stage to this ``.rrd`` file.
+        checkpoint_every: write ``out/checkpoint.npz`` every this many steps (0: never).
+        resume: the folder of a run to continue from its checkpoint (its outputs go there).
+        allow_outside_paths: let the genome name output paths outside ``out``.
+        png: a picture of the grown embryo; ``color_by`` its colours.
+        physics: the scene of the physical phase (None: none).
+        seconds: simulated seconds of the physical phase.
+        dissolve: ``"flesh"`` removes every non-bone link at birth.
+        bone, muscles: False turns bone (the starfish control) or the muscles off.
+        progress: progress lines on a terminal.
+    """
+
+    genome: str | os.PathLike[str]
+    seed: int = 0
+    steps: int | None = None
+    out: Path | None = None
+    overrides: tuple[str, ...] = ()
+    environment: Path | None = None
+    ablate: tuple[str, ...] = ()
+    at: tuple[str, ...] = ()
+    rerun: Path | None = None
+    checkpoint_every: int = 0
+    resume: Path | None = None
+    allow_outside_paths: bool = False
+    png: Path | None = None
+    color_by: str = "type"
+    physics: str | None = None
+    seconds: float = 10.0
+    dissolve: str | None = None
+    bone: bool = True
+    muscles: bool = True
+    progress: bool = True
+
+    @property
+    def folder(self) -> Path | None:
+        """Where the outputs go: ``resume``'s folder, else ``out``."""
+        return self.resume if self.resume is not None else self.out
+
+
+@dataclass
+class RunResult:
+    """What a run grew and wrote.
+
+    Attributes:
+        request: the request it ran.
+        embryo: the grown :class:`~morphogen.embryo.Embryo`.
+        stability: the largest stable explicit-Euler step of the final state.
+        files: what was written, by kind (``npz``, ``summary``, ``physics``,
+            ``track``, ``pose``, ``picture``, ``recording``, ``poses``).
+        physics: the physical phase's metrics as written to ``summary.json``, or None.
+        poses: the number of poses recorded in the physics recording, or None.
+        notes: outputs skipped for want of an optional extra, one line each.
+        disconnected: development ended with no link between its cells, unexpectedly
+            (``run.expect_disconnected`` false): the physical phase and picture are skipped.
+    """
+
+    request: RunRequest
+    embryo: Any
+    stability: dict[str, Any]
+    files: dict[str, Path] = field(default_factory=dict)
+    physics: dict[str, Any] | None = None
+    poses: int | None = None
+    notes: list[str] = field(default_factory=list)
+    disconnected: bool = False
+
+
+def run(request: RunRequest) -> RunResult:
+    """Develop the request's genome and write, behave and draw what it asks for."""
+    _check_flags(request)
+    with _outside_paths(request.allow_outside_paths):
+        return _run(request)
+
+
+def _run(request: RunRequest) -> RunResult:
+    from morphogen.progress import StepProgress
+    from morphogen.scheduler import Simulation
+
+    notes: list[str] = []
+    genome, recorder = _genome_and_recorder(request, notes)
+    sim = Simulation(genome, seed=request.seed, recorder=recorder)
+    scene = _check_run(request, sim)
+    checkpoint_path = _checkpoint_path(request, sim)
+    progress = StepProgress(sim, request.steps) if request.progress else None
+    try:
+        embryo = _develop(request, sim, checkpoint_path, progress)
+    finally:
+        if progress is not None:
+            progress.close()
+        if recorder is not None:
+            recorder.close()
+    if checkpoint_path is not None and request.checkpoint_every:
+        from morphogen import checkpoint
+
+        checkpoint.save(sim, checkpoint_path)  # development done: a resume goes on from here
+    embryo.numerics["stability"] = stability = sim.stability()
+    result = RunResult(request, embryo, stability, notes=notes)
+    folder = request.folder
+    if folder is not None:
+        result.files.update(embryo.save(folder))
+    if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
+        result.disconnected = True
+        return result
+    if scene is not None:
+        assert folder is not None
+        _physical_phase(result, scene, folder, getattr(recorder, "id", None))
+    if recorder is not None:
+        result.files["recording"] = recorder.path
+    if request.png is not None and not extras.has("plot"):
+        notes.append(extras.skipped(f"picture {request.png}", "plot"))
+    elif request.png is not None:
+        from morphogen.render import render_png
+
+        result.files["picture"] = render_png(embryo, request.png, color_by=request.color_by)
+    return result
+
+
+def _check_flags(request: RunRequest) -> None:
+    """Refuse flags that do not go together, before anything runs."""
+    if request.resume is not None:
+        if request.out is not None and Path(request.out) != request.resume:
+            raise UsageError(f"--resume {request.resume}: the outputs go to that folder; "
+                             f"drop --out {request.out}")
+        if request.rerun is not None:
+            raise UsageError("--resume with --rerun: a recording cannot be continued; record "
+                             "the resumed run's outputs with morphogen run again")
+    if request.checkpoint_every and request.folder is None:
+        raise UsageError("--checkpoint-every needs --out DIR (the checkpoint is "
+                         "DIR/checkpoint.npz)")
+    if (request.dissolve is not None or not request.bone or not request.muscles) \
+            and request.physics is None:
+        raise UsageError("--dissolve, --no-bone and --no-muscles need --physics SCENE")
+    if request.physics is not None and request.folder is None:
+        raise UsageError("--physics needs --out DIR (it writes summary.json and pictures "
+                         "there)")
+    if (request.ablate or request.at) and (request.checkpoint_every
+                                           or request.resume is not None):
+        raise UsageError("--ablate with --checkpoint-every or --resume: not supported (a cut "
+                         "run is short; run it whole)")
+
+
+@contextmanager
+def _outside_paths(allowed: bool) -> Iterator[None]:
+    """The recorder plugin's permission for genome paths outside the run's folder."""
+    if not allowed:
+        yield
+        return
+    from morphogen.plugins.recorder import ALLOW_ENV
+
+    previous = os.environ.get(ALLOW_ENV)
+    os.environ[ALLOW_ENV] = "1"
+    try:
+        yield
+    finally:
+        if previous is None:
+            del os.environ[ALLOW_ENV]
+        else:
+            os.environ[ALLOW_ENV] = previous
+
+
+def prepared_genome(request: RunRequest) -> Any:
+    """The genome to grow: the file (or shipped name) with ``environment`` and
+    ``overrides`` applied; a path when neither is given, else validated data."""
+    from morphogen.shipped import resolve
+
+    genome: Any = resolve(request.genome)
+    if request.environment is not None:
+        from morphogen.plugins.environment import with_environment
+
+        genome = with_environment(genome, request.environment)
+    if request.overrides:
+        genome = with_overrides(genome, request.overrides)
+    return genome
+
+
+def with_overrides(genome: Any, assignments: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """The genome's data (a file or a mapping) with each ``KEY=VALUE`` of ``--set``
+    applied (KEY a dotted field path, VALUE read as YAML), validated.
+
+    Raises:
+        UsageError: an assignment that is not ``KEY=VALUE``.
+        GenomeError: a path that is not in the genome, or a value it refuses.
+    """
+    import yaml
+
+    from morphogen.genome import load_genome
+    from morphogen.search.paths import apply_overrides, parse_assignment
+
+    name = "the genome"
+    if isinstance(genome, Path):
+        load_genome(genome)  # the file's own problems, named in the file
+        name, genome = str(genome), yaml.safe_load(genome.read_text(encoding="utf-8"))
+    pairs = [parse_assignment(a) for a in assignments]
+    try:
+        data = apply_overrides(genome, pairs)
+    except GenomeError as exc:
+        raise GenomeError(f"--set {exc}") from None
+    load_genome(data, name=f"{name} with --set {' '.join(assignments)}")
+    return data
+
+
+def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, Any]:
+    """The genome and the recorder of the run (None: not recording). The genome's own
+    ``plugins.recorder`` block records inside the run's folder; without rerun-sdk the
+    recording is skipped with a note."""
+    genome = prepared_genome(request)
+    rerun_to, block = request.rerun, None
+    if request.resume is None:
+        from morphogen.genome import load_genome
+
+        block = getattr(load_genome(genome).plugins, "recorder", None)
+    if rerun_to is None and request.folder is not None and block is not None:
+        rerun_to = request.folder / block.path
+    if (rerun_to is not None or block is not None) and not extras.has("record"):
+        notes.append(extras.skipped("recording", "record"))
+        return _without_recorder(genome), None
+    if rerun_to is None:
+        return genome, None
+    from morphogen.record.recorder import recording_setup
+
+    try:
+        return recording_setup(genome, rerun_to)
+    except OSError as exc:
+        raise UsageError(f"--rerun {rerun_to}: {exc.strerror or exc}") from None
+
+
+def _without_recorder(genome: Any) -> Any:
+    """The genome without its ``plugins.recorder`` block."""
+    from morphogen.genome import load_genome
+
+    data = load_genome(genome).model_dump(exclude_unset=True)
+    (data.get("plugins") or {}).pop("recorder", None)
+    return data
+
+
+def _check_run(request: RunRequest, sim: Any) -> Any:
+    """Refuse what the loaded genome cannot do (before it grows); the scene, or None."""
+    if request.color_by == "tissue" and "structure" not in sim.enabled_plugins:
+        raise UsageError("--color-by tissue: no module of the genome enables the structure "
+                         "plugin")
+    if request.png is not None and request.color_by not in ("type", "module", "tissue"):
+        from morphogen.render import gradient_key
+
+        try:
+            gradient_key(sim.embryo(), request.color_by)   # a typo fails now, not after
+        except MorphogenError as exc:
+            raise UsageError(str(exc)) from None
+    if request.physics is None:
+        return None
+    from morphogen.physics.scene import load_scene
+
+    if sim.genome.dimensions != 3:
+        raise UsageError(f"--physics needs a 3D genome; {request.genome} is "
+                         f"{sim.genome.dimensions}D")
+    if "structure" not in sim.enabled_plugins:
+        raise UsageError(f"--physics: {request.genome} has no structural fields (enable "
+                         "behaviours.structure in a module)")
+    try:
+        return load_scene(request.physics)   # a bad scene fails now, not after development
+    except GenomeError as exc:
+        raise GenomeError(f"--physics {exc}") from None
+
+
+def _checkpoint_path(request: RunRequest, sim: Any) -> Path | None:
+    """``checkpoint.npz`` of the run's folder when checkpointing or resuming (the
+    resumed state is put into ``sim``), else None."""
+    if request.folder is None or not (request.checkpoint_every or request.resume is not None):
+        return None
+    from morphogen import checkpoint
+
+    path = request.folder / checkpoint.FILE_NAME
+    if request.resume is not None:
+        checkpoint.restore(sim, path)
+    return path
+
+
+def _develop(request: RunRequest, sim: Any, checkpoint_path: Path | None,
+             progress: Any) -> Any:
+    """Grow the embryo (with the request's cuts); an unstable run's last good state is
+    written to ``last_good.npz`` before its error goes on."""
+    try:
+        if request.ablate or request.at:
+            from morphogen.ablation import develop_with_cuts, parse_cuts
+
+            cuts = parse_cuts(list(request.ablate), list(request.at),
+                              request.steps or sim.genome.run.max_steps)
+            embryo, records = develop_with_cuts(sim, cuts, request.steps, progress=progress)
+            embryo.ablation = records
+            return embryo
+        return sim.run(request.steps, progress=progress,
+                       checkpoint_every=request.checkpoint_every,
+                       checkpoint_path=checkpoint_path)
+    except (SimulationError, PluginError) as exc:
+        exc.saved_to = save_last_good(exc, request.folder)  # type: ignore[union-attr]
+        raise
+
+
+def save_last_good(exc: SimulationError | PluginError, out: Path | None) -> Path | None:
+    """Write ``exc.last_good`` to ``last_good.npz`` in ``out`` (or here); its path."""
+    if not exc.last_good:
+        return None
+    folder = out if out is not None else Path.cwd()
+    try:
+        return atomic_savez(folder / "last_good.npz", step=np.int64(exc.step or 0),
+                            cells=np.asarray(getattr(exc, "cells", []), dtype=np.int64),
+                            **exc.last_good)
+    except OSError:
+        return None
+
+
+def _physical_phase(result: RunResult, scene: Any, out: Path,
+                    recording_id: str | None) -> None:
+    """Let the born embryo behave; its metrics go into ``summary.json`` and the
+    result, its tracks into ``physics.npz``, its pictures beside them. With a
+    recording, the poses go to its companion ``.physics.rrd`` file.
+
+    Raises:
+        SimulationError: the body exploded (the files up to then are written).
+    """
+    from morphogen.physics.embryo_run import behave
+
+    request, embryo = result.request, result.embryo
+    poses = _pose_recorder(request, embryo, recording_id)
+    try:
+        behaviour = behave(embryo, scene, seconds=request.seconds, seed=request.seed,
+                           dissolve_flesh=request.dissolve == "flesh", bone=request.bone,
+                           muscles=request.muscles, progress=request.progress,
+                           on_frame=poses)
+    finally:
+        if poses is not None:
+            poses.close()
+    metrics = dict(behaviour.metrics)
+    metrics["scene"] = request.physics
+    metrics["controls"] = {"dissolve": request.dissolve, "bone": request.bone,
+                           "muscles": request.muscles}
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    summary["physics"] = metrics
+    atomic_write_text(summary_path, json.dumps(summary, indent=2, default=jsonable) + "\n")
+    arrays = {"times": behaviour.times, "com": behaviour.com,
+              "footprints": behaviour.footprints, "final_positions": behaviour.final_positions,
+              "kinetic_energy": behaviour.kinetic_energy}
+    if behaviour.ball_track is not None:
+        arrays["ball_track"] = behaviour.ball_track
+    result.files["physics"] = atomic_savez(out / "physics.npz", **arrays)
+    result.physics = metrics
+    if poses is not None:
+        result.files["poses"], result.poses = poses.path, poses.poses
+    if metrics["nan_or_explosion"]:
+        raise SimulationError(
+            f"physical phase: the body exploded at t = {metrics['sim_seconds']:g} s (a cell "
+            "faster than physics.explosion_speed = "
+            f"{embryo.genome.physics.explosion_speed:g}, a non-finite position, or a cell "
+            f"fallen through the floor); fastest cells {metrics['exploded_cells']}. "
+            f"{summary_path} and {out / 'physics.npz'} hold the run up to then; try a "
+            "smaller physics.dt or stiffer solver settings", step=metrics["steps"],
+            cells=metrics["exploded_cells"])
+    if not extras.has("plot"):
+        result.notes.append(extras.skipped("pictures track.png, pose.png", "plot"))
+        return
+    from morphogen.physics.pictures import pose_png, track_png
+
+    result.files["track"] = track_png(behaviour, out / "track.png")
+    result.files["pose"] = pose_png(behaviour, out / "pose.png")
+
+
+def _pose_recorder(request: RunRequest, embryo: Any, recording_id: str | None) -> Any:
+    """The recorder of the physical phase's poses, beside the run's recording; or None."""
+    if request.rerun is None or recording_id is None:
+        return None
+    from morphogen.physics.from_embryo import body_from_embryo
+    from morphogen.record.physics import PoseRecorder, companion_path
+
+    body = body_from_embryo(embryo, bone=request.bone)
+    s = embryo.genome.physics
+    return PoseRecorder(companion_path(request.rerun), recording_id=recording_id,
+                        tissue=body.tissue, radius=s.cell_radius * s.cell_size)
+
+
+def jsonable(value: Any) -> Any:
+    """``json.dumps``'s ``default``: numpy scalars and arrays as plain values."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
