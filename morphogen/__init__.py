@@ -7,10 +7,10 @@ Public API::
     result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
 """
 
-from morphogen.lazy import lazy_exports
 from morphogen.behaviour import Behaviour, Column, DivisionPlan
 from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError
 from morphogen.hookspecs import hookimpl
+from morphogen.lazy import lazy_exports
 
 __version__ = "0.1.0"
 

@@ -404,7 +404,8 @@ def _format(exc: ValidationError, where: str, root: yaml.Node | None,
 
 def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
                 *, registry: PluginRegistry | None = None,
-                plugins: tuple = (), name: str | None = None) -> Any:
+                plugins: tuple = (), name: str | None = None,
+                allow_outside_paths: bool = False) -> Any:
     """Read and validate a genome.
 
     Args:
@@ -415,6 +416,8 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         plugins: extra plugin objects (as for ``develop(plugins=...)``).
         name: what error messages call a mapping or model source (default
             ``<genome mapping>``), e.g. the file it was read from.
+        allow_outside_paths: let the genome name output paths outside the run's
+            folder (absolute, or with ``..``); a genome is data, so refused by default.
 
     Returns:
         The validated genome model instance.
@@ -442,7 +445,8 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
         genome = model.model_validate(data)
     except ValidationError as exc:
         raise _format(exc, where, root, data, model) from None
-    problems = [p for found in registry.pm.hook.check_genome(genome=genome) if found
+    problems = [p for found in registry.pm.hook.check_genome(
+        genome=genome, allow_outside_paths=allow_outside_paths) if found
                 for p in found]
     if problems:
         lines = []

@@ -117,12 +117,14 @@ def genome_cell_types(genome: Any) -> dict[str, list[str]] | None:
 
 
 @hookspec
-def check_genome(genome: Any) -> list[str] | None:
+def check_genome(genome: Any, allow_outside_paths: bool) -> list[str] | None:
     """Check what the schema cannot: references between parts of a genome.
 
     When: by ``load_genome``, after the genome validated against the schema,
     for every available plugin (enabled or not).
-    Gets: ``genome`` the validated genome model.
+    Gets: ``genome`` the validated genome model; ``allow_outside_paths`` whether
+    the caller lets the genome name output paths outside the run's folder
+    (``morphogen run --allow-outside-paths``; false everywhere else).
     Returns: a list of problems, each ``"field.path: what was expected"``, or
     None; any problem makes ``load_genome`` raise ``GenomeError``.
     """

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,18 +114,14 @@ class RunResult:
 
 def run(request: RunRequest) -> RunResult:
     """Develop the request's genome and write, behave and draw what it asks for."""
-    _check_flags(request)
-    with _outside_paths(request.allow_outside_paths):
-        return _run(request)
-
-
-def _run(request: RunRequest) -> RunResult:
     from morphogen.progress import StepProgress
     from morphogen.scheduler import Simulation
 
+    _check_flags(request)
     notes: list[str] = []
     genome, recorder = _genome_and_recorder(request, notes)
-    sim = Simulation(genome, seed=request.seed, recorder=recorder)
+    sim = Simulation(genome, seed=request.seed, recorder=recorder,
+                     allow_outside_paths=request.allow_outside_paths)
     scene = _check_run(request, sim)
     checkpoint_path = _checkpoint_path(request, sim)
     progress = StepProgress(sim, request.steps) if request.progress else None
@@ -188,25 +182,6 @@ def _check_flags(request: RunRequest) -> None:
                          "run is short; run it whole)")
 
 
-@contextmanager
-def _outside_paths(allowed: bool) -> Iterator[None]:
-    """The recorder plugin's permission for genome paths outside the run's folder."""
-    if not allowed:
-        yield
-        return
-    from morphogen.plugins.recorder import ALLOW_ENV
-
-    previous = os.environ.get(ALLOW_ENV)
-    os.environ[ALLOW_ENV] = "1"
-    try:
-        yield
-    finally:
-        if previous is None:
-            del os.environ[ALLOW_ENV]
-        else:
-            os.environ[ALLOW_ENV] = previous
-
-
 def prepared_genome(request: RunRequest) -> Any:
     """The genome to grow: the file (or shipped name) with ``environment`` and
     ``overrides`` applied; a path when neither is given, else validated data."""
@@ -216,13 +191,16 @@ def prepared_genome(request: RunRequest) -> Any:
     if request.environment is not None:
         from morphogen.plugins.environment import with_environment
 
-        genome = with_environment(genome, request.environment)
+        genome = with_environment(genome, request.environment,
+                                  allow_outside_paths=request.allow_outside_paths)
     if request.overrides:
-        genome = with_overrides(genome, request.overrides)
+        genome = with_overrides(genome, request.overrides,
+                                allow_outside_paths=request.allow_outside_paths)
     return genome
 
 
-def with_overrides(genome: Any, assignments: tuple[str, ...] | list[str]) -> dict[str, Any]:
+def with_overrides(genome: Any, assignments: tuple[str, ...] | list[str], *,
+                   allow_outside_paths: bool = False) -> dict[str, Any]:
     """The genome's data (a file or a mapping) with each ``KEY=VALUE`` of ``--set``
     applied (KEY a dotted field path, VALUE read as YAML), validated.
 
@@ -237,14 +215,15 @@ def with_overrides(genome: Any, assignments: tuple[str, ...] | list[str]) -> dic
 
     name = "the genome"
     if isinstance(genome, Path):
-        load_genome(genome)  # the file's own problems, named in the file
+        load_genome(genome, allow_outside_paths=allow_outside_paths)  # named in the file
         name, genome = str(genome), yaml.safe_load(genome.read_text(encoding="utf-8"))
     pairs = [parse_assignment(a) for a in assignments]
     try:
         data = apply_overrides(genome, pairs)
     except GenomeError as exc:
         raise GenomeError(f"--set {exc}") from None
-    load_genome(data, name=f"{name} with --set {' '.join(assignments)}")
+    load_genome(data, name=f"{name} with --set {' '.join(assignments)}",
+                allow_outside_paths=allow_outside_paths)
     return data
 
 
@@ -252,34 +231,29 @@ def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, An
     """The genome and the recorder of the run (None: not recording). The genome's own
     ``plugins.recorder`` block records inside the run's folder; without rerun-sdk the
     recording is skipped with a note."""
+    from morphogen.genome import load_genome
+
     genome = prepared_genome(request)
+    allowed = request.allow_outside_paths
     rerun_to, block = request.rerun, None
     if request.resume is None:
-        from morphogen.genome import load_genome
-
-        block = getattr(load_genome(genome).plugins, "recorder", None)
+        block = getattr(load_genome(genome, allow_outside_paths=allowed).plugins, "recorder",
+                        None)
     if rerun_to is None and request.folder is not None and block is not None:
         rerun_to = request.folder / block.path
     if (rerun_to is not None or block is not None) and not extras.has("record"):
         notes.append(extras.skipped("recording", "record"))
-        return _without_recorder(genome), None
+        data = load_genome(genome, allow_outside_paths=allowed).model_dump(exclude_unset=True)
+        (data.get("plugins") or {}).pop("recorder", None)
+        return data, None
     if rerun_to is None:
         return genome, None
     from morphogen.record.recorder import recording_setup
 
     try:
-        return recording_setup(genome, rerun_to)
+        return recording_setup(genome, rerun_to, allow_outside_paths=allowed)
     except OSError as exc:
         raise UsageError(f"--rerun {rerun_to}: {exc.strerror or exc}") from None
-
-
-def _without_recorder(genome: Any) -> Any:
-    """The genome without its ``plugins.recorder`` block."""
-    from morphogen.genome import load_genome
-
-    data = load_genome(genome).model_dump(exclude_unset=True)
-    (data.get("plugins") or {}).pop("recorder", None)
-    return data
 
 
 def _check_run(request: RunRequest, sim: Any) -> Any:

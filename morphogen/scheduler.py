@@ -84,10 +84,11 @@ class Simulation:
     """
 
     def __init__(self, genome: Any, *, seed: int | None = 0, plugins: Sequence[Any] = (),
-                 recorder: Any = None) -> None:
+                 recorder: Any = None, allow_outside_paths: bool = False) -> None:
         extra = [*plugins, *([recorder] if recorder is not None else [])]
         self.registry = PluginRegistry(extra)
-        self.genome = load_genome(genome, registry=self.registry)
+        self.genome = load_genome(genome, registry=self.registry,
+                                  allow_outside_paths=allow_outside_paths)
         if seed is None:
             warnings.warn("no seed given: using seed 0", stacklevel=2)
             seed = 0

@@ -324,7 +324,8 @@ def constrain_positions(ctx) -> np.ndarray | None:
     return x if moved else None
 
 
-def with_environment(genome_path: str | Path, environment_path: str | Path) -> dict:
+def with_environment(genome_path: str | Path, environment_path: str | Path, *,
+                     allow_outside_paths: bool = False) -> dict:
     """The genome file's content with ``plugins.environment`` replaced by the
     environment file's (``morphogen run --environment``), validated.
 
@@ -338,7 +339,7 @@ def with_environment(genome_path: str | Path, environment_path: str | Path) -> d
     from morphogen.genome import load_genome
     from morphogen.genome_yaml import read_yaml
 
-    load_genome(genome_path)  # the genome's own problems, named in its own file
+    load_genome(genome_path, allow_outside_paths=allow_outside_paths)  # named in its file
     data, _ = read_yaml(Path(genome_path))
     env, _ = read_yaml(Path(environment_path))
     try:
@@ -350,7 +351,8 @@ def with_environment(genome_path: str | Path, environment_path: str | Path) -> d
     data.setdefault("plugins", {})
     data["plugins"] = dict(data["plugins"] or {}, environment=env)
     try:
-        return load_genome(data).model_dump(exclude_unset=True)
+        return load_genome(data, allow_outside_paths=allow_outside_paths).model_dump(
+            exclude_unset=True)
     except GenomeError as exc:
         raise GenomeError(f"{genome_path} in the environment {environment_path}: "
                           f"{str(exc).split(': ', 1)[-1]}") from None

@@ -9,14 +9,13 @@ the run's ``ctx``.
 
 A genome's ``path`` is relative and stays inside the run's folder: an
 absolute path or one with ``..`` is refused (GenomeError naming
-``plugins.recorder.path``) unless ``morphogen run --allow-outside-paths`` (or
-``MORPHOGEN_ALLOW_OUTSIDE_PATHS=1``) permits it; ``morphogen run --out DIR``
-writes it under DIR.
+``plugins.recorder.path``) unless the caller permits it
+(``morphogen run --allow-outside-paths``, ``load_genome(...,
+allow_outside_paths=True)``); ``morphogen run --out DIR`` writes it under DIR.
 """
 
 from __future__ import annotations
 
-import os
 import weakref
 from pathlib import PurePath, PureWindowsPath
 from typing import Any
@@ -39,25 +38,17 @@ def declare_behaviour() -> Behaviour:
 
 
 @hookimpl
-def check_genome(genome: Any) -> list[str] | None:
+def check_genome(genome: Any, allow_outside_paths: bool) -> list[str] | None:
     """A genome is data from anyone: its output path stays inside the run's folder."""
     params = getattr(genome.plugins, "recorder", None)
-    if params is None or outside_paths_allowed():
+    if params is None or allow_outside_paths:
         return None
     path = PurePath(params.path)
     if path.is_absolute() or PureWindowsPath(params.path).is_absolute() or ".." in path.parts:
         return [f"plugins.recorder.path: {params.path!r} leaves the run's folder (an absolute "
                 "path or '..'); a genome may only name paths inside the run's --out folder "
-                f"(run with --allow-outside-paths, or set {ALLOW_ENV}=1, to permit it)"]
+                "(run with --allow-outside-paths to permit it)"]
     return None
-
-
-#: Environment variable that lets genomes name absolute or '..' paths (``--allow-outside-paths``).
-ALLOW_ENV = "MORPHOGEN_ALLOW_OUTSIDE_PATHS"
-
-
-def outside_paths_allowed() -> bool:
-    return os.environ.get(ALLOW_ENV, "").strip().lower() in ("1", "yes", "true", "on")
 
 
 @hookimpl

@@ -116,11 +116,12 @@ def _recording(path: str) -> dict:
 def test_a_genome_naming_an_output_outside_its_run_is_refused(path, monkeypatch):
     from morphogen.genome import load_genome
 
-    monkeypatch.delenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", raising=False)
     with pytest.raises(morphogen.GenomeError, match=r"plugins\.recorder\.path.*leaves"):
         load_genome(_recording(path))
-    monkeypatch.setenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", "1")
-    load_genome(_recording(path))
+    monkeypatch.setenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", "1")  # no permission from outside
+    with pytest.raises(morphogen.GenomeError, match=r"plugins\.recorder\.path.*leaves"):
+        load_genome(_recording(path))
+    load_genome(_recording(path), allow_outside_paths=True)
 
 
 def test_the_cli_refuses_an_outside_path_and_writes_an_inside_one_under_out(tmp_path, capsys):
@@ -134,6 +135,9 @@ def test_the_cli_refuses_an_outside_path_and_writes_an_inside_one_under_out(tmp_
     good.write_text(yaml.safe_dump(_recording("rec/run.rrd")))
     assert main(["run", str(good), "--out", str(tmp_path / "o"), "--quiet"]) == 0
     assert (tmp_path / "o" / "rec" / "run.rrd").exists()
+    assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--quiet",
+                 "--allow-outside-paths"]) == 0  # permitted by the flag, for this run only
+    assert (tmp_path / "escape.rrd").exists()
 
 
 def test_a_billion_laughs_genome_is_refused_in_under_a_second(tmp_path):

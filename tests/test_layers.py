@@ -81,7 +81,8 @@ def test_no_module_imports_a_private_name_of_another(path):
 
 def test_the_private_import_check_sees_one(tmp_path):
     sample = tmp_path / "sample.py"
-    sample.write_text("from morphogen.genome import _format\nfrom morphogen._numba_kernels import x\n"
+    sample.write_text("from morphogen.genome import _format\n"
+                      "from morphogen._numba_kernels import x\n"
                       "from morphogen.genome import load_genome\n")
     assert len(_private_imports(sample)) == 2
 

@@ -412,8 +412,8 @@ class Recorder:
                 values.clear()
 
 
-def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str]
-                    ) -> tuple[dict[str, Any], Recorder]:
+def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str], *,
+                    allow_outside_paths: bool = False) -> tuple[dict[str, Any], Recorder]:
     """The genome and recorder of ``morphogen run GENOME --rerun FILE.rrd``.
 
     The genome's own ``plugins.recorder`` block, if any, gives the settings
@@ -429,7 +429,8 @@ def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str]
     """
     from morphogen.genome import load_genome
 
-    data = load_genome(genome).model_dump(exclude_unset=True)
+    data = load_genome(genome, allow_outside_paths=allow_outside_paths).model_dump(
+        exclude_unset=True)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     block = (data.get("plugins") or {}).pop("recorder", None) or {}
     params = RecorderParams.model_validate({**block, "path": os.fspath(path)})
