@@ -290,7 +290,11 @@ def _add_search_parsers(sub: Any) -> None:
     evolve.add_argument("--sigma", type=_positive_float, default=0.2,
                         help="initial CMA-ES step as a fraction of each gene's range "
                         "(default 0.2)")
-    evolve.add_argument("--repeats", type=_positive_int, default=1,
+    evolve.add_argument("--split", default=None, metavar="NAME",
+                        help="score each candidate on the development seeds of this split "
+                        "of the held-out protocol (train 0-15, validate 16-47, test 48-111; "
+                        "joined by +, e.g. train+validate: 48 seeds); instead of --repeats")
+    evolve.add_argument("--repeats", type=_positive_int, default=None,
                         help="evaluations (development seeds) per candidate (default 1)")
     evolve.add_argument("--score", choices=("mean", "q25", "min"), default="mean",
                         help="a candidate's score from its repeats' fitness: mean, q25 (the "
@@ -342,10 +346,14 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
 
     if not 0 <= args.structure_rate <= 1:
         raise UsageError(f"--structure-rate must be in [0, 1], got {args.structure_rate}")
+    if args.split is not None and args.repeats is not None:
+        raise UsageError(f"--split {args.split} and --repeats {args.repeats}: the split's "
+                         "seeds are the repeats; give one of them")
     params = [parse_param(p) for p in args.param]
     outcome = _search_call(args, lambda: run_evolve(
         args.genome, out=args.out, task=args.task, budget=args.budget,
-        population=args.population, sigma=args.sigma, repeats=args.repeats, score=args.score,
+        population=args.population, sigma=args.sigma, repeats=args.repeats or 1,
+        split=args.split, score=args.score,
         failed_repeat=args.failed_repeat,
         structure_rate=args.structure_rate, seed=args.seed, params=params,
         fitness=args.fitness, seconds=args.seconds, scheduler=args.scheduler,

@@ -13,7 +13,12 @@ Prints a markdown table (cells, growth steps and seconds, distance in body
 lengths, COM start → end, what it rests on) and the counts, and writes
 DIR/walk_seeds.json. ``--set KEY=VALUE`` overrides a genome field (dotted
 path, YAML value) for every seed, e.g. ``--set numerics.settle=fire``.
+``--split train|validate|test`` (or ``train+validate``) takes the seeds of the
+held-out protocol (morphogen/protocol.py: train 0-15, validate 16-47, test
+48-111) and counts each block of 16 too; choices are made on train and
+validate, test reports them once.
 
+    .venv/bin/python tools/walk_seeds.py --split validate --jobs 2 --out out/walk_validate
     .venv/bin/python tools/walk_seeds.py --seeds 0-15 --out out/walk_seeds
     .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set numerics.settle=fire
     .venv/bin/python tools/walk_seeds.py --jobs 2 --set physics.horseshoe=2.0
@@ -32,6 +37,10 @@ from typing import Any
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from morphogen.errors import UsageError
+from morphogen.protocol import split_seeds
+
 
 def seed_list(text: str) -> list[int]:
     """'0-15' or '0,3,5' → seeds."""
@@ -99,19 +108,23 @@ def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genome", default="genomes/quadruped.yaml")
-    parser.add_argument("--seeds", default="0-15")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--seeds", default=None, help="e.g. 0-15 or 0,3,5 (default 0-15)")
+    which.add_argument("--split", default=None, metavar="NAME",
+                       help="the seeds of a split of the protocol: train, validate, test, "
+                       "or joined by + (train+validate)")
     parser.add_argument("--behave-seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--out", type=Path, default=Path("out/walk_seeds"))
     parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
     args = parser.parse_args(argv)
     try:
-        seeds = seed_list(args.seeds)
+        seeds = split_seeds(args.split) if args.split else seed_list(args.seeds or "0-15")
         with open(args.genome) as f:
             genome = yaml.safe_load(f)
         for assignment in args.set:
             genome = apply_override(genome, assignment)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, UsageError) as exc:
         parser.error(str(exc))
     rows = []
     if args.jobs < 1:
@@ -125,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {"genome": args.genome, "set": args.set, "behave_seed": args.behave_seed,
+               "split": args.split, "blocks": block_counts(rows),
                "rows": rows, "stand": sum(r["stands"] for r in rows),
                "walk": sum(r["walks"] for r in rows), "seeds": len(rows),
                "median_distance_m": statistics.median(r["distance_m"] for r in rows),
@@ -145,7 +159,25 @@ def main(argv: list[str] | None = None) -> int:
           f"median distance {summary['median_distance_m']:.2f} m, median sway "
           f"{summary['median_sway_m']:.3f} m, median growth "
           f"{summary['median_grow_s']:.1f} s")
+    if len(summary["blocks"]) > 1:
+        print("by block of 16: " + "; ".join(
+            f"{b['seeds']}: stand {b['stand']}, walk {b['walk']}" for b in summary["blocks"]))
     return 0
+
+
+def block_counts(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Stand and walk counts per block of 16 seeds (0-15, 16-31, ...) that the rows touch."""
+    from morphogen.protocol import BLOCK
+
+    out: dict[int, dict[str, Any]] = {}
+    for r in rows:
+        k = r["seed"] // BLOCK
+        b = out.setdefault(k, {"seeds": f"{k * BLOCK}-{k * BLOCK + BLOCK - 1}", "n": 0,
+                               "stand": 0, "walk": 0})
+        b["n"] += 1
+        b["stand"] += bool(r["stands"])
+        b["walk"] += bool(r["walks"])
+    return [out[k] for k in sorted(out)]
 
 
 if __name__ == "__main__":

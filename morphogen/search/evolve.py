@@ -140,6 +140,12 @@ class Search:
 
     score: str = "mean"
     failed_repeat: str = "fail"
+    #: The development seed of each repeat (default ``seed`` ... ``seed + repeats - 1``).
+    eval_seeds: tuple[int, ...] = ()
+
+    def seed_of(self, repeat: int) -> int:
+        """The development seed of the ``repeat``-th evaluation of every candidate."""
+        return self.eval_seeds[repeat] if self.eval_seeds else self.seed + repeat
 
     def key(self, cand: Candidate, repeat: int) -> str:
         """The results.csv key of one evaluation of ``cand``."""
@@ -185,14 +191,14 @@ def evaluate(run: SearchRun, search: Search, cands: Sequence[Candidate]) -> None
         for r in range(search.repeats):
             key = search.key(c, r)
             meta[key] = {"generation": c.generation, "candidate": c.index, "repeat": r,
-                         "seed": search.seed + r, **cells}
+                         "seed": search.seed_of(r), **cells}
             if run.table.done(key):
                 if run.table.rows[key]["genome"] != c.digest:
                     raise UsageError(f"--resume {run.folder}: evaluation {key} of "
                                      "results.csv is of another genome than this replay "
                                      "proposes (the run is not the same)")
                 continue
-            specs.append(EvalSpec(key=key, genome=c.data, seed=search.seed + r,
+            specs.append(EvalSpec(key=key, genome=c.data, seed=search.seed_of(r),
                                   **search.spec))
     run.evaluate(specs, meta, batch=str(cands[0].generation) if cands else None)
     for c in cands:
@@ -301,6 +307,7 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                population: int | None = None, sigma: float = 0.2, repeats: int = 1,
                score: str = "mean", failed_repeat: str = "fail",
                structure_rate: float = 0.25, seed: int = 0,
+               split: str | None = None,
                params: Sequence[tuple[str, tuple[float, float] | None]] = (),
                fitness: str | None = None, seconds: float = 10.0,
                scheduler: str | None = None, workers: int | None = None, resume: bool = False,
@@ -327,6 +334,9 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
             fitness; recorded in ``evolve.json`` unless ``fail``).
         structure_rate: probability that a candidate's body plan is mutated.
         seed: seeds the run's one generator, and the first evaluation seed.
+        split: score every candidate on the development seeds of this split of the
+            held-out protocol (:func:`morphogen.protocol.split_seeds`, e.g.
+            ``train+validate``: 48 seeds) instead: ``repeats`` becomes their number.
         params: gene patterns and ranges (:func:`morphogen.search.genes.parse_param`).
         scheduler, workers, client: where evaluations run (see the sweep).
         resume: go on with the run in ``out``.
@@ -341,6 +351,12 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
     """
     from morphogen.search.tasks import registry
 
+    eval_seeds: tuple[int, ...] = ()
+    if split is not None:
+        from morphogen.protocol import split_seeds
+
+        eval_seeds = tuple(split_seeds(split))
+        repeats = len(eval_seeds)
     _check_settings(budget, sigma, repeats, structure_rate, score, failed_repeat)
     aliased, text = read_genome_data(genome)
     genes = find_genes(aliased, params)
@@ -354,7 +370,8 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                            structure_rate=structure_rate, seed=seed,
                            **({"score": score} if score != "mean" else {}),
                            **({"failed_repeat": failed_repeat}
-                              if failed_repeat != "fail" else {}))
+                              if failed_repeat != "fail" else {}),
+                           **({"split": split} if split is not None else {}))
     generations = budget // (lam * repeats)
     total = generations * lam * repeats
     with SearchRun(out, "evolve", description, evolve_columns(genes), resume=resume,
@@ -365,7 +382,7 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                         {"scene": scene, "fitness": fit, "seconds": seconds,
                          "source": str(genome)},
                         _strategy(genes, sigma, lam, rng), rng, BodyPlan.of(base),
-                        score=score, failed_repeat=failed_repeat)
+                        score=score, failed_repeat=failed_repeat, eval_seeds=eval_seeds)
         run.start_progress(total, done=min(len(run.table.rows), total))
         best: dict[str, Path] = {}
         for gen in range(generations):

@@ -1,0 +1,56 @@
+"""The held-out protocol: train 0-15, validate 16-47, test 48-111, in blocks of 16."""
+
+from __future__ import annotations
+
+import pytest
+
+from morphogen.errors import UsageError
+from morphogen.protocol import BLOCK, SPLITS, blocks, split_of, split_seeds
+from tool_module import load_tool
+
+
+def test_the_splits_are_disjoint_blocks_of_sixteen():
+    assert split_seeds("train") == list(range(16))
+    assert split_seeds("validate") == list(range(16, 48))
+    assert split_seeds("test") == list(range(48, 112))
+    assert [len(b) for b in blocks("test")] == [BLOCK] * 4
+    every = [s for r in SPLITS.values() for s in r]
+    assert len(every) == len(set(every)) == 112
+    assert split_seeds("train+validate") == list(range(48))
+    assert split_of(15) == "train" and split_of(16) == "validate" and split_of(111) == "test"
+    assert split_of(112) == "beyond"
+
+
+@pytest.mark.parametrize("name", ["tset", "train+train", "", "train+"])
+def test_a_bad_split_is_refused_naming_the_choices(name):
+    with pytest.raises(UsageError, match="expected one of train, validate, test"):
+        split_seeds(name)
+
+
+def test_an_evolution_on_a_split_scores_every_candidate_on_its_seeds():
+    from morphogen.search.evolve import Search
+
+    fields = dict(genes=[], base={}, population=2, repeats=48, seed=7, structure_rate=0.0,
+                  spec={}, es=None, rng=None, plan=None)
+    on_split = Search(**fields, eval_seeds=tuple(split_seeds("train+validate")))
+    assert [on_split.seed_of(r) for r in range(48)] == list(range(48))
+    plain = Search(**{**fields, "repeats": 3})
+    assert [plain.seed_of(r) for r in range(3)] == [7, 8, 9]  # without: seed, seed + 1, ...
+
+
+def test_evolve_refuses_a_split_with_repeats_and_an_unknown_split(tmp_path, capsys):
+    from morphogen.cli import main
+
+    base = ["evolve", "quadruped", "--out", str(tmp_path / "x"), "--budget", "96"]
+    assert main([*base, "--split", "train", "--repeats", "4"]) == 2
+    assert "the split's seeds are the repeats" in capsys.readouterr().err
+    assert main([*base, "--split", "holdout"]) == 2
+    assert "expected one of train, validate, test" in capsys.readouterr().err
+
+
+def test_walk_seeds_takes_a_split_and_counts_its_blocks():
+    walk_seeds = load_tool("walk_seeds")
+    rows = [{"seed": s, "stands": True, "walks": s % 2 == 0} for s in range(16, 48)]
+    assert walk_seeds.block_counts(rows) == [
+        {"seeds": "16-31", "n": 16, "stand": 16, "walk": 8},
+        {"seeds": "32-47", "n": 16, "stand": 16, "walk": 8}]
