@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from tool_module import load_tool
 
 from morphogen.errors import UsageError
 from morphogen.protocol import BLOCK, SPLITS, blocks, split_of, split_seeds
-from tool_module import load_tool
 
 
 def test_the_splits_are_disjoint_blocks_of_sixteen():
