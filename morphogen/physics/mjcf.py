@@ -1,0 +1,180 @@
+"""The laid-out body as MJCF, MuJoCo's model format (no mujoco import here).
+
+:func:`mjcf_text` writes a :class:`~morphogen.physics.plan.Plan` (the body as
+the backends see it) as one MJCF document that ``mujoco.MjModel.from_xml_string``
+loads, element for element:
+
+- every rigid body (a compound of bone, joint and shod hoof cells, or one free
+  cell) is a ``<body>`` with a free joint, at its centre of mass and principal
+  axes, its ``<inertial>`` the plan's mass and principal moments; each of its
+  cells is a sphere ``<geom>`` (its collision radius, the friction of its
+  tissue) and a ``<site>`` where links attach;
+- every elastic link (flesh, muscle, hoof, joint spring) is a spatial
+  ``<tendon>`` between the two cells' sites, with the link's stiffness,
+  damping and rest length;
+- every hinge (``physics.joints: spring_hinge`` or ``hinge``) is two
+  ``<connect>`` equalities at its two pivots, the two ball joints of the
+  PyBullet world;
+- every muscle link is a ``<general>`` actuator on its tendon: with control
+  a in [0, 1] it pulls with k·L0·amplitude·a, which is the tendon's spring with
+  its rest length shortened to L0·(1 − amplitude·a), as a contracting muscle;
+  the ``<custom>`` block names each actuator's group and gives the group's
+  schedule (period, phase, amplitude, duty);
+- cells collide with the world, not with each other (``contype``/``conaffinity``
+  as PyBullet's collision groups), and the floor is a plane at z = 0.
+
+Units are SI (m, kg, s), as in the plan.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from morphogen.atomic import atomic_write_text
+from morphogen.physics.body import BONE, HOOF, JOINT, MuscleSchedule
+from morphogen.physics.plan import Plan
+from morphogen.physics.settings import PhysicsSettings
+
+#: Collision bits: cells touch the world (bit 1) and never each other.
+WORLD_BITS, CELL_BITS = 1, 2
+
+
+def body_name(plan: Plan, b: int) -> str:
+    """``bone{b}`` for a rigid compound or a skeletal cell, ``cell{c}`` for a free cell."""
+    rb = plan.bodies[b]
+    if len(rb.cells) == 1 and plan.tissue[rb.cells[0]] not in (BONE, JOINT):
+        return f"cell{int(rb.cells[0])}"
+    return f"bone{b}"
+
+
+def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
+              schedules: Sequence[MuscleSchedule] = (), group_names: Sequence[str] = (),
+              model: str = "morphogen", gravity: float = 9.81, floor: bool = True) -> str:
+    """The MJCF document of ``plan`` (see the module).
+
+    Args:
+        plan: the laid-out body (:func:`morphogen.physics.plan.make_plan`).
+        settings: its physics settings (time step, friction).
+        schedules: one schedule per muscle group (``plan.spring_group`` indexes them).
+        group_names: the muscle groups' names, as many as ``schedules``.
+        model: the model's name.
+        gravity: m/s², down the z axis.
+        floor: add the floor plane.
+    """
+    root = ET.Element("mujoco", model=model)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true",
+                  inertiafromgeom="false", boundmass="0", boundinertia="0")
+    ET.SubElement(root, "option", timestep=_num(settings.dt / settings.substeps),
+                  gravity=_vec((0.0, 0.0, -gravity)))
+    world = ET.SubElement(root, "worldbody")
+    if floor:
+        ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05",
+                      friction=_vec((settings.cell_friction, 0.005, 0.0001)),
+                      contype=str(WORLD_BITS), conaffinity=str(WORLD_BITS | CELL_BITS))
+    for b in range(len(plan.bodies)):
+        _body(world, plan, settings, b)
+    _tendons(root, plan)
+    _hinges(root, plan)
+    _muscles(root, plan, schedules, group_names)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_mjcf(path: str | os.PathLike[str], plan: Plan, settings: PhysicsSettings,
+               **kwargs: object) -> Path:
+    """Write :func:`mjcf_text` to ``path`` atomically; the path."""
+    return atomic_write_text(path, mjcf_text(plan, settings, **kwargs))  # type: ignore[arg-type]
+
+
+def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int) -> None:
+    rb = plan.bodies[b]
+    el = ET.SubElement(world, "body", name=body_name(plan, b), pos=_vec(rb.com),
+                       quat=_vec(quaternion(rb.rotation)))
+    ET.SubElement(el, "freejoint", name=f"{body_name(plan, b)}_free")
+    ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(rb.mass),
+                  diaginertia=_vec(rb.inertia))
+    skeletal = len(rb.cells) > 1 or plan.tissue[rb.cells[0]] in (BONE, JOINT)
+    for c, local in zip(rb.cells.tolist(), rb.local, strict=True):
+        mu = settings.hoof_friction if plan.tissue[c] == HOOF else settings.cell_friction
+        roll = settings.bone_rolling_friction if skeletal else 0.0001
+        ET.SubElement(el, "geom", name=f"c{c}", type="sphere", size=_num(plan.radii[c]),
+                      pos=_vec(local), friction=_vec((mu, roll, roll)),
+                      contype=str(CELL_BITS), conaffinity=str(WORLD_BITS))
+        ET.SubElement(el, "site", name=f"s{c}", pos=_vec(local))
+
+
+def _tendons(root: ET.Element, plan: Plan) -> None:
+    if not len(plan.springs):
+        return
+    tendon = ET.SubElement(root, "tendon")
+    for i, (a, b) in enumerate(plan.springs.tolist()):
+        el = ET.SubElement(tendon, "spatial", name=f"link{i}",
+                           stiffness=_num(plan.stiffness[i]), damping=_num(plan.damping[i]),
+                           springlength=_num(plan.rest[i]))
+        ET.SubElement(el, "site", site=f"s{a}")
+        ET.SubElement(el, "site", site=f"s{b}")
+
+
+def _hinges(root: ET.Element, plan: Plan) -> None:
+    if not plan.hinges:
+        return
+    equality = ET.SubElement(root, "equality")
+    for k, hinge in enumerate(plan.hinges):
+        a, b = hinge.bodies
+        for j, pivot in enumerate(hinge.pivots_a):
+            ET.SubElement(equality, "connect", name=f"hinge{k}_{j}",
+                          body1=body_name(plan, a), body2=body_name(plan, b),
+                          anchor=_vec(pivot))
+
+
+def _muscles(root: ET.Element, plan: Plan, schedules: Sequence[MuscleSchedule],
+             group_names: Sequence[str]) -> None:
+    links = np.flatnonzero(plan.spring_group >= 0)
+    if not len(links) or not schedules:
+        return
+    actuator = ET.SubElement(root, "actuator")
+    custom = ET.SubElement(root, "custom")
+    for g, schedule in enumerate(schedules):
+        name = group_names[g] if g < len(group_names) else str(g)
+        ET.SubElement(custom, "numeric", name=f"schedule:{name}", data=_vec(
+            (schedule.period, schedule.phase, schedule.amplitude, schedule.duty)))
+    for i in links.tolist():
+        g = int(plan.spring_group[i])
+        pull = plan.stiffness[i] * plan.rest[i] * schedules[g].amplitude
+        name = group_names[g] if g < len(group_names) else str(g)
+        ET.SubElement(actuator, "general", name=f"muscle:{name}:{i}", tendon=f"link{i}",
+                      ctrlrange="0 1", gainprm=_num(-pull), biastype="none")
+
+
+def quaternion(rotation: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) unit quaternion of a (3, 3) proper rotation matrix, w >= 0."""
+    m = np.asarray(rotation, dtype=np.float64)
+    trace = np.trace(m)
+    if trace > 0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
+                      (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.empty(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def _num(value: float) -> str:
+    return repr(float(value))
+
+
+def _vec(values: Sequence[float] | np.ndarray) -> str:
+    return " ".join(repr(float(v)) for v in values)
