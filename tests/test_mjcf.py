@@ -103,3 +103,11 @@ def test_quaternion_of_a_rotation_turns_like_it():
         back = np.zeros(9)
         mujoco.mju_quat2Mat(back, q)
         assert np.allclose(back.reshape(3, 3), r, atol=1e-12) and q[0] >= 0
+
+
+def test_mujoco_steps_the_loaded_body_without_a_warning(laid_out):
+    _, _, _, _, m = laid_out
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, nstep=200)
+    assert all(w.number == 0 for w in d.warning), [w.number for w in d.warning]
+    assert np.all(np.isfinite(d.qpos))
