@@ -1,0 +1,84 @@
+"""What one evaluation costs: grow the quadruped, walk it 10 s on the floor; against a revision.
+
+One evaluation is what a sweep or an evolution pays per candidate and seed:
+``develop`` then ``behave``. Each run is a fresh interpreter that first grows
+and walks a warm-up body (seed 1; imports, numba's compiled loops and
+pybullet loaded, as in a long-lived worker), then times the evaluation of
+``--seed`` (default 0), split into growth and behaviour. Runs alternate
+between the revision and the working tree (``--repeats`` pairs) so that both
+see the same machine load; prints the medians and their ratio, and writes
+``DIR/bench_evaluation.json``.
+
+    .venv/bin/python tools/bench_evaluation.py --against a7c946b --repeats 5
+    .venv/bin/python tools/bench_evaluation.py --against HEAD~3 --seconds 2 --genome blob
+
+Exit status 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from same_embryos import alternating, revision_workspace  # noqa: E402
+
+#: Run in a fresh interpreter: a warm-up evaluation (seed 1), then the timed one.
+EVALUATION = r"""
+import json, sys, time, yaml, morphogen
+from morphogen.physics.embryo_run import behave
+with open(sys.argv[1]) as f:
+    genome = yaml.safe_load(f)
+genome.pop("expect", None)
+seconds, seed = float(sys.argv[2]), int(sys.argv[3])
+behave(morphogen.develop(genome, seed=1), "floor", seconds=min(seconds, 1.0), seed=0)
+t0 = time.perf_counter()
+embryo = morphogen.develop(genome, seed=seed)
+t1 = time.perf_counter()
+behave(embryo, "floor", seconds=seconds, seed=0)
+t2 = time.perf_counter()
+print(json.dumps({"grow_s": t1 - t0, "behave_s": t2 - t1, "evaluation_s": t2 - t0}))
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", required=True, metavar="REV",
+                        help="the git revision to compare with")
+    parser.add_argument("--genome", default="quadruped",
+                        help="a shipped genome's name or a file (default quadruped)")
+    parser.add_argument("--seed", type=int, default=0, help="development seed (default 0)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="walk, s (default 10)")
+    parser.add_argument("--repeats", type=int, default=5, help="pairs of runs (default 5)")
+    parser.add_argument("--out", type=Path, default=Path("out/bench_evaluation"))
+    args = parser.parse_args(argv)
+    if args.repeats < 1 or not args.seconds > 0 or args.seed < 0:
+        parser.error("--repeats must be >= 1, --seconds > 0 and --seed >= 0")
+    genome = Path(args.genome)
+    if not genome.is_file():
+        genome = ROOT / "genomes" / f"{args.genome}.yaml"
+    if not genome.is_file():
+        parser.error(f"--genome {args.genome}: no such file or shipped genome")
+    with revision_workspace(parser, args.against, "bench_evaluation") as (source, work):
+        medians = alternating(EVALUATION, str(genome.resolve()), args.repeats, source, work,
+                              extra=(str(args.seconds), str(args.seed)), what="evaluation")
+    old, new = medians["revision"], medians["working tree"]
+    ratios = {k: old[k] / new[k] for k in old}
+    print(f"| median of {args.repeats} | {args.against} | working tree | faster |")
+    print("|---|---:|---:|---:|")
+    for key in ("grow_s", "behave_s", "evaluation_s"):
+        print(f"| {key} | {old[key]:.3f} | {new[key]:.3f} | {ratios[key]:.2f}x |")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bench_evaluation.json").write_text(json.dumps(
+        {"against": args.against, "genome": str(genome), "seed": args.seed,
+         "seconds": args.seconds, "repeats": args.repeats, "medians": medians,
+         "ratios": ratios}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
