@@ -189,6 +189,35 @@ def test_gradient_and_vector_columns_in_2d(tmp_path, disc_path):
     assert rec.latest("/log/signals", "TextLog:text", 1)[0] == "changed g_probe, expr"
 
 
+class ColumnProbe:
+    """Copies every per-cell column at the end of each step."""
+
+    def __init__(self) -> None:
+        self.columns: dict[int, dict[str, np.ndarray]] = {}
+
+    @morphogen.hookimpl
+    def declare_behaviour(self):
+        return morphogen.Behaviour(name="column_probe", scope="genome")
+
+    @morphogen.hookimpl
+    def on_step_end(self, ctx):
+        self.columns[ctx.step + 1] = {name: ctx.column(name).copy() for name in ctx.columns}
+
+
+def test_columns_changed_in_place_are_logged_as_they_were_then(tmp_path):
+    # the gradients and the GRN of disc2d_regions rewrite their columns in place every
+    # step: each logged value is the column at its step, not a later state of it
+    probe = ColumnProbe()
+    path, _ = _record(tmp_path, GENOMES / "disc2d_regions.yaml", "regions", steps=40,
+                      plugins=[probe])
+    rec = read_recording(path)
+    for step, columns in probe.columns.items():
+        for name in ("W", "E", "N", "S", "source:W", "stopped"):
+            assert np.array_equal(rec.latest("/cells", name, step), columns[name]), (name, step)
+        assert np.array_equal(rec.latest("/cells", "expression:disc[0]", step),
+                              columns["expression:disc"][:, 0]), step
+
+
 # --- reproducible ---------------------------------------------------------------
 
 def test_two_recordings_of_one_seed_are_identical_in_content(tmp_path, blob_path):

@@ -327,7 +327,9 @@ class Recorder:
                 continue
             if name == "module" and not self._uniform_radius:
                 fields["radii"] = self._radii[column]
-            values.update(column_values(name, column))
+            # the copy: Rerun holds on to the array until it encodes it, after later
+            # stages may have changed the column in place
+            values.update(column_values(name, self._last[name]))
         if fields:
             self._rec.log("/cells", self._points.from_fields(**fields))
         if values:
