@@ -180,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("plugins", help="list plugins, their hooks and parameters")
 
     _add_search_parsers(sub)
+    _add_export_parser(sub)
 
     view = sub.add_parser("view", help="open a recording in the Rerun viewer")
     view.add_argument("recording", type=Path, help=".rrd file (morphogen run --rerun)")
@@ -785,6 +786,38 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_export_parser(sub: Any) -> None:
+    export = sub.add_parser("export", help="write a run in another tool's format (VTK for "
+                            "ParaView)")
+    export.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                        help="the run's --out folder (its embryo.npz)")
+    formats = export.add_mutually_exclusive_group(required=True)
+    formats.add_argument("--vtk", type=Path, metavar="FILE.vtu",
+                         help="a VTK unstructured grid: cells as points with every column "
+                         "as point data, links as lines")
+    export.add_argument("--every", type=_positive_int, default=None, metavar="N",
+                        help="with --vtk: a series from the run's recording every N steps, "
+                        "FILE_0000.vtu ... and FILE.pvd for ParaView")
+    export.add_argument("--recording", type=_rrd_file, default=None, metavar="FILE.rrd",
+                        help="with --every: this recording (default: the one .rrd in RUN_DIR)")
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from morphogen.export.vtk import export_vtk
+
+    try:
+        result = export_vtk(args.run_dir, args.vtk, every=args.every, recording=args.recording)
+    except OSError as exc:   # the output cannot be written
+        print(f"morphogen export: --vtk {args.vtk}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for note in result.notes:
+        print(f"note        {note}")
+    first, last = result.files[0], result.files[-1]
+    shown = str(first) if first == last else f"{first} ... {last} ({len(result.files)} files)"
+    print(f"wrote       {shown}" + (f"  {result.pvd}" if result.pvd is not None else ""))
+    return 0
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from morphogen.record import viewer
 
@@ -805,7 +838,7 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
             "plugin": _cmd_plugin,
             "schema": _cmd_schema,
             "plugins": _cmd_plugins, "view": _cmd_view,
-            "sweep": _cmd_sweep, "evolve": _cmd_evolve}
+            "sweep": _cmd_sweep, "evolve": _cmd_evolve, "export": _cmd_export}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
