@@ -110,3 +110,40 @@ class Embryo:
         summary = atomic_write_text(out / "summary.json",
                                     json.dumps(self.summary(), indent=2) + "\n")
         return {"npz": npz, "summary": summary}
+
+    @classmethod
+    def load(cls, out_dir: str | Path) -> Embryo:
+        """The embryo :meth:`save` wrote into ``out_dir``: its arrays, and its step,
+        seed and stop reason from ``summary.json`` when there is one (no genome,
+        timings or numerics).
+
+        Raises:
+            FileNotFoundError: no ``embryo.npz`` in ``out_dir``.
+            ValueError: ``embryo.npz`` is not an archive that :meth:`save` wrote.
+        """
+        import zipfile
+
+        npz = Path(out_dir) / "embryo.npz"
+        if not npz.is_file():
+            raise FileNotFoundError(f"{npz}: no such file")
+        if not zipfile.is_zipfile(npz):
+            raise ValueError(f"{npz}: not a saved embryo (not an npz archive)")
+        with np.load(npz) as data:
+            arrays = {k: data[k] for k in data.files}
+        missing = [k for k in ("positions", "links", "cell_type", "type_names", "module",
+                               "module_names") if k not in arrays]
+        if missing:
+            raise ValueError(f"{npz}: not a saved embryo (no {', '.join(missing)})")
+        try:
+            summary = json.loads((Path(out_dir) / "summary.json").read_text())
+        except (OSError, ValueError):
+            summary = {}
+        return cls(positions=arrays["positions"], links=arrays["links"],
+                   cell_type=arrays["cell_type"], type_names=tuple(map(str, arrays["type_names"])),
+                   module=arrays["module"], module_names=tuple(map(str, arrays["module_names"])),
+                   gradients={k.removeprefix("gradient_"): v for k, v in arrays.items()
+                              if k.startswith("gradient_")},
+                   columns={k.removeprefix("column_"): v for k, v in arrays.items()
+                            if k.startswith("column_")},
+                   step=int(summary.get("steps", 0)), seed=int(summary.get("seed", 0)),
+                   stop_reason=str(summary.get("stop_reason", "")))

@@ -40,6 +40,8 @@ def _run(tmp_path: Path, name: str, record: bool = False) -> tuple[Path, morphog
 
         recorder = Recorder(run_dir / "rec.rrd", links_every=10)
     embryo = morphogen.develop(GENOMES / f"{name}.yaml", seed=0, steps=STEPS, recorder=recorder)
+    if record:  # a column written after development, as the structure plugin's at birth
+        embryo.columns["at_birth"] = np.arange(embryo.n_cells, dtype=np.int8) % 3
     embryo.save(run_dir)
     return run_dir, embryo
 
@@ -106,8 +108,10 @@ def test_series_every_n_steps_with_pvd_index(tmp_path, capsys):
     meshes = [meshio.read(out.parent / f) for f in files]
     for mesh, step in zip(meshes, steps, strict=True):
         assert int(mesh.field_data["step"][0]) == step
-    # the last frame is the saved embryo (positions as recorded: float32)
+    # the last frame is the saved embryo (positions as recorded: float32), with the
+    # column the recording lacks; the frames before it lack it
     _assert_same_cells(meshes[-1], embryo, atol=1e-5)
+    assert "at_birth" not in meshes[-2].point_data
     assert np.array_equal(_lines(meshes[-1]), np.unique(np.sort(embryo.links, 1), axis=0))
     assert int(meshes[-1].field_data["links_step"][0]) == STEPS
     # step 25 is the run grown 25 steps; its links are those logged at step 20
@@ -196,3 +200,20 @@ def test_two_recordings_are_named(tmp_path, capsys, small_run):
             (small_run / name).unlink()
     err = capsys.readouterr().err
     assert "2 recordings" in err and "a.rrd" in err and "b.rrd" in err
+
+
+def test_embryo_load_is_what_save_wrote(tmp_path):
+    run_dir, embryo = _run(tmp_path, "disc2d_regions")
+    loaded = morphogen.Embryo.load(run_dir)
+    for name in ("positions", "links", "cell_type", "module"):
+        assert np.array_equal(getattr(loaded, name), getattr(embryo, name)), name
+    assert (loaded.type_names, loaded.module_names) == (embryo.type_names, embryo.module_names)
+    assert set(loaded.columns) == set(embryo.columns)
+    for name, values in embryo.columns.items():
+        assert loaded.columns[name].dtype == values.dtype
+        assert np.array_equal(loaded.columns[name], values), name
+    assert set(loaded.gradients) == set(embryo.gradients)
+    assert (loaded.step, loaded.seed, loaded.stop_reason) == (STEPS, 0, embryo.stop_reason)
+    assert loaded.summary()["n_links"] == embryo.summary()["n_links"]
+    with pytest.raises(FileNotFoundError):
+        morphogen.Embryo.load(tmp_path)

@@ -29,7 +29,10 @@ What a recording holds per step differs from an embryo in three ways:
   cells' positions has none;
 - a column is the value logged last at or before the step; one whose length
   is not the frame's cell count (a recording cut short) is left out of that
-  frame, and the export says so.
+  frame, and the export says so. Columns written once development is over
+  (the structure plugin's ``tissue`` and ``muscle_group``, at birth) are not
+  in a recording: the frame of the saved embryo's step (the last) takes them
+  from ``embryo.npz``, the frames before it have none.
 """
 
 from __future__ import annotations
@@ -37,7 +40,6 @@ from __future__ import annotations
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-import zipfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,41 +117,21 @@ def _points3d(positions: np.ndarray) -> np.ndarray:
     return np.column_stack([positions, np.zeros(len(positions), dtype=positions.dtype)])
 
 
-def embryo_frame(npz: str | os.PathLike[str]) -> Frame:
-    """The embryo saved in ``npz`` (``embryo.npz`` of a run) as a frame.
+def embryo_frame(embryo: Any) -> Frame:
+    """An :class:`morphogen.embryo.Embryo` as a frame.
 
-    Point data: every ``column_*`` array, and ``cell_type``, ``module`` and each
-    ``gradient_*`` not among them (in an embryo every gradient is a column).
-
-    Raises:
-        UsageError: the file is not an embryo (no positions, links or names).
+    Point data: every column, and ``cell_type``, ``module`` and each gradient
+    not among them (in a grown embryo every gradient is a column).
     """
-    if not zipfile.is_zipfile(npz):
-        raise UsageError(f"{npz}: not a saved embryo (not an npz archive)")
-    try:
-        with np.load(npz) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"{npz}: not a saved embryo ({exc})") from None
-    missing = [k for k in ("positions", "links", "type_names", "module_names")
-               if k not in arrays]
-    if missing:
-        raise UsageError(f"{npz}: not a saved embryo (no {', '.join(missing)})")
-    point_data: dict[str, np.ndarray] = {}
-    for key, values in arrays.items():
-        if key.startswith("column_"):
-            point_data[key.removeprefix("column_")] = values
-    for key in ("cell_type", "module"):
-        if key in arrays:
-            point_data.setdefault(key, arrays[key])
-    for key, values in arrays.items():
-        if key.startswith("gradient_"):
-            point_data.setdefault(key.removeprefix("gradient_"), values)
-    return Frame(positions=arrays["positions"], links=arrays["links"].astype(np.int64),
-                 point_data=point_data,
-                 type_names=tuple(str(n) for n in arrays["type_names"]),
-                 module_names=tuple(str(n) for n in arrays["module_names"]),
-                 step=-1, links_step=None)
+    point_data = dict(embryo.columns)
+    point_data.setdefault("cell_type", embryo.cell_type)
+    point_data.setdefault("module", embryo.module)
+    for name, values in embryo.gradients.items():
+        point_data.setdefault(name, values)
+    return Frame(positions=embryo.positions, links=np.asarray(embryo.links, dtype=np.int64),
+                 point_data=point_data, type_names=tuple(embryo.type_names),
+                 module_names=tuple(embryo.module_names), step=int(embryo.step),
+                 links_step=None)
 
 
 def write_vtu(frame: Frame, path: str | os.PathLike[str]) -> tuple[Path, list[str]]:
@@ -405,17 +387,20 @@ def export_vtk(run_dir: str | os.PathLike[str], vtu: str | os.PathLike[str], *,
         raise UsageError(f"{run_dir}: no such folder")
     if not run_dir.is_dir():
         raise UsageError(f"{run_dir}: not a folder (expected a run's --out folder)")
-    npz = run_dir / "embryo.npz"
-    if not npz.is_file():
-        raise UsageError(f"{run_dir}: no embryo.npz in it (expected the --out folder of "
-                         "morphogen run)")
     if vtu.suffix != ".vtu" or vtu.is_dir():
         raise UsageError(f"--vtk {vtu}: expected a file name ending in .vtu")
-    embryo = embryo_frame(npz)
+    from morphogen.embryo import Embryo
+
+    try:
+        embryo = embryo_frame(Embryo.load(run_dir))
+    except FileNotFoundError:
+        raise UsageError(f"{run_dir}: no embryo.npz in it (expected the --out folder of "
+                         "morphogen run)") from None
+    except (OSError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
     if every is None:
         if recording is not None:
             raise UsageError("--recording names the recording of a series: add --every N")
-        embryo.step = _summary_steps(run_dir)
         path, skipped = write_vtu(embryo, vtu)
         return Export([path], [embryo.step],
                       notes=[f"{name} left out (not numeric)" for name in skipped])
@@ -424,6 +409,7 @@ def export_vtk(run_dir: str | os.PathLike[str], vtu: str | os.PathLike[str], *,
     rec = _read(Path(recording) if recording is not None else find_recording(run_dir))
     result = Export([], [])
     for frame, notes in recording_frames(rec, every, embryo):
+        _complete(frame, embryo)
         path, skipped = write_vtu(frame, series_path(vtu, len(result.files)))
         result.files.append(path)
         result.steps.append(frame.step)
@@ -433,14 +419,14 @@ def export_vtk(run_dir: str | os.PathLike[str], vtu: str | os.PathLike[str], *,
     return result
 
 
-def _summary_steps(run_dir: Path) -> int:
-    """The run's step count from its ``summary.json`` (-1 when it has none)."""
-    import json
-
-    try:
-        return int(json.loads((run_dir / "summary.json").read_text())["steps"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return -1
+def _complete(frame: Frame, embryo: Frame) -> None:
+    """Add to the recording's frame of the embryo's own state (same step, same cell
+    ids) the columns the recording lacks, such as those written at birth."""
+    ids, own = frame.point_data.get("id"), embryo.point_data.get("id")
+    if frame.step != embryo.step or ids is None or own is None or not np.array_equal(ids, own):
+        return
+    for name, values in embryo.point_data.items():
+        frame.point_data.setdefault(name, values)
 
 
 def _read(path: Path) -> Any:
