@@ -76,17 +76,15 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         The path written.
     """
     import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # not pyplot: a notebook's backend stays its own
 
     x = body_frame(embryo)
-    fig = plt.figure(figsize=(size, size), dpi=110)
+    fig = Figure(figsize=(size, size), dpi=110)
     ax = fig.add_subplot(projection="3d" if embryo.dim == 3 else None)
     if color_by in ("type", "module"):
         codes = embryo.cell_type if color_by == "type" else embryo.module
         names = embryo.type_names if color_by == "type" else embryo.module_names
-        cmap = plt.get_cmap("tab20" if len(names) <= 20 else "gist_ncar")
+        cmap = matplotlib.colormaps["tab20" if len(names) <= 20 else "gist_ncar"]
         colors = cmap(codes / max(len(names) - 1, 1)) if len(names) > 20 else cmap(codes % 20)
         label = f"{len(np.unique(codes))} {color_by}s"
     elif color_by == "tissue":
@@ -102,7 +100,7 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         g = embryo.gradients[key].astype(float)
         reached = g >= 0
         norm = g / max(g.max(), 1)
-        colors = plt.get_cmap("viridis")(norm)
+        colors = matplotlib.colormaps["viridis"](norm)
         colors[~reached] = (0.8, 0.8, 0.8, 0.4)
         label = f"gradient {key} (0..{int(g.max())})"
     marker = 2000.0 / max(np.ptp(x, axis=0).max(), 1.0) ** 2 * (4 if embryo.dim == 2 else 2)
@@ -125,5 +123,4 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_savefig(fig, out, bbox_inches="tight", facecolor=fig.get_facecolor())
-    plt.close(fig)
     return out
