@@ -4,7 +4,8 @@
 processes), evaluates every check on each embryo and returns a
 :class:`GenomeReport`; ``morphogen test`` prints :func:`format_report` and
 writes :func:`write_junit`, the pytest plugin turns each check into a test
-item. With a snapshot folder, each seed's embryo is also digested
+item; :func:`check_embryo` runs a block's checks on one embryo already grown
+(a notebook's). With a snapshot folder, each seed's embryo is also digested
 (:mod:`morphogen.snapshot`) so that a later run can say what changed.
 """
 
@@ -74,19 +75,43 @@ def _grow_and_check(source: Any, seed: int, snapshot: bool, plugins: Sequence[An
         embryo = morphogen.develop(genome, seed=seed, plugins=plugins)
     except MorphogenError as exc:
         return {label: f"development failed: {exc}" for label in labels}, None
-    kinds = {k.name: k for k in registry.expectation_kinds()}
-    out: dict[str, Outcome | str] = {}
-    for label, check in zip(labels, genome.expect.checks, strict=True):
-        try:
-            out[label] = kinds[check.kind].check(embryo, check)
-        except Exception as exc:  # a failing check is reported, not fatal to the others
-            out[label] = f"{type(exc).__name__}: {exc}"
+    out = _checks(embryo, genome.expect.checks, registry)
     record = None
     if snapshot:
         from morphogen.snapshot import record as snapshot_record
 
         record = snapshot_record(embryo)
     return out, record
+
+
+def _checks(embryo: Any, checks: Sequence[Any], registry: Any) -> dict[str, Outcome | str]:
+    """Every check's outcome on ``embryo`` (or the error it raised, as text) by label."""
+    kinds = {k.name: k for k in registry.expectation_kinds()}
+    out: dict[str, Outcome | str] = {}
+    for label, check in zip(unique_labels(checks), checks, strict=True):
+        try:
+            out[label] = kinds[check.kind].check(embryo, check)
+        except Exception as exc:  # a failing check is reported, not fatal to the others
+            out[label] = f"{type(exc).__name__}: {exc}"
+    return out
+
+
+def check_embryo(embryo: Any, plugins: Sequence[Any] = ()) -> dict[str, Outcome | str]:
+    """The checks of the ``expect:`` block of the genome ``embryo`` grew from, on
+    this one embryo: label -> :class:`Outcome` (or the error a check raised, as
+    text). ``plugins``: those the embryo was grown with (their kinds too).
+
+    Raises:
+        GenomeError: the embryo's genome has no ``expect:`` block.
+    """
+    from morphogen.errors import GenomeError
+    from morphogen.registry import PluginRegistry
+
+    expect = getattr(embryo.genome, "expect", None)
+    if expect is None:
+        name = getattr(embryo.genome, "name", "") or "the embryo's genome"
+        raise GenomeError(f"{name}: no expect: block (nothing to check)")
+    return _checks(embryo, expect.checks, PluginRegistry(plugins))
 
 
 def run_expectations(source: str | os.PathLike | dict[str, Any], *,
