@@ -5,6 +5,7 @@ Public API::
     genome = morphogen.load_genome("genomes/blob.yaml")
     embryo = morphogen.develop(genome, seed=1)
     result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
+    morphogen.show(embryo)                 # in a notebook: Rerun's viewer (extra notebook)
 """
 
 from morphogen._lazy import lazy_exports
@@ -29,6 +30,7 @@ __all__ = [
     "develop",
     "hookimpl",
     "load_genome",
+    "show",
 ]
 
 
@@ -40,4 +42,5 @@ __getattr__ = lazy_exports(__name__, {
     "load_genome": "morphogen.genome",
     "behave": "morphogen.physics.embryo_run",
     "Embryo": "morphogen.embryo",
+    "show": "morphogen.record.notebook",
 })

@@ -345,13 +345,19 @@ def recording_frames(rec: Any, every: int, reference: Frame
                     links_step=links_step), notes
 
 
+def development_recordings(run_dir: Path) -> list[Path]:
+    """The development recordings (``.rrd``, not ``.physics.rrd``) under ``run_dir``
+    (a genome's ``plugins.recorder.path`` may be in a subfolder), sorted."""
+    return sorted(p for p in run_dir.rglob("*.rrd") if not p.name.endswith(".physics.rrd"))
+
+
 def find_recording(run_dir: Path) -> Path:
-    """The one development recording (``.rrd``, not a ``.physics.rrd``) under ``run_dir``.
+    """The one development recording under ``run_dir``.
 
     Raises:
         UsageError: none, or more than one (the message lists them).
     """
-    found = sorted(p for p in run_dir.rglob("*.rrd") if not p.name.endswith(".physics.rrd"))
+    found = development_recordings(run_dir)
     if not found:
         raise UsageError(f"--every: {run_dir} holds no recording (.rrd); record the run with "
                          "morphogen run --rerun FILE.rrd, or name one with --recording")
