@@ -1,7 +1,7 @@
 """docs/tutorial.ipynb runs from a fresh kernel, every cell, without a warning.
 
 The notebook is stored without outputs; nbclient executes it in a new
-ipykernel process (this interpreter's) with docs/ as the working folder, as
+ipykernel process of this interpreter with docs/ as the working folder, as
 Jupyter opens it. A cell that raises fails this test, naming the cell.
 """
 
@@ -41,7 +41,14 @@ def test_the_notebook_is_stored_without_outputs():
 def test_the_tutorial_runs_from_a_fresh_kernel_without_warnings():
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nb.cells.insert(0, nbformat.v4.new_code_cell(SHOW_WARNINGS))
-    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+    from jupyter_client.kernelspec import KernelSpecManager
+    from jupyter_client.manager import KernelManager
+
+    # no kernel folder searched: ipykernel's own spec, this interpreter, not a "python3"
+    # kernel the user may have registered for another one
+    kernel = KernelManager(kernel_name="python3",
+                           kernel_spec_manager=KernelSpecManager(kernel_dirs=[]))
+    client = nbclient.NotebookClient(nb, km=kernel, timeout=300,
                                      resources={"metadata": {"path": str(DOCS)}})
     try:
         client.execute()
