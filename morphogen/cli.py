@@ -670,6 +670,11 @@ def _add_export_parser(sub: Any) -> None:
     formats.add_argument("--vtk", type=Path, metavar="FILE.vtu",
                          help="a VTK unstructured grid: cells as points with every column "
                          "as point data, links as lines")
+    formats.add_argument("--mjcf", type=Path, metavar="FILE.xml",
+                         help="the body as MuJoCo's MJCF: bones, cells, springs as tendons, "
+                         "hinges, muscles as actuators")
+    formats.add_argument("--urdf", type=Path, metavar="FILE.urdf",
+                         help="the skeleton as URDF: the hinged bones as links and joints")
     export.add_argument("--every", type=_positive_int, default=None, metavar="N",
                         help="with --vtk: a series from the run's recording every N steps, "
                         "FILE_0000.vtu ... and FILE.pvd for ParaView")
@@ -679,6 +684,19 @@ def _add_export_parser(sub: Any) -> None:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from morphogen.export.vtk import export_vtk
+
+    if args.vtk is None:
+        from morphogen.export.body import export_body
+
+        kind, path = ("mjcf", args.mjcf) if args.mjcf is not None else ("urdf", args.urdf)
+        if args.every is not None or args.recording is not None:
+            raise UsageError(f"--every and --recording go with --vtk, not --{kind}")
+        try:
+            print(f"wrote       {export_body(args.run_dir, path, kind=kind)}")
+        except OSError as exc:
+            print(f"morphogen export: --{kind} {path}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        return 0
 
     try:
         result = export_vtk(args.run_dir, args.vtk, every=args.every, recording=args.recording)

@@ -141,6 +141,7 @@ def run(request: RunRequest) -> RunResult:
     folder = request.folder
     if folder is not None:
         result.files.update(embryo.save(folder))
+        result.files["genome"] = save_genome(embryo.genome, folder)
     if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
         result.disconnected = True
         return result
@@ -316,6 +317,17 @@ def _develop(request: RunRequest, sim: Any, checkpoint_path: Path | None,
     except (SimulationError, PluginError) as exc:
         exc.saved_to = save_last_good(exc, request.folder)  # type: ignore[union-attr]
         raise
+
+
+def save_genome(genome: Any, folder: Path) -> Path:
+    """``folder/genome.yaml``: the genome as the run grew it (its file with ``--set`` and
+    ``--environment`` applied, the fields it sets), to grow it again or export its body."""
+    import yaml
+
+    from morphogen.export.body import GENOME_FILE
+
+    data = genome.model_dump(mode="json", exclude_unset=True)
+    return atomic_write_text(folder / GENOME_FILE, yaml.safe_dump(data, sort_keys=False))
 
 
 def save_last_good(exc: SimulationError | PluginError, out: Path | None) -> Path | None:

@@ -2,6 +2,8 @@
 
 - ``vtk.py``: VTK unstructured grids (``.vtu``, a ``.pvd`` series) for ParaView
   and other VTK readers, written through meshio.
+- ``body.py``: the body of the physical phase as MJCF (MuJoCo) or URDF (its
+  skeleton: PyBullet, ROS, Gazebo, Isaac).
 
 Importing this package imports neither meshio nor rerun.
 """
