@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all lint bench clean chromium
+.PHONY: demo test test-all test-random lint bench clean chromium
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ is needed, found " + sys.version.split()[0]'
@@ -30,11 +30,21 @@ chromium:
 
 # The suite runs on every core (pytest-xdist); each test is deterministic on its own.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow" -p no:randomly
+
+# The suite in three shuffled orders (pytest-randomly): each test passes for its own reason,
+# whatever ran before it in its process. About three times `make test`.
+RANDOM_SEEDS ?= 1 2 3
+test-random: $(STAMP)
+	@for seed in $(RANDOM_SEEDS); do \
+	  echo "make test-random: order $$seed"; \
+	  $(BIN)/python -m pytest -q -n auto --dist load -m "not slow" \
+	    --randomly-seed=$$seed || exit 1; \
+	done
 
 # Everything, the studies marked slow included (one more minute or two).
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist worksteal
+	$(BIN)/python -m pytest -q -n auto --dist worksteal -p no:randomly
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
