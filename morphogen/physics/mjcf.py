@@ -21,9 +21,18 @@ loads, element for element:
   the ``<custom>`` block names each actuator's group and gives the group's
   schedule (period, phase, amplitude, duty);
 - cells collide with the world, not with each other (``contype``/``conaffinity``
-  as PyBullet's collision groups), and the floor is a plane at z = 0.
+  as PyBullet's collision groups), and the floor is a plane at z = 0; with a
+  :class:`~morphogen.physics.scene.Scene`, its stairs and boxes are boxes and its
+  ball a free sphere (``ball``), placed as the PyBullet world places them;
+- PyBullet multiplies the friction of two bodies in contact, MuJoCo takes the
+  larger: each cell geom has priority 1 and the product of its tissue's
+  friction and the floor's, so that a cell on the ground has PyBullet's
+  friction.
 
-Units are SI (m, kg, s), as in the plan.
+Units are SI (m, kg, s), as in the plan. PyBullet's per-body linear and angular
+damping has no MJCF attribute (a free joint's damping is one number for its six
+degrees of freedom); :mod:`morphogen.physics.mujoco_world` sets it per degree of
+freedom on the compiled model.
 """
 
 from __future__ import annotations
@@ -38,6 +47,7 @@ import numpy as np
 from morphogen.atomic import atomic_write_text
 from morphogen.physics.body import BONE, HOOF, JOINT, MuscleSchedule
 from morphogen.physics.plan import Plan
+from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
 
 #: Collision bits: cells touch the world (bit 1) and never each other.
@@ -54,7 +64,7 @@ def body_name(plan: Plan, b: int) -> str:
 
 def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
               schedules: Sequence[MuscleSchedule] = (), group_names: Sequence[str] = (),
-              model: str = "morphogen", gravity: float = 9.81, floor: bool = True) -> str:
+              model: str = "morphogen", scene: Scene | None = None) -> str:
     """The MJCF document of ``plan`` (see the module).
 
     Args:
@@ -63,21 +73,18 @@ def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
         schedules: one schedule per muscle group (``plan.spring_group`` indexes them).
         group_names: the muscle groups' names, as many as ``schedules``.
         model: the model's name.
-        gravity: m/s², down the z axis.
-        floor: add the floor plane.
+        scene: the world around the body (default: a floor, gravity 9.81 m/s²).
     """
+    scene = scene if scene is not None else Scene(name="floor")
     root = ET.Element("mujoco", model=model)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true",
                   inertiafromgeom="false", boundmass="0", boundinertia="0")
     ET.SubElement(root, "option", timestep=_num(settings.dt / settings.substeps),
-                  gravity=_vec((0.0, 0.0, -gravity)))
+                  gravity=_vec((0.0, 0.0, -scene.gravity)))
     world = ET.SubElement(root, "worldbody")
-    if floor:
-        ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05",
-                      friction=_vec((settings.cell_friction, 0.005, 0.0001)),
-                      contype=str(WORLD_BITS), conaffinity=str(WORLD_BITS | CELL_BITS))
+    _scene(world, scene, plan)
     for b in range(len(plan.bodies)):
-        _body(world, plan, settings, b)
+        _body(world, plan, settings, b, scene.floor.friction)
     _tendons(root, plan)
     _hinges(root, plan)
     _muscles(root, plan, schedules, group_names)
@@ -91,7 +98,49 @@ def write_mjcf(path: str | os.PathLike[str], plan: Plan, settings: PhysicsSettin
     return atomic_write_text(path, mjcf_text(plan, settings, **kwargs))  # type: ignore[arg-type]
 
 
-def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int) -> None:
+def _scene(world: ET.Element, scene: Scene, plan: Plan) -> None:
+    """The floor plane, the stairs' and the boxes' boxes, the ball (see the PyBullet
+    world for where each goes)."""
+    bits = {"contype": str(WORLD_BITS), "conaffinity": str(WORLD_BITS | CELL_BITS)}
+    mu = _vec((scene.floor.friction, 0.005, 0.0001))
+    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05", friction=mu,
+                  **bits)
+    front = float(plan.x0[:, 0].max()) + plan.radius
+    if scene.stairs is not None:
+        st = scene.stairs
+        first = stairs_start(st, front)
+        for i in range(st.count):
+            half = ((st.count - i) * st.run / 2, st.width / 2, st.rise / 2)
+            centre = (first + (i + st.count) * st.run / 2, 0.0, (i + 0.5) * st.rise)
+            ET.SubElement(world, "geom", name=f"step{i}", type="box", size=_vec(half),
+                          pos=_vec(centre), friction=mu, **bits)
+    for k, box in enumerate(scene.boxes):
+        half = tuple(v / 2 for v in box.size)
+        if box.mass > 0:
+            el = ET.SubElement(world, "body", name=f"box{k}", pos=_vec(box.position))
+            ET.SubElement(el, "freejoint", name=f"box{k}_free")
+            a, b, c = (2 * h for h in half)
+            ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(box.mass), diaginertia=_vec(
+                [box.mass / 12 * (b * b + c * c), box.mass / 12 * (a * a + c * c),
+                 box.mass / 12 * (a * a + b * b)]))
+            ET.SubElement(el, "geom", type="box", size=_vec(half), friction=mu, **bits)
+        else:
+            ET.SubElement(world, "geom", name=f"box{k}", type="box", size=_vec(half),
+                          pos=_vec(box.position), friction=mu, **bits)
+    if scene.ball is not None:
+        b = scene.ball
+        centre = ((front + b.position[0] + b.radius, b.position[1], b.position[2] + b.radius)
+                  if b.relative_to == "front" else b.position)
+        el = ET.SubElement(world, "body", name="ball", pos=_vec(centre))
+        ET.SubElement(el, "freejoint", name="ball_free")
+        ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(b.mass),
+                      diaginertia=_vec([0.4 * b.mass * b.radius**2] * 3))
+        ET.SubElement(el, "geom", type="sphere", size=_num(b.radius),
+                      friction=_vec((b.friction, 1e-4, 1e-4)), **bits)
+
+
+def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int,
+          floor_friction: float) -> None:
     rb = plan.bodies[b]
     el = ET.SubElement(world, "body", name=body_name(plan, b), pos=_vec(rb.com),
                        quat=_vec(quaternion(rb.rotation)))
@@ -103,8 +152,8 @@ def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int) -> N
         mu = settings.hoof_friction if plan.tissue[c] == HOOF else settings.cell_friction
         roll = settings.bone_rolling_friction if skeletal else 0.0001
         ET.SubElement(el, "geom", name=f"c{c}", type="sphere", size=_num(plan.radii[c]),
-                      pos=_vec(local), friction=_vec((mu, roll, roll)),
-                      contype=str(CELL_BITS), conaffinity=str(WORLD_BITS))
+                      pos=_vec(local), friction=_vec((mu * floor_friction, roll, roll)),
+                      priority="1", contype=str(CELL_BITS), conaffinity=str(WORLD_BITS))
         ET.SubElement(el, "site", name=f"s{c}", pos=_vec(local))
 
 

@@ -228,7 +228,7 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
 
     m = len(active)
     bone_links = links[kind == BONE]
-    compound = settings.backend == "constraints"
+    compound = settings.backend in ("constraints", "mujoco")
     rigid = (tissue == BONE) | (tissue == JOINT)
     shod = np.zeros(0, np.int64).reshape(0, 2)
     if settings.horseshoe != 1.0:

@@ -23,11 +23,12 @@ class PhysicsSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
 
-    backend: Literal["constraints", "softbody"] = Field(default="constraints",
+    backend: Literal["constraints", "softbody", "mujoco"] = Field(default="constraints",
         description="constraints: every connected bone component is one compound rigid "
         "body (bone exactly rigid), other cells are spheres, joints are point-to-point "
         "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
-        "(bone slightly elastic, slower). Elastic links are the same springs in both.")
+        "(bone slightly elastic, slower); both in PyBullet. mujoco: the constraints body "
+        "in MuJoCo (morphogen[mujoco]): its MJCF, elastic links as tendons.")
     joints: Literal["spring", "hinge", "spring_hinge"] = Field(default="spring",
         description="the articulations between two parts' skeletons (a limb at the "
         "body): spring: their joint links are stiff springs (joint_stiffness), which "
@@ -125,7 +126,7 @@ class PhysicsSettings(BaseModel):
 
     @model_validator(mode="after")
     def _ratchet_needs_a_shod_leg(self) -> PhysicsSettings:
-        if self.ratchet and (self.horseshoe == 1.0 or self.backend != "constraints"):
+        if self.ratchet and (self.horseshoe == 1.0 or self.backend == "softbody"):
             raise ValueError("hoof_grip and hoof_glide need a hoof rigid with its leg "
                              "(horseshoe > 1 and backend: constraints): its direction "
                              "ahead is read from the leg's orientation")

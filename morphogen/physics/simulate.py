@@ -119,11 +119,31 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     return result
 
 
+def world_class(settings: PhysicsSettings) -> Any:
+    """The world of ``settings.backend``: PyBullet's, or MuJoCo's for ``mujoco``.
+
+    Raises:
+        MorphogenError: the backend is mujoco and mujoco is not installed.
+    """
+    if settings.backend != "mujoco":
+        from morphogen.physics.bullet import World
+
+        return World
+    try:
+        from morphogen.physics.mujoco_world import MujocoWorld
+    except ImportError:
+        from morphogen.errors import MorphogenError
+
+        raise MorphogenError("physics.backend: mujoco needs mujoco: pip install "
+                             "'morphogen[mujoco]'") from None
+    return MujocoWorld
+
+
 def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
              settings: PhysicsSettings, dissolve_flesh: bool, muscles: bool, progress: bool,
              on_frame: Callable[[float, np.ndarray], None] | None) -> BehaviourResult:
     """One run of :func:`behave` at ``settings.substeps``, blow-up or not."""
-    from morphogen.physics.bullet import World
+    World = world_class(settings)
 
     progress = progress and sys.stderr.isatty()  # a redrawn line is for terminals, not logs
     scene = load_scene(scene)
