@@ -170,12 +170,12 @@ def test_pytest_collects_each_check_of_a_genome_as_an_item(tmp_path, pytester):
                name="g")
     (pytester.path / "notes.yaml").write_text("just: data\n")
     # in a subprocess, as a user runs it; the plugin comes through its pytest11 entry point
-    result = pytester.runpytest_subprocess("-v")
+    result = pytester.runpytest_subprocess("-v", "-p", "no:randomly")
     result.assert_outcomes(passed=1, failed=1)
     result.stdout.fnmatch_lines(["*g.yaml::forty PASSED*", "*g.yaml::too many FAILED*",
                                  "*'too many' (cells) passed in 0/2 seeds*",
                                  "*seed 0: 40 cells*"])
-    result = pytester.runpytest_subprocess("-k", "forty")
+    result = pytester.runpytest_subprocess("-k", "forty", "-p", "no:randomly")
     result.assert_outcomes(passed=1)
 
 

@@ -151,7 +151,7 @@ def small_run(tmp_path_factory) -> Path:
     (["{tmp}/bad", "--vtk", "{tmp}/a.vtu"], "not a saved embryo"),
     (["{run}/summary.json", "--vtk", "{tmp}/a.vtu"], "not a folder"),
     (["{run}", "--vtk", "{tmp}/a.txt"], "ending in .vtu"),
-    (["{run}"], "--vtk is required"),
+    (["{run}"], "one of the arguments --vtk --mjcf --urdf is required"),
     (["{run}", "--vtk", "{tmp}/a.vtu", "--every", "0"], "--every: expected an integer >= 1"),
     (["{run}", "--vtk", "{tmp}/a.vtu", "--every", "x"], "--every: expected an integer"),
     (["{run}", "--vtk", "{tmp}/a.vtu", "--recording", "{tmp}/r.rrd"], "add --every"),

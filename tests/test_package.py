@@ -28,7 +28,9 @@ def test_every_file_of_genomes_is_a_shipped_genome_by_name():
     files = sorted(p.stem for p in (ROOT / "genomes").glob("*.yaml"))
     assert [g.name for g in shipped_genomes()] == files
     for name in files:
-        assert morphogen.genome_path(name) == (ROOT / "genomes" / f"{name}.yaml").resolve()
+        shipped = morphogen.genome_path(name)
+        assert shipped.name == f"{name}.yaml"
+        assert shipped.read_bytes() == (ROOT / "genomes" / f"{name}.yaml").read_bytes()
     assert morphogen.genome_path("worlds/light_ahead").name == "light_ahead.yaml"
 
 
