@@ -6,7 +6,8 @@ argument; a plugin; a checkpoint of another run) and on
 an unstable run (a ``SimulationError``: the message names the step, the worst
 cells and a suggested dt, and the last good state is written to
 ``last_good.npz`` in ``--out``, or in the current folder without it), 1 on
-other failures. Errors are one paragraph on stderr, never a
+other failures (a file that cannot be written, ``OutputError``: one line
+``cannot write FILE: CAUSE``). Errors are one paragraph on stderr, never a
 traceback.
 """
 
@@ -343,7 +344,7 @@ def _search_call(args: argparse.Namespace, call: Any) -> Any:
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:   # includes TimeoutError: no scheduler at --scheduler
-        if args.scheduler is None:
+        if args.scheduler is None or isinstance(exc, MorphogenError):
             raise
         print(f"morphogen {args.command}: --scheduler {args.scheduler}: cannot connect "
               f"({exc})", file=sys.stderr)
@@ -751,7 +752,7 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
     text = json.dumps(genome_schema(), indent=2) + "\n"
     if args.out is not None:
-        args.out.write_text(text)
+        atomic_write_text(args.out, text)
     else:
         sys.stdout.write(text)
     return 0
@@ -824,8 +825,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                  else " (It could not be written.)" if exc.last_good else "")
         print(f"morphogen {args.command}: unstable run: {exc}{where}", file=sys.stderr)
         return EXIT_UNSTABLE
-    except MorphogenError as exc:
+    except MorphogenError as exc:  # OutputError included: "cannot write FILE: CAUSE"
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:  # a file that no writer names (those raise OutputError)
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"morphogen {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         print("morphogen: interrupted", file=sys.stderr)

@@ -97,7 +97,6 @@ class Embryo:
     def save(self, out_dir: str | Path) -> dict[str, Path]:
         """Write ``embryo.npz`` (every array) and ``summary.json`` into ``out_dir``."""
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, Any] = {"positions": self.positions, "links": self.links,
                                   "cell_type": self.cell_type, "module": self.module,
                                   "type_names": np.array(self.type_names),

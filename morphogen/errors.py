@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 
@@ -35,6 +36,28 @@ class UsageError(MorphogenError, ValueError):
     ``morphogen`` command prints it and exits 2. Problems of a genome file stay
     :class:`GenomeError`.
     """
+
+
+class OutputError(MorphogenError, OSError):
+    """An output file could not be written: a full disk, no permission, a missing folder.
+
+    ``str()`` is ``cannot write FILE: CAUSE`` (``cannot write out/q/embryo.npz: No
+    space left on device``); ``filename`` is the file meant (its final name, not
+    a temporary one), ``errno`` and ``strerror`` the cause. The ``morphogen``
+    command prints it as one line and exits 1. Nothing is left under the final
+    name by the write that failed.
+    """
+
+    def __init__(self, errno: int | None, strerror: str, filename: str, *rest: object) -> None:
+        super().__init__(errno, strerror, filename, *rest)
+
+    @classmethod
+    def of(cls, path: str | os.PathLike[str], cause: OSError) -> OutputError:
+        """The error of writing ``path`` that failed with ``cause``."""
+        return cls(cause.errno, cause.strerror or str(cause), os.fspath(path))
+
+    def __str__(self) -> str:
+        return f"cannot write {self.filename}: {self.strerror}"
 
 
 class PluginError(MorphogenError):

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import json
 import math
 from collections.abc import Sequence
@@ -51,7 +52,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from morphogen.atomic import atomic_savefig
+from morphogen.atomic import atomic_savefig, atomic_write_text
 from morphogen.errors import UsageError
 from morphogen.search.bodyplan import BodyPlan
 from morphogen.search.evaluation import METRICS, EvalSpec
@@ -403,10 +404,11 @@ def _save_best(folder: Path, ranking: dict[str, Candidate], keep: int, task: str
                 f"# generation {c.generation}, candidate {c.index}, genome {c.digest}; "
                 f"body plan: {c.plan.text()}\n")
         path = folder / f"best_{rank}.yaml"
-        path.write_text(head + yaml.safe_dump(c.data, sort_keys=False, allow_unicode=True))
+        text = head + yaml.safe_dump(c.data, sort_keys=False, allow_unicode=True)
+        atomic_write_text(path, text)
         files[f"best_{rank}"] = path
         if rank == 1:
-            (folder / "best.yaml").write_text(path.read_text())
+            atomic_write_text(folder / "best.yaml", text)
             files["best"] = folder / "best.yaml"
     return files
 
@@ -426,19 +428,19 @@ def _save_mean(folder: Path, search: Search) -> Path:
             f"{told['generation']} ({told['evaluations']} evaluations), never evaluated "
             f"itself; body plan: {search.plan.text()}; genes:\n{values}")
     path = folder / "mean.yaml"
-    path.write_text(head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+    atomic_write_text(path, head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
     return path
 
 
 def _write_history(history: list[dict[str, Any]], path: Path) -> Path:
     cols = ["generation", "evaluations", "best", "mean", "failed", "best_so_far", "sigma",
             "plan"]
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(cols)
-        for h in history:
-            w.writerow([repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols])
-    return path
+    buffer = io.StringIO()
+    w = csv.writer(buffer, lineterminator="\n")
+    w.writerow(cols)
+    for h in history:
+        w.writerow([repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols])
+    return atomic_write_text(path, buffer.getvalue())
 
 
 def _plot(history: list[dict[str, Any]], path: Path, task: str, fitness: str) -> Path:

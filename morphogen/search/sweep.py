@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from morphogen.atomic import atomic_write_text
 from morphogen.errors import UsageError
 from morphogen.search.evaluation import METRICS, EvalSpec
 from morphogen.search.paths import Vary, check_varied_paths, read_genome_data
@@ -212,12 +213,13 @@ def summarize(table: ResultsTable, varies: Sequence[Vary], repeats: int) -> list
 def write_summary(summary: list[dict[str, Any]], varies: Sequence[Vary], path: Path) -> Path:
     """``summary.csv``: the axis values, n, n_ok, mean, std, min, max per point."""
     import csv
+    import io
 
     cols = [v.label for v in varies] + ["n", "n_ok", "mean", "std", "min", "max"]
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(cols)
-        for e in summary:
-            w.writerow([e[c] if not isinstance(e[c], float) or not math.isnan(e[c]) else ""
-                        for c in cols])
-    return path
+    buffer = io.StringIO()
+    w = csv.writer(buffer, lineterminator="\n")
+    w.writerow(cols)
+    for e in summary:
+        w.writerow([e[c] if not isinstance(e[c], float) or not math.isnan(e[c]) else ""
+                    for c in cols])
+    return atomic_write_text(path, buffer.getvalue())

@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from morphogen.atomic import atomic_write_text
+from morphogen.atomic import atomic_write_text, writing
 
 TIMING_COLUMNS = ("key", "worker", "develop_s", "behave_s")
 
@@ -120,12 +120,20 @@ class ResultsTable:
 
     @staticmethod
     def _append_line(path: Path, cells: list[str]) -> None:
+        """Append one row, durably; a failed write (a full disk) is cut off again, so
+        the file never ends in a part of a row (OutputError names ``path``)."""
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerow(cells)
-        with open(path, "a", encoding="utf-8", newline="") as f:
-            f.write(buf.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
+        data = memoryview(buf.getvalue().encode("utf-8"))
+        with writing(path), open(path, "ab", buffering=0) as f:
+            end = f.seek(0, os.SEEK_END)
+            try:
+                while data:
+                    data = data[f.write(data):]
+                os.fsync(f.fileno())
+            except BaseException:
+                f.truncate(end)
+                raise
 
     @staticmethod
     def _write_all(rows: Iterable[Sequence[str]], path: Path, columns: Sequence[str]) -> None:
