@@ -2,7 +2,8 @@
 
 Exit status: 0 on success, 2 on bad input (a genome: ``GenomeError``; an
 argument: argparse's own errors and ``UsageError``, whose message names the
-argument; a plugin; a checkpoint of another run) and on
+argument; a plugin; a checkpoint of another run; an output folder that another
+live command holds, :mod:`morphogen.folder_lock`) and on
 an unstable run (a ``SimulationError``: the message names the step, the worst
 cells and a suggested dt, and the last good state is written to
 ``last_good.npz`` in ``--out``, or in the current folder without it), 1 on
@@ -809,11 +810,24 @@ COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
             "sweep": _cmd_sweep, "evolve": _cmd_evolve}
 
 
+def _output_folder(args: argparse.Namespace) -> contextlib.AbstractContextManager[Any]:
+    """The lock on the folder that ``run``, ``sweep`` or ``evolve`` writes to, for the
+    whole command (:mod:`morphogen.folder_lock`); a null context for the others."""
+    from morphogen import folder_lock
+
+    if args.command == "run" and args.resume is not None:
+        return folder_lock.hold(args.resume, "--resume", create=False)
+    if args.command in ("run", "sweep", "evolve") and args.out is not None:
+        return folder_lock.hold(args.out, "--out")
+    return contextlib.nullcontext()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``morphogen`` console script."""
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        with _output_folder(args):
+            return COMMANDS[args.command](args)
     except (UsageError, GenomeError, PluginError, CheckpointError) as exc:
         saved = getattr(exc, "saved_to", None)
         where = f" The last good state is written to {saved}." if saved is not None else ""
