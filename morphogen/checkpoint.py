@@ -43,8 +43,14 @@ class CheckpointError(MorphogenError):
 
 
 def genome_digest(genome: Any) -> str:
-    """SHA-256 of the loaded genome's canonical JSON (what a checkpoint belongs to)."""
-    return hashlib.sha256(genome.model_dump_json().encode("utf-8")).hexdigest()
+    """SHA-256 of the loaded genome's canonical JSON (what a checkpoint belongs to).
+
+    Plugin blocks that are off (None) are left out: the entry a recorder adds
+    (``rerun``, when a run records) changes nothing of the run's future, so a
+    run recorded with ``--rerun`` resumes without it."""
+    data = genome.model_dump(mode="json")
+    data["plugins"] = {k: v for k, v in (data.get("plugins") or {}).items() if v is not None}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:

@@ -27,7 +27,14 @@ import numpy as np
 
 from morphogen.atomic import atomic_savez, atomic_write_text
 from morphogen.checkpoint import CheckpointError
-from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
+from morphogen.errors import (
+    GenomeError,
+    MorphogenError,
+    OutputError,
+    PluginError,
+    SimulationError,
+    UsageError,
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 2  # the contract: an unstable run exits 2, like bad input
@@ -406,11 +413,7 @@ def _run(args: argparse.Namespace) -> int:
 
         if (missing := rerun_missing()) is not None:
             raise PluginError(f"--rerun {missing}")
-        try:
-            genome, recorder = recording_setup(genome, rerun_to)
-        except OSError as exc:
-            print(f"morphogen run: --rerun {rerun_to}: {exc.strerror or exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+        genome, recorder = recording_setup(genome, rerun_to)  # OutputError: exit 1
     sim = Simulation(genome, seed=args.seed, recorder=recorder)
     if args.color_by == "tissue" and "structure" not in sim.enabled_plugins:
         print("morphogen run: --color-by tissue: no module of the genome enables the "
@@ -476,8 +479,12 @@ def _run(args: argparse.Namespace) -> int:
             embryo = sim.run(args.steps, progress=progress,
                              checkpoint_every=args.checkpoint_every,
                              checkpoint_path=checkpoint_path)
-    except (SimulationError, PluginError) as exc:
-        exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[union-attr]
+    except BaseException as exc:
+        if isinstance(exc, (SimulationError, PluginError)):
+            exc.saved_to = _save_last_good(exc, args.out)  # type: ignore[union-attr]
+        if recorder is not None:  # the run's own error is the one to say, not the file's
+            with contextlib.suppress(OutputError):
+                recorder.close()
         raise
     finally:
         if progress is not None:
@@ -556,9 +563,13 @@ def _physical_phase(embryo: Any, scene: Any, args: argparse.Namespace,
                         dissolve_flesh=args.dissolve == "flesh", bone=not args.no_bone,
                         muscles=not args.no_muscles, progress=not args.quiet,
                         on_frame=poses)
-    finally:
-        if poses is not None:
-            poses.close()
+    except BaseException:
+        if poses is not None:  # the behaviour's error is the one to say, not the file's
+            with contextlib.suppress(OutputError):
+                poses.close()
+        raise
+    if poses is not None:
+        poses.close()
     metrics = dict(result.metrics)
     metrics["scene"] = args.physics
     metrics["controls"] = {"dissolve": args.dissolve, "bone": not args.no_bone,

@@ -42,16 +42,18 @@ class PoseRecorder:
 
     def __init__(self, path: str | os.PathLike[str], *, recording_id: str,
                  tissue: np.ndarray, radius: float) -> None:
-        import rerun as rr
+        from morphogen.record.rrd_file import RrdFile, import_rerun
 
+        rr = import_rerun()
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self._rr = rr
         self._rec: Any = rr.RecordingStream("morphogen", recording_id=recording_id,
                                             send_properties=False)
         self._rec.set_log_time_enabled(False)
         self._rec.set_log_tick_enabled(False)
-        self._rec.save(self.path)
+        self._file = RrdFile(self.path)
+        if rr.is_enabled(self._rec):  # RERUN=off: nothing written
+            self._file.save(self._rec)
         palette = np.array([_rgb(c) for c in TISSUE_COLOURS], np.uint8)
         self._colours = palette[np.asarray(tissue, dtype=np.int64)]
         self._radius = float(radius)
@@ -69,8 +71,12 @@ class PoseRecorder:
         self.poses += 1
 
     def close(self) -> None:
-        """Finish the file (idempotent)."""
+        """Finish the file (idempotent).
+
+        Raises:
+            OutputError: the file could not be written whole (nothing is left at
+                ``path``).
+        """
         if self._rec is not None:
-            self._rec.flush()
-            self._rec.disconnect()
-            self._rec = None
+            rec, self._rec = self._rec, None
+            self._file.finish(rec)

@@ -65,8 +65,11 @@ class Recorder:
         recording_id: see :class:`morphogen.record.params.RecorderParams`.
 
     One Recorder records one run (its own ``rerun.RecordingStream``, never the
-    global one); the file is complete (footer written) after ``on_finish`` or
-    :meth:`close`.
+    global one). The recording is streamed to a temporary file beside ``path``
+    and renamed to ``path`` by ``on_finish`` or :meth:`close`, complete (footer
+    written); a stream that stopped short (a full disk) is removed there and
+    raised as an :class:`morphogen.errors.OutputError` naming ``path``
+    (:mod:`morphogen.record.rrd_file`).
     """
 
     def __init__(self, path: str | os.PathLike[str] = "recording.rrd", *,
@@ -79,6 +82,7 @@ class Recorder:
                                      recording_id=recording_id)
         self._rec: Any = None
         self._on = False
+        self._file: Any = None
 
     @classmethod
     def from_params(cls, params: RecorderParams) -> Recorder:
@@ -103,8 +107,9 @@ class Recorder:
 
     @hookimpl
     def on_start(self, ctx: Any) -> None:
-        import rerun as rr
+        from morphogen.record.rrd_file import RrdFile, import_rerun
 
+        rr = import_rerun()
         if self._rec is not None:
             raise RuntimeError("a Recorder records one run; make a new one per run")
         self._rr = rr
@@ -118,8 +123,8 @@ class Recorder:
 
         rec.set_log_time_enabled(False)
         rec.set_log_tick_enabled(False)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        rec.save(self.path, default_blueprint=default_blueprint(ctx.dim))
+        self._file = RrdFile(self.path)
+        self._file.save(rec, default_blueprint=default_blueprint(ctx.dim))
         rec.send_recording_name(f"{ctx.genome.name or 'genome'} seed {ctx.seed}")
         self._dim = ctx.dim
         self._points = rr.Points3D if ctx.dim == 3 else rr.Points2D
@@ -251,11 +256,22 @@ class Recorder:
     # --- life cycle ----------------------------------------------------------
 
     def close(self) -> None:
-        """Send what is buffered and finish the file (idempotent)."""
+        """Send what is buffered and finish the file (idempotent).
+
+        Raises:
+            OutputError: the file could not be written whole (nothing is left at
+                ``path``).
+        """
         if self._on:
-            self._flush()
             self._on = False
-        if self._rec is not None:
+            try:
+                self._flush()
+            except BaseException:
+                self._file.discard()
+                raise
+        if self._file is not None:
+            self._file.finish(self._rec)
+        elif self._rec is not None:
             self._rec.disconnect()
 
     def recording_id(self, ctx: Any) -> str:
@@ -425,12 +441,14 @@ def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str]
 
     Raises:
         GenomeError: the genome file is bad (named in the message).
-        OSError: the folder of ``path`` cannot be made.
+        OutputError: the folder of ``path`` cannot be made (``path`` named).
     """
+    from morphogen.atomic import writing
     from morphogen.genome import load_genome
 
     data = load_genome(genome).model_dump(exclude_unset=True)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with writing(path):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
     block = (data.get("plugins") or {}).pop("recorder", None) or {}
     params = RecorderParams.model_validate({**block, "path": os.fspath(path)})
     return data, Recorder.from_params(params)
