@@ -7,21 +7,22 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+import paused_run
 import pytest
 import yaml
 
 import morphogen
-from morphogen import checkpoint
+from morphogen import checkpoint, folder_lock
 from morphogen.cli import main
 from morphogen.scheduler import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 QUADRUPED = str(ROOT / "genomes" / "quadruped.yaml")
 KILLED_SEED = "7"  # the seed of 0-15 that grows in fewest steps (891)
+KILLED_STEPS = 891
 VOLATILE = {"timings", "timings_s", "time", "wall_seconds"}  # measurements, not results
 
 
@@ -72,28 +73,44 @@ def test_rkc_resumes_with_its_spectral_estimate(tmp_path):
     assert embryo.numerics == whole.numerics
 
 
+def _args(out: Path, *extra: str) -> list[str]:
+    return ["run", QUADRUPED, "--seed", KILLED_SEED, "--out", str(out), "--quiet", *extra]
+
+
 def _cli(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "morphogen.cli", "run", QUADRUPED, "--seed", KILLED_SEED,
-            "--out", str(out), "--quiet", *extra]
+    return [sys.executable, "-m", "morphogen.cli", *_args(out, *extra)]
+
+
+def kill_9_at(when: str, marker: Path, args: list[str]) -> None:
+    """Run ``morphogen ARGS`` until it reports ``when`` (``step:N`` or ``frame:N``, see
+    tests/paused_run.py), where it waits, and SIGKILL it there."""
+    proc = paused_run.start(marker, when, args)
+    os.kill(proc.pid, signal.SIGKILL)
+    assert proc.wait() == -signal.SIGKILL, "the run was not killed"
+
+
+def _checkpoint_step(path: Path) -> int:
+    with np.load(path, allow_pickle=False) as data:
+        return int(json.loads(str(data["meta"]))["step"])
+
+
+def _stray(folder: Path) -> list[Path]:
+    """Temporary files left in ``folder`` (the lock file of a killed run is not one:
+    the next run takes it)."""
+    return [p for p in folder.glob(".*") if p.name != folder_lock.LOCK_NAME]
 
 
 def test_kill_9_at_a_random_point_then_resume_gives_the_same_embryo(tmp_path):
     reference = tmp_path / "whole"
     subprocess.run(_cli(reference), check=True, capture_output=True)
+    every = 40
     rng = np.random.default_rng(0)
+    step = int(rng.integers(every + 1, KILLED_STEPS))  # after the first checkpoint
+    step += step % every == 0                           # and not at one: steps are lost
     out = tmp_path / "killed"  # one kill a run; the physical-phase test kills another
-    proc = subprocess.Popen(_cli(out, "--checkpoint-every", "40"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    marker = out / checkpoint.FILE_NAME
-    deadline = time.monotonic() + 120
-    while not marker.exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    time.sleep(float(rng.uniform(0.0, 1.5)))
-    if proc.poll() is None:
-        os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert marker.exists()
-    assert not list(out.glob(".*")), "no half-written temporary file is left as good"
+    kill_9_at(f"step:{step}", tmp_path / "marker", _args(out, "--checkpoint-every", str(every)))
+    assert _checkpoint_step(out / checkpoint.FILE_NAME) == step // every * every
+    assert not _stray(out), "no half-written temporary file is left as good"
     resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
                               "--seed", KILLED_SEED, "--resume", str(out), "--quiet"],
                              capture_output=True, text=True)
@@ -138,18 +155,11 @@ def test_kill_9_in_the_physical_phase_then_resume_gives_the_same_behaviour(tmp_p
     reference = tmp_path / "whole"
     subprocess.run(_cli(reference, *physics), check=True, capture_output=True)
     out = tmp_path / "killed"
-    proc = subprocess.Popen(_cli(out, "--checkpoint-every", "300", *physics),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while not (out / "embryo.npz").exists() and time.monotonic() < deadline \
-            and proc.poll() is None:
-        time.sleep(0.01)
-    time.sleep(0.3)  # inside the physical phase (3 s of it take about a second)
-    killed_in_physics = proc.poll() is None and not (out / "physics.npz").exists()
-    if proc.poll() is None:
-        os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert killed_in_physics, "the kill was meant to land in the physical phase"
+    kill_9_at("frame:100", tmp_path / "marker",
+              _args(out, "--checkpoint-every", "300", *physics))
+    assert (out / "embryo.npz").exists() and not (out / "physics.npz").exists(), \
+        "the kill was meant to land in the physical phase"
+    assert not _stray(out)
     resumed = subprocess.run([sys.executable, "-m", "morphogen.cli", "run", QUADRUPED,
                               "--seed", KILLED_SEED, "--resume", str(out), "--quiet", *physics],
                              capture_output=True, text=True)
