@@ -134,6 +134,22 @@ def test_a_damaged_or_foreign_checkpoint_exits_2(tmp_path, capsys):
     assert main(["run", genome, "--checkpoint-every", "5", "--quiet"]) == 2
 
 
+def test_a_run_recorded_with_rerun_resumes_without_its_recording(tmp_path):
+    pytest.importorskip("rerun")
+    genome = str(ROOT / "genomes" / "blob.yaml")
+    whole, out = tmp_path / "whole", tmp_path / "recorded"
+    assert main(["run", genome, "--steps", "30", "--out", str(whole), "--quiet"]) == 0
+    kill_9_at("step:15", tmp_path / "marker",
+              ["run", genome, "--steps", "30", "--checkpoint-every", "10", "--out", str(out),
+               "--rerun", str(out / "blob.rrd"), "--quiet"])
+    assert _checkpoint_step(out / checkpoint.FILE_NAME) == 10
+    assert not (out / "blob.rrd").exists(), "a cut recording is not left under its name"
+    assert main(["run", genome, "--steps", "30", "--resume", str(out), "--quiet"]) == 0
+    with np.load(out / "embryo.npz") as x, np.load(whole / "embryo.npz") as y:
+        for name in x.files:
+            np.testing.assert_array_equal(x[name], y[name], err_msg=name)
+
+
 def test_checkpoints_hold_no_pickles(tmp_path):
     sim = Simulation(str(ROOT / "genomes" / "blob.yaml"), seed=0)
     sim.run(steps=31, checkpoint_every=30, checkpoint_path=str(tmp_path / "c.npz"))
