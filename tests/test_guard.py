@@ -136,9 +136,37 @@ def test_the_cli_refuses_an_outside_path_and_writes_an_inside_one_under_out(tmp_
     assert (tmp_path / "o" / "rec" / "run.rrd").exists()
 
 
-def test_a_billion_laughs_genome_is_refused_in_under_a_second(tmp_path):
-    import time
+class _TooMuchWork(BaseException):
+    """Raised by :func:`_python_calls` past its budget (no ``except Exception`` stops it)."""
 
+
+def _python_calls(call, budget: int) -> int:
+    """How many Python functions ``call()`` calls (nested calls included); a call
+    past ``budget`` raises :class:`_TooMuchWork` at once."""
+    import sys
+
+    calls = 0
+
+    def count(frame, event, arg):
+        nonlocal calls
+        if event == "call":
+            calls += 1
+            if calls > budget:
+                raise _TooMuchWork(f"over {budget:,} Python calls")
+
+    sys.setprofile(count)
+    try:
+        call()
+    finally:
+        sys.setprofile(None)
+    return calls
+
+
+def test_a_billion_laughs_genome_is_refused_without_walking_its_expansion(tmp_path):
+    """Nine levels of nine aliases stand for 9^9 (387 million) values. The file is
+    refused after a number of Python calls that does not grow with that expansion
+    (about 2.4e5, most of them parsing its ten lines): a million is the budget,
+    where a walk of the expansion would make one or more per value."""
     from morphogen.genome import load_genome
 
     lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
@@ -148,10 +176,12 @@ def test_a_billion_laughs_genome_is_refused_in_under_a_second(tmp_path):
               "r_0: 1.15, p: 0.05, delta: 0.5}}}"]
     path = tmp_path / "lol.yaml"
     path.write_text("\n".join(lines) + "\n")
-    t0 = time.perf_counter()
-    with pytest.raises(morphogen.GenomeError, match="aliases"):
-        load_genome(path)
-    assert time.perf_counter() - t0 < 1.0
+
+    def refuse() -> None:
+        with pytest.raises(morphogen.GenomeError, match="aliases"):
+            load_genome(path)
+
+    assert _python_calls(refuse, budget=1_000_000) > 0
 
 
 class _NaNForce:
