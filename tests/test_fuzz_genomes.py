@@ -27,9 +27,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import morphogen
 from morphogen.errors import GenomeError, MorphogenError
 from morphogen.genome import load_genome
+from morphogen.scheduler import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 BASES = {p.stem: yaml.safe_load(p.read_text()) for p in sorted((ROOT / "genomes").glob("*.yaml"))}
@@ -100,13 +100,17 @@ def _check(genome: dict, touched: list[tuple], record) -> None:
         assert message and _names_the_field(message, touched), (touched, message)
         record("refused")
         return
+    sim = Simulation(loaded, seed=0)  # what morphogen.develop runs
     try:
-        embryo = morphogen.develop(loaded, seed=0, steps=GROW_STEPS)
+        embryo = sim.run(GROW_STEPS)
     except MorphogenError:
         record("failed cleanly")
         return
     assert np.isfinite(embryo.positions).all()
-    assert math.isfinite(embryo.energy) or math.isnan(embryo.energy)
+    if sim.implemented("potential_energy"):  # a grown body's energy is a number
+        assert math.isfinite(embryo.energy), embryo.energy
+    else:  # no plugin defines one: NaN says "none" (Embryo.energy)
+        assert math.isnan(embryo.energy), embryo.energy
     record("grown")
 
 
