@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
 
-from morphogen.physics import behave
+from morphogen.physics import behave, reflex
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.reflex import advance_clocks, find_legs
 from morphogen.physics.settings import PhysicsSettings
@@ -55,14 +56,48 @@ def test_clocks_run_at_one_without_load_and_stop_in_a_loaded_stroke():
     assert np.all(advance_clocks(centre, np.full(4, 5.0), legs, 1.0, 0.01) >= centre)
 
 
-def test_load_feedback_changes_the_walk_and_stays_deterministic():
+def _walk_sensed(body, monkeypatch, gain: float) -> tuple[np.ndarray, np.ndarray, Any]:
+    """A 1.5 s walk with ``load_feedback = gain``: each frame's (L,) leg clocks (s)
+    and normalised loads as ``MuscleDrive.sense`` has them, and the result."""
+    clocks, loads = [], []
+    sense = reflex.MuscleDrive.sense
+
+    def sensing(drive, ground_forces, dt):
+        clocks.append(drive.clock.copy())
+        sense(drive, ground_forces, dt)
+        on = drive.on_leg
+        loads.append(np.bincount(drive.body_leg[on], ground_forces[on], drive.legs.count)
+                     / drive.share)
+
+    monkeypatch.setattr(reflex.MuscleDrive, "sense", sensing)
+    result = behave(body, "floor", seconds=1.5, seed=3,
+                    settings=PhysicsSettings(load_feedback=gain))
+    return np.array(clocks), np.array(loads), result
+
+
+def test_load_feedback_makes_each_leg_bear_its_load_in_its_power_stroke(monkeypatch):
+    """What the feedback is for (morphogen.physics.reflex): a loaded leg lingers in its
+    power stroke and hurries through its swing. So over a walk the load-weighted
+    mean of cos 2π(τ/T − c), +1 for load borne mid-stroke and −1 mid-swing, rises
+    on every leg from the open-loop gait (a gain of 1e-9: clocks within 1e-9 s of
+    t, loads read) to a gain of 1 (on seed 3: −0.19 → −0.04 on the leg that
+    fares worst, 0.58 → 0.92 on the best)."""
     body = quadruped()
-    plain = behave(body, "floor", seconds=1.5, seed=3)
-    closed = PhysicsSettings(load_feedback=1.0)
-    a = behave(body, "floor", seconds=1.5, seed=3, settings=closed)
-    b = behave(body, "floor", seconds=1.5, seed=3, settings=closed)
-    np.testing.assert_array_equal(a.com, b.com)
-    assert not np.array_equal(a.com, plain.com)
+    legs = find_legs(body)
+
+    def stroke_share(clocks, loads):
+        u = clocks / legs.period - legs.stroke_centre
+        return (loads * np.cos(2 * np.pi * u)).sum(axis=0) / loads.sum(axis=0)
+
+    clocks, loads, _ = _walk_sensed(body, monkeypatch, 1e-9)
+    assert np.allclose(clocks[-1], (len(clocks) - 1) * PhysicsSettings().dt, atol=1e-6)
+    assert np.all(loads.sum(axis=0) > 0), "every leg bears weight at some frame"
+    open_loop = stroke_share(clocks, loads)
+    clocks, loads, a = _walk_sensed(body, monkeypatch, 1.0)
+    closed = stroke_share(clocks, loads)
+    assert np.all(closed > open_loop), (open_loop, closed)
+    _, _, b = _walk_sensed(body, monkeypatch, 1.0)
+    np.testing.assert_array_equal(a.com, b.com)  # and stays deterministic
 
 
 def test_a_soft_start_keeps_the_muscles_relaxed_while_gravity_ramps_up():
