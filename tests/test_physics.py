@@ -162,12 +162,12 @@ def test_deterministic(embryo):
     assert not np.array_equal(a.com, c.com)
 
 
-def test_long_run_is_sane():
-    """10 s of the gait without NaN or explosion (60 s in tools/bench_physics.py): the
-    trot carries the seed-13 quadruped over a body length (1.37 m of 1.06 m, one of the
-    seven of seeds 0-15 that walk) and it stays up."""
-    walker = morphogen.develop(GENOME, seed=13)
-    m = morphogen.behave(walker, "floor", seconds=10.0).metrics
+def test_long_run_is_sane(embryo):
+    """10 s of the gait without NaN or explosion (60 s in tools/bench_physics.py) on the
+    first body of seeds 0-15, the seeds the gait was chosen on (docs/physics.md: all
+    16 stay up, 13 walk a body length): seed 0, the module's embryo. The trot carries
+    it over three quarters of a body length (1.73 m of 0.91 m) and it stays up."""
+    m = morphogen.behave(embryo, "floor", seconds=10.0).metrics
     assert not m["nan_or_explosion"]
     assert m["distance"] >= 0.75 * m["body_length"], f"walked {m['distance']:.3f} m"
     assert m["com_final_height"] >= 0.8 * m["com_start"][2]
