@@ -2,11 +2,13 @@
 
 Exit status: 0 on success, 2 on bad input (a genome: ``GenomeError``; an
 argument: argparse's own errors and ``UsageError``, whose message names the
-argument; a plugin; a checkpoint of another run) and on
+argument; a plugin; a checkpoint of another run; an output folder that another
+live command holds, :mod:`morphogen.folder_lock`) and on
 an unstable run (a ``SimulationError``: the message names the step, the worst
 cells and a suggested dt, and the last good state is written to
 ``last_good.npz`` in ``--out``, or in the current folder without it), 1 on
-other failures. Errors are one paragraph on stderr, never a
+other failures (a file that cannot be written, ``OutputError``: one line
+``cannot write FILE: CAUSE``). Errors are one paragraph on stderr, never a
 traceback.
 """
 
@@ -24,8 +26,15 @@ from typing import Any, NoReturn
 import numpy as np
 
 from morphogen import extras
+from morphogen.atomic import atomic_write_text
 from morphogen.checkpoint import CheckpointError
-from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
+from morphogen.errors import (
+    GenomeError,
+    MorphogenError,
+    PluginError,
+    SimulationError,
+    UsageError,
+)
 
 EXIT_BAD_INPUT = 2
 EXIT_UNSTABLE = 2  # the issue's contract: an unstable run exits 2, like bad input
@@ -393,7 +402,7 @@ def _search_call(args: argparse.Namespace, call: Any) -> Any:
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:   # includes TimeoutError: no scheduler at --scheduler
-        if args.scheduler is None:
+        if args.scheduler is None or isinstance(exc, MorphogenError):
             raise
         print(f"morphogen {args.command}: --scheduler {args.scheduler}: cannot connect "
               f"({exc})", file=sys.stderr)
@@ -614,7 +623,7 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
     text = json.dumps(genome_schema(), indent=2) + "\n"
     if args.out is not None:
-        args.out.write_text(text)
+        atomic_write_text(args.out, text)
     else:
         sys.stdout.write(text)
     return 0
@@ -744,12 +753,25 @@ def _resolve_genome_names(args: argparse.Namespace) -> None:
         args.genomes = [str(resolve(g)) for g in args.genomes]
 
 
+def _output_folder(args: argparse.Namespace) -> contextlib.AbstractContextManager[Any]:
+    """The lock on the folder that ``run``, ``sweep`` or ``evolve`` writes to, for the
+    whole command (:mod:`morphogen.folder_lock`); a null context for the others."""
+    from morphogen import folder_lock
+
+    if args.command == "run" and args.resume is not None:
+        return folder_lock.hold(args.resume, "--resume", create=False)
+    if args.command in ("run", "sweep", "evolve") and args.out is not None:
+        return folder_lock.hold(args.out, "--out")
+    return contextlib.nullcontext()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``morphogen`` console script."""
     args = build_parser().parse_args(argv)
     try:
         _resolve_genome_names(args)
-        return COMMANDS[args.command](args)
+        with _output_folder(args):
+            return COMMANDS[args.command](args)
     except (UsageError, GenomeError, PluginError, CheckpointError) as exc:
         saved = getattr(exc, "saved_to", None)
         where = f" The last good state is written to {saved}." if saved is not None else ""
@@ -761,8 +783,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                  else " (It could not be written.)" if exc.last_good else "")
         print(f"morphogen {args.command}: unstable run: {exc}{where}", file=sys.stderr)
         return EXIT_UNSTABLE
-    except MorphogenError as exc:
+    except MorphogenError as exc:  # OutputError included: "cannot write FILE: CAUSE"
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:  # a file that no writer names (those raise OutputError)
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"morphogen {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         print("morphogen: interrupted", file=sys.stderr)

@@ -21,6 +21,7 @@ Optional extras that are missing skip their output with a note.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -31,7 +32,14 @@ import numpy as np
 
 from morphogen import extras
 from morphogen.atomic import atomic_savez, atomic_write_text
-from morphogen.errors import GenomeError, MorphogenError, PluginError, SimulationError, UsageError
+from morphogen.errors import (
+    GenomeError,
+    MorphogenError,
+    OutputError,
+    PluginError,
+    SimulationError,
+    UsageError,
+)
 
 
 @dataclass(frozen=True)
@@ -127,11 +135,16 @@ def run(request: RunRequest) -> RunResult:
     progress = StepProgress(sim, request.steps) if request.progress else None
     try:
         embryo = _develop(request, sim, checkpoint_path, progress)
+    except BaseException:
+        if recorder is not None:  # the run's own error is the one to say, not the file's
+            with contextlib.suppress(OutputError):
+                recorder.close()
+        raise
     finally:
         if progress is not None:
             progress.close()
-        if recorder is not None:
-            recorder.close()
+    if recorder is not None:
+        recorder.close()
     if checkpoint_path is not None and request.checkpoint_every:
         from morphogen import checkpoint
 
@@ -251,10 +264,7 @@ def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, An
         return genome, None
     from morphogen.record.recorder import recording_setup
 
-    try:
-        return recording_setup(genome, rerun_to, allow_outside_paths=allowed)
-    except OSError as exc:
-        raise UsageError(f"--rerun {rerun_to}: {exc.strerror or exc}") from None
+    return recording_setup(genome, rerun_to, allow_outside_paths=allowed)  # OutputError
 
 
 def _check_run(request: RunRequest, sim: Any) -> Any:
@@ -361,9 +371,13 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
                            dissolve_flesh=request.dissolve == "flesh", bone=request.bone,
                            muscles=request.muscles, progress=request.progress,
                            on_frame=poses)
-    finally:
-        if poses is not None:
-            poses.close()
+    except BaseException:
+        if poses is not None:  # the behaviour's error is the one to say, not the file's
+            with contextlib.suppress(OutputError):
+                poses.close()
+        raise
+    if poses is not None:
+        poses.close()
     metrics = dict(behaviour.metrics)
     metrics["scene"] = request.physics
     metrics["controls"] = {"dissolve": request.dissolve, "bone": request.bone,
