@@ -30,8 +30,12 @@ import numpy as np
 #: imports it. The quadruped (443 cells) grows faster with them, load
 #: included. A benchmark sets it to compare the two paths.
 MIN_CELLS = 256
+#: Once the loops are loaded (by a larger graph, or earlier in a worker's life), graphs
+#: of at least this many cells use them too. A benchmark sets it to compare the paths.
+LOADED_MIN_CELLS = 1
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
+_hops: Any = None  # morphogen._numba_hops, loaded with it
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
 load_seconds: float | None = None
 
@@ -42,18 +46,18 @@ def disabled_by_env() -> bool:
 
 
 def _load() -> Any:
-    global _compiled, load_seconds
+    global _compiled, _hops, load_seconds
     if _compiled is None:
         t0 = time.perf_counter()
         if disabled_by_env():
             _compiled = False
         else:
             try:
-                from morphogen import _numba_kernels
+                from morphogen import _numba_hops, _numba_kernels
             except Exception:  # not installed, or an installation numba refuses
                 _compiled = False
             else:
-                _compiled = _numba_kernels
+                _compiled, _hops = _numba_kernels, _numba_hops
         load_seconds = time.perf_counter() - t0
     return _compiled or None
 
@@ -63,9 +67,18 @@ def available() -> bool:
     return _load() is not None
 
 
+def loaded() -> bool:
+    """Whether the compiled loops are loaded already (numba imported by this process)."""
+    return bool(_compiled)
+
+
 def enabled(n_cells: int) -> bool:
-    """Whether a graph of ``n_cells`` cells uses the compiled loops (imports numba if so)."""
-    return n_cells >= MIN_CELLS and exact_available()
+    """Whether a graph of ``n_cells`` cells uses the compiled loops: at any size once
+    they are loaded (they are faster than numpy's calls on a few cells too), else
+    from :data:`MIN_CELLS` cells on (which loads them)."""
+    if n_cells >= MIN_CELLS or (_compiled and n_cells >= LOADED_MIN_CELLS):
+        return exact_available()
+    return False
 
 
 def _params(value: Any) -> np.ndarray:
@@ -198,3 +211,58 @@ def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarra
     return mod.euler_update(np.ascontiguousarray(x, dtype=np.float64), float(h),
                             np.ascontiguousarray(mobility, dtype=np.float64),
                             np.ascontiguousarray(force, dtype=np.float64))
+
+
+def region_arrays(entry_row: np.ndarray, entry_index: np.ndarray, kept: np.ndarray | None,
+                  n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """CSR links of a region over its sorted entries, compiled.
+
+    Args:
+        entry_row: (2L,) local row of each entry, ascending. entry_index: (2L,)
+            int32 local neighbour of each. kept: (2L,) bool, or None (all). n: cells.
+
+    Returns:
+        indptr (n + 1,) int32, indices (nnz,) int32, degree (n,) int64 and (n,)
+        int64 connected-piece labels (numbered by each piece's lowest cell).
+    """
+    _load()
+    return _hops.region_arrays(np.ascontiguousarray(entry_row, dtype=np.int64),
+                               np.ascontiguousarray(entry_index, dtype=np.int32),
+                               _NONE_KEPT if kept is None else np.ascontiguousarray(kept),
+                               int(n))
+
+
+_NONE_KEPT = np.zeros(0, dtype=np.bool_)
+_NO_BIAS = np.zeros((0, 0))
+
+
+def module_step(indptr: np.ndarray, indices: np.ndarray, component: np.ndarray,
+                g_in: np.ndarray, src_in: np.ndarray, hops: int, source_hops: int,
+                plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                equator_weight: float, outside: np.ndarray, bias: np.ndarray | None,
+                stop_in: np.ndarray | None, g_max: int | None, reversible: bool,
+                stop_hops: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
+    """One step of a module's hop counters, sources and quorum stop, compiled: the
+    values of ``plugins.gradients._module_step``, bit for bit.
+
+    Args:
+        indptr, indices, component: the region's CSR links and piece labels (n cells).
+        g_in: (n, A) int counters (−1 where unreached). src_in: (n, A) bool sources.
+        hops: counter hops (−1: exact distances). source_hops: a source's hops (0: none).
+        plan: the seek rules' tables ``far, p, q, border``. outside: (n,) int64.
+        bias: (n, A) float64 added to the seek scores, or None.
+        stop_in: (n,) bool, with ``g_max``; else None. stop_hops: −1 for whole pieces.
+
+    Returns:
+        (n, A) int64 counters, (n, A) bool sources, (n,) stops or None, and whether
+        the three equal the inputs.
+    """
+    _load()
+    far, p, q, border = plan
+    g, sources, stop_out, fixed = _hops.module_step(
+        indptr, indices, component, np.ascontiguousarray(g_in), np.ascontiguousarray(src_in),
+        int(hops), int(source_hops), far, p, q, border, float(equator_weight), outside,
+        _NO_BIAS if bias is None else np.ascontiguousarray(bias, dtype=np.float64),
+        bias is not None, _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in),
+        -1 if g_max is None else int(g_max), bool(reversible), int(stop_hops))
+    return g, sources, None if stop_in is None else stop_out, bool(fixed)

@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
-from morphogen import Behaviour, Column, hookimpl
+from morphogen import Behaviour, Column, hookimpl, kernels
 from morphogen.genome import StrictModel
 from morphogen.neighbors import mean_table, pair_values
 from morphogen.rows import any_nonzero
@@ -202,10 +202,22 @@ class RegionGraph:
     indices: np.ndarray    # (nnz,) local neighbour indices
     degree: np.ndarray     # (n,)
     outside: np.ndarray    # (n,) links leaving the region per cell
-    matrix: sp.csr_matrix  # (n, n) adjacency
+    #: (n, n) adjacency, or None: built from indptr and indices on first use (:attr:`matrix`)
+    csr: sp.csr_matrix | None
     component: np.ndarray  # (n,) connected component label per cell
     #: (D, n) the neighbour table of :func:`neighbour_min` (built on first use)
     padded: np.ndarray | None = field(default=None, repr=False, compare=False)
+    #: whether the counters run compiled (:func:`morphogen.kernels.module_step`)
+    compiled: bool = field(default=False, repr=False, compare=False)
+
+    @property
+    def matrix(self) -> sp.csr_matrix:
+        """(n, n) adjacency (ones)."""
+        if self.csr is None:
+            n = len(self.cells)
+            self.csr = sp.csr_matrix((np.ones(len(self.indices)), self.indices, self.indptr),
+                                     shape=(n, n))
+        return self.csr
 
 
 def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
@@ -229,7 +241,7 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     cached = memo.get(slot)
     if cached is not None and cached[0] == key:
         return cached[1]
-    region = base.region(kept)
+    region = base.region(kept, graph.compiled)
     memo[slot] = (key, region)
     return region
 
@@ -251,9 +263,19 @@ class _RegionBase:
     indices: np.ndarray    # (2L,) int32 local neighbour of each entry
     outside: np.ndarray    # (n,) links leaving the region per cell
 
-    def region(self, kept: np.ndarray | None) -> RegionGraph:
-        """The region over the entries ``kept`` (2L,) bool, or over every link (None)."""
+    def region(self, kept: np.ndarray | None, compiled: bool = False) -> RegionGraph:
+        """The region over the entries ``kept`` (2L,) bool, or over every link (None).
+
+        ``compiled``: built by :func:`morphogen.kernels.region_arrays` (the same
+        links; piece labels numbered otherwise, the same pieces), and its counters
+        run compiled.
+        """
         n = len(self.cells)
+        if compiled:
+            indptr, indices, degree, component = kernels.region_arrays(
+                self.entry_row, self.indices, kept, n)
+            return RegionGraph(self.cells, indptr, indices, degree, self.outside, None,
+                               component, compiled=True)
         rows, indices = self.entry_row, self.indices
         if kept is not None:
             rows, indices = rows[kept], indices[kept]
@@ -619,11 +641,15 @@ def compute_signals(ctx) -> None:
         else:
             g_in = np.ascontiguousarray(g_all[:, cells].T)
             src_in = np.ascontiguousarray(src_all[:, cells].T)
-            g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
-                                                    letters, params, move_sources=not frozen,
-                                                    bias=bias)
-            fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
-                     and _same(stop_out, stop_in))
+            if region.compiled:
+                g_out, sources, stop_out, fixed = _compiled_step(
+                    region, g_in, src_in, stop_in, axes, letters, params, not frozen, bias)
+            else:
+                g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
+                                                        letters, params,
+                                                        move_sources=not frozen, bias=bias)
+                fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
+                         and _same(stop_out, stop_in))
             ctx.memo[("gradients", m)] = _StepMemo(region, g_all, src_all, stop_in, g_out,
                                                    sources, stop_out, fixed, frozen)
         for a, (g_col, src_col) in enumerate(zip(g_cols, src_cols, strict=True)):
@@ -731,6 +757,21 @@ def _module_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
         _hop_sources(region, sources, scores, hops)
     stop_out = None if stop_in is None else quorum_stop(region, g, stop_in, params)
     return np.where(g < UNREACHED, g, -1), sources, stop_out
+
+
+def _compiled_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
+                   stop_in: np.ndarray | None, axes: list[Axis], letters: list[str],
+                   params: GradientParams, move_sources: bool, bias: np.ndarray | None,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
+    """:func:`_module_step` as one compiled call (:func:`morphogen.kernels.module_step`),
+    bit for bit; also returns whether the results equal the inputs."""
+    hops = params.source_hops_per_step if move_sources else 0
+    return kernels.module_step(
+        region.indptr, region.indices, region.component, g_in, src_in,
+        -1 if params.hops_per_step == "full" else params.hops_per_step, hops,
+        _score_plan(axes, tuple(letters)), params.equator_weight, region.outside, bias,
+        stop_in, params.g_max, params.quorum == "reversible",
+        -1 if params.stop_hops == "full" else params.stop_hops)
 
 
 @hookimpl

@@ -79,6 +79,7 @@ def test_compiled_core_projection_is_the_numpy_one(dim, monkeypatch):
     r_c = np.full(graph.n_links, 0.6)
     compiled = adhesion.project_solid_core(x, graph, r_c, 64, np.random.default_rng(9))
     monkeypatch.setattr(kernels, "MIN_CELLS", 10**9)
+    monkeypatch.setattr(kernels, "LOADED_MIN_CELLS", 10**9)
     numpy_path = adhesion.project_solid_core(x, graph, r_c, 64, np.random.default_rng(9))
     np.testing.assert_array_equal(compiled, numpy_path)
     vec = compiled[graph.links[:, 1]] - compiled[graph.links[:, 0]]

@@ -10,6 +10,8 @@ from scipy.sparse.csgraph import shortest_path
 from scipy.spatial.distance import pdist
 
 import morphogen
+from morphogen import kernels
+from morphogen.neighbors import build_graph
 from morphogen.scheduler import Simulation
 from morphogen.testing import small_genome
 
@@ -176,11 +178,93 @@ def test_gradients_nobody_reads_are_not_computed(monkeypatch):
     from morphogen.plugins import gradients
 
     calls = []
-    real = gradients.relax
-    monkeypatch.setattr(gradients, "relax", lambda *a, **k: calls.append(1) or real(*a, **k))
+    for name in ("_module_step", "_compiled_step"):  # the numpy path and the compiled one
+        real = getattr(gradients, name)
+        monkeypatch.setattr(gradients, name,
+                            lambda *a, real=real, **k: calls.append(1) or real(*a, **k))
     unread = small_genome(3, n_cells=30, behaviours={"gradients": {}})
     embryo = morphogen.develop(unread, seed=0, steps=5)
     assert calls == [] and np.all(embryo.gradients["W"] == -1)
     read = small_genome(3, n_cells=30, behaviours={"gradients": {"g_max": 50}})
     embryo = morphogen.develop(read, seed=0, steps=5)
     assert len(calls) == 5 and embryo.gradients["W"].max() > 0
+
+
+needs_numba = pytest.mark.skipif(not kernels.exact_available(), reason="numba not installed")
+
+
+def _both_regions(seed, n=120, kept_share=0.7):
+    """One module's region of a random tissue, built by numpy and by the compiled loop."""
+    from morphogen.plugins.gradients import _region_base
+
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0, 5, (n, 3))
+    graph = build_graph(x, 1.6, np.zeros(n, np.int16), 0)
+    inside = rng.random(n) < 0.8
+    base = _region_base(graph, 0, inside)
+    kept = (rng.random(graph.n_links) < kept_share)[base.entry_link]  # both entries of a link
+    return base.region(kept, compiled=False), base.region(kept, compiled=True)
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_regions_have_the_numpy_links_and_pieces(seed):
+    plain, compiled = _both_regions(seed, kept_share=[0.15, 0.25, 0.6, 1.0][seed])
+    for name in ("indptr", "indices", "degree", "outside"):
+        got, want = getattr(compiled, name), getattr(plain, name)
+        assert got.dtype == want.dtype and np.array_equal(got, want), name
+    # the same partition into pieces (labels may be numbered otherwise)
+    pairs = set(zip(plain.component.tolist(), compiled.component.tolist(), strict=True))
+    assert len(pairs) == len(set(plain.component.tolist())) == len(
+        set(compiled.component.tolist()))
+    assert len(pairs) > 1 or seed >= 2  # sparse links: several pieces
+    assert (compiled.matrix != plain.matrix).nnz == 0
+
+
+@needs_numba
+@pytest.mark.parametrize("case", range(12))
+def test_compiled_counters_equal_the_numpy_step(case):
+    """kernels.module_step gives _module_step's counters, sources and stops, bit for bit,
+    over hop counts, seek rules with and without a bias, and quorum modes."""
+    from morphogen.plugins.gradients import (
+        GradientParams,
+        _compiled_step,
+        _module_step,
+        default_axes,
+    )
+
+    rng = np.random.default_rng(100 + case)
+    plain, compiled = _both_regions(case, kept_share=0.6 + 0.4 * (case % 2))
+    n = len(plain.cells)
+    axes = default_axes(3)
+    letters = [a.source for a in axes]
+    params = GradientParams(
+        hops_per_step=["full", 1, 2][case % 3], source_hops_per_step=[1, 0, 2, 3][case % 4],
+        equator_weight=[1.0, 0.5, 2.0][case % 3], g_max=[None, 3, 5][case % 3],
+        quorum=["once", "reversible"][case % 2], stop_hops=[0, 1, "full", 2][case % 4])
+    for step in range(6):
+        g_in = np.where(rng.random((n, 6)) < 0.3, -1, rng.integers(0, 12, (n, 6))).astype(
+            np.int32)
+        src_in = rng.random((n, 6)) < [0.0, 0.01, 0.05][step % 3]
+        stop_in = rng.random(n) < 0.2 if params.g_max is not None else None
+        bias = rng.normal(0, 3, (n, 6)) if case % 5 == 0 else None
+        move = step % 4 != 3
+        want = _module_step(plain, g_in, src_in, stop_in, axes, letters, params,
+                            move_sources=move, bias=bias)
+        got = _compiled_step(compiled, g_in, src_in, stop_in, axes, letters, params, move,
+                             bias)
+        assert np.array_equal(got[0], want[0]) and got[0].dtype == want[0].dtype
+        assert np.array_equal(got[1], want[1])
+        assert (got[2] is None) == (want[2] is None)
+        if want[2] is not None:
+            assert np.array_equal(got[2], want[2])
+        assert got[3] == (np.array_equal(want[0], g_in) and np.array_equal(want[1], src_in)
+                          and (stop_in is None or np.array_equal(want[2], stop_in)))
+    # a fixed point is recognised: the step's results, stepped again without moving
+    g_out, sources, stop_out, _ = got
+    again = _compiled_step(compiled, g_out, sources, stop_out, axes, letters,
+                           params.model_copy(update={"hops_per_step": "full"}), False, None)
+    once = _compiled_step(compiled, again[0], again[1], again[2], axes, letters,
+                          params.model_copy(update={"hops_per_step": "full"}), False, None)
+    spreading = params.quorum == "once" and params.stop_hops not in (0, "full")
+    assert once[3] or (spreading and params.g_max is not None)

@@ -272,6 +272,7 @@ def test_compiled_path_keeps_the_physics(dim, monkeypatch):
                                                                           abs=1e-6)
     sim.state.positions = x
     monkeypatch.setattr(kernels, "MIN_CELLS", 10**9)
+    monkeypatch.setattr(kernels, "LOADED_MIN_CELLS", 10**9)
     sim.graph = None
     sim._update_links()
     assert not sim.graph.compiled

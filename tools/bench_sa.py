@@ -212,12 +212,13 @@ def mechanics_paths(positions: np.ndarray, steps: int, seed: int) -> dict[str, f
     The skin is set huge so that no rebuild happens; both paths start from the same
     state and run the same ``steps`` steps.
     """
-    saved = kernels.MIN_CELLS
+    saved = kernels.MIN_CELLS, kernels.LOADED_MIN_CELLS
     best = {"numpy": math.inf, "compiled": math.inf}
     try:
         for _ in range(2):
             for path in best:
-                kernels.MIN_CELLS = 0 if path == "compiled" else 2**62
+                kernels.MIN_CELLS = kernels.LOADED_MIN_CELLS = (0 if path == "compiled"
+                                                                else 2**62)
                 sim = Simulation(scene_genome(positions, steps + 1, skin=1e9), seed=seed)
                 sim.start()
                 sim.run(steps=1)  # first step apart (compiles on a cold cache)
@@ -225,7 +226,7 @@ def mechanics_paths(positions: np.ndarray, steps: int, seed: int) -> dict[str, f
                 sim.run(steps=steps + 1)
                 best[path] = min(best[path], (sim.timings["mechanics"] - before) / steps * 1e3)
     finally:
-        kernels.MIN_CELLS = saved
+        kernels.MIN_CELLS, kernels.LOADED_MIN_CELLS = saved
     return {"mechanics_numpy_ms": best["numpy"], "mechanics_compiled_ms": best["compiled"]}
 
 

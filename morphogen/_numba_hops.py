@@ -1,0 +1,326 @@
+"""numba-compiled hop counters over a region's CSR links (imported by
+:mod:`morphogen.kernels` only, on demand).
+
+One call does a module's whole step of :mod:`plugins.gradients`: one source
+per axis and connected piece, the counters' synchronous hops (or exact
+breadth-first distances), the sources' hops up their seek scores and the
+quorum stop. Counters are integers and the scores are added term by term in
+the order of the numpy path (``plugins.gradients._scores``), so the results
+are the numpy path's bit for bit (see ``tests/test_gradients.py``).
+No ``fastmath``; ``cache=True`` as in :mod:`morphogen._numba_kernels`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: As ``plugins.gradients.UNREACHED`` (the core does not import the plugins).
+UNREACHED = np.iinfo(np.int32).max // 2
+
+
+@njit(cache=True, nogil=True)
+def region_arrays(entry_row, entry_index, kept, n):  # pragma: no cover - compiled
+    """CSR of the entries ``kept`` (bool, or empty: all) of a region's sorted entries.
+
+    Args:
+        entry_row: (2L,) local row of each entry, ascending. entry_index: (2L,)
+            int32 local neighbour of each. kept: (2L,) bool or (0,). n: cells.
+
+    Returns:
+        indptr (n + 1,) int32, indices (nnz,) int32, degree (n,) int64 and
+        component (n,) int64 labels of the connected pieces (numbered in the
+        order of their lowest cell).
+    """
+    every = kept.shape[0] == 0
+    degree = np.zeros(n, dtype=np.int64)
+    count = 0
+    for e in range(entry_row.shape[0]):
+        if every or kept[e]:
+            degree[entry_row[e]] += 1
+            count += 1
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    for c in range(n):
+        indptr[c + 1] = indptr[c] + degree[c]
+    indices = np.empty(count, dtype=np.int32)
+    k = 0
+    for e in range(entry_row.shape[0]):
+        if every or kept[e]:
+            indices[k] = entry_index[e]
+            k += 1
+    return indptr, indices, degree, components(indptr, indices, n)
+
+
+@njit(cache=True, nogil=True)
+def components(indptr, indices, n):  # pragma: no cover - compiled
+    """(n,) int64 connected-piece labels over symmetric CSR links, numbered in the
+    order of each piece's lowest cell."""
+    label = np.full(n, -1, dtype=np.int64)
+    stack = np.empty(max(n, 1), dtype=np.int64)
+    pieces = 0
+    for c in range(n):
+        if label[c] >= 0:
+            continue
+        label[c] = pieces
+        stack[0] = c
+        top = 1
+        while top:
+            top -= 1
+            v = stack[top]
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                if label[u] < 0:
+                    label[u] = pieces
+                    stack[top] = u
+                    top += 1
+        pieces += 1
+    return label
+
+
+@njit(cache=True, nogil=True)
+def _one_source_per_piece(component, src_in):  # pragma: no cover - compiled
+    """``plugins.gradients._one_source_per_component``: per axis and piece, its lowest
+    flagged cell, or its lowest cell when none is flagged."""
+    n, n_axes = src_in.shape
+    n_comp = 0
+    for c in range(n):
+        n_comp = max(n_comp, component[c] + 1)
+    sources = np.zeros((n, n_axes), dtype=np.bool_)
+    holder = np.empty(n_comp, dtype=np.int64)
+    for a in range(n_axes):
+        holder[:] = -1
+        for c in range(n):  # the lowest flagged cell of each piece
+            if src_in[c, a] and holder[component[c]] < 0:
+                holder[component[c]] = c
+        for c in range(n):  # pieces without one: their lowest cell
+            if holder[component[c]] < 0:
+                holder[component[c]] = c
+        for p in range(n_comp):
+            sources[holder[p], a] = True
+    return sources
+
+
+@njit(cache=True, nogil=True)
+def _relax(indptr, indices, g, sources, hops):  # pragma: no cover - compiled
+    """``plugins.gradients.relax`` on (n, A) int64 ``g`` (UNREACHED where unknown):
+    ``hops`` synchronous hops, or exact breadth-first distances (``hops`` < 0)."""
+    n, n_axes = g.shape
+    if hops < 0:
+        out = np.full((n, n_axes), UNREACHED, dtype=np.int64)
+        queue = np.empty(max(n, 1), dtype=np.int64)
+        for a in range(n_axes):
+            head = 0
+            tail = 0
+            for c in range(n):
+                if sources[c, a]:
+                    out[c, a] = 0
+                    queue[tail] = c
+                    tail += 1
+            while head < tail:
+                v = queue[head]
+                head += 1
+                for e in range(indptr[v], indptr[v + 1]):
+                    u = indices[e]
+                    if out[u, a] == UNREACHED:
+                        out[u, a] = out[v, a] + 1
+                        queue[tail] = u
+                        tail += 1
+        return out
+    g = g.copy()
+    for c in range(n):
+        for a in range(n_axes):
+            if sources[c, a]:
+                g[c, a] = 0
+    new = np.empty_like(g)
+    for _ in range(hops):
+        for c in range(n):
+            for a in range(n_axes):
+                if sources[c, a]:
+                    new[c, a] = 0
+                    continue
+                best = UNREACHED
+                for e in range(indptr[c], indptr[c + 1]):
+                    v = g[indices[e], a] + 1
+                    if v < best:
+                        best = v
+                new[c, a] = best
+        g, new = new, g
+    return g
+
+
+@njit(cache=True, nogil=True)
+def _score(g, c, a, far, p, q, border, equator_weight, outside):  # pragma: no cover
+    """``plugins.gradients._scores`` of cell ``c`` for axis ``a``: the same terms in
+    the same order (index ``A`` is the padding column: 0, always known)."""
+    n_axes = g.shape[1]
+    s = 0.0
+    known = True
+    for t in range(far.shape[1]):
+        b = far[a, t]
+        if b < n_axes:
+            if g[c, b] < UNREACHED:
+                s += float(g[c, b])
+            else:
+                s += 0.0
+                known = False
+        else:
+            s += 0.0
+    for t in range(p.shape[1]):
+        x = 0.0
+        y = 0.0
+        if p[a, t] < n_axes:
+            if g[c, p[a, t]] < UNREACHED:
+                x = float(g[c, p[a, t]])
+            else:
+                known = False
+        if q[a, t] < n_axes:
+            if g[c, q[a, t]] < UNREACHED:
+                y = float(g[c, q[a, t]])
+            else:
+                known = False
+        s -= equator_weight * max(abs(x - y) - 1.0, 0.0)
+    s += border[a] * outside[c]
+    return s if known else -np.inf
+
+
+@njit(cache=True, nogil=True)
+def _hop_sources(indptr, indices, g, sources, hops, far, p, q, border, equator_weight,
+                 outside, bias, has_bias):  # pragma: no cover - compiled
+    """``plugins.gradients._hop_sources`` (in place) with the scores of the cells it
+    visits computed as it visits them."""
+    n, n_axes = sources.shape
+    occupied = np.zeros(n, dtype=np.bool_)
+    for c in range(n):
+        for a in range(n_axes):
+            if sources[c, a]:
+                occupied[c] = True
+    starts = np.empty(n, dtype=np.int64)
+    for a in range(n_axes):
+        count = 0
+        for c in range(n):  # this axis' sources before any of them moves
+            if sources[c, a]:
+                starts[count] = c
+                count += 1
+        for k in range(count):
+            start = starts[k]
+            s = start
+            for _ in range(hops):
+                here = _score(g, s, a, far, p, q, border, equator_weight, outside)
+                if has_bias:
+                    here += bias[s, a]
+                best = -1
+                best_score = 0.0
+                for e in range(indptr[s], indptr[s + 1]):
+                    u = indices[e]
+                    if occupied[u]:
+                        continue
+                    value = _score(g, u, a, far, p, q, border, equator_weight, outside)
+                    if has_bias:
+                        value += bias[u, a]
+                    if best < 0 or value > best_score or (value != value
+                                                           and best_score == best_score):
+                        best = u
+                        best_score = value
+                if best < 0 or best_score <= here:
+                    break
+                s = best
+            if s != start:
+                sources[start, a] = False
+                sources[s, a] = True
+                still = False
+                for b in range(n_axes):
+                    still = still or sources[start, b]
+                occupied[start] = still
+                occupied[s] = True
+
+
+@njit(cache=True, nogil=True)
+def _spread(indptr, indices, component, flags, hops):  # pragma: no cover - compiled
+    """``plugins.gradients.spread``: ``flags`` over ``hops`` links, or over their
+    whole pieces (``hops`` < 0)."""
+    n = flags.shape[0]
+    anything = False
+    for c in range(n):
+        anything = anything or flags[c]
+    if not anything:
+        return flags
+    if hops < 0:
+        n_comp = 0
+        for c in range(n):
+            n_comp = max(n_comp, component[c] + 1)
+        hit = np.zeros(n_comp, dtype=np.bool_)
+        for c in range(n):
+            if flags[c]:
+                hit[component[c]] = True
+        out = np.empty(n, dtype=np.bool_)
+        for c in range(n):
+            out[c] = hit[component[c]]
+        return out
+    out = flags.copy()
+    for _ in range(hops):
+        before = out.copy()
+        for c in range(n):
+            if before[c]:
+                continue
+            for e in range(indptr[c], indptr[c + 1]):
+                if before[indices[e]]:
+                    out[c] = True
+                    break
+    return out
+
+
+@njit(cache=True, nogil=True)
+def module_step(indptr, indices, component, g_in, src_in, hops, source_hops, far, p, q,
+                border, equator_weight, outside, bias, has_bias, stop_in, g_max, reversible,
+                stop_hops):  # pragma: no cover - compiled
+    """``plugins.gradients._module_step`` in one call, bit for bit.
+
+    Args:
+        indptr, indices, component: the region's CSR links and piece labels.
+        g_in: (n, A) counters (−1 where unreached). src_in: (n, A) bool sources.
+        hops: counter hops per step (< 0: exact distances). source_hops: hops a
+            source may make (0: none).
+        far, p, q, border: the seek rules' index tables (``_score_plan``).
+        equator_weight: its penalty. outside: (n,) links leaving the region.
+        bias: (n, A) added to the scores where ``has_bias``.
+        stop_in: (n,) bool stops, used where ``g_max`` >= 0. reversible: the
+            quorum's mode. stop_hops: hops of the stop signal (< 0: whole pieces).
+
+    Returns:
+        (n, A) int64 counters (−1 where unreached), (n, A) bool sources, (n,)
+        bool stops (empty without ``g_max``), and whether all three equal the
+        inputs (a fixed point).
+    """
+    n, n_axes = g_in.shape
+    g = np.empty((n, n_axes), dtype=np.int64)
+    for c in range(n):
+        for a in range(n_axes):
+            g[c, a] = g_in[c, a] if g_in[c, a] >= 0 else UNREACHED
+    sources = _one_source_per_piece(component, src_in)
+    g = _relax(indptr, indices, g, sources, hops)
+    if source_hops > 0:
+        _hop_sources(indptr, indices, g, sources, source_hops, far, p, q, border,
+                     equator_weight, outside, bias, has_bias)
+    fixed = True
+    if g_max >= 0:
+        local = np.zeros(n, dtype=np.bool_)
+        for c in range(n):
+            for a in range(n_axes):
+                if g[c, a] >= g_max and g[c, a] < UNREACHED:
+                    local[c] = True
+            if not reversible and stop_in[c]:
+                local[c] = True
+        stop_out = _spread(indptr, indices, component, local, stop_hops) if stop_hops != 0 \
+            else local
+        for c in range(n):
+            if stop_out[c] != stop_in[c]:
+                fixed = False
+    else:
+        stop_out = np.zeros(0, dtype=np.bool_)
+    for c in range(n):
+        for a in range(n_axes):
+            if g[c, a] >= UNREACHED:
+                g[c, a] = -1
+            if g[c, a] != g_in[c, a] or sources[c, a] != src_in[c, a]:
+                fixed = False
+    return g, sources, stop_out, fixed
