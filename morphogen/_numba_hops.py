@@ -15,6 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from morphogen._numba_kernels import _squares3
+
 #: As ``plugins.gradients.UNREACHED`` (the core does not import the plugins).
 UNREACHED = np.iinfo(np.int32).max // 2
 
@@ -270,21 +272,23 @@ def _spread(indptr, indices, component, flags, hops):  # pragma: no cover - comp
 
 
 @njit(cache=True, nogil=True)
-def module_step(indptr, indices, component, g_in, src_in, hops, source_hops, far, p, q,
-                border, equator_weight, outside, bias, has_bias, stop_in, g_max, reversible,
+def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias,
+                hops, source_hops, far, p, q, border, equator_weight, g_max, reversible,
                 stop_hops):  # pragma: no cover - compiled
     """``plugins.gradients._module_step`` in one call, bit for bit.
 
     Args:
         indptr, indices, component: the region's CSR links and piece labels.
+        outside: (n,) links leaving the region per cell.
         g_in: (n, A) counters (−1 where unreached). src_in: (n, A) bool sources.
+        stop_in: (n,) bool stops, read where ``g_max`` >= 0.
+        bias: (n, A) added to the scores where ``has_bias``.
         hops: counter hops per step (< 0: exact distances). source_hops: hops a
             source may make (0: none).
-        far, p, q, border: the seek rules' index tables (``_score_plan``).
-        equator_weight: its penalty. outside: (n,) links leaving the region.
-        bias: (n, A) added to the scores where ``has_bias``.
-        stop_in: (n,) bool stops, used where ``g_max`` >= 0. reversible: the
-            quorum's mode. stop_hops: hops of the stop signal (< 0: whole pieces).
+        far, p, q, border: the seek rules' index tables (``_score_plan``);
+            equator_weight: its penalty.
+        g_max: the quorum threshold (< 0: none). reversible: the quorum's mode.
+        stop_hops: hops of the stop signal (< 0: whole pieces).
 
     Returns:
         (n, A) int64 counters (−1 where unreached), (n, A) bool sources, (n,)
@@ -324,3 +328,80 @@ def module_step(indptr, indices, component, g_in, src_in, hops, source_hops, far
             if g[c, a] != g_in[c, a] or sources[c, a] != src_in[c, a]:
                 fixed = False
     return g, sources, stop_out, fixed
+
+
+@njit(cache=True, nogil=True)
+def clear_outside(module, m, g_cols, src_cols):  # pragma: no cover - compiled
+    """Set the counters (−1) and source flags (False) of the cells not of module ``m``
+    in its (N,) columns ``g_cols`` and ``src_cols`` (tuples, one per axis); returns
+    whether any cell is of module ``m``."""
+    inside = False
+    for c in range(module.shape[0]):
+        if module[c] == m:
+            inside = True
+            continue
+        for a in range(len(g_cols)):
+            g_cols[a][c] = -1
+            src_cols[a][c] = False
+    return inside
+
+
+@njit(cache=True, nogil=True)
+def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, stopped,
+                 bias, has_bias, hops, source_hops, far, p, q, border, equator_weight, g_max,
+                 reversible, stop_hops):  # pragma: no cover - compiled
+    """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns: reads the
+    counters and source flags (tuples of columns, one per axis) and the stops
+    (``stopped``, read where ``g_max`` >= 0), writes the results back; returns
+    whether they equal what the columns held."""
+    n = cells.shape[0]
+    n_axes = len(g_cols)
+    g_in = np.empty((n, n_axes), dtype=np.int32)
+    src_in = np.empty((n, n_axes), dtype=np.bool_)
+    for a in range(n_axes):
+        column = g_cols[a]
+        flags = src_cols[a]
+        for k in range(n):
+            g_in[k, a] = column[cells[k]]
+            src_in[k, a] = flags[cells[k]]
+    stop_in = np.zeros(n if g_max >= 0 else 0, dtype=np.bool_)
+    if g_max >= 0:
+        for k in range(n):
+            stop_in[k] = stopped[cells[k]]
+    g, sources, stop_out, fixed = module_step(
+        indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias, hops,
+        source_hops, far, p, q, border, equator_weight, g_max, reversible, stop_hops)
+    if not fixed:
+        for a in range(n_axes):
+            column = g_cols[a]
+            flags = src_cols[a]
+            for k in range(n):
+                column[cells[k]] = g[k, a]
+                flags[cells[k]] = sources[k, a]
+        if g_max >= 0:
+            for k in range(n):
+                stopped[cells[k]] = stop_out[k]
+    return fixed
+
+
+@njit(cache=True, nogil=True)
+def contacts(x, links, limit2, middle_last):  # pragma: no cover - compiled
+    """(E,) bool: |x[j] − x[i]|² <= ``limit2`` per link ((E,) or (1,): one for all),
+    the squares added as numpy's einsum adds them (see ``_squares3``)."""
+    n_links = links.shape[0]
+    dim = x.shape[1]
+    step = 1 if limit2.shape[0] > 1 else 0
+    out = np.empty(n_links, dtype=np.bool_)
+    for e in range(n_links):
+        i = links[e, 0]
+        j = links[e, 1]
+        if dim == 3:
+            s = _squares3(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2],
+                          middle_last)
+        else:
+            s = 0.0
+            for a in range(dim):
+                d = x[j, a] - x[i, a]
+                s += d * d
+        out[e] = s <= limit2[e * step]
+    return out

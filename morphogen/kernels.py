@@ -236,33 +236,82 @@ _NONE_KEPT = np.zeros(0, dtype=np.bool_)
 _NO_BIAS = np.zeros((0, 0))
 
 
-def module_step(indptr: np.ndarray, indices: np.ndarray, component: np.ndarray,
-                g_in: np.ndarray, src_in: np.ndarray, hops: int, source_hops: int,
-                plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                equator_weight: float, outside: np.ndarray, bias: np.ndarray | None,
-                stop_in: np.ndarray | None, g_max: int | None, reversible: bool,
-                stop_hops: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
+def hop_rule(hops: int, source_hops: int,
+             plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+             equator_weight: float, g_max: int | None, reversible: bool,
+             stop_hops: int) -> tuple:
+    """The constants of a module's counter step, as :func:`module_step` and
+    :func:`step_columns` take them.
+
+    Args:
+        hops: counter hops per step (−1: exact distances). source_hops: hops a
+            source may make (0: none). plan: the seek rules' tables ``far, p, q,
+            border`` (int64, int64, int64, float64). equator_weight: its penalty.
+        g_max: the quorum threshold or None. reversible: the quorum's mode.
+        stop_hops: hops of the stop signal (−1: whole pieces).
+    """
+    far, p, q, border = plan
+    return (int(hops), int(source_hops), far, p, q, border, float(equator_weight),
+            -1 if g_max is None else int(g_max), bool(reversible), int(stop_hops))
+
+
+def _bias(bias: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    return (_NO_BIAS, False) if bias is None else (
+        np.ascontiguousarray(bias, dtype=np.float64), True)
+
+
+def module_step(region: tuple[np.ndarray, ...], g_in: np.ndarray, src_in: np.ndarray,
+                stop_in: np.ndarray | None, bias: np.ndarray | None, rule: tuple
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
     """One step of a module's hop counters, sources and quorum stop, compiled: the
     values of ``plugins.gradients._module_step``, bit for bit.
 
     Args:
-        indptr, indices, component: the region's CSR links and piece labels (n cells).
+        region: the region's ``indptr, indices, component, outside`` (n cells).
         g_in: (n, A) int counters (−1 where unreached). src_in: (n, A) bool sources.
-        hops: counter hops (−1: exact distances). source_hops: a source's hops (0: none).
-        plan: the seek rules' tables ``far, p, q, border``. outside: (n,) int64.
+        stop_in: (n,) bool, with a quorum; else None.
         bias: (n, A) float64 added to the seek scores, or None.
-        stop_in: (n,) bool, with ``g_max``; else None. stop_hops: −1 for whole pieces.
+        rule: :func:`hop_rule`.
 
     Returns:
         (n, A) int64 counters, (n, A) bool sources, (n,) stops or None, and whether
         the three equal the inputs.
     """
     _load()
-    far, p, q, border = plan
     g, sources, stop_out, fixed = _hops.module_step(
-        indptr, indices, component, np.ascontiguousarray(g_in), np.ascontiguousarray(src_in),
-        int(hops), int(source_hops), far, p, q, border, float(equator_weight), outside,
-        _NO_BIAS if bias is None else np.ascontiguousarray(bias, dtype=np.float64),
-        bias is not None, _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in),
-        -1 if g_max is None else int(g_max), bool(reversible), int(stop_hops))
+        *region, np.ascontiguousarray(g_in), np.ascontiguousarray(src_in),
+        _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in), *_bias(bias), *rule)
     return g, sources, None if stop_in is None else stop_out, bool(fixed)
+
+
+def clear_outside(module: np.ndarray, m: int, g_cols: tuple[np.ndarray, ...],
+                  src_cols: tuple[np.ndarray, ...]) -> bool:
+    """Counters −1 and source flags False in the (N,) columns (one per axis) for the
+    cells not of module ``m``; returns whether some cell is of module ``m``."""
+    _load()
+    return bool(_hops.clear_outside(module, int(m), g_cols, src_cols))
+
+
+def step_columns(cells: np.ndarray, region: tuple[np.ndarray, ...],
+                 g_cols: tuple[np.ndarray, ...], src_cols: tuple[np.ndarray, ...],
+                 stopped: np.ndarray | None, bias: np.ndarray | None, rule: tuple) -> bool:
+    """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns (int32
+    counters and bool source flags, one per axis; bool stops or None without a quorum),
+    read and written back in place; returns whether nothing changed."""
+    _load()
+    return bool(_hops.step_columns(cells, *region, g_cols, src_cols,
+                                   _NONE_KEPT if stopped is None else stopped,
+                                   *_bias(bias), *rule))
+
+
+def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:
+    """(E,) bool: links no longer than their limit, |x[j] − x[i]|² <= ``limit2`` (a float
+    or (E,) per link), compiled: ``np.einsum("ij,ij->i", v, v) <= limit2`` bit for bit.
+
+    Args:
+        x: (N, dim) positions. links: (E, 2) int64 pairs.
+    """
+    _load()
+    return _hops.contacts(np.ascontiguousarray(x, dtype=np.float64),
+                          np.ascontiguousarray(links, dtype=np.int64), _params(limit2),
+                          bool(einsum_middle_last()))

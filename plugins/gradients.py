@@ -328,10 +328,28 @@ def _contacts(ctx) -> np.ndarray:
     memo = graph.memo("gradients")
     found = memo.get("contacts")
     if found is None or found[0] != ctx.step:
-        v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
-        r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
-        found = memo["contacts"] = (ctx.step, np.einsum("ij,ij->i", v, v) <= np.square(r_0))
+        if graph.compiled:
+            touching = kernels.contacts(ctx.positions, graph.links, _r_0_squared(ctx))
+        else:
+            v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
+            r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
+            touching = np.einsum("ij,ij->i", v, v) <= np.square(r_0)
+        found = memo["contacts"] = (ctx.step, touching)
     return found[1]
+
+
+def _r_0_squared(ctx) -> float | np.ndarray:
+    """r_0² of every link (a float with one module, else (E,)), memoised per graph and
+    module assignment."""
+    key = ("r_0 squared", hash(ctx.module.tobytes()))
+    memo = ctx.graph.memo("gradients")
+    found = memo.get(key)
+    if found is None:
+        table = ctx.memo.get("r_0 table")
+        if table is None:
+            table = ctx.memo["r_0 table"] = mean_table(ctx.sa["r_0"])
+        found = memo[key] = np.square(pair_values(ctx.graph, ctx.module, table, "r_0"))
+    return found
 
 
 def neighbour_min(region: RegionGraph, values: np.ndarray) -> np.ndarray:
@@ -605,6 +623,9 @@ def compute_signals(ctx) -> None:
         wanted, axes, names, letters, src_names = plan
         if not wanted:
             continue
+        if ctx.graph.compiled:
+            _compiled_signals(ctx, m, params, axes, names, letters, src_names)
+            continue
         outside = ctx.module != m
         g_cols = [ctx.column(n) for n in names]  # views, valid while no cell is born
         src_cols = [ctx.column(n) for n in src_names]
@@ -641,15 +662,11 @@ def compute_signals(ctx) -> None:
         else:
             g_in = np.ascontiguousarray(g_all[:, cells].T)
             src_in = np.ascontiguousarray(src_all[:, cells].T)
-            if region.compiled:
-                g_out, sources, stop_out, fixed = _compiled_step(
-                    region, g_in, src_in, stop_in, axes, letters, params, not frozen, bias)
-            else:
-                g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
-                                                        letters, params,
-                                                        move_sources=not frozen, bias=bias)
-                fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
-                         and _same(stop_out, stop_in))
+            g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
+                                                    letters, params, move_sources=not frozen,
+                                                    bias=bias)
+            fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
+                     and _same(stop_out, stop_in))
             ctx.memo[("gradients", m)] = _StepMemo(region, g_all, src_all, stop_in, g_out,
                                                    sources, stop_out, fixed, frozen)
         for a, (g_col, src_col) in enumerate(zip(g_cols, src_cols, strict=True)):
@@ -759,19 +776,44 @@ def _module_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
     return np.where(g < UNREACHED, g, -1), sources, stop_out
 
 
-def _compiled_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
-                   stop_in: np.ndarray | None, axes: list[Axis], letters: list[str],
-                   params: GradientParams, move_sources: bool, bias: np.ndarray | None,
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
-    """:func:`_module_step` as one compiled call (:func:`morphogen.kernels.module_step`),
-    bit for bit; also returns whether the results equal the inputs."""
-    hops = params.source_hops_per_step if move_sources else 0
-    return kernels.module_step(
-        region.indptr, region.indices, region.component, g_in, src_in,
-        -1 if params.hops_per_step == "full" else params.hops_per_step, hops,
-        _score_plan(axes, tuple(letters)), params.equator_weight, region.outside, bias,
-        stop_in, params.g_max, params.quorum == "reversible",
-        -1 if params.stop_hops == "full" else params.stop_hops)
+def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
+                      names: list[str], letters: list[str], src_names: list[str]) -> None:
+    """Module ``m``'s step of :func:`compute_signals` in compiled loops
+    (:func:`morphogen.kernels.step_columns`), the values of :func:`_module_step`.
+
+    The step is recomputed every time instead of memoised: a pure function of
+    the region and the columns, it gives the memo's values, and costs about what
+    comparing its inputs with the memo's would.
+    """
+    module = ctx.module
+    g_cols = tuple(ctx.column(n) for n in names)
+    src_cols = tuple(ctx.column(n) for n in src_names)
+    if not kernels.clear_outside(module, m, g_cols, src_cols):
+        return  # no cells, no region
+    region = region_graph(ctx, m, contact=params.links == "contact")
+    cells = region.cells
+    frozen = (params.freeze_sources == "triggered" and ctx.has_column("triggered")
+              and bool(ctx.column("triggered")[cells].all()))
+    bias = _parent_bias(ctx, m, cells, axes) if m and any(
+        a.seek.parent for a in axes) else None
+    stopped = ctx.column("stopped") if params.g_max is not None else None
+    kernels.step_columns(cells, _region_arrays(region), g_cols, src_cols, stopped, bias,
+                         _rule(params, axes, letters, move_sources=not frozen))
+
+
+def _region_arrays(region: RegionGraph) -> tuple[np.ndarray, ...]:
+    """The region as the compiled loops take it: ``indptr, indices, component, outside``."""
+    return region.indptr, region.indices, region.component, region.outside
+
+
+def _rule(params: GradientParams, axes: list[Axis], letters: list[str],
+          move_sources: bool) -> tuple:
+    """:func:`morphogen.kernels.hop_rule` of a module's parameters."""
+    return kernels.hop_rule(
+        -1 if params.hops_per_step == "full" else params.hops_per_step,
+        params.source_hops_per_step if move_sources else 0,
+        _score_plan(axes, tuple(letters)), params.equator_weight, params.g_max,
+        params.quorum == "reversible", -1 if params.stop_hops == "full" else params.stop_hops)
 
 
 @hookimpl

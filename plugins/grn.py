@@ -288,8 +288,8 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
     """
     name = ctx.genome.module_names[m]
     grad = ctx.genome.modules[name].behaviours.gradients
-    signal = np.array([a.startswith("env:") for a in letters])
-    reached = (g >= 0) | signal
+    signal, codes = _constants(ctx, m, params, letters)
+    reached = (g >= 0) | signal if signal.any() else g >= 0
     inputs = (concentration(g, grad.kappa) if params.input == "concentration"
               else g.astype(np.float64))
     if signal.any():
@@ -297,11 +297,23 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
     seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
     expression = np.concatenate([seg, ident], axis=1)
     top = np.argmax(ident, axis=1)
-    on = ident[np.arange(len(g)), top] >= params.min_expression
-    codes = np.array([ctx.type_index[f"{name}.{gene.name}"] for gene in params.identity])
+    on = np.take_along_axis(ident, top[:, None], axis=1)[:, 0] >= params.min_expression
     types = np.where(on, codes[top], ctx.module_type[m])
     identity = np.where(on, top, -1)
     return expression, types, identity
+
+
+def _constants(ctx, m: int, params: GRNParams, letters: list[str]
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(A,) bool: which inputs of module ``m`` are environment signals, and (n_I,) the
+    ``cell_type`` of each identity gene (once per run)."""
+    found = ctx.memo.get(("grn constants", m))
+    if found is None:
+        name = ctx.genome.module_names[m]
+        found = ctx.memo[("grn constants", m)] = (
+            np.array([a.startswith("env:") for a in letters], dtype=bool),
+            np.array([ctx.type_index[f"{name}.{gene.name}"] for gene in params.identity]))
+    return found
 
 
 def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:
@@ -428,10 +440,16 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
     modules = list(ctx.genome.module_names)
     module = ctx.module
     socket = ctx.column(socket_column(modules[m]))
+    # a pure function of the links, the modules and the sockets: a call that found no
+    # socket detached and changed no socket does the same again while none changed
+    key = (hash(module.tobytes()), hash(socket.tobytes()))
+    quiet = ctx.memo.get(("grn sockets", m))
+    if quiet is not None and quiet[0] is ctx.graph and quiet[1] == key:
+        return
     can_divide = ctx.column("can_divide")
     i, j = ctx.links[:, 0], ctx.links[:, 1]
     mine = module == m
-    switched = False
+    switched = detached = False
     for t in sorted({modules.index(target) for target in params.triggers.values()}):
         limb = module == t
         linked = np.zeros(ctx.n_cells, bool)
@@ -441,6 +459,7 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
         sockets = mine & (socket == t)
         if not sockets.any() or not _detached(sockets, linked, i, j).any():
             continue
+        detached = True
         piece = region_pieces(ctx.links, sockets, ctx.n_cells)
         attached = np.unique(piece[linked & sockets])
         lost = sockets & ~np.isin(piece, attached)
@@ -452,5 +471,7 @@ def _trigger_again(ctx, m: int, cells: np.ndarray, params: GRNParams,
             _switch(ctx, chosen, t)
             socket[chosen] = -1
             switched = True
+    unchanged = not detached and hash(socket.tobytes()) == key[1]
+    ctx.memo[("grn sockets", m)] = (ctx.graph, key) if unchanged else None
     if switched:
         ctx.invalidate_links()

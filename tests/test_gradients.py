@@ -178,7 +178,7 @@ def test_gradients_nobody_reads_are_not_computed(monkeypatch):
     from morphogen.plugins import gradients
 
     calls = []
-    for name in ("_module_step", "_compiled_step"):  # the numpy path and the compiled one
+    for name in ("_module_step", "_compiled_signals"):  # the numpy path and the compiled one
         real = getattr(gradients, name)
         monkeypatch.setattr(gradients, name,
                             lambda *a, real=real, **k: calls.append(1) or real(*a, **k))
@@ -228,10 +228,15 @@ def test_compiled_counters_equal_the_numpy_step(case):
     over hop counts, seek rules with and without a bias, and quorum modes."""
     from morphogen.plugins.gradients import (
         GradientParams,
-        _compiled_step,
         _module_step,
+        _region_arrays,
+        _rule,
         default_axes,
     )
+
+    def compiled_step(region, g_in, src_in, stop_in, params, move, bias):
+        return kernels.module_step(_region_arrays(region), g_in, src_in, stop_in, bias,
+                                   _rule(params, axes, letters, move))
 
     rng = np.random.default_rng(100 + case)
     plain, compiled = _both_regions(case, kept_share=0.6 + 0.4 * (case % 2))
@@ -251,8 +256,7 @@ def test_compiled_counters_equal_the_numpy_step(case):
         move = step % 4 != 3
         want = _module_step(plain, g_in, src_in, stop_in, axes, letters, params,
                             move_sources=move, bias=bias)
-        got = _compiled_step(compiled, g_in, src_in, stop_in, axes, letters, params, move,
-                             bias)
+        got = compiled_step(compiled, g_in, src_in, stop_in, params, move, bias)
         assert np.array_equal(got[0], want[0]) and got[0].dtype == want[0].dtype
         assert np.array_equal(got[1], want[1])
         assert (got[2] is None) == (want[2] is None)
@@ -262,9 +266,26 @@ def test_compiled_counters_equal_the_numpy_step(case):
                           and (stop_in is None or np.array_equal(want[2], stop_in)))
     # a fixed point is recognised: the step's results, stepped again without moving
     g_out, sources, stop_out, _ = got
-    again = _compiled_step(compiled, g_out, sources, stop_out, axes, letters,
-                           params.model_copy(update={"hops_per_step": "full"}), False, None)
-    once = _compiled_step(compiled, again[0], again[1], again[2], axes, letters,
-                          params.model_copy(update={"hops_per_step": "full"}), False, None)
+    full = params.model_copy(update={"hops_per_step": "full"})
+    again = compiled_step(compiled, g_out, sources, stop_out, full, False, None)
+    once = compiled_step(compiled, again[0], again[1], again[2], full, False, None)
     spreading = params.quorum == "once" and params.stop_hops not in (0, "full")
     assert once[3] or (spreading and params.g_max is not None)
+
+
+@needs_numba
+@pytest.mark.parametrize("dim", [2, 3])
+def test_compiled_contacts_equal_the_numpy_test(dim):
+    """kernels.contacts: einsum's squared lengths against r_0², bit for bit, also for
+    links within one rounding of their r_0."""
+    rng = np.random.default_rng(dim)
+    x = rng.uniform(0, 4, (150, dim))
+    graph = build_graph(x, 1.6, np.zeros(150, np.int16), 0)
+    v = x[graph.links[:, 1]] - x[graph.links[:, 0]]
+    squares = np.einsum("ij,ij->i", v, v)
+    for limit2 in (np.sort(squares)[len(squares) // 2], squares.copy(),
+                   np.nextafter(squares, 0), rng.uniform(0.5, 2.5, len(squares))):
+        want = squares <= limit2
+        got = kernels.contacts(x, graph.links, limit2)
+        assert np.array_equal(got, want)
+    assert 0 < want.sum() < len(want)
