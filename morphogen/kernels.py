@@ -62,6 +62,18 @@ def _load() -> Any:
     return _compiled or None
 
 
+#: A run that may reach :data:`MIN_CELLS` cells and lasts at least this many steps loads
+#: the loops when it starts instead of at MIN_CELLS cells: its steps before that run
+#: compiled too (the quadruped's first 150), and the load is paid anyway.
+PRELOAD_STEPS = 1000
+
+
+def worth_loading(max_cells: int, max_steps: int) -> bool:
+    """Whether a run of at most ``max_cells`` cells and ``max_steps`` steps should load
+    the compiled loops when it starts (see :data:`PRELOAD_STEPS`)."""
+    return max_cells >= MIN_CELLS and max_steps >= PRELOAD_STEPS and not disabled_by_env()
+
+
 def available() -> bool:
     """Whether the compiled loops can be used (numba importable and not disabled)."""
     return _load() is not None

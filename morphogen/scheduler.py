@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pluggy
 
+from morphogen import kernels
 from morphogen.behaviour import DivisionPlan
 from morphogen.context import StageContext
 from morphogen.embryo import Embryo
@@ -235,10 +236,11 @@ class Simulation:
         """
         limit = self._time_limit
         t0 = time.perf_counter() if limit else 0.0
-        deadline = (plugin_deadline(limit, name, hook_name, self.step) if limit
-                    else contextlib.nullcontext())
         try:
-            with deadline:
+            if limit:
+                with plugin_deadline(limit, name, hook_name, self.step):
+                    result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
+            else:  # no deadline: the call alone (it runs several times a step)
                 result = fn(ctx=ctx, **kwargs) if kwargs else fn(ctx)
         except MorphogenError as exc:
             if isinstance(exc, PluginError) and exc.last_good is None:
@@ -556,7 +558,10 @@ class Simulation:
     # --- running --------------------------------------------------------------
 
     def start(self) -> None:
-        """Build the first links and call ``on_start``."""
+        """Build the first links and call ``on_start``; a long run that may grow large
+        loads the compiled loops first (:func:`morphogen.kernels.worth_loading`)."""
+        if kernels.worth_loading(self.genome.run.max_cells, self._max_steps):
+            kernels.available()
         self._timed("neighbours", self._update_links)
         self._call_each("on_start")
 

@@ -328,3 +328,22 @@ def test_small_graphs_do_not_import_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["False", "False"]
+
+
+@needs_numba
+def test_a_long_run_that_may_grow_large_loads_the_loops_when_it_starts(blob_path):
+    """The blob (up to 600 cells, 3,000 steps) loads them at its start, so that its
+    first steps run compiled too; 30 steps of it never do
+    (test_growing_blob_imports_no_heavy_dependency)."""
+    assert kernels.worth_loading(600, 3000)
+    assert not kernels.worth_loading(600, 30) and not kernels.worth_loading(100, 3000)
+    code = ("import sys\n"
+            "from morphogen import kernels\n"
+            "from morphogen.scheduler import Simulation\n"
+            f"sim = Simulation({str(blob_path)!r}, seed=0)\n"
+            "before = 'numba' in sys.modules\n"
+            "sim.start()\n"
+            "print(before, 'numba' in sys.modules, sim.graph.compiled, sim.state.n)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "True", "True", "1"]
