@@ -36,6 +36,7 @@ LOADED_MIN_CELLS = 1
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 _hops: Any = None  # morphogen._numba_hops, loaded with it
+_fields: Any = None  # morphogen._numba_fields, loaded with it
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
 load_seconds: float | None = None
 
@@ -46,18 +47,18 @@ def disabled_by_env() -> bool:
 
 
 def _load() -> Any:
-    global _compiled, _hops, load_seconds
+    global _compiled, _hops, _fields, load_seconds
     if _compiled is None:
         t0 = time.perf_counter()
         if disabled_by_env():
             _compiled = False
         else:
             try:
-                from morphogen import _numba_hops, _numba_kernels
+                from morphogen import _numba_fields, _numba_hops, _numba_kernels
             except Exception:  # not installed, or an installation numba refuses
                 _compiled = False
             else:
-                _compiled, _hops = _numba_kernels, _numba_hops
+                _compiled, _hops, _fields = _numba_kernels, _numba_hops, _numba_fields
         load_seconds = time.perf_counter() - t0
     return _compiled or None
 
@@ -327,3 +328,50 @@ def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:
     return _hops.contacts(np.ascontiguousarray(x, dtype=np.float64),
                           np.ascontiguousarray(links, dtype=np.int64), _params(limit2),
                           bool(einsum_middle_last()))
+
+
+_products_order: list[bool] = []  # empty: not probed yet
+
+
+def products_in_einsum_order() -> bool:
+    """Whether numpy adds the products of two different vectors (``einsum("ij,ij->i",
+    a, b)``) in the order it adds a vector's squares (:func:`einsum_middle_last`), and
+    ``np.add.reduce(axis=1)`` over 2 or 3 columns in order: what the compiled leading
+    tip needs to give numpy's bits. Probed once, on random vectors."""
+    if not _products_order:
+        rng = np.random.default_rng(54321)
+        a = rng.standard_normal((4096, 3)) * 10.0 ** rng.integers(-3, 3, (4096, 3))
+        b = rng.standard_normal((4096, 3))
+        p = a * b
+        middle_last = einsum_middle_last()
+        want = (p[:, 0] + p[:, 2]) + p[:, 1] if middle_last else (p[:, 0] + p[:, 1]) + p[:, 2]
+        ok = (middle_last is not None and np.array_equal(np.einsum("ij,ij->i", a, b), want)
+              and np.array_equal(np.einsum("ij,ij->i", a[:, :2], b[:, :2]),
+                                 p[:, 0] + p[:, 1])
+              and np.array_equal(np.add.reduce(a * a, axis=1),
+                                 (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]) + a[:, 2] * a[:, 2])
+              and np.array_equal(np.add.reduce(a[:, :2] * a[:, :2], axis=1),
+                                 a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]))
+        _products_order.append(bool(ok))
+    return _products_order[0]
+
+
+def leading_tip(x: np.ndarray, links: np.ndarray, region: np.ndarray, polarity: np.ndarray,
+                counter: np.ndarray, width: int, radius: int, piece: np.ndarray,
+                ahead_cos: float) -> np.ndarray:
+    """(N,) bool: :func:`plugins.meristem.leading_tip`'s cells, compiled, bit for bit
+    (where :func:`products_in_einsum_order` holds).
+
+    Args:
+        x: (N, dim) positions. links: (E, 2) int64, any links (those inside
+        ``region`` (N,) bool are used). polarity: (N, dim). counter: (N,) int.
+        width, radius: the tip's. piece: (N,) piece labels. ahead_cos: the cone's cos.
+    """
+    _load()
+    return _fields.leading_tip(np.ascontiguousarray(x, dtype=np.float64),
+                               np.ascontiguousarray(links, dtype=np.int64),
+                               np.ascontiguousarray(region), np.ascontiguousarray(
+                                   polarity, dtype=np.float64),
+                               np.ascontiguousarray(counter), int(width), int(radius),
+                               np.ascontiguousarray(piece, dtype=np.int64), float(ahead_cos),
+                               bool(einsum_middle_last()))

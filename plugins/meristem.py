@@ -14,7 +14,7 @@ import scipy.sparse as sp
 from morphogen.plugins.division_fields import TipDivision
 from scipy.sparse.csgraph import connected_components
 
-from morphogen import Behaviour, hookimpl
+from morphogen import Behaviour, hookimpl, kernels
 from morphogen.rows import any_nonzero
 
 
@@ -40,7 +40,11 @@ def compute_fields(ctx) -> None:
         if not can_divide[region].any():   # no cell left to choose from (or none at all)
             continue
         pieces, inner = _region_links(ctx, index, region)
-        if field.leading:
+        if field.leading and ctx.graph.compiled and kernels.products_in_einsum_order():
+            tip = kernels.leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
+                                      ctx.column(field.column), field.width, field.radius,
+                                      pieces, AHEAD_COS)
+        elif field.leading:
             tip = leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
                               ctx.column(field.column), field.width, field.radius, pieces)
         else:

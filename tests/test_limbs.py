@@ -10,7 +10,8 @@ from morphogen.plugins.division import _persist
 from morphogen.plugins.division_fields import TipDivision
 from morphogen.plugins.meristem import widen
 
-from morphogen import GenomeError
+from morphogen import GenomeError, kernels
+from morphogen.neighbors import build_graph
 
 QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
 
@@ -314,3 +315,34 @@ def test_legs_headed_from_the_body_axes_start_at_one_tilt():
         assert len(tilt) == 4
         spread[frame] = float(np.ptp(tilt))
     assert spread["axes"] < 10.0 < 15.0 < spread["gradient"], spread
+
+
+@pytest.mark.skipif(not kernels.exact_available() or not kernels.products_in_einsum_order(),
+                    reason="numba not installed, or numpy's order of sums not followed")
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_leading_tip_is_the_numpy_one(dim, seed):
+    """kernels.leading_tip gives meristem.leading_tip's cells, over widths, radii, pieces,
+    cells without polarity or counter, and polarities along the links themselves."""
+    from morphogen.plugins.meristem import AHEAD_COS, leading_tip, region_pieces
+
+    rng = np.random.default_rng(10 * dim + seed)
+    n = 160
+    x = rng.uniform(0, 6, (n, dim))
+    graph = build_graph(x, 1.5, np.zeros(n, np.int16), 0)
+    region = rng.random(n) < 0.85
+    polarity = rng.normal(size=(n, dim))
+    polarity /= np.linalg.norm(polarity, axis=1, keepdims=True)
+    polarity[rng.random(n) < 0.1] = 0.0
+    i, j = graph.links[::7, 0], graph.links[::7, 1]  # some polarities along a link
+    polarity[i] = (x[j] - x[i]) / np.linalg.norm(x[j] - x[i], axis=1, keepdims=True)
+    counter = np.where(rng.random(n) < 0.1, -1, rng.integers(0, 9, n)).astype(np.int32)
+    piece = region_pieces(graph.links, region, n)
+    found = 0
+    for width, radius in ((0, 0), (1, 1), (2, 3)):
+        want = leading_tip(x, graph.links, region, polarity, counter, width, radius, piece)
+        got = kernels.leading_tip(x, graph.links, region, polarity, counter, width, radius,
+                                  piece, AHEAD_COS)
+        assert np.array_equal(got, want), (width, radius)
+        found += int(want.sum())
+    assert found > 0
