@@ -22,35 +22,59 @@ UNREACHED = np.iinfo(np.int32).max // 2
 
 
 @njit(cache=True, nogil=True)
-def region_arrays(entry_row, entry_index, kept, n):  # pragma: no cover - compiled
-    """CSR of the entries ``kept`` (bool, or empty: all) of a region's sorted entries.
+def build_region(links, inside, touching):  # pragma: no cover - compiled
+    """A module's region over a graph's links, as ``plugins.gradients`` builds it.
 
     Args:
-        entry_row: (2L,) local row of each entry, ascending. entry_index: (2L,)
-            int32 local neighbour of each. kept: (2L,) bool or (0,). n: cells.
+        links: (E, 2) int64 pairs i < j, sorted. inside: (N,) bool, the region's
+            cells. touching: (E,) bool, the links kept, or (0,): all.
 
     Returns:
-        indptr (n + 1,) int32, indices (nnz,) int32, degree (n,) int64 and
-        component (n,) int64 labels of the connected pieces (numbered in the
-        order of their lowest cell).
+        cells (n,) int64, indptr (n + 1,) int32, indices (nnz,) int32 local
+        neighbours (per row: the lower ends of its links, then the upper ones, each
+        in link order, as the numpy path's stable sort leaves them), degree (n,)
+        int64, outside (n,) int64 links leaving the region, and component (n,)
+        int64 piece labels (numbered by each piece's lowest cell).
     """
-    every = kept.shape[0] == 0
+    n_all = inside.shape[0]
+    every = touching.shape[0] == 0
+    local = np.full(n_all, -1, dtype=np.int64)
+    n = 0
+    for c in range(n_all):
+        if inside[c]:
+            local[c] = n
+            n += 1
+    cells = np.empty(n, dtype=np.int64)
+    for c in range(n_all):
+        if inside[c]:
+            cells[local[c]] = c
     degree = np.zeros(n, dtype=np.int64)
-    count = 0
-    for e in range(entry_row.shape[0]):
-        if every or kept[e]:
-            degree[entry_row[e]] += 1
-            count += 1
+    outside = np.zeros(n, dtype=np.int64)
+    for e in range(links.shape[0]):
+        i = links[e, 0]
+        j = links[e, 1]
+        if inside[i] and inside[j]:
+            if every or touching[e]:
+                degree[local[i]] += 1
+                degree[local[j]] += 1
+        elif inside[i]:
+            outside[local[i]] += 1
+        elif inside[j]:
+            outside[local[j]] += 1
     indptr = np.zeros(n + 1, dtype=np.int32)
     for c in range(n):
         indptr[c + 1] = indptr[c] + degree[c]
-    indices = np.empty(count, dtype=np.int32)
-    k = 0
-    for e in range(entry_row.shape[0]):
-        if every or kept[e]:
-            indices[k] = entry_index[e]
-            k += 1
-    return indptr, indices, degree, components(indptr, indices, n)
+    cursor = indptr[:n].copy()
+    indices = np.empty(indptr[n], dtype=np.int32)
+    for upper in (True, False):  # rows' lower neighbours first, then their upper ones
+        for e in range(links.shape[0]):
+            i = links[e, 0]
+            j = links[e, 1]
+            if inside[i] and inside[j] and (every or touching[e]):
+                row, other = (local[j], local[i]) if upper else (local[i], local[j])
+                indices[cursor[row]] = other
+                cursor[row] += 1
+    return cells, indptr, indices, degree, outside, components(indptr, indices, n)
 
 
 @njit(cache=True, nogil=True)

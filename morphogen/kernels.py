@@ -226,23 +226,21 @@ def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarra
                             np.ascontiguousarray(force, dtype=np.float64))
 
 
-def region_arrays(entry_row: np.ndarray, entry_index: np.ndarray, kept: np.ndarray | None,
-                  n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """CSR links of a region over its sorted entries, compiled.
-
-    Args:
-        entry_row: (2L,) local row of each entry, ascending. entry_index: (2L,)
-            int32 local neighbour of each. kept: (2L,) bool, or None (all). n: cells.
+def build_region(links: np.ndarray, inside: np.ndarray, touching: np.ndarray | None
+                 ) -> tuple[np.ndarray, ...]:
+    """A region's CSR links over a graph's (E, 2) sorted ``links``, compiled: the
+    cells ``inside`` (N,) bool, the links ``touching`` (E,) bool (None: all).
 
     Returns:
-        indptr (n + 1,) int32, indices (nnz,) int32, degree (n,) int64 and (n,)
-        int64 connected-piece labels (numbered by each piece's lowest cell).
+        cells (n,) int64, indptr (n + 1,) int32, indices (nnz,) int32, degree (n,)
+        int64, outside (n,) int64 (links leaving the region) and (n,) int64
+        connected-piece labels (numbered by each piece's lowest cell).
     """
     _load()
-    return _hops.region_arrays(np.ascontiguousarray(entry_row, dtype=np.int64),
-                               np.ascontiguousarray(entry_index, dtype=np.int32),
-                               _NONE_KEPT if kept is None else np.ascontiguousarray(kept),
-                               int(n))
+    return _hops.build_region(np.ascontiguousarray(links, dtype=np.int64),
+                              np.ascontiguousarray(inside, dtype=np.bool_),
+                              _NONE_KEPT if touching is None else np.ascontiguousarray(
+                                  touching, dtype=np.bool_))
 
 
 _NONE_KEPT = np.zeros(0, dtype=np.bool_)

@@ -207,8 +207,6 @@ class RegionGraph:
     component: np.ndarray  # (n,) connected component label per cell
     #: (D, n) the neighbour table of :func:`neighbour_min` (built on first use)
     padded: np.ndarray | None = field(default=None, repr=False, compare=False)
-    #: whether the counters run compiled (:func:`morphogen.kernels.module_step`)
-    compiled: bool = field(default=False, repr=False, compare=False)
 
     @property
     def matrix(self) -> sp.csr_matrix:
@@ -231,6 +229,8 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     graph = ctx.graph
     touching = _contacts(ctx) if contact else None
     inside = ctx.module == module_index
+    if graph.compiled:
+        return _compiled_region(graph, module_index, inside, touching)
     base = _region_base(graph, module_index, inside)
     kept = None if touching is None else touching[base.entry_link]
     # the region depends only on its cells and the links kept inside it (so that
@@ -241,7 +241,25 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     cached = memo.get(slot)
     if cached is not None and cached[0] == key:
         return cached[1]
-    region = base.region(kept, graph.compiled)
+    region = base.region(kept)
+    memo[slot] = (key, region)
+    return region
+
+
+def _compiled_region(graph, module_index: int, inside: np.ndarray,
+                     touching: np.ndarray | None) -> RegionGraph:
+    """:func:`region_graph` built by one compiled loop (:func:`morphogen.kernels.build_region`:
+    the same links in the same order, the same pieces), memoised per graph, cells and
+    kept links."""
+    key = (hash(inside.tobytes()), None if touching is None else hash(touching.tobytes()))
+    slot = ("compiled region", module_index, touching is not None)
+    memo = graph.memo("gradients")
+    cached = memo.get(slot)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    cells, indptr, indices, degree, outside, component = kernels.build_region(
+        graph.links, inside, touching)
+    region = RegionGraph(cells, indptr, indices, degree, outside, None, component)
     memo[slot] = (key, region)
     return region
 
@@ -263,19 +281,9 @@ class _RegionBase:
     indices: np.ndarray    # (2L,) int32 local neighbour of each entry
     outside: np.ndarray    # (n,) links leaving the region per cell
 
-    def region(self, kept: np.ndarray | None, compiled: bool = False) -> RegionGraph:
-        """The region over the entries ``kept`` (2L,) bool, or over every link (None).
-
-        ``compiled``: built by :func:`morphogen.kernels.region_arrays` (the same
-        links; piece labels numbered otherwise, the same pieces), and its counters
-        run compiled.
-        """
+    def region(self, kept: np.ndarray | None) -> RegionGraph:
+        """The region over the entries ``kept`` (2L,) bool, or over every link (None)."""
         n = len(self.cells)
-        if compiled:
-            indptr, indices, degree, component = kernels.region_arrays(
-                self.entry_row, self.indices, kept, n)
-            return RegionGraph(self.cells, indptr, indices, degree, self.outside, None,
-                               component, compiled=True)
         rows, indices = self.entry_row, self.indices
         if kept is not None:
             rows, indices = rows[kept], indices[kept]

@@ -195,22 +195,25 @@ needs_numba = pytest.mark.skipif(not kernels.exact_available(), reason="numba no
 
 def _both_regions(seed, n=120, kept_share=0.7):
     """One module's region of a random tissue, built by numpy and by the compiled loop."""
-    from morphogen.plugins.gradients import _region_base
+    from morphogen.plugins.gradients import _compiled_region, _region_base
 
     rng = np.random.default_rng(seed)
     x = rng.uniform(0, 5, (n, 3))
     graph = build_graph(x, 1.6, np.zeros(n, np.int16), 0)
     inside = rng.random(n) < 0.8
     base = _region_base(graph, 0, inside)
-    kept = (rng.random(graph.n_links) < kept_share)[base.entry_link]  # both entries of a link
-    return base.region(kept, compiled=False), base.region(kept, compiled=True)
+    if kept_share is None:  # every link (links: all)
+        return base.region(None), _compiled_region(graph, 0, inside, None)
+    touching = rng.random(graph.n_links) < kept_share
+    return (base.region(touching[base.entry_link]),
+            _compiled_region(graph, 0, inside, touching))
 
 
 @needs_numba
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_regions_have_the_numpy_links_and_pieces(seed):
-    plain, compiled = _both_regions(seed, kept_share=[0.15, 0.25, 0.6, 1.0][seed])
-    for name in ("indptr", "indices", "degree", "outside"):
+    plain, compiled = _both_regions(seed, kept_share=[0.15, 0.25, 0.6, None][seed])
+    for name in ("cells", "indptr", "indices", "degree", "outside"):
         got, want = getattr(compiled, name), getattr(plain, name)
         assert got.dtype == want.dtype and np.array_equal(got, want), name
     # the same partition into pieces (labels may be numbered otherwise)
