@@ -192,7 +192,9 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
         return None  # coincident points: some point is no vertex
     neighbours = np.asarray(out.neighbors(), dtype=np.int64)
     unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
-    if kernels.enabled(n):
+    # from MIN_CELLS points only, whether or not numba is loaded: the compiled test
+    # agrees with numpy's up to rounding, not bit for bit, so smaller sets keep numpy's
+    if n >= kernels.MIN_CELLS and kernels.enabled(n):
         cospherical = kernels.nearly_cospherical(unit, tets, neighbours, COSPHERICAL)
     else:
         cospherical = _nearly_cospherical(unit, tets, neighbours)

@@ -1,19 +1,25 @@
-"""Per-link hot loops, compiled with numba.
+"""Hot loops of development, compiled with numba.
 
 Measuring every link (x[j] − x[i] and its length), scattering spring forces
 back to cells, pushing cells out of each other's solid core, the Delaunay
 tie check, the skin check's largest relative move and the explicit Euler
-substep are the inner loops of development. With numba installed they run
-as compiled loops (``morphogen._numba_kernels``) from :data:`MIN_CELLS` cells
-on; they do the numpy expressions' operations in the same order, without
-``fastmath``, so the results are the numpy path's bit for bit (numpy's einsum adds three
+substep (``morphogen._numba_kernels``), a module's hop-counter step, its
+region's links and its contacts (``morphogen._numba_hops``) and the limbs'
+leading tip (``morphogen._numba_fields``) are the inner loops of
+development. With numba installed they run as compiled loops; they do the
+numpy expressions' operations in the same order, without ``fastmath``, so
+the results are the numpy path's bit for bit (numpy's einsum adds three
 squares in an order of its own, probed once by :func:`einsum_middle_last`;
-see ``tests/test_neighbors.py``). Without numba, where the probe finds an
-order the loops cannot follow, or with the environment variable
-``MORPHOGEN_NUMBA=0``, the numpy path is used: the same embryos, slower.
+see ``tests/test_neighbors.py``, ``tests/test_gradients.py`` and
+``tests/test_limbs.py``). Without numba, where the probe finds an order the
+loops cannot follow, or with the environment variable ``MORPHOGEN_NUMBA=0``,
+the numpy path is used: the same embryos, slower.
 
-numba is loaded on the first use (see :data:`MIN_CELLS`), so small runs
-(growing ``genomes/blob.yaml`` for a few dozen steps) never import it.
+numba is loaded by the first graph of :data:`MIN_CELLS` cells, or when a run
+that may grow that large and lasts :data:`PRELOAD_STEPS` steps starts
+(:func:`worth_loading`); once it is loaded, graphs of any size use the loops
+(:data:`LOADED_MIN_CELLS`). Small runs (growing ``genomes/blob.yaml`` for a
+few dozen steps) never import it.
 """
 
 from __future__ import annotations
@@ -30,8 +36,10 @@ import numpy as np
 #: imports it. The quadruped (443 cells) grows faster with them, load
 #: included. A benchmark sets it to compare the two paths.
 MIN_CELLS = 256
-#: Once the loops are loaded (by a larger graph, or earlier in a worker's life), graphs
-#: of at least this many cells use them too. A benchmark sets it to compare the paths.
+#: Once the loops are loaded (by a larger graph, a long run, or earlier in a worker's
+#: life), graphs of at least this many cells use them too: they are faster than numpy's
+#: calls on a few cells as well (``tools/step_cost.py`` at 100 cells). A benchmark sets
+#: it to compare the paths.
 LOADED_MIN_CELLS = 1
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module

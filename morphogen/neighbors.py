@@ -4,7 +4,8 @@ The triangulation itself is :mod:`morphogen.delaunay` (Qhull or TetGen).
 
 The graph keeps sparse incidence matrices so that per-link quantities are
 gathered and scattered with one sparse product each (no Python loops, no
-``np.add.at``); from ``kernels.MIN_CELLS`` cells on, link vectors are measured
+``np.add.at``); where :func:`morphogen.kernels.enabled` (from ``kernels.MIN_CELLS``
+cells on, or at any size once numba is loaded), link vectors are measured
 and forces scattered by compiled loops instead, with the same bits
 (:mod:`morphogen.kernels`). Link vectors and lengths
 at given positions are memoised (:meth:`LinkGraph.measure`).
@@ -40,7 +41,7 @@ class LinkGraph:
         cache: per-graph memos, one dict per owner (a plugin's name, or
             ``graph`` for the graph's own): use :meth:`memo`.
         compiled: whether per-link loops of this graph run compiled
-            (:mod:`morphogen.kernels`; from ``kernels.MIN_CELLS`` cells on).
+            (:mod:`morphogen.kernels`; see :func:`morphogen.kernels.enabled`).
     """
 
     links: np.ndarray

@@ -65,7 +65,7 @@ for genome, seed in cases:
 
 #: Run in a fresh interpreter: one timed growth after a warm-up of 50 steps (the
 #: imports), or with ``warm`` of a whole growth (also numba's compiled loops, which
-#: load at 256 cells), at seed 1.
+#: load at 256 cells, or when a long run starts), at seed 1.
 TIME = r"""
 import json, sys, time, yaml, morphogen
 with open(sys.argv[1]) as f:
