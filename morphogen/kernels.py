@@ -1,19 +1,25 @@
-"""Per-link hot loops, compiled with numba.
+"""Hot loops of development, compiled with numba.
 
 Measuring every link (x[j] − x[i] and its length), scattering spring forces
 back to cells, pushing cells out of each other's solid core, the Delaunay
 tie check, the skin check's largest relative move and the explicit Euler
-substep are the inner loops of development. With numba installed they run
-as compiled loops (``morphogen._numba_kernels``) from :data:`MIN_CELLS` cells
-on; they do the numpy expressions' operations in the same order, without
-``fastmath``, so the results are the numpy path's bit for bit (numpy's einsum adds three
+substep (``morphogen._numba_kernels``), a module's hop-counter step, its
+region's links and its contacts (``morphogen._numba_hops``) and the limbs'
+leading tip (``morphogen._numba_fields``) are the inner loops of
+development. With numba installed they run as compiled loops; they do the
+numpy expressions' operations in the same order, without ``fastmath``, so
+the results are the numpy path's bit for bit (numpy's einsum adds three
 squares in an order of its own, probed once by :func:`einsum_middle_last`;
-see ``tests/test_neighbors.py``). Without numba, where the probe finds an
-order the loops cannot follow, or with the environment variable
-``MORPHOGEN_NUMBA=0``, the numpy path is used: the same embryos, slower.
+see ``tests/test_neighbors.py``, ``tests/test_gradients.py`` and
+``tests/test_limbs.py``). Without numba, where the probe finds an order the
+loops cannot follow, or with the environment variable ``MORPHOGEN_NUMBA=0``,
+the numpy path is used: the same embryos, slower.
 
-numba is loaded on the first use (see :data:`MIN_CELLS`), so small runs
-(growing ``genomes/blob.yaml`` for a few dozen steps) never import it.
+numba is loaded by the first graph of :data:`MIN_CELLS` cells, or when a run
+that may grow that large and lasts :data:`PRELOAD_STEPS` steps starts
+(:func:`worth_loading`); once it is loaded, graphs of any size use the loops
+(:data:`LOADED_MIN_CELLS`). Small runs (growing ``genomes/blob.yaml`` for a
+few dozen steps) never import it.
 """
 
 from __future__ import annotations
@@ -30,8 +36,15 @@ import numpy as np
 #: imports it. The quadruped (443 cells) grows faster with them, load
 #: included. A benchmark sets it to compare the two paths.
 MIN_CELLS = 256
+#: Once the loops are loaded (by a larger graph, a long run, or earlier in a worker's
+#: life), graphs of at least this many cells use them too: they are faster than numpy's
+#: calls on a few cells as well (``tools/step_cost.py`` at 100 cells). A benchmark sets
+#: it to compare the paths.
+LOADED_MIN_CELLS = 1
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
+_hops: Any = None  # morphogen._numba_hops, loaded with it
+_fields: Any = None  # morphogen._numba_fields, loaded with it
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
 load_seconds: float | None = None
 
@@ -42,20 +55,32 @@ def disabled_by_env() -> bool:
 
 
 def _load() -> Any:
-    global _compiled, load_seconds
+    global _compiled, _hops, _fields, load_seconds
     if _compiled is None:
         t0 = time.perf_counter()
         if disabled_by_env():
             _compiled = False
         else:
             try:
-                from morphogen import _numba_kernels
+                from morphogen import _numba_fields, _numba_hops, _numba_kernels
             except Exception:  # not installed, or an installation numba refuses
                 _compiled = False
             else:
-                _compiled = _numba_kernels
+                _compiled, _hops, _fields = _numba_kernels, _numba_hops, _numba_fields
         load_seconds = time.perf_counter() - t0
     return _compiled or None
+
+
+#: A run that may reach :data:`MIN_CELLS` cells and lasts at least this many steps loads
+#: the loops when it starts instead of at MIN_CELLS cells: its steps before that run
+#: compiled too (the quadruped's first 150), and the load is paid anyway.
+PRELOAD_STEPS = 1000
+
+
+def worth_loading(max_cells: int, max_steps: int) -> bool:
+    """Whether a run of at most ``max_cells`` cells and ``max_steps`` steps should load
+    the compiled loops when it starts (see :data:`PRELOAD_STEPS`)."""
+    return max_cells >= MIN_CELLS and max_steps >= PRELOAD_STEPS and not disabled_by_env()
 
 
 def available() -> bool:
@@ -63,9 +88,18 @@ def available() -> bool:
     return _load() is not None
 
 
+def loaded() -> bool:
+    """Whether the compiled loops are loaded already (numba imported by this process)."""
+    return bool(_compiled)
+
+
 def enabled(n_cells: int) -> bool:
-    """Whether a graph of ``n_cells`` cells uses the compiled loops (imports numba if so)."""
-    return n_cells >= MIN_CELLS and exact_available()
+    """Whether a graph of ``n_cells`` cells uses the compiled loops: at any size once
+    they are loaded (they are faster than numpy's calls on a few cells too), else
+    from :data:`MIN_CELLS` cells on (which loads them)."""
+    if n_cells >= MIN_CELLS or (_compiled and n_cells >= LOADED_MIN_CELLS):
+        return exact_available()
+    return False
 
 
 def _params(value: Any) -> np.ndarray:
@@ -198,3 +232,152 @@ def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarra
     return mod.euler_update(np.ascontiguousarray(x, dtype=np.float64), float(h),
                             np.ascontiguousarray(mobility, dtype=np.float64),
                             np.ascontiguousarray(force, dtype=np.float64))
+
+
+def build_region(links: np.ndarray, inside: np.ndarray, touching: np.ndarray | None
+                 ) -> tuple[np.ndarray, ...]:
+    """A region's CSR links over a graph's (E, 2) sorted ``links``, compiled: the
+    cells ``inside`` (N,) bool, the links ``touching`` (E,) bool (None: all).
+
+    Returns:
+        cells (n,) int64, indptr (n + 1,) int32, indices (nnz,) int32, degree (n,)
+        int64, outside (n,) int64 (links leaving the region) and (n,) int64
+        connected-piece labels (numbered by each piece's lowest cell).
+    """
+    _load()
+    return _hops.build_region(np.ascontiguousarray(links, dtype=np.int64),
+                              np.ascontiguousarray(inside, dtype=np.bool_),
+                              _NONE_KEPT if touching is None else np.ascontiguousarray(
+                                  touching, dtype=np.bool_))
+
+
+_NONE_KEPT = np.zeros(0, dtype=np.bool_)
+_NO_BIAS = np.zeros((0, 0))
+
+
+def hop_rule(hops: int, source_hops: int,
+             plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+             equator_weight: float, g_max: int | None, reversible: bool,
+             stop_hops: int) -> tuple:
+    """The constants of a module's counter step, as :func:`module_step` and
+    :func:`step_columns` take them.
+
+    Args:
+        hops: counter hops per step (−1: exact distances). source_hops: hops a
+            source may make (0: none). plan: the seek rules' tables ``far, p, q,
+            border`` (int64, int64, int64, float64). equator_weight: its penalty.
+        g_max: the quorum threshold or None. reversible: the quorum's mode.
+        stop_hops: hops of the stop signal (−1: whole pieces).
+    """
+    far, p, q, border = plan
+    return (int(hops), int(source_hops), far, p, q, border, float(equator_weight),
+            -1 if g_max is None else int(g_max), bool(reversible), int(stop_hops))
+
+
+def _bias(bias: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    return (_NO_BIAS, False) if bias is None else (
+        np.ascontiguousarray(bias, dtype=np.float64), True)
+
+
+def module_step(region: tuple[np.ndarray, ...], g_in: np.ndarray, src_in: np.ndarray,
+                stop_in: np.ndarray | None, bias: np.ndarray | None, rule: tuple
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool]:
+    """One step of a module's hop counters, sources and quorum stop, compiled: the
+    values of ``plugins.gradients.counter_step``, bit for bit.
+
+    Args:
+        region: the region's ``indptr, indices, component, outside`` (n cells).
+        g_in: (n, A) int counters (−1 where unreached). src_in: (n, A) bool sources.
+        stop_in: (n,) bool, with a quorum; else None.
+        bias: (n, A) float64 added to the seek scores, or None.
+        rule: :func:`hop_rule`.
+
+    Returns:
+        (n, A) int64 counters, (n, A) bool sources, (n,) stops or None, and whether
+        the three equal the inputs.
+    """
+    _load()
+    g, sources, stop_out, fixed = _hops.module_step(
+        *region, np.ascontiguousarray(g_in), np.ascontiguousarray(src_in),
+        _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in), *_bias(bias), *rule)
+    return g, sources, None if stop_in is None else stop_out, bool(fixed)
+
+
+def clear_outside(module: np.ndarray, m: int, g_cols: tuple[np.ndarray, ...],
+                  src_cols: tuple[np.ndarray, ...]) -> bool:
+    """Counters −1 and source flags False in the (N,) columns (one per axis) for the
+    cells not of module ``m``; returns whether some cell is of module ``m``."""
+    _load()
+    return bool(_hops.clear_outside(module, int(m), g_cols, src_cols))
+
+
+def step_columns(cells: np.ndarray, region: tuple[np.ndarray, ...],
+                 g_cols: tuple[np.ndarray, ...], src_cols: tuple[np.ndarray, ...],
+                 stopped: np.ndarray | None, bias: np.ndarray | None, rule: tuple) -> bool:
+    """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns (int32
+    counters and bool source flags, one per axis; bool stops or None without a quorum),
+    read and written back in place; returns whether nothing changed."""
+    _load()
+    return bool(_hops.step_columns(cells, *region, g_cols, src_cols,
+                                   _NONE_KEPT if stopped is None else stopped,
+                                   *_bias(bias), *rule))
+
+
+def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:
+    """(E,) bool: links no longer than their limit, |x[j] − x[i]|² <= ``limit2`` (a float
+    or (E,) per link), compiled: ``np.einsum("ij,ij->i", v, v) <= limit2`` bit for bit.
+
+    Args:
+        x: (N, dim) positions. links: (E, 2) int64 pairs.
+    """
+    _load()
+    return _hops.contacts(np.ascontiguousarray(x, dtype=np.float64),
+                          np.ascontiguousarray(links, dtype=np.int64), _params(limit2),
+                          bool(einsum_middle_last()))
+
+
+_products_order: list[bool] = []  # empty: not probed yet
+
+
+def products_in_einsum_order() -> bool:
+    """Whether numpy adds the products of two different vectors (``einsum("ij,ij->i",
+    a, b)``) in the order it adds a vector's squares (:func:`einsum_middle_last`), and
+    ``np.add.reduce(axis=1)`` over 2 or 3 columns in order: what the compiled leading
+    tip needs to give numpy's bits. Probed once, on random vectors."""
+    if not _products_order:
+        rng = np.random.default_rng(54321)
+        a = rng.standard_normal((4096, 3)) * 10.0 ** rng.integers(-3, 3, (4096, 3))
+        b = rng.standard_normal((4096, 3))
+        p = a * b
+        middle_last = einsum_middle_last()
+        want = (p[:, 0] + p[:, 2]) + p[:, 1] if middle_last else (p[:, 0] + p[:, 1]) + p[:, 2]
+        ok = (middle_last is not None and np.array_equal(np.einsum("ij,ij->i", a, b), want)
+              and np.array_equal(np.einsum("ij,ij->i", a[:, :2], b[:, :2]),
+                                 p[:, 0] + p[:, 1])
+              and np.array_equal(np.add.reduce(a * a, axis=1),
+                                 (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]) + a[:, 2] * a[:, 2])
+              and np.array_equal(np.add.reduce(a[:, :2] * a[:, :2], axis=1),
+                                 a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]))
+        _products_order.append(bool(ok))
+    return _products_order[0]
+
+
+def leading_tip(x: np.ndarray, links: np.ndarray, region: np.ndarray, polarity: np.ndarray,
+                counter: np.ndarray, width: int, radius: int, piece: np.ndarray,
+                ahead_cos: float) -> np.ndarray:
+    """(N,) bool: :func:`plugins.meristem.leading_tip`'s cells, compiled, bit for bit
+    (where :func:`products_in_einsum_order` holds).
+
+    Args:
+        x: (N, dim) positions. links: (E, 2) int64, any links (those inside
+        ``region`` (N,) bool are used). polarity: (N, dim). counter: (N,) int.
+        width, radius: the tip's. piece: (N,) piece labels. ahead_cos: the cone's cos.
+    """
+    _load()
+    return _fields.leading_tip(np.ascontiguousarray(x, dtype=np.float64),
+                               np.ascontiguousarray(links, dtype=np.int64),
+                               np.ascontiguousarray(region), np.ascontiguousarray(
+                                   polarity, dtype=np.float64),
+                               np.ascontiguousarray(counter), int(width), int(radius),
+                               np.ascontiguousarray(piece, dtype=np.int64), float(ahead_cos),
+                               bool(einsum_middle_last()))

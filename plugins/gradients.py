@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
-from morphogen import Behaviour, Column, hookimpl
+from morphogen import Behaviour, Column, hookimpl, kernels
 from morphogen.neighbors import mean_table, pair_values
 from morphogen.rows import any_nonzero
 from morphogen.strict import StrictModel
@@ -202,10 +202,20 @@ class RegionGraph:
     indices: np.ndarray    # (nnz,) local neighbour indices
     degree: np.ndarray     # (n,)
     outside: np.ndarray    # (n,) links leaving the region per cell
-    matrix: sp.csr_matrix  # (n, n) adjacency
+    #: (n, n) adjacency, or None: built from indptr and indices on first use (:attr:`matrix`)
+    csr: sp.csr_matrix | None
     component: np.ndarray  # (n,) connected component label per cell
     #: (D, n) the neighbour table of :func:`neighbour_min` (built on first use)
     padded: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def matrix(self) -> sp.csr_matrix:
+        """(n, n) adjacency (ones)."""
+        if self.csr is None:
+            n = len(self.cells)
+            self.csr = sp.csr_matrix((np.ones(len(self.indices)), self.indices, self.indptr),
+                                     shape=(n, n))
+        return self.csr
 
 
 def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
@@ -219,7 +229,9 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     graph = ctx.graph
     touching = _contacts(ctx) if contact else None
     inside = ctx.module == module_index
-    base = _region_base(graph, module_index, inside)
+    if graph.compiled:
+        return compiled_region(graph, module_index, inside, touching)
+    base = region_base(graph, module_index, inside)
     kept = None if touching is None else touching[base.entry_link]
     # the region depends only on its cells and the links kept inside it (so that
     # contacts changing elsewhere keep it); the latest one is kept per module
@@ -230,6 +242,24 @@ def region_graph(ctx, module_index: int, contact: bool = False) -> RegionGraph:
     if cached is not None and cached[0] == key:
         return cached[1]
     region = base.region(kept)
+    memo[slot] = (key, region)
+    return region
+
+
+def compiled_region(graph, module_index: int, inside: np.ndarray,
+                     touching: np.ndarray | None) -> RegionGraph:
+    """:func:`region_graph` built by one compiled loop (:func:`morphogen.kernels.build_region`:
+    the same links in the same order, the same pieces), memoised per graph, cells and
+    kept links."""
+    key = (hash(inside.tobytes()), None if touching is None else hash(touching.tobytes()))
+    slot = ("compiled region", module_index, touching is not None)
+    memo = graph.memo("gradients")
+    cached = memo.get(slot)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    cells, indptr, indices, degree, outside, component = kernels.build_region(
+        graph.links, inside, touching)
+    region = RegionGraph(cells, indptr, indices, degree, outside, None, component)
     memo[slot] = (key, region)
     return region
 
@@ -268,7 +298,7 @@ class _RegionBase:
                            component)
 
 
-def _region_base(graph, module_index: int, inside: np.ndarray) -> _RegionBase:
+def region_base(graph, module_index: int, inside: np.ndarray) -> _RegionBase:
     """The :class:`_RegionBase` of the cells ``inside`` (N,) bool, memoised per graph."""
     key = hash(inside.tobytes())
     slot = ("region base", module_index)
@@ -306,10 +336,28 @@ def _contacts(ctx) -> np.ndarray:
     memo = graph.memo("gradients")
     found = memo.get("contacts")
     if found is None or found[0] != ctx.step:
-        v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
-        r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
-        found = memo["contacts"] = (ctx.step, np.einsum("ij,ij->i", v, v) <= np.square(r_0))
+        if graph.compiled:
+            touching = kernels.contacts(ctx.positions, graph.links, _r_0_squared(ctx))
+        else:
+            v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
+            r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
+            touching = np.einsum("ij,ij->i", v, v) <= np.square(r_0)
+        found = memo["contacts"] = (ctx.step, touching)
     return found[1]
+
+
+def _r_0_squared(ctx) -> float | np.ndarray:
+    """r_0² of every link (a float with one module, else (E,)), memoised per graph and
+    module assignment."""
+    key = ("r_0 squared", hash(ctx.module.tobytes()))
+    memo = ctx.graph.memo("gradients")
+    found = memo.get(key)
+    if found is None:
+        table = ctx.memo.get("r_0 table")
+        if table is None:
+            table = ctx.memo["r_0 table"] = mean_table(ctx.sa["r_0"])
+        found = memo[key] = np.square(pair_values(ctx.graph, ctx.module, table, "r_0"))
+    return found
 
 
 def neighbour_min(region: RegionGraph, values: np.ndarray) -> np.ndarray:
@@ -583,6 +631,9 @@ def compute_signals(ctx) -> None:
         wanted, axes, names, letters, src_names = plan
         if not wanted:
             continue
+        if ctx.graph.compiled:
+            _compiled_signals(ctx, m, params, axes, names, letters, src_names)
+            continue
         outside = ctx.module != m
         g_cols = [ctx.column(n) for n in names]  # views, valid while no cell is born
         src_cols = [ctx.column(n) for n in src_names]
@@ -619,7 +670,7 @@ def compute_signals(ctx) -> None:
         else:
             g_in = np.ascontiguousarray(g_all[:, cells].T)
             src_in = np.ascontiguousarray(src_all[:, cells].T)
-            g_out, sources, stop_out = _module_step(region, g_in, src_in, stop_in, axes,
+            g_out, sources, stop_out = counter_step(region, g_in, src_in, stop_in, axes,
                                                     letters, params, move_sources=not frozen,
                                                     bias=bias)
             fixed = (np.array_equal(g_out, g_in) and np.array_equal(sources, src_in)
@@ -700,7 +751,7 @@ def _same_region(a: RegionGraph, b: RegionGraph) -> bool:
                       and np.array_equal(a.outside, b.outside))
 
 
-def _module_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
+def counter_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
                  stop_in: np.ndarray | None, axes: list[Axis], letters: list[str],
                  params: GradientParams, move_sources: bool = True,
                  bias: np.ndarray | None = None,
@@ -731,6 +782,46 @@ def _module_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
         _hop_sources(region, sources, scores, hops)
     stop_out = None if stop_in is None else quorum_stop(region, g, stop_in, params)
     return np.where(g < UNREACHED, g, -1), sources, stop_out
+
+
+def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
+                      names: list[str], letters: list[str], src_names: list[str]) -> None:
+    """Module ``m``'s step of :func:`compute_signals` in compiled loops
+    (:func:`morphogen.kernels.step_columns`), the values of :func:`counter_step`.
+
+    The step is recomputed every time instead of memoised: a pure function of
+    the region and the columns, it gives the memo's values, and costs about what
+    comparing its inputs with the memo's would.
+    """
+    module = ctx.module
+    g_cols = tuple(ctx.column(n) for n in names)
+    src_cols = tuple(ctx.column(n) for n in src_names)
+    if not kernels.clear_outside(module, m, g_cols, src_cols):
+        return  # no cells, no region
+    region = region_graph(ctx, m, contact=params.links == "contact")
+    cells = region.cells
+    frozen = (params.freeze_sources == "triggered" and ctx.has_column("triggered")
+              and bool(ctx.column("triggered")[cells].all()))
+    bias = _parent_bias(ctx, m, cells, axes) if m and any(
+        a.seek.parent for a in axes) else None
+    stopped = ctx.column("stopped") if params.g_max is not None else None
+    kernels.step_columns(cells, region_arrays(region), g_cols, src_cols, stopped, bias,
+                         module_rule(params, axes, letters, move_sources=not frozen))
+
+
+def region_arrays(region: RegionGraph) -> tuple[np.ndarray, ...]:
+    """The region as the compiled loops take it: ``indptr, indices, component, outside``."""
+    return region.indptr, region.indices, region.component, region.outside
+
+
+def module_rule(params: GradientParams, axes: list[Axis], letters: list[str],
+          move_sources: bool) -> tuple:
+    """:func:`morphogen.kernels.hop_rule` of a module's parameters."""
+    return kernels.hop_rule(
+        -1 if params.hops_per_step == "full" else params.hops_per_step,
+        params.source_hops_per_step if move_sources else 0,
+        _score_plan(axes, tuple(letters)), params.equator_weight, params.g_max,
+        params.quorum == "reversible", -1 if params.stop_hops == "full" else params.stop_hops)
 
 
 @hookimpl
