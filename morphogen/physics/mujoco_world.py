@@ -104,6 +104,24 @@ class MujocoWorld:
             mu = s.hoof_friction * (s.hoof_grip if backwards else s.hoof_glide)
             m.geom_friction[geoms, 0] = mu * self.scene.floor.friction
 
+    def set_friction(self, bodies: list[int], friction: np.ndarray) -> None:
+        """Give the hoof cells of each of the rigid ``bodies`` (plan indices) the lateral
+        ``friction`` coefficient (one each, times the floor's) from the next step on."""
+        m = self.model
+        for b, mu in zip(bodies, np.asarray(friction, float).tolist(), strict=True):
+            m.geom_friction[self._hoof_geoms_of(b), 0] = mu * self.scene.floor.friction
+
+    def _hoof_geoms_of(self, b: int) -> np.ndarray:
+        rb = self.plan.bodies[b]
+        hoof = rb.cells[self.plan.tissue[rb.cells] == HOOF]
+        return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"c{c}")
+                         for c in hoof.tolist()], np.int64)
+
+    def body_rotation(self, body: int) -> np.ndarray:
+        """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
+        world's."""
+        return self.data.xmat[self._body_id[body]].reshape(3, 3).copy()
+
     def advance(self, rest: np.ndarray) -> None:
         """One step of ``h`` s with the springs' ``rest`` lengths (S,), m."""
         m, d = self.model, self.data
