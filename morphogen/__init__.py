@@ -26,6 +26,7 @@ __all__ = [
     "SimulationError",
     "__version__",
     "behave",
+    "compile_body",
     "develop",
     "genome_path",
     "hookimpl",
@@ -41,5 +42,6 @@ __getattr__ = lazy_exports(__name__, {
     "Simulation": "morphogen.scheduler",
     "load_genome": "morphogen.genome",
     "behave": "morphogen.physics.embryo_run",
+    "compile_body": "morphogen.physics.compile",
     "Embryo": "morphogen.embryo",
 })

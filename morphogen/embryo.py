@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,8 +31,11 @@ class Embryo:
         genome: the validated genome.
         numerics: integrator counters (substeps, force evaluations, ...) and
             ``stability``, the largest stable dt estimates at the end.
-        structure: set by the structure plugin at birth: tissue counts,
-            muscle group names and their schedules (empty without it).
+        ablation: the cuts made during development, one record each.
+
+    What the body makes of the cells (tissues, muscle groups) is not kept here:
+    :func:`morphogen.physics.compile_body` compiles it from the embryo, which it
+    only reads.
     """
 
     positions: np.ndarray
@@ -49,7 +53,6 @@ class Embryo:
     timings: dict[str, float] = field(default_factory=dict)
     genome: Any = None
     numerics: dict[str, Any] = field(default_factory=dict)
-    structure: dict[str, Any] = field(default_factory=dict)
     ablation: list[dict[str, Any]] = field(default_factory=list)
 
     @property
@@ -65,8 +68,9 @@ class Embryo:
         v = self.positions[self.links[:, 1]] - self.positions[self.links[:, 0]]
         return np.sqrt(np.einsum("ij,ij->i", v, v))
 
-    def summary(self) -> dict[str, Any]:
-        """A JSON-ready summary of the embryo."""
+    def summary(self, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """A JSON-ready summary of the embryo; ``extra`` entries (e.g. the compiled
+        body's ``structure`` block) go after ``numerics``."""
         lengths = self.link_lengths()
         lo, hi = self.positions.min(axis=0), self.positions.max(axis=0)
         counts = np.bincount(self.cell_type, minlength=len(self.type_names))
@@ -90,23 +94,31 @@ class Embryo:
             "gradients": sorted(self.gradients),
             "timings_s": {k: round(v, 6) for k, v in self.timings.items()},
             "numerics": self.numerics,
-            **({"structure": self.structure} if self.structure else {}),
+            **(extra or {}),
             **({"ablation": self.ablation} if self.ablation else {}),
         }
 
-    def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write ``embryo.npz`` (every array) and ``summary.json`` into ``out_dir``."""
+    def save(self, out_dir: str | Path, *, columns: Mapping[str, np.ndarray] | None = None,
+             summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+        """Write ``embryo.npz`` (every array) and ``summary.json`` into ``out_dir``.
+
+        Args:
+            out_dir: the folder (made if missing).
+            columns: more (N,) per-cell arrays to write beside the embryo's own as
+                ``column_<name>`` (the compiled body's ``tissue`` and ``muscle_group``).
+            summary: more entries of ``summary.json`` (see :meth:`summary`).
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         arrays: dict[str, Any] = {"positions": self.positions, "links": self.links,
                                   "cell_type": self.cell_type, "module": self.module,
                                   "type_names": np.array(self.type_names),
                                   "module_names": np.array(self.module_names)}
-        arrays.update({f"column_{k}": v for k, v in self.columns.items()})
+        arrays.update({f"column_{k}": v for k, v in {**self.columns, **(columns or {})}.items()})
         arrays.update({f"gradient_{k}": v for k, v in self.gradients.items()})
         from morphogen.atomic import atomic_savez, atomic_write_text
 
         npz = atomic_savez(out / "embryo.npz", **arrays)
-        summary = atomic_write_text(out / "summary.json",
-                                    json.dumps(self.summary(), indent=2) + "\n")
-        return {"npz": npz, "summary": summary}
+        written = atomic_write_text(out / "summary.json",
+                                    json.dumps(self.summary(summary), indent=2) + "\n")
+        return {"npz": npz, "summary": written}

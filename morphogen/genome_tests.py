@@ -83,9 +83,10 @@ def _grow_and_check(source: Any, seed: int, snapshot: bool, plugins: Sequence[An
             out[label] = f"{type(exc).__name__}: {exc}"
     record = None
     if snapshot:
+        from morphogen.physics.compile import body_columns
         from morphogen.snapshot import record as snapshot_record
 
-        record = snapshot_record(embryo)
+        record = snapshot_record(embryo, body_columns(embryo))
     return out, record
 
 

@@ -34,10 +34,12 @@ BEHAVIOUR_FILE = "behaviour.json"
 
 
 def embryo_entry(embryo: Any) -> dict[str, Any]:
-    """``digest`` (sha256 of every array), ``cells`` and ``types`` (name -> count)."""
+    """``digest`` (sha256 of every array, the compiled body's tissue columns too),
+    ``cells`` and ``types`` (name -> count)."""
+    from morphogen.physics.compile import body_columns
     from morphogen.snapshot import record
 
-    rec = record(embryo)
+    rec = record(embryo, body_columns(embryo))
     return {"digest": rec["digest"], "cells": rec["cells"], "types": rec["types"]}
 
 

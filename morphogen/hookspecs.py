@@ -352,7 +352,9 @@ def on_finish(ctx: StageContext, embryo: Embryo) -> None:
     """Receive the final embryo.
 
     When: once, after the last step.
-    Returns: nothing.
+    Returns: nothing; must not change the embryo (it is development's result:
+    what the physical body makes of it is compiled from it by
+    :func:`morphogen.physics.compile_body`, which only reads it).
     """
 
 

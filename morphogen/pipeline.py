@@ -138,9 +138,12 @@ def run(request: RunRequest) -> RunResult:
         checkpoint.save(sim, checkpoint_path)  # development done: a resume goes on from here
     embryo.numerics["stability"] = stability = sim.stability()
     result = RunResult(request, embryo, stability, notes=notes)
+    tissues = _tissues(embryo)
     folder = request.folder
     if folder is not None:
-        result.files.update(embryo.save(folder))
+        result.files.update(embryo.save(
+            folder, columns=tissues.columns() if tissues is not None else None,
+            summary={"structure": dict(tissues.report)} if tissues is not None else None))
     if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
         result.disconnected = True
         return result
@@ -154,8 +157,18 @@ def run(request: RunRequest) -> RunResult:
     elif request.png is not None:
         from morphogen.render import render_png
 
-        result.files["picture"] = render_png(embryo, request.png, color_by=request.color_by)
+        result.files["picture"] = render_png(
+            embryo, request.png, color_by=request.color_by,
+            tissue=tissues.tissue if tissues is not None else None)
     return result
+
+
+def _tissues(embryo: Any) -> Any:
+    """The born embryo's compiled :class:`~morphogen.physics.compile.Tissues`, or None
+    when no plugin gives it tissues (no module enables the structure plugin)."""
+    from morphogen.physics.compile import compile_tissues
+
+    return compile_tissues(embryo)
 
 
 def _check_flags(request: RunRequest) -> None:
@@ -340,13 +353,16 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
     Raises:
         SimulationError: the body exploded (the files up to then are written).
     """
-    from morphogen.physics.embryo_run import behave
+    from morphogen.physics.compile import compile_body
+    from morphogen.physics.simulate import behave
 
     request, embryo = result.request, result.embryo
-    poses = _pose_recorder(request, embryo, recording_id)
+    body = compile_body(embryo, bone=request.bone)
+    poses = _pose_recorder(request, embryo, body, recording_id)
     try:
-        behaviour = behave(embryo, scene, seconds=request.seconds, seed=request.seed,
-                           dissolve_flesh=request.dissolve == "flesh", bone=request.bone,
+        behaviour = behave(body, scene, seconds=request.seconds, seed=request.seed,
+                           settings=embryo.genome.physics,
+                           dissolve_flesh=request.dissolve == "flesh",
                            muscles=request.muscles, progress=request.progress,
                            on_frame=poses)
     finally:
@@ -387,14 +403,14 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
     result.files["pose"] = pose_png(behaviour, out / "pose.png")
 
 
-def _pose_recorder(request: RunRequest, embryo: Any, recording_id: str | None) -> Any:
-    """The recorder of the physical phase's poses, beside the run's recording; or None."""
+def _pose_recorder(request: RunRequest, embryo: Any, body: Any,
+                   recording_id: str | None) -> Any:
+    """The recorder of the physical phase's poses of ``body`` (the embryo's compiled
+    body), beside the run's recording; or None."""
     if request.rerun is None or recording_id is None:
         return None
-    from morphogen.physics.from_embryo import body_from_embryo
     from morphogen.record.physics import PoseRecorder, companion_path
 
-    body = body_from_embryo(embryo, bone=request.bone)
     s = embryo.genome.physics
     return PoseRecorder(companion_path(request.rerun), recording_id=recording_id,
                         tissue=body.tissue, radius=s.cell_radius * s.cell_size)

@@ -59,18 +59,20 @@ def body_frame(embryo: Any) -> np.ndarray:
 
 
 def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
-               title: str | None = None, size: float = 6.0) -> Path:
+               title: str | None = None, size: float = 6.0,
+               tissue: np.ndarray | None = None) -> Path:
     """Write a picture of the embryo.
 
     Args:
         embryo: a :class:`morphogen.embryo.Embryo`.
         path: PNG file to write.
         color_by: ``"type"`` (cell types, one colour each), ``"module"``,
-            ``"tissue"`` (flesh, bone, muscle, joint, hoof: needs the
-            structure plugin), or a gradient name (cells coloured by counter;
-            −1 grey).
+            ``"tissue"`` (flesh, bone, muscle, joint, hoof: needs ``tissue``),
+            or a gradient name (cells coloured by counter; −1 grey).
         title: figure title; default: genome name, cells, colouring.
         size: figure size in inches.
+        tissue: (N,) int8 tissue codes of the cells, for ``color_by="tissue"``:
+            the compiled body's (``morphogen.physics.compile_tissues(embryo).tissue``).
 
     Returns:
         The path written.
@@ -90,11 +92,11 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         colors = cmap(codes / max(len(names) - 1, 1)) if len(names) > 20 else cmap(codes % 20)
         label = f"{len(np.unique(codes))} {color_by}s"
     elif color_by == "tissue":
-        if "tissue" not in embryo.columns:
+        if tissue is None:
             raise MorphogenError("--color-by tissue: the embryo has no tissues (no module "
                                  "enables the structure plugin)")
-        colors = np.array(TISSUE_COLORS)[embryo.columns["tissue"]]
-        counts = np.bincount(embryo.columns["tissue"], minlength=len(TISSUE_COLORS))
+        colors = np.array(TISSUE_COLORS)[tissue]
+        counts = np.bincount(tissue, minlength=len(TISSUE_COLORS))
         label = ", ".join(f"{n} {name}" for name, n in zip(TISSUE_NAMES, counts, strict=True)
                           if n)
     else:

@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,15 +23,17 @@ import numpy as np
 from morphogen.atomic import atomic_savez, atomic_write_text
 
 
-def record(embryo: Any) -> dict[str, Any]:
+def record(embryo: Any, columns: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
     """The snapshot of one embryo: ``digest`` (sha256 of every array: positions,
-    links, cell types, modules, gradients and columns, in a fixed order),
+    links, cell types, modules, gradients and columns, with the (N,) per-cell
+    ``columns`` given beside them, e.g. the compiled body's tissues of
+    :func:`morphogen.physics.compile.body_columns`, in a fixed order),
     ``cells``, ``types`` (name -> count) and ``positions`` ((N, dim) float64)."""
     h = hashlib.sha256()
     arrays = {"positions": embryo.positions, "links": embryo.links,
               "cell_type": embryo.cell_type, "module": embryo.module}
     arrays.update({f"gradient:{k}": v for k, v in embryo.gradients.items()})
-    arrays.update({f"column:{k}": v for k, v in embryo.columns.items()})
+    arrays.update({f"column:{k}": v for k, v in {**embryo.columns, **(columns or {})}.items()})
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
         h.update(name.encode())

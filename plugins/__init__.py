@@ -2,6 +2,7 @@
 
 from morphogen.plugins import (
     adhesion,
+    body,
     division,
     environment,
     gradients,
@@ -16,3 +17,7 @@ from morphogen.plugins import (
 #: Every built-in plugin, in registration order.
 BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder,
                    environment, physics_settings)
+
+#: The built-in physics plugins (hooks of morphogen.physics.hookspecs), in registration
+#: order.
+PHYSICS_PLUGINS = (body,)

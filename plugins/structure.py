@@ -50,9 +50,12 @@ piece's own axis at birth. Group ``WSF.F`` is the front half of the muscle of
 the leg grown from region WSF. Each group contracts on its own clock (period,
 phase, amplitude, duty from ``gait``): no central controller.
 
-The plugin writes, at birth, the embryo columns ``tissue`` ((N,) int8 codes
-0 flesh, 1 bone, 2 muscle, 3 joint, 4 hoof), ``muscle_group`` ((N,) int64,
-−1 outside muscles) and ``Embryo.structure`` (group names and schedules).
+The fields are read when the born embryo is compiled to its body
+(:func:`morphogen.physics.compile_body`, through this plugin's part of it in
+``plugins/body.py``): :func:`born_tissues` gives every cell's tissue ((N,)
+int8 codes 0 flesh, 1 bone, 2 muscle, 3 joint, 4 hoof), its muscle group
+((N,) int64, −1 outside muscles), the group names and their schedules. The
+embryo itself is never changed.
 """
 
 from __future__ import annotations
@@ -68,6 +71,8 @@ from pydantic import Field, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, hookimpl
+from morphogen.physics.body import MuscleSchedule
+from morphogen.physics.compile import Tissues
 from morphogen.strict import StrictModel
 
 FLESH, BONE, MUSCLE, JOINT, HOOF = 0, 1, 2, 3, 4
@@ -279,9 +284,9 @@ def evaluate_field(terms: list[Term], counters: dict[str, np.ndarray], identity:
     return out
 
 
-def tissues(embryo: Any) -> np.ndarray:
-    """(N,) int8 tissue code of every cell, from the modules' structural fields."""
-    genome = embryo.genome
+def tissues(embryo: Any, genome: Any) -> np.ndarray:
+    """(N,) int8 tissue code of every cell of ``embryo``, from the structural fields of
+    ``genome``'s modules."""
     tissue = np.zeros(embryo.n_cells, dtype=np.int8)
     names = np.array([t.rpartition(".")[2] if "." in t else "" for t in embryo.type_names])
     for index, module in enumerate(genome.module_names):
@@ -411,15 +416,15 @@ def _nearest_path(adjacency: sp.csr_matrix, sources: np.ndarray,
     return None
 
 
-def muscle_groups(embryo: Any, tissue: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Muscle group of every muscle cell and the group names.
+def muscle_groups(embryo: Any, genome: Any, tissue: np.ndarray
+                  ) -> tuple[np.ndarray, list[str]]:
+    """Muscle group of every muscle cell and the group names (``genome``'s sides).
 
     Returns:
         (N,) int64 group index (−1 outside muscles) and the names
         (``REGION.SIDE``, in order of first appearance over the modules and
         pieces); :func:`gait_schedules` gives their schedules.
     """
-    genome = embryo.genome
     root = genome.module_names[0]
     group = np.full(embryo.n_cells, -1, dtype=np.int64)
     names: list[str] = []
@@ -464,29 +469,24 @@ def _group_module(module: np.ndarray, group: np.ndarray, g: int) -> int:
     return int(modules[modules > 0].min()) if (modules > 0).any() else 0
 
 
-def gait_schedules(genome: Any, embryo: Any) -> list[dict[str, float]]:
-    """The schedules ``genome``'s gaits give the muscle groups of a born ``embryo``.
+def gait_schedules(genome: Any, names: Sequence[str], made_in: Sequence[int]
+                   ) -> list[dict[str, float]]:
+    """The schedules ``genome``'s gaits give the muscle groups ``names``.
 
-    A group takes the gait of the module it was made in (the limb its muscle
-    grew in; the root module for the root's own muscle), as at birth, so that
-    an embryo grown with another gait (or other physics) can be given this
-    genome's: the rest of development never reads the gait.
+    A group takes the gait of the module it was made in (``made_in``: the
+    module index of the limb its muscle grew in; the root's, 0, for the root's
+    own muscle), so that an embryo grown with another gait (or other physics)
+    can be given this genome's: the rest of development never reads the gait.
 
     Returns:
-        One dict (period, phase, amplitude, duty) per name of
-        ``embryo.structure['muscle_groups']``, in order.
+        One dict (period, phase, amplitude, duty) per name, in order.
     """
-    group = embryo.columns["muscle_group"]
     out = []
-    recorded = embryo.structure.get("group_modules")
-    for g, name in enumerate(embryo.structure.get("muscle_groups", [])):
-        # matched muscle records it: a group may lie in the root only
-        made_in = int(recorded[g]) if recorded is not None else _group_module(
-            embryo.module, group, g)
-        params = _params(genome, genome.module_names[made_in])
+    for name, index in zip(names, made_in, strict=True):
+        params = _params(genome, genome.module_names[index])
         if params is None:
             raise ValueError(f"muscle group {name}: module "
-                             f"{genome.module_names[made_in]!r} has no structure")
+                             f"{genome.module_names[index]!r} has no structure")
         out.append(params.gait.schedule(name))
     return out
 
@@ -535,10 +535,9 @@ def _sides(embryo: Any, members: np.ndarray, muscle: np.ndarray, sides: tuple[st
     return side
 
 
-def group_reach(embryo: Any, group: np.ndarray, count: int) -> np.ndarray:
+def group_reach(embryo: Any, genome: Any, group: np.ndarray, count: int) -> np.ndarray:
     """(G,) int64 ``reach`` of each of ``count`` muscle groups (``group``: (N,) group of
-    every cell, −1 none): the largest of the modules its cells grew in."""
-    genome = embryo.genome
+    every cell, −1 none): the largest of ``genome``'s modules its cells grew in."""
     out = np.zeros(count, dtype=np.int64)
     for g in range(count):
         for index in np.unique(embryo.module[group == g]):
@@ -611,14 +610,13 @@ def spread_muscle(links: np.ndarray, module: np.ndarray, tissue: np.ndarray,
     return tissue, group
 
 
-def _legs_and_sides(embryo: Any, names: list[str]) -> tuple[np.ndarray, np.ndarray,
-                                                             np.ndarray]:
+def _legs_and_sides(embryo: Any, genome: Any, names: list[str]
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(G,) leg label and (G,) side (0: the first of its module's ``sides``, 1: the
     second) of each muscle group named ``REGION.SIDE``, and the (D,) direction from
     the root's first side source to its second (zeros without those sources)."""
     leg = np.unique([name.rpartition(".")[0] for name in names],
                     return_inverse=True)[1].astype(np.int64).reshape(-1)
-    genome = embryo.genome
     found = (_params(genome, name) for name in genome.module_names)
     first = next((p.sides for p in found if p is not None), ("F", "B"))
     side = np.array([0 if name.rpartition(".")[2] == first[0] else 1 for name in names],
@@ -675,8 +673,8 @@ def _without_axis(direction: np.ndarray, points: np.ndarray) -> np.ndarray:
     return direction - (direction @ axis) * axis
 
 
-def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: list[str]
-                   ) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
+def matched_muscle(embryo: Any, genome: Any, tissue: np.ndarray, group: np.ndarray,
+                   names: list[str]) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
     """Every leg of a module with ``muscle_cells`` > 0 gets that many muscle cells in two
     groups of one size (see :class:`StructureParams`).
 
@@ -685,7 +683,6 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
         ``muscle_cells`` keep theirs; empty groups dropped) and the module index
         each group's gait comes from (:func:`gait_schedules` reads it).
     """
-    genome = embryo.genome
     root = genome.module_names[0]
     tissue, group = tissue.copy(), group.copy()
     made_in = [_group_module(embryo.module, group, g) for g in range(len(names))]
@@ -747,26 +744,39 @@ def matched_muscle(embryo: Any, tissue: np.ndarray, group: np.ndarray, names: li
     return tissue, group, [names[k] for k in keep], [made_in[k] for k in keep]
 
 
-@hookimpl
-def on_finish(ctx, embryo) -> None:
-    tissue = tissues(embryo)
-    group, names = muscle_groups(embryo, tissue)
-    genome = embryo.genome
+def enabled(genome: Any) -> bool:
+    """Whether any module of ``genome`` has structural fields."""
+    return any(_params(genome, m) is not None for m in genome.module_names)
+
+
+def born_tissues(embryo: Any, genome: Any) -> Tissues | None:
+    """The tissues, muscle groups and gait schedules of a born ``embryo`` under
+    ``genome``'s structural fields (None when no module has them); the embryo is
+    only read. ``report`` holds the tissue counts, the group names, the module
+    each group was made in (``group_modules``, with matched muscle) and the
+    schedules (``summary.json``'s ``structure`` block)."""
+    if not enabled(genome):
+        return None
+    tissue = tissues(embryo, genome)
+    group, names = muscle_groups(embryo, genome, tissue)
     recorded: dict[str, Any] = {}
     if any(p is not None and p.muscle_cells
            for p in (_params(genome, m) for m in genome.module_names)):
-        tissue, group, names, made_in = matched_muscle(embryo, tissue, group, names)
+        tissue, group, names, made_in = matched_muscle(embryo, genome, tissue, group, names)
         recorded["group_modules"] = made_in
     else:
-        reach = group_reach(embryo, group, len(names))
+        reach = group_reach(embryo, genome, group, len(names))
         if reach.any():
             tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
-                                          embryo.positions, *_legs_and_sides(embryo, names))
-    embryo.columns["tissue"] = tissue
-    embryo.columns["muscle_group"] = group
-    embryo.structure = {
+                                          embryo.positions,
+                                          *_legs_and_sides(embryo, genome, names))
+        made_in = [_group_module(embryo.module, group, g) for g in range(len(names))]
+    schedules = gait_schedules(genome, names, made_in)
+    report = {
         "tissues": {name: int((tissue == code).sum()) for code, name in enumerate(TISSUES)},
         "muscle_groups": names,
         **recorded,
+        "schedules": schedules,
     }
-    embryo.structure["schedules"] = gait_schedules(genome, embryo)
+    return Tissues(tissue=tissue, muscle_group=group, group_names=tuple(names),
+                   schedules=tuple(MuscleSchedule(**s) for s in schedules), report=report)

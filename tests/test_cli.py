@@ -111,3 +111,9 @@ def test_the_physical_phase_is_skipped_without_physics(tmp_path):
     assert result.stdout.strip().splitlines()[-1] == "[]"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert "physics" not in summary and "structure" in summary
+    # the compiled body's columns are written beside the embryo's, from the same tissues
+    with np.load(tmp_path / "embryo.npz") as saved:
+        tissue, group = saved["column_tissue"], saved["column_muscle_group"]
+    counts = np.bincount(tissue, minlength=5).tolist()
+    assert counts == list(summary["structure"]["tissues"].values())
+    assert group.max() + 1 == len(summary["structure"]["muscle_groups"])

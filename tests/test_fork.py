@@ -12,6 +12,7 @@ import yaml
 import morphogen
 from morphogen import fork
 from morphogen.errors import GenomeError
+from morphogen.physics.compile import body_columns
 from morphogen.search.evaluation import EvalSpec, evaluate_family, evaluate_spec
 from morphogen.search.paths import apply_overrides, parse_vary
 from morphogen.search.sweep import families, fork_axes, grid
@@ -40,7 +41,9 @@ def _same(a, b) -> bool:
             and np.array_equal(a.positions, b.positions) and np.array_equal(a.links, b.links)
             and a.columns.keys() == b.columns.keys()
             and all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
-            and a.structure == b.structure)
+            and all(np.array_equal(x, y) for x, y in zip(body_columns(a).values(),
+                                                        body_columns(b).values(),
+                                                        strict=True)))
 
 
 def test_a_family_grows_bit_for_bit_the_embryos_grown_from_one_cell(quadruped):

@@ -229,9 +229,9 @@ def _feet_ahead(genome: dict, seed: int) -> list[float]:
     from scipy.sparse.csgraph import connected_components
 
     import morphogen
-    from morphogen.physics import body_from_embryo
+    from morphogen.physics import compile_body
 
-    body = body_from_embryo(morphogen.develop(genome, seed=seed))
+    body = compile_body(morphogen.develop(genome, seed=seed))
     a, b = body.links[:, 0], body.links[:, 1]
     inside = (body.module[a] == body.module[b]) & (body.module[a] > 0)
     graph = coo_matrix((np.ones(int(inside.sum())), (a[inside], b[inside])),

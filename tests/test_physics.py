@@ -19,7 +19,7 @@ import morphogen
 from morphogen.errors import GenomeError
 from morphogen.physics import MuscleSchedule, PhysicalBody, PhysicsSettings, load_scene
 from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE
-from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.compile import compile_body
 from morphogen.physics.placement import rest_face, stable_rotation
 from morphogen.physics.testing import quadruped
 
@@ -120,7 +120,7 @@ def test_skeleton_is_one_piece(embryo):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    body = body_from_embryo(embryo)
+    body = compile_body(embryo)
     sk = (body.tissue == BONE) | (body.tissue == JOINT)
     i, j = body.links[:, 0], body.links[:, 1]
     inside = sk[i] & sk[j]
@@ -194,7 +194,7 @@ def test_bone_stays_rigid_when_the_flesh_dissolves(embryo):
     m = r.metrics
     assert not m["nan_or_explosion"]
     assert m["bone_max_strain"] <= 0.01
-    assert np.isnan(r.final_positions[body_from_embryo(embryo).tissue == FLESH]).all()
+    assert np.isnan(r.final_positions[compile_body(embryo).tissue == FLESH]).all()
     # the naked skeleton stands (acceptance: final COM height >= 80% of the start)
     assert m["com_final_height"] >= 0.8 * m["com_start"][2]
 
@@ -295,7 +295,7 @@ def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
     from morphogen.physics.plan import make_plan
 
     settings = embryo.genome.physics.model_copy(update={"horseshoe": 2.0})
-    body = body_from_embryo(embryo)
+    body = compile_body(embryo)
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
     hoof = plan.tissue == HOOF
     assert np.allclose(plan.radii[hoof], 2 * plan.radius)

@@ -82,7 +82,7 @@ def test_legs_run_straight_along_the_body_s_n_axis(grown):
     splayed from the body's mid-planes, one heading per leg) and persists, and the
     tip is the leading face along it, so every leg is a straight column hanging
     below the body, within 60 degrees of the S-N axis."""
-    from morphogen.physics.from_embryo import upright
+    from morphogen.physics.compile import upright
 
     embryo, _ = grown
     x = upright(embryo)   # +z: the body's S -> N axis

@@ -64,32 +64,37 @@ def seed0(quadruped0):
     return quadruped0
 
 
-def _finished_with(embryo, **fields):
-    """(tissue, muscle group, structure) of ``embryo`` finished with these limb structure
-    fields set; the embryo is finished with its own genome again afterwards."""
+def _genome_with(**fields):
+    """The quadruped's genome with these limb structure fields set."""
     data = yaml.safe_load(QUADRUPED.read_text())
     for limb in ("short_limb", "long_limb"):
         data["modules"][limb]["behaviours"]["structure"].update(fields)
-    genome = embryo.genome
-    try:
-        embryo.genome = load_genome(data)
-        structure.on_finish(None, embryo)
-        return (embryo.columns["tissue"].copy(), embryo.columns["muscle_group"].copy(),
-                dict(embryo.structure))
-    finally:
-        embryo.genome = genome
-        structure.on_finish(None, embryo)
+    return load_genome(data)
+
+
+def _finished_with(embryo, **fields):
+    """(tissue, muscle group, report) of ``embryo`` compiled under the quadruped's genome
+    with these limb structure fields set (the embryo is only read)."""
+    found = structure.born_tissues(embryo, _genome_with(**fields))
+    return found.tissue, found.muscle_group, dict(found.report)
+
+
+def _shipped(embryo):
+    """(tissue, muscle group, report) of ``embryo`` under its own genome."""
+    found = structure.born_tissues(embryo, embryo.genome)
+    return found.tissue, found.muscle_group, dict(found.report)
 
 
 def test_reach_grows_each_leg_s_muscle_into_the_body(seed0):
     """The quadruped's embryo with reach 2 against the same embryo with reach 0 (the
     shipped genome's matched muscle off and its hip joint one cell wide in both)."""
-    shipped = (seed0.columns["tissue"].copy(), seed0.columns["muscle_group"].copy())
+    shipped = _shipped(seed0)
     narrow_hip = [{"path": ["S", "S.tip"], "width": 1, "weights": {"S": 1}, "max": 1}]
     t, g, finished = _finished_with(seed0, muscle_cells=0, reach=2, joint=narrow_hip)
     before_t, before_g, _ = _finished_with(seed0, muscle_cells=0, reach=0, joint=narrow_hip)
-    assert (seed0.columns["tissue"] == shipped[0]).all()  # a function of the genome
-    assert (seed0.columns["muscle_group"] == shipped[1]).all()
+    again = _shipped(seed0)
+    assert (again[0] == shipped[0]).all()  # a function of the embryo and the genome
+    assert (again[1] == shipped[1]).all()
     new = (t == MUSCLE) & (before_t != MUSCLE)
     assert new.sum() >= 10  # the hips gain muscle
     assert (before_t[new] == FLESH).all() and (seed0.module[new] == 0).all()
@@ -107,23 +112,14 @@ def test_reach_grows_each_leg_s_muscle_into_the_body(seed0):
 
 def test_muscle_cells_gives_every_leg_two_groups_of_one_size(seed0):
     """``structure.muscle_cells``: each leg the same muscle, cut in two equal sides."""
-    shipped = dict(seed0.structure)
+    shipped = _shipped(seed0)[2]
     mt, mg, finished = _finished_with(seed0, muscle_cells=20)
     names = list(finished["muscle_groups"])
     made_in = list(finished["group_modules"])
     own = list(finished["schedules"])
-    data = yaml.safe_load(QUADRUPED.read_text())
-    for limb in ("short_limb", "long_limb"):
-        data["modules"][limb]["behaviours"]["structure"]["muscle_cells"] = 20
-    genome = seed0.genome
-    try:  # the schedules the born embryo is given anew (a search's cached embryos)
-        seed0.genome = load_genome(data)
-        structure.on_finish(None, seed0)
-        schedules = structure.gait_schedules(seed0.genome, seed0)
-    finally:
-        seed0.genome = genome
-        structure.on_finish(None, seed0)
-    assert seed0.structure == shipped
+    # the schedules a born embryo is given anew (a search's cached embryos)
+    schedules = structure.gait_schedules(_genome_with(muscle_cells=20), names, made_in)
+    assert _shipped(seed0)[2] == shipped
     legs = sorted({n[:-2] for n in names})
     assert len(legs) == 4
     counts = np.bincount(mg[mg >= 0], minlength=len(names))
@@ -163,7 +159,7 @@ def test_matched_muscle_from_the_socket_reaches_legs_whose_muscle_lies_off_the_b
 def test_matched_muscle_at_the_hip_is_the_nearest_flesh_split_by_the_body_axis(seed0):
     """muscle_from: hip: each leg's 24 muscle cells are the root flesh nearest its
     hip, its front group ahead of its back group along the body's F-B axis."""
-    before = structure.tissues(seed0)
+    before = structure.tissues(seed0, seed0.genome)
     t, g, finished = _finished_with(seed0, muscle_from="hip")
     names = list(finished["muscle_groups"])
     legs = sorted({n[:-2] for n in names})

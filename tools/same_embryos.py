@@ -3,12 +3,13 @@
 Grows genomes at seeds with the working tree's code and with the code of a
 git revision, each in fresh processes, from the same genome files (the
 working tree's), and compares every array of the embryos: positions, links,
-cell types, modules, every column and gradient, the step count, stop reason
-and energy. With ``--time N`` it also times the quadruped (seed 0) N times
-per version, alternating the two so that both see the same machine load, and
-prints the medians with the per-stage times; ``--warm`` times each growth
-after a whole growth in the same process (numba's loops loaded, as in a
-sweep's worker) instead of after a 50-step warm-up. Writes
+cell types, modules, every column (the compiled body's tissue columns too) and
+gradient, the step count, stop reason and energy. With ``--time N`` it also
+times the quadruped (seed 0) N times per version, alternating the two so that
+both see the same machine load, and prints the medians with the per-stage
+times; ``--warm`` times each growth after a whole growth in the same process
+(numba's loops loaded, as in a sweep's worker) instead of after a 50-step
+warm-up. Writes
 ``DIR/same_embryos.json``.
 
     .venv/bin/python tools/same_embryos.py --against e77968a
@@ -48,6 +49,10 @@ DEFAULT_CASES = ([f"quadruped:{s}" for s in range(4)]
 #: Run in a fresh interpreter: grow the cases and save each embryo's arrays.
 GROW = r"""
 import json, sys, numpy as np, yaml, morphogen
+try:  # the compiled body's tissue columns, beside the embryo's own
+    from morphogen.physics.compile import body_columns
+except ImportError:  # a revision whose embryos carry them as columns of their own
+    body_columns = lambda embryo: {}
 out, cases = sys.argv[1], json.loads(sys.argv[2])
 for genome, seed in cases:
     with open(genome) as f:
@@ -57,7 +62,7 @@ for genome, seed in cases:
     arrays = {"positions": e.positions, "links": e.links, "cell_type": e.cell_type,
               "module": e.module, "step": np.array(e.step),
               "stop_reason": np.array(e.stop_reason), "energy": np.array(e.energy)}
-    arrays.update({f"column {k}": v for k, v in e.columns.items()})
+    arrays.update({f"column {k}": v for k, v in {**e.columns, **body_columns(e)}.items()})
     arrays.update({f"gradient {k}": v for k, v in e.gradients.items()})
     name = genome.rsplit("/", 1)[-1].removesuffix(".yaml")
     np.savez(f"{out}/{name}_{seed}.npz", **arrays)

@@ -7,7 +7,10 @@ imported on first use (so that the genome schema can use
 :class:`PhysicsSettings` without a cycle)::
 
     behave, BehaviourResult, PhysicalBody, MuscleSchedule, Scene, load_scene,
-    PhysicsSettings, body_from_embryo
+    PhysicsSettings, compile_body, compile_tissues, Tissues
+
+:func:`compile_body` is the one step from a born embryo to its
+:class:`PhysicalBody` (see :mod:`morphogen.physics.compile`).
 """
 
 from __future__ import annotations
@@ -22,7 +25,9 @@ _HOMES = {
     "Scene": "morphogen.physics.scene",
     "load_scene": "morphogen.physics.scene",
     "PhysicsSettings": "morphogen.physics.settings",
-    "body_from_embryo": "morphogen.physics.from_embryo",
+    "compile_body": "morphogen.physics.compile",
+    "compile_tissues": "morphogen.physics.compile",
+    "Tissues": "morphogen.physics.compile",
 }
 
 __all__ = sorted(_HOMES)

@@ -79,6 +79,7 @@ class PhysicalBody:
         module: (N,) int64 part of the body each cell belongs to (the module
             it grew in; default all 0). Skeletal links between two parts are
             the articulations (joints), within a part they are rigid.
+        group_names: one name per muscle group (e.g. ``WSF.F``), or none.
     """
 
     positions: np.ndarray
@@ -87,6 +88,7 @@ class PhysicalBody:
     muscle_group: np.ndarray = None  # type: ignore[assignment]  # None: all -1
     schedules: tuple[MuscleSchedule, ...] = field(default_factory=tuple)
     module: np.ndarray = None  # type: ignore[assignment]  # None: all 0
+    group_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.positions = np.asarray(self.positions, dtype=np.float64)
@@ -97,6 +99,7 @@ class PhysicalBody:
         self.muscle_group = (np.full(n, -1, np.int64) if self.muscle_group is None
                              else np.asarray(self.muscle_group, dtype=np.int64))
         self.schedules = tuple(self.schedules)
+        self.group_names = tuple(self.group_names)
         self.module = (np.zeros(n, np.int64) if self.module is None
                        else np.asarray(self.module, dtype=np.int64))
 
@@ -144,6 +147,9 @@ class PhysicalBody:
         if np.any((g < -1) | (g >= k)):
             raise ValueError(f"PhysicalBody.muscle_group: groups must be -1 or in [0, {k}) "
                              f"(one per schedule), got {int(g[(g < -1) | (g >= k)][0])}")
+        if self.group_names and len(self.group_names) != k:
+            raise ValueError(f"PhysicalBody.group_names: {len(self.group_names)} names for "
+                             f"{k} muscle groups (one per schedule, or none)")
         for i, s in enumerate(self.schedules):
             if not isinstance(s, MuscleSchedule):
                 raise ValueError(f"PhysicalBody.schedules[{i}] must be a MuscleSchedule, "

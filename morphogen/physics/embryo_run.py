@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from morphogen.physics.body import PhysicalBody
-from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.compile import compile_body
 from morphogen.physics.scene import Scene
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.simulate import BehaviourResult
@@ -23,7 +23,7 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
 
     Args:
         creature: a grown :class:`morphogen.embryo.Embryo` (its genome enables
-            the structure plugin; see :func:`body_from_embryo`) or a
+            the structure plugin; compiled by :func:`compile_body`) or a
             :class:`PhysicalBody`.
         scene: ``"floor"``, ``"stairs"``, ``"ball"``, a scene file or a
             :class:`Scene`.
@@ -46,7 +46,7 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
     if isinstance(creature, PhysicalBody):
         body = creature if bone else creature.without_bone()
     else:
-        body = body_from_embryo(creature, bone=bone)
+        body = compile_body(creature, bone=bone)
         if settings is None and getattr(creature, "genome", None) is not None:
             settings = creature.genome.physics
     return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,

@@ -204,7 +204,7 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
     group = body.muscle_group[active]
 
     x = body.positions[active] * settings.cell_size
-    lateral = np.array([0.0, 1.0, 0.0])  # the body's W-E axis (see from_embryo.upright)
+    lateral = np.array([0.0, 1.0, 0.0])  # the body's W-E axis (see compile.upright)
     forward = np.array([1.0, 0.0, 0.0])
     placement: dict[str, Any] = {"mode": settings.placement, "tilt_deg": 0.0,
                                  "face_tissues": [], "stable_face": None}

@@ -157,19 +157,15 @@ def _born(key: str, genome: Any, seed: int) -> Any:
 
 
 def _reborn(embryo: Any, genome: Any) -> Any:
-    """A copy of a born ``embryo`` (its arrays copied) carrying ``genome`` and the
-    muscle schedules of ``genome``'s gaits."""
-    structure = dict(embryo.structure)
-    if "muscle_groups" in structure:
-        from morphogen.plugins.structure import gait_schedules
-
-        structure["schedules"] = gait_schedules(genome, embryo)
+    """A copy of a born ``embryo`` (its arrays copied) carrying ``genome``: its body
+    is compiled under it (:func:`morphogen.physics.compile_body`), with ``genome``'s
+    gaits and physics."""
     return dataclasses.replace(
         embryo, positions=embryo.positions.copy(), links=embryo.links.copy(),
         cell_type=embryo.cell_type.copy(), module=embryo.module.copy(),
         gradients={k: v.copy() for k, v in embryo.gradients.items()},
         columns={k: v.copy() for k, v in embryo.columns.items()},
-        genome=genome, structure=structure)
+        genome=genome)
 
 
 def _behave_and_score(spec: EvalSpec, embryo: Any, row: dict[str, Any]) -> None:

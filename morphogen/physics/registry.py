@@ -1,0 +1,60 @@
+"""The physics plugins of a process: who gives a born embryo its tissues.
+
+See :mod:`morphogen.physics.hookspecs` for the hooks. The built-in plugins are
+``morphogen.plugins.PHYSICS_PLUGINS``; installed ones come from the
+entry-point group ``morphogen.physics``; more can be passed in (tests, a
+script's own body).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from typing import Any
+
+import pluggy
+
+from morphogen.errors import PluginError
+from morphogen.hookspecs import PROJECT
+from morphogen.physics import hookspecs
+from morphogen.registry import load_entry_points
+
+
+class PhysicsRegistry:
+    """Every physics plugin available to a run.
+
+    Args:
+        extra: plugin objects (modules, instances) added to the built-ins and
+            the installed ones.
+
+    Raises:
+        PluginError: a plugin implements a hook that is not a physics hook.
+    """
+
+    def __init__(self, extra: Sequence[Any] = ()) -> None:
+        from morphogen.plugins import PHYSICS_PLUGINS
+
+        self.pm = pluggy.PluginManager(PROJECT)
+        self.pm.add_hookspecs(hookspecs)
+        sources: list[tuple[Any, str]] = [(p, "builtin") for p in PHYSICS_PLUGINS]
+        sources += load_entry_points(hookspecs.ENTRY_POINT_GROUP)
+        sources += [(p, "passed in") for p in extra]
+        for plugin, origin in sources:
+            if self.pm.is_registered(plugin):
+                continue  # the same object twice is one plugin
+            self.pm.register(plugin, name=f"{origin}:{id(plugin)}")
+        try:
+            self.pm.check_pending()
+        except pluggy.PluginValidationError as exc:
+            raise PluginError(f"physics plugin: {exc}") from exc
+
+    def tissues(self, embryo: Any, genome: Any) -> Any:
+        """The first plugin's :class:`~morphogen.physics.compile.Tissues` of ``embryo``
+        under ``genome``, or None (see the ``body_tissues`` hook)."""
+        return self.pm.hook.body_tissues(embryo=embryo, genome=genome)
+
+
+@functools.cache
+def physics_registry(extra: tuple[Any, ...] = ()) -> PhysicsRegistry:
+    """The physics registry of this process for these ``extra`` plugins (built once)."""
+    return PhysicsRegistry(extra)
