@@ -3,6 +3,7 @@
 from morphogen.plugins import (
     adhesion,
     body,
+    controllers,
     division,
     environment,
     gradients,
@@ -20,4 +21,4 @@ BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structur
 
 #: The built-in physics plugins (hooks of morphogen.physics.hookspecs), in registration
 #: order.
-PHYSICS_PLUGINS = (body,)
+PHYSICS_PLUGINS = (body, controllers)

@@ -19,7 +19,9 @@ from morphogen.physics import PhysicsSettings, behave, load_scene  # noqa: E402
 from morphogen.physics import springs as sp  # noqa: E402
 from morphogen.physics.body import HOOF  # noqa: E402
 from morphogen.physics.bullet import World  # noqa: E402
+from morphogen.physics.hooves import Ratchet  # noqa: E402
 from morphogen.physics.plan import make_plan  # noqa: E402
+from morphogen.physics.sensing import BodySensing, controller_context  # noqa: E402
 from morphogen.physics.testing import quadruped  # noqa: E402
 
 
@@ -194,23 +196,30 @@ def test_ratchet_hooves_grip_backwards_and_glide_ahead():
     """``hoof_grip`` 2, ``hoof_glide`` 0.25: a hoof sliding against the body's forward
     direction (+x, the body set down upright) gets twice ``hoof_friction``, one sliding
     ahead a quarter of it; the direction turns with the leg that carries the hoof, so
-    after a quarter turn about the vertical, ahead is +y."""
+    after a quarter turn about the vertical, ahead is +y. From the world's sensors
+    (``hoof_forward_speed``) through the ``ratchet`` controller to the friction
+    PyBullet is given."""
     body = quadruped()
     settings = PhysicsSettings(horseshoe=2.0, hoof_grip=2.0, hoof_glide=0.25,
                                placement="upright")
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
-    shod = [b for b, rb in enumerate(plan.bodies) if (plan.tissue[rb.cells] == HOOF).any()
-            and len(rb.cells) > 1]
-    held = np.concatenate([plan.bodies[b].cells for b in shod])
-    assert set(np.flatnonzero(plan.tissue == HOOF)) <= set(held)  # every hoof shod
+    context = controller_context(body, plan, settings, 9.81)
+    ratchet = Ratchet(context)
     mu = settings.hoof_friction
     with World(plan, load_scene("floor"), settings) as world:
+        sensing = BodySensing(context, plan, world)
+        shod = sensing.hooves
+        held = np.concatenate([plan.bodies[b].cells for b in shod])
+        assert set(np.flatnonzero(plan.tissue == HOOF)) <= set(held)  # every hoof shod
+        assert [len(c) for c in context.hoof_cells] == [
+            int((plan.tissue[plan.bodies[b].cells] == HOOF).sum()) for b in shod]
+
         def friction(b: int) -> float:
             return pybullet.getDynamicsInfo(world.ids[b], -1, physicsClientId=world.cid)[1]
 
         def slide(b: int, velocity: list[float]) -> None:
             world.v[plan.bodies[b].cells] = velocity
-            world.grip_hooves()
+            world.set_friction(shod, ratchet.act(sensing.frame(0.0)).hoof_friction)
 
         for b in shod:
             slide(b, [-0.1, 0.02, 0.0])

@@ -1,4 +1,5 @@
-"""Local load feedback of the legs (morphogen.physics.reflex) and the gait's soft start."""
+"""The legs (morphogen.physics.legs), their local load feedback (morphogen.physics.reflex)
+and the gait's soft start."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import pytest
 
 from morphogen.physics import behave
 from morphogen.physics.body import MuscleSchedule
-from morphogen.physics.reflex import advance_clocks, find_legs
+from morphogen.physics.legs import find_legs
+from morphogen.physics.reflex import advance_clocks
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.testing import quadruped
 

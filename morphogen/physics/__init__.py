@@ -7,10 +7,13 @@ imported on first use (so that the genome schema can use
 :class:`PhysicsSettings` without a cycle)::
 
     behave, BehaviourResult, PhysicalBody, MuscleSchedule, Scene, load_scene,
-    PhysicsSettings, compile_body, compile_tissues, Tissues
+    PhysicsSettings, compile_body, compile_tissues, Tissues, Sensors, Actions,
+    Controller, ControllerKind, ControllerContext
 
 :func:`compile_body` is the one step from a born embryo to its
-:class:`PhysicalBody` (see :mod:`morphogen.physics.compile`).
+:class:`PhysicalBody` (see :mod:`morphogen.physics.compile`); every frame a
+:class:`Controller` turns :class:`Sensors` into :class:`Actions` (see
+:mod:`morphogen.physics.controller`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,11 @@ _HOMES = {
     "compile_body": "morphogen.physics.compile",
     "compile_tissues": "morphogen.physics.compile",
     "Tissues": "morphogen.physics.compile",
+    "Sensors": "morphogen.physics.controller",
+    "Actions": "morphogen.physics.controller",
+    "Controller": "morphogen.physics.controller",
+    "ControllerKind": "morphogen.physics.controller",
+    "ControllerContext": "morphogen.physics.controller",
 }
 
 __all__ = sorted(_HOMES)

@@ -1,5 +1,11 @@
 """The PyBullet world of one run (the only module that imports pybullet).
 
+The world decides nothing: every frame the controllers
+(:mod:`morphogen.physics.controller`) set the muscle springs' rest lengths
+(:meth:`World.advance` gets them) and the hooves' friction
+(:meth:`World.set_friction`), from what the world reports (the cells'
+``x`` and ``v``, :meth:`World.body_rotation`, :meth:`World.ground_forces`).
+
 Both backends share this code: a :class:`~morphogen.physics.plan.Plan` says
 which cells form which rigid body (compound bone bodies for ``constraints``,
 one sphere per cell for ``softbody``). Every body is created with maximal
@@ -251,41 +257,26 @@ class World:
         self.x = plan.x0.copy()
         self.v = np.zeros_like(plan.x0)
         self.force = np.zeros_like(plan.x0)
-        self._ratchet_hooves()
+        self._friction: dict[int, float] = {}
 
-    def _ratchet_hooves(self) -> None:
-        """The hooves that grip (``settings.ratchet``): for each rigid body holding
-        hoof cells, its PyBullet id, its hoof cells and the body's forward
-        direction in the rigid body's own frame."""
-        plan = self.plan
-        self._hooves: list[tuple[int, np.ndarray, np.ndarray]] = []
-        self._hoof_mu: dict[int, float] = {}
-        if not self.settings.ratchet:
-            return
-        for b in self._compound_body.tolist():
-            rb = plan.bodies[b]
-            hoof = rb.cells[plan.tissue[rb.cells] == HOOF]
-            if len(hoof):
-                self._hooves.append((self.ids[b], hoof, rb.rotation.T @ plan.forward))
+    # --- what the controllers set, and what the sensors read -------------
 
-    def grip_hooves(self) -> None:
-        """Set each ratchet hoof's friction for the next frame: ``hoof_grip`` ×
-        ``hoof_friction`` while the hoof slides backwards (its velocity against
-        the forward direction its leg now carries, on the floor's plane),
-        ``hoof_glide`` × it otherwise. Local: each hoof reads its own leg's
-        pose and its own cells' motion. Nothing to do without ``settings.ratchet``
-        (no hooves are listed)."""
-        s, cid = self.settings, self.cid
-        for bid, cells, ahead_local in self._hooves:
-            turn = np.array(p.getMatrixFromQuaternion(
-                p.getBasePositionAndOrientation(bid, cid)[1])).reshape(3, 3)
-            ahead = turn @ ahead_local
-            velocity = self.v[cells].mean(axis=0)
-            backwards = velocity[0] * ahead[0] + velocity[1] * ahead[1] < 0.0
-            mu = s.hoof_friction * (s.hoof_grip if backwards else s.hoof_glide)
-            if self._hoof_mu.get(bid) != mu:
+    def set_friction(self, bodies: list[int], friction: np.ndarray) -> None:
+        """Give each of the rigid ``bodies`` (plan indices) its lateral ``friction``
+        coefficient (one each) from the next step on; PyBullet is told only of a
+        change."""
+        cid = self.cid
+        for b, mu in zip(bodies, friction.tolist(), strict=True):
+            bid = self.ids[b]
+            if self._friction.get(bid) != mu:
                 p.changeDynamics(bid, -1, lateralFriction=mu, physicsClientId=cid)
-                self._hoof_mu[bid] = mu
+                self._friction[bid] = mu
+
+    def body_rotation(self, body: int) -> np.ndarray:
+        """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
+        world's."""
+        quat = p.getBasePositionAndOrientation(self.ids[body], self.cid)[1]
+        return np.array(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
 
     # --- stepping ---------------------------------------------------------
 

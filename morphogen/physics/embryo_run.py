@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,7 +18,9 @@ from morphogen.physics.simulate import behave as behave_body
 def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
            bone: bool = True, muscles: bool = True, progress: bool = False,
-           on_frame: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
+           on_frame: Callable[[float, np.ndarray], None] | None = None,
+           controllers: Sequence[str] | None = None,
+           plugins: Sequence[Any] = ()) -> BehaviourResult:
     """Put a born creature into a physics world and let it behave.
 
     Args:
@@ -38,6 +40,10 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         progress: a progress line on stderr.
         on_frame: called with (time s, (N, 3) cell centres m) at every frame,
             e.g. a :class:`morphogen.record.physics.PoseRecorder`.
+        controllers: the controllers to run by name (default: those the physics
+            settings ask for; see :mod:`morphogen.physics.controller`).
+        plugins: physics plugins beyond the built-in and installed ones (their
+            tissues and controllers; see :mod:`morphogen.physics.hookspecs`).
 
     Returns:
         The :class:`BehaviourResult`: times (T,), com (T, 3), footprints
@@ -46,9 +52,9 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
     if isinstance(creature, PhysicalBody):
         body = creature if bone else creature.without_bone()
     else:
-        body = compile_body(creature, bone=bone)
+        body = compile_body(creature, bone=bone, plugins=plugins)
         if settings is None and getattr(creature, "genome", None) is not None:
             settings = creature.genome.physics
     return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,
                        dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
-                       on_frame=on_frame)
+                       on_frame=on_frame, controllers=controllers, plugins=plugins)

@@ -1,15 +1,16 @@
-"""Extension points of the physical phase: the body an embryo compiles to.
+"""Extension points of the physical phase: the body an embryo compiles to, and its controllers.
 
 These hooks live in their own plugin manager (:mod:`morphogen.physics.registry`),
 not in the development one of :mod:`morphogen.hookspecs`: development never
 calls them. A physics plugin holds only these hooks (as a search plugin holds
 only search hooks) and marks them with the same ``morphogen.hookimpl``. The
-built-in one is ``plugins/body.py`` (the structure plugin's tissues);
-installed ones are found under the entry-point group
+built-in ones are ``plugins/body.py`` (the structure plugin's tissues) and
+``plugins/controllers.py`` (the gait, the load feedback and the ratchet
+hooves); installed ones are found under the entry-point group
 ``morphogen.physics``::
 
     [project.entry-points."morphogen.physics"]
-    my_body = "my_package.body"
+    my_controllers = "my_package.controllers"
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from morphogen.hookspecs import PROJECT
 if TYPE_CHECKING:
     from morphogen.embryo import Embryo
     from morphogen.physics.compile import Tissues
+    from morphogen.physics.controller import ControllerKind
 
 hookspec = pluggy.HookspecMarker(PROJECT)
 
@@ -49,5 +51,20 @@ def body_tissues(embryo: Embryo, genome: Any) -> Tissues | None:
     """
 
 
+@hookspec
+def controller_kinds() -> list[ControllerKind]:  # type: ignore[empty-body]
+    """Controllers this plugin offers.
+
+    When: once, when a :class:`morphogen.physics.registry.PhysicsRegistry` is
+    built. ``behave(..., controllers=[names])`` runs the named ones; without
+    names the genome's physics section chooses among the built-ins
+    (:func:`morphogen.physics.controller.chosen_controllers`).
+    Returns: a list of :class:`morphogen.physics.controller.ControllerKind`: a
+    name (unique over every plugin) and ``build(context) -> Controller``,
+    called once per behaviour run (a run refined at more substeps builds it
+    again), whose ``act(sensors) -> Actions`` is called at every frame.
+    """
+
+
 #: Every physics hook, in the order of this file.
-ALL_HOOKS = ("body_tissues",)
+ALL_HOOKS = ("body_tissues", "controller_kinds")

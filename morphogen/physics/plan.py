@@ -116,6 +116,8 @@ class Plan:
             (False: none found, set down as grown; None in upright mode).
         forward: (3,) unit vector, the body's forward direction (+x of the
             upright frame) in the world as it is set down.
+        lateral: (3,) unit vector, the body's lateral direction (+y of the
+            upright frame, its W-E axis) in the world as it is set down.
     """
 
     active: np.ndarray
@@ -136,6 +138,7 @@ class Plan:
     hinges: list[Hinge] = field(default_factory=list)
     placement: dict[str, Any] = field(default_factory=dict)
     forward: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
+    lateral: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
 
 
 def _rigid(cells: np.ndarray, x: np.ndarray, mass: float, radius: float) -> RigidBody:
@@ -290,4 +293,4 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
                 damping=damping, spring_group=spring_group.astype(np.int64),
                 fixed=fixed.reshape(-1, 2), bone_pairs=bone_links.reshape(-1, 2),
                 radius=radius, radii=radii, hinges=hinges, placement=placement,
-                forward=forward)
+                forward=forward, lateral=lateral)

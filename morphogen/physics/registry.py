@@ -1,9 +1,9 @@
-"""The physics plugins of a process: who gives a born embryo its tissues.
+"""The physics plugins of a process: who gives a born embryo its tissues, the controllers.
 
 See :mod:`morphogen.physics.hookspecs` for the hooks. The built-in plugins are
 ``morphogen.plugins.PHYSICS_PLUGINS``; installed ones come from the
 entry-point group ``morphogen.physics``; more can be passed in (tests, a
-script's own body).
+script's own controller).
 """
 
 from __future__ import annotations
@@ -17,18 +17,21 @@ import pluggy
 from morphogen.errors import PluginError
 from morphogen.hookspecs import PROJECT
 from morphogen.physics import hookspecs
+from morphogen.physics.controller import ControllerKind
 from morphogen.registry import load_entry_points
 
 
 class PhysicsRegistry:
-    """Every physics plugin available to a run.
+    """Every physics plugin available to a run, and the controllers they offer.
 
     Args:
         extra: plugin objects (modules, instances) added to the built-ins and
             the installed ones.
 
     Raises:
-        PluginError: a plugin implements a hook that is not a physics hook.
+        PluginError: a plugin implements a hook that is not a physics hook, two
+            controllers share a name, or ``controller_kinds`` returned something
+            other than :class:`ControllerKind`.
     """
 
     def __init__(self, extra: Sequence[Any] = ()) -> None:
@@ -47,11 +50,33 @@ class PhysicsRegistry:
             self.pm.check_pending()
         except pluggy.PluginValidationError as exc:
             raise PluginError(f"physics plugin: {exc}") from exc
+        self.controllers: dict[str, ControllerKind] = {}
+        for found in reversed(self.pm.hook.controller_kinds()):  # registration order
+            for kind in found or []:
+                if not isinstance(kind, ControllerKind):
+                    raise PluginError(f"controller_kinds returned {type(kind).__name__}, "
+                                      "expected morphogen.physics.controller.ControllerKind")
+                if kind.name in self.controllers:
+                    raise PluginError(f"two physics plugins declare the controller "
+                                      f"{kind.name!r}")
+                self.controllers[kind.name] = kind
 
     def tissues(self, embryo: Any, genome: Any) -> Any:
         """The first plugin's :class:`~morphogen.physics.compile.Tissues` of ``embryo``
         under ``genome``, or None (see the ``body_tissues`` hook)."""
         return self.pm.hook.body_tissues(embryo=embryo, genome=genome)
+
+    def controller(self, name: str) -> ControllerKind:
+        """The controller ``name``.
+
+        Raises:
+            ValueError: naming it and the known ones.
+        """
+        try:
+            return self.controllers[name]
+        except KeyError:
+            raise ValueError(f"controller {name!r}: not a controller (known: "
+                             f"{', '.join(sorted(self.controllers))})") from None
 
 
 @functools.cache

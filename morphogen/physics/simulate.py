@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from morphogen.physics import reflex, springs
+from morphogen.physics import springs
 from morphogen.physics.body import PhysicalBody
+from morphogen.physics.controller import build_controllers, chosen_controllers
 from morphogen.physics.metrics import summarize
+from morphogen.physics.muscles import Muscles
 from morphogen.physics.plan import make_plan
 from morphogen.physics.scene import Scene, load_scene
+from morphogen.physics.sensing import BodySensing, controller_context
 from morphogen.physics.settings import MAX_SUBSTEPS, PhysicsSettings
 
 
@@ -56,11 +59,16 @@ WORLD_DEPTH = 1.0
 def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int = 0,
            settings: PhysicsSettings | None = None, dissolve_flesh: bool = False,
            muscles: bool = True, progress: bool = False,
-           on_frame: Callable[[float, np.ndarray], None] | None = None) -> BehaviourResult:
+           on_frame: Callable[[float, np.ndarray], None] | None = None,
+           controllers: Sequence[str] | None = None,
+           plugins: Sequence[object] = ()) -> BehaviourResult:
     """Simulate ``body`` in ``scene`` for ``seconds`` of simulated time.
 
     The body is placed with its lowest cell touching the floor and its centre
     of mass above the origin, at rest; all links start at their rest length.
+    Every frame the controllers read the body's sensors and set its muscles'
+    activations and its hooves' friction (:mod:`morphogen.physics.controller`);
+    the backend applies them and steps.
 
     Args:
         body: cells, links, tissues and muscle schedules (development units;
@@ -72,11 +80,18 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         settings: numerics and materials; default :class:`PhysicsSettings()`.
         dissolve_flesh: remove every link that is not bone or joint, and the
             cells left without a link (the naked skeleton).
-        muscles: False keeps every muscle at its rest length.
+        muscles: False keeps every muscle at its rest length (no controller's
+            activation is applied; the default controllers leave the gait out).
         progress: a progress line on stderr.
         on_frame: called at every frame (``settings.dt``, from t = 0) with the
             time (s) and the (N, 3) cell centres (m, NaN for cells not
             simulated), e.g. a :class:`morphogen.record.physics.PoseRecorder`.
+        controllers: the names of the controllers to run (registered by the
+            physics plugins, see :mod:`morphogen.physics.hookspecs`); default:
+            those ``settings`` asks for
+            (:func:`morphogen.physics.controller.chosen_controllers`).
+        plugins: physics plugins beyond the built-in and installed ones (their
+            controllers may be named in ``controllers``).
 
     Returns:
         A :class:`BehaviourResult`; ``metrics`` holds scene, backend,
@@ -99,12 +114,18 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         from t = 0 (a recording shows the latest frame logged at a time).
     """
     settings = settings or PhysicsSettings()
+    names = tuple(chosen_controllers(settings, muscles) if controllers is None
+                  else controllers)
+    from morphogen.physics.registry import physics_registry
+
+    for name in names:  # an unknown name fails now, not after the settling
+        physics_registry(tuple(plugins)).controller(name)
     refused: list[dict[str, Any]] = []
     wall = 0.0
     while True:
         result = _attempt(body, scene, seconds=seconds, seed=seed, settings=settings,
                           dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
-                          on_frame=on_frame)
+                          on_frame=on_frame, controllers=names, plugins=plugins)
         m = result.metrics
         wall += m["wall_seconds"]
         if (not m["nan_or_explosion"] or len(refused) >= settings.refine
@@ -121,7 +142,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
 
 def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
              settings: PhysicsSettings, dissolve_flesh: bool, muscles: bool, progress: bool,
-             on_frame: Callable[[float, np.ndarray], None] | None) -> BehaviourResult:
+             on_frame: Callable[[float, np.ndarray], None] | None,
+             controllers: Sequence[str], plugins: Sequence[object]) -> BehaviourResult:
     """One run of :func:`behave` at ``settings.substeps``, blow-up or not."""
     from morphogen.physics.bullet import World
 
@@ -139,13 +161,16 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
     bone_l0 = np.linalg.norm(plan.x0[bone[:, 1]] - plan.x0[bone[:, 0]], axis=1)
     mass = settings.cell_mass
 
-    drive = reflex.MuscleDrive(body, plan, settings, scene.gravity, enabled=muscles)
+    context = controller_context(body, plan, settings, scene.gravity)
+    control = build_controllers(controllers, context, plugins)
+    muscle = Muscles(body, plan)
     times, com, ke, ball, prints = [], [], [], [], []
     strain, bad, exploded = 0.0, False, []
     springs.load()  # numba's compilation (or cache load) is setup, not stepping
     t0 = time.perf_counter()
     shown = 0.0
     with World(plan, scene, settings) as world:
+        sensing = BodySensing(context, plan, world)
         x_prev = plan.x0.copy()
         x, v = world.x, world.v
         rest = plan.rest.copy()
@@ -180,13 +205,14 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
             if t < settings.gravity_ramp + settings.dt:
                 u = min(t / settings.gravity_ramp, 1.0) if settings.gravity_ramp > 0 else 1.0
                 world.set_gravity(0.5 - 0.5 * np.cos(np.pi * u))
-            drive.set_rest(t, rest)
-            world.grip_hooves()
+            actions = control.act(sensing.frame(t))
+            if muscles:
+                muscle.contract(actions, rest)
+            if actions.hoof_friction is not None:
+                world.set_friction(sensing.hooves, actions.hoof_friction)
             for _ in range(sub):
                 world.advance(rest)
             x_prev, x, v = x, world.x, world.v
-            if drive.senses:
-                drive.sense(world.ground_forces(), settings.dt)
             if progress and time.perf_counter() - shown > 0.2:
                 shown = time.perf_counter()
                 sys.stderr.write(f"\rphysics {t:7.2f}/{seconds:g} s")

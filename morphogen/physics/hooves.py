@@ -1,0 +1,35 @@
+"""Ratchet hooves: a hoof grips while it slides backwards and glides while it moves ahead.
+
+Like a ski's skin or an earthworm's setae: each hoof's friction for the next
+frame is ``hoof_grip`` × ``hoof_friction`` while the hoof slides backwards
+(its velocity against the forward direction its own leg carries now, on the
+floor's plane: the sensor ``hoof_forward_speed`` < 0) and ``hoof_glide`` × it
+otherwise. Local: each hoof reads only its own motion and its own leg's pose.
+The controller ``ratchet`` (see :mod:`morphogen.physics.controller`); the
+genome asks for it with ``hoof_grip`` or ``hoof_glide`` other than 1, which
+needs hooves rigid with their legs (``horseshoe`` > 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from morphogen.physics.controller import Actions, ControllerContext, Sensors
+
+
+class Ratchet:
+    """Controller ``ratchet``: each hoof's friction from the sign of its forward speed.
+
+    Args:
+        context: the run's :class:`ControllerContext` (its settings'
+            ``hoof_friction``, ``hoof_grip`` and ``hoof_glide``).
+    """
+
+    def __init__(self, context: ControllerContext) -> None:
+        s = context.settings
+        self.grip = s.hoof_friction * s.hoof_grip
+        self.glide = s.hoof_friction * s.hoof_glide
+
+    def act(self, sensors: Sensors) -> Actions:
+        backwards = sensors.hoof_forward_speed < 0.0
+        return Actions(hoof_friction=np.where(backwards, self.grip, self.glide))

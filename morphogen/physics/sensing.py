@@ -1,0 +1,192 @@
+"""The sensors of a body in a backend's world, and the hooves its actions set.
+
+A :class:`BodySensing` knows which of the plan's rigid bodies make each leg
+and each hoof; every frame it hands the controllers a
+:class:`~morphogen.physics.controller.Sensors` whose readings it takes from
+the world when first asked. The world (:class:`SensedWorld`; PyBullet's is
+:class:`morphogen.physics.bullet.World`) only reports: the cells' positions
+and velocities, each rigid body's orientation and the ground's normal force
+on it.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from morphogen.physics.body import HOOF, PhysicalBody
+from morphogen.physics.controller import ControllerContext, Sensors
+from morphogen.physics.plan import Plan
+from morphogen.physics.settings import PhysicsSettings
+
+
+class SensedWorld(Protocol):
+    """What a backend's world reports to the sensors (see :mod:`morphogen.physics.bullet`).
+
+    Attributes:
+        x: (M, 3) positions of the active cells, m.
+        v: (M, 3) their velocities, m/s.
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+
+    def ground_forces(self) -> np.ndarray:
+        """(B,) normal force of the ground on each rigid body in the last step, N."""
+        ...
+
+    def body_rotation(self, body: int) -> np.ndarray:
+        """(3, 3) rotation of rigid body ``body`` now (body frame to world)."""
+        ...
+
+
+def hoof_bodies(plan: Plan) -> list[tuple[int, np.ndarray]]:
+    """The hooves of a plan: each rigid body of several cells holding hoof cells (a
+    hoof rigid with its leg, ``horseshoe`` > 1), as (body index, its hoof cells'
+    active-cell indices), in body order. A hoof cell that is a sphere of its own
+    (``horseshoe`` 1, or the softbody backend) is no hoof here."""
+    out = []
+    for b, rb in enumerate(plan.bodies):
+        if len(rb.cells) > 1:
+            hoof = rb.cells[plan.tissue[rb.cells] == HOOF]
+            if len(hoof):
+                out.append((b, hoof))
+    return out
+
+
+def controller_context(body: PhysicalBody, plan: Plan, settings: PhysicsSettings,
+                       gravity: float) -> ControllerContext:
+    """The :class:`ControllerContext` of ``body`` laid out as ``plan`` in a scene of
+    ``gravity`` m/s² (its weight, its hooves as body cells)."""
+    weight = settings.cell_mass * len(plan.active) * gravity
+    return ControllerContext(body=body, settings=settings, dt=settings.dt, weight=weight,
+                             hoof_cells=tuple(plan.active[c] for _, c in hoof_bodies(plan)))
+
+
+class BodySensing:
+    """The sensors of one run's body in its world.
+
+    Args:
+        context: the run's controller context (its body and legs).
+        plan: the body's plan (rigid bodies, springs, the forward direction).
+        world: the backend's world, reporting as :class:`SensedWorld`.
+    """
+
+    def __init__(self, context: ControllerContext, plan: Plan, world: SensedWorld) -> None:
+        self.context, self.plan, self.world = context, plan, world
+        found = hoof_bodies(plan)
+        #: (H,) rigid body of each hoof.
+        self.hooves = [b for b, _ in found]
+        self._hoof_cells = [c for _, c in found]
+        self._hoof_ahead = [plan.bodies[b].rotation.T @ plan.forward for b in self.hooves]
+        self._forces: np.ndarray | None = None
+        self._leg_bodies: tuple[np.ndarray, np.ndarray] | None = None
+        self._angle_setup: tuple[int, list[int], np.ndarray, np.ndarray] | None = None
+
+    def frame(self, time: float) -> Sensors:
+        """The sensors of the frame starting at ``time`` s."""
+        self._forces = None
+        return Sensors(time, self.read)
+
+    def read(self, name: str) -> np.ndarray:
+        """The reading ``name`` (see :data:`morphogen.physics.controller.SENSORS`) now."""
+        if name == "leg_load":
+            return self._leg_load()
+        if name == "leg_contact":
+            return self._leg_load() > 0.0
+        if name == "hoof_load":
+            return self._ground()[self.hooves]
+        if name == "hoof_contact":
+            return self._ground()[self.hooves] > 0.0
+        if name == "hoof_forward_speed":
+            return self._hoof_forward_speed()
+        if name == "muscle_strain":
+            return self._muscle_strain()
+        if name == "joint_angle":
+            return self._joint_angle()
+        raise KeyError(f"no sensor {name!r}")
+
+    # --- readings ----------------------------------------------------------
+
+    def _ground(self) -> np.ndarray:
+        if self._forces is None:
+            self._forces = self.world.ground_forces()
+        return self._forces
+
+    def _leg_of_bodies(self) -> tuple[np.ndarray, np.ndarray]:
+        """(B,) leg of every rigid body (−1: none) and (B,) bool: on a leg."""
+        if self._leg_bodies is None:
+            cell_leg = self.context.legs.cell_leg[self.plan.active]
+            body_leg = np.array([cell_leg[rb.cells].max() for rb in self.plan.bodies],
+                                np.int64)
+            self._leg_bodies = body_leg, body_leg >= 0
+        return self._leg_bodies
+
+    def _leg_load(self) -> np.ndarray:
+        body_leg, on_leg = self._leg_of_bodies()
+        return np.bincount(body_leg[on_leg], self._ground()[on_leg],
+                           self.context.legs.count)
+
+    def _hoof_forward_speed(self) -> np.ndarray:
+        v = self.world.v
+        out = np.zeros(len(self.hooves))
+        for i, (b, cells, ahead_local) in enumerate(zip(self.hooves, self._hoof_cells,
+                                                        self._hoof_ahead, strict=True)):
+            ahead = self.world.body_rotation(b) @ ahead_local
+            velocity = v[cells].mean(axis=0)
+            out[i] = velocity[0] * ahead[0] + velocity[1] * ahead[1]
+        return out
+
+    def _muscle_strain(self) -> np.ndarray:
+        plan, x = self.plan, self.world.x
+        groups = self.context.groups
+        mine = plan.spring_group >= 0
+        ends = plan.springs[mine]
+        length = np.linalg.norm(x[ends[:, 1]] - x[ends[:, 0]], axis=1)
+        group = plan.spring_group[mine]
+        total = np.bincount(group, length / plan.rest[mine] - 1.0, groups)
+        count = np.bincount(group, minlength=groups)
+        return np.divide(total, count, out=np.full(groups, np.nan), where=count > 0)
+
+    def _joint_angle(self) -> np.ndarray:
+        legs = self.context.legs.count
+        if self._angle_setup is None:
+            self._angle_setup = self._angle_bodies()
+        root, leg_body, axis, birth = self._angle_setup
+        out = np.full(legs, np.nan)
+        if root < 0:
+            return out
+        from scipy.spatial.transform import Rotation
+
+        turn_root = self.world.body_rotation(root)
+        for leg, b in enumerate(leg_body):
+            if b < 0:
+                continue
+            relative = turn_root.T @ self.world.body_rotation(b)
+            out[leg] = Rotation.from_matrix(relative @ birth[leg].T).as_rotvec() @ axis
+        return out
+
+    def _angle_bodies(self) -> tuple[int, list[int], np.ndarray, np.ndarray]:
+        """The rigid bodies the joint angles compare: the root's largest bone body
+        (−1: none), each leg's largest bone body (−1: none), the axis (forward × up,
+        so > 0 swings a foot forward) in the root body's frame, and each leg body's
+        rotation relative to the root body at birth ((L, 3, 3))."""
+        plan, body = self.plan, self.context.body
+        cell_leg = self.context.legs.cell_leg[plan.active]
+        in_root = body.module[plan.active] == 0
+        rigid = [b for b, rb in enumerate(plan.bodies) if len(rb.cells) > 1]
+
+        def largest(cells_of: np.ndarray) -> int:
+            sizes = [int(cells_of[plan.bodies[b].cells].sum()) for b in rigid]
+            return rigid[int(np.argmax(sizes))] if sizes and max(sizes) > 0 else -1
+
+        root = largest(in_root)
+        leg_body = [largest(cell_leg == leg) for leg in range(self.context.legs.count)]
+        if root < 0:
+            return root, leg_body, np.zeros(3), np.zeros((len(leg_body), 3, 3))
+        root_turn = plan.bodies[root].rotation
+        axis = root_turn.T @ -plan.lateral
+        birth = np.array([root_turn.T @ plan.bodies[b].rotation if b >= 0 else np.eye(3)
+                          for b in leg_body]).reshape(-1, 3, 3)
+        return root, leg_body, axis, birth

@@ -1,0 +1,33 @@
+"""The built-in controllers of the physical phase (see morphogen.physics.controller).
+
+An ordinary physics plugin (the ``controller_kinds`` hook of
+:mod:`morphogen.physics.hookspecs`):
+
+- ``gait``: the open-loop gait, each muscle group on its schedule at the
+  time t (:mod:`morphogen.physics.gait`);
+- ``load_feedback``: each leg's schedules on its own clock, slowed while the
+  leg bears weight (``physics.load_feedback``, :mod:`morphogen.physics.reflex`);
+- ``ratchet``: hooves that grip sliding backwards and glide ahead
+  (``physics.hoof_grip``, ``physics.hoof_glide``, :mod:`morphogen.physics.hooves`).
+
+A genome's physics section chooses among them
+(:func:`morphogen.physics.controller.chosen_controllers`).
+"""
+
+from __future__ import annotations
+
+from morphogen.hookspecs import hookimpl
+from morphogen.physics.controller import ControllerKind
+from morphogen.physics.gait import GaitClock
+from morphogen.physics.hooves import Ratchet
+from morphogen.physics.reflex import LoadFeedback
+
+
+@hookimpl
+def controller_kinds() -> list[ControllerKind]:
+    return [ControllerKind("gait", GaitClock, "every muscle group on its schedule at the "
+                           "time t (the open-loop gait)"),
+            ControllerKind("load_feedback", LoadFeedback, "each leg's schedules on its own "
+                           "clock, slowed while the leg bears weight"),
+            ControllerKind("ratchet", Ratchet, "hooves grip sliding backwards and glide "
+                           "ahead")]
