@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from morphogen.physics.body import HOOF
-from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.compile import compile_body
 from morphogen.physics.mjcf import body_name, mjcf_text, quaternion
 from morphogen.physics.plan import make_plan
 
@@ -18,10 +18,10 @@ REL = 1e-9
 
 @pytest.fixture(scope="module")
 def laid_out(quadruped0):
-    body = body_from_embryo(quadruped0)
+    body = compile_body(quadruped0)
     settings = quadruped0.genome.physics
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
-    names = quadruped0.structure["muscle_groups"]
+    names = body.group_names
     text = mjcf_text(plan, settings, schedules=body.schedules, group_names=names)
     return plan, settings, body, names, mujoco.MjModel.from_xml_string(text)
 

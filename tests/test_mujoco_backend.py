@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import morphogen
-from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.compile import compile_body
 
 pytest.importorskip("mujoco", reason="needs mujoco (pip install 'morphogen[mujoco]')")
 
@@ -14,7 +14,7 @@ pytest.importorskip("mujoco", reason="needs mujoco (pip install 'morphogen[mujoc
 @pytest.fixture(scope="module")
 def body_and_settings(quadruped0):
     settings = quadruped0.genome.physics.model_copy(update={"backend": "mujoco"})
-    return body_from_embryo(quadruped0), settings
+    return compile_body(quadruped0), settings
 
 
 def _behave(body_and_settings, scene="floor", seconds=2.0, **kw):

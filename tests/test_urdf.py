@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from morphogen.physics.from_embryo import body_from_embryo
+from morphogen.physics.compile import compile_body
 from morphogen.physics.mjcf import quaternion
 from morphogen.physics.plan import make_plan
 from morphogen.physics.quiet import import_pybullet
@@ -17,7 +17,7 @@ REL = 1e-9
 @pytest.fixture(scope="module")
 def loaded(quadruped0, tmp_path_factory):
     p = import_pybullet()
-    body = body_from_embryo(quadruped0)
+    body = compile_body(quadruped0)
     settings = quadruped0.genome.physics
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
     path = tmp_path_factory.mktemp("urdf") / "quadruped.urdf"

@@ -1,8 +1,8 @@
 """A run's body as MJCF or URDF: ``morphogen export RUN_DIR --mjcf FILE | --urdf FILE``.
 
-The run's folder holds the embryo (``embryo.npz``, with its tissues and muscle
-groups), its summary (the muscle groups' schedules) and ``genome.yaml`` (the
-genome as it ran, for its ``physics`` section). The body is laid out as the
+The run's folder holds the embryo (``embryo.npz``) and ``genome.yaml`` (the
+genome as it ran): :func:`~morphogen.physics.compile.compile_body` compiles the
+body from them, as the run did. The body is laid out as the
 physical phase lays it out for behaviour seed ``seed`` (the run's own seed by
 default: the same placement and jitter as its walk), then written by
 :mod:`morphogen.physics.mjcf` (the whole body) or :mod:`morphogen.physics.urdf`
@@ -11,7 +11,6 @@ default: the same placement and jitter as its walk), then written by
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -31,8 +30,9 @@ def export_body(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], *
             tissues (its genome has no structure plugin), or a 2D embryo.
     """
     from morphogen.embryo import Embryo
+    from morphogen.errors import MorphogenError
     from morphogen.genome import load_genome
-    from morphogen.physics.from_embryo import body_from_embryo
+    from morphogen.physics.compile import compile_body
     from morphogen.physics.plan import make_plan
 
     run_dir = Path(run_dir)
@@ -45,17 +45,15 @@ def export_body(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], *
     try:
         embryo = Embryo.load(run_dir)
         genome = load_genome(run_dir / GENOME_FILE)
-        summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError) as exc:
         raise UsageError(f"{run_dir}: not a readable run ({exc})") from None
     except GenomeError as exc:
         raise UsageError(str(exc)) from None
     embryo.genome = genome
-    embryo.structure = summary.get("structure") or {}
-    if embryo.dim != 3 or "tissue" not in embryo.columns:
-        raise UsageError(f"{run_dir}: the embryo has no body to export (a 3D genome with the "
-                         "structure plugin has one)")
-    body = body_from_embryo(embryo)
+    try:
+        body = compile_body(embryo, genome)
+    except MorphogenError as exc:
+        raise UsageError(f"{run_dir}: the embryo has no body to export ({exc})") from None
     settings = genome.physics
     rng = np.random.default_rng(embryo.seed if seed is None else seed)
     plan = make_plan(body, settings, dissolve_flesh=False, rng=rng)
@@ -64,7 +62,7 @@ def export_body(run_dir: str | os.PathLike[str], path: str | os.PathLike[str], *
         from morphogen.physics.mjcf import write_mjcf
 
         return write_mjcf(path, plan, settings, schedules=body.schedules, model=name,
-                          group_names=tuple(embryo.structure.get("muscle_groups", ())))
+                          group_names=body.group_names)
     if kind == "urdf":
         from morphogen.physics.urdf import write_urdf
 

@@ -9,9 +9,10 @@ set each frame (a muscle's contraction), stepped by MuJoCo's own integrator
 stepping loop of :mod:`morphogen.physics.simulate` asks of a world, as the
 PyBullet :class:`~morphogen.physics.bullet.World` does: the cells' positions
 ``x`` and velocities ``v`` ((M, 3), m and m/s, read from the cell sites; the
-velocities as finite differences of the positions over the step), gravity,
-one step, the ground's normal force on each rigid body, the floor contacts,
-the ball. PyBullet's linear and angular damping is set per degree of freedom:
+velocities as finite differences of the positions over the step), each rigid
+body's rotation, the ground's normal force on each, the floor contacts, the
+ball; and it applies what the controllers decide: gravity (the settling
+ramp), the hooves' friction, the springs' rest lengths for one step. PyBullet's linear and angular damping is set per degree of freedom:
 a body's translation is damped by its mass times the rate, its rotation by its
 principal moments times it. The same plan and seed give the same run, bit for
 bit (MuJoCo is deterministic on one thread).
@@ -55,7 +56,6 @@ class MujocoWorld:
         self._floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         self._world_geoms = np.flatnonzero(m.geom_bodyid == 0)
         self._gravity = scene.gravity
-        self._hooves = self._hoof_geoms() if settings.ratchet else []
         self._force6 = np.zeros(6)
         mujoco.mj_forward(m, self.data)
         self.x = self.data.site_xpos[self._site].copy()
@@ -73,36 +73,9 @@ class MujocoWorld:
             m.dof_damping[dof:dof + 3] = rb.mass * rate_lin
             m.dof_damping[dof + 3:dof + 6] = rb.inertia * rate_ang
 
-    def _hoof_geoms(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
-        """For each rigid body with hoof cells: its MuJoCo body, hoof cells, their geoms
-        and the body's forward direction in its own frame (the ratchet's reading)."""
-        m, plan = self.model, self.plan
-        out = []
-        for b, rb in enumerate(plan.bodies):
-            if len(rb.cells) < 2:
-                continue
-            hoof = rb.cells[plan.tissue[rb.cells] == HOOF]
-            if len(hoof):
-                geoms = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"c{c}")
-                                  for c in hoof.tolist()], np.int64)
-                out.append((int(self._body_id[b]), hoof, geoms, rb.rotation.T @ plan.forward))
-        return out
-
     def set_gravity(self, fraction: float) -> None:
         """Gravity at ``fraction`` of the scene's (the settling ramp)."""
         self.model.opt.gravity[:] = (0.0, 0.0, -self._gravity * fraction)
-
-    def grip_hooves(self) -> None:
-        """The ratchet hooves (``settings.ratchet``): each hoof's friction for the next
-        frame, ``hoof_grip`` × ``hoof_friction`` while it slides backwards against its
-        leg's direction ahead, ``hoof_glide`` × it otherwise (times the floor's)."""
-        s, m, d = self.settings, self.model, self.data
-        for bid, cells, geoms, ahead_local in self._hooves:
-            ahead = d.xmat[bid].reshape(3, 3) @ ahead_local
-            velocity = self.v[cells].mean(axis=0)
-            backwards = velocity[0] * ahead[0] + velocity[1] * ahead[1] < 0.0
-            mu = s.hoof_friction * (s.hoof_grip if backwards else s.hoof_glide)
-            m.geom_friction[geoms, 0] = mu * self.scene.floor.friction
 
     def set_friction(self, bodies: list[int], friction: np.ndarray) -> None:
         """Give the hoof cells of each of the rigid ``bodies`` (plan indices) the lateral
