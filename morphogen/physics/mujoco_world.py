@@ -11,11 +11,12 @@ PyBullet :class:`~morphogen.physics.bullet.World` does: the cells' positions
 ``x`` and velocities ``v`` ((M, 3), m and m/s, read from the cell sites; the
 velocities as finite differences of the positions over the step), each rigid
 body's rotation, the ground's normal force on each, the floor contacts, the
-ball; and it applies what the controllers decide: gravity (the settling
-ramp), the hooves' friction, the springs' rest lengths for one step. PyBullet's linear and angular damping is set per degree of freedom:
-a body's translation is damped by its mass times the rate, its rotation by its
-principal moments times it. The same plan and seed give the same run, bit for
-bit (MuJoCo is deterministic on one thread).
+ball; and it applies what the controllers decide: gravity (the settling ramp),
+the hooves' friction, the springs' rest lengths for one step. PyBullet's linear
+and angular damping is set per degree of freedom: a body's translation is
+damped by its mass times the rate, its rotation by its principal moments times
+it. The same plan and seed give the same run, bit for bit (MuJoCo is
+deterministic on one thread).
 """
 
 from __future__ import annotations
