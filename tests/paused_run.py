@@ -71,9 +71,9 @@ def _pause_at_step(marker: Path, step: int) -> None:
 
 
 def _pause_at_frame(marker: Path, frame: int) -> None:
-    from morphogen.physics import embryo_run
+    from morphogen.physics import embryo_run, simulate
 
-    behave = embryo_run.behave
+    behave = simulate.behave
 
     def behaving(*args: Any, on_frame: Any = None, **kwargs: Any) -> Any:
         frames = 0
@@ -88,7 +88,7 @@ def _pause_at_frame(marker: Path, frame: int) -> None:
 
         return behave(*args, on_frame=seen, **kwargs)
 
-    embryo_run.behave = behaving
+    simulate.behave = embryo_run.behave = behaving  # the pipeline's and the public one
 
 
 def main(argv: list[str]) -> int:

@@ -12,6 +12,7 @@ from tool_module import load_tool
 crowded = load_tool("crowded")
 
 
+@pytest.mark.slow  # 16 processes: about 20 s of the machine
 def test_eight_runs_at_once_give_what_each_gives_alone(tmp_path):
     report = crowded.crowded(tmp_path, runs=8, sweeps=0, genome="disc2d", physics=False,
                              steps=40)

@@ -303,6 +303,7 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
+@pytest.mark.slow  # rerun-sdk's writer, failing, hung once here past 600 s in a full suite
 def test_a_recording_whose_writer_fails_leaves_no_rrd(tmp_path):
     pytest.importorskip("rerun")
     out = tmp_path / "out"

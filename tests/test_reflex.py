@@ -60,18 +60,17 @@ def test_clocks_run_at_one_without_load_and_stop_in_a_loaded_stroke():
 
 def _walk_sensed(body, monkeypatch, gain: float) -> tuple[np.ndarray, np.ndarray, Any]:
     """A 1.5 s walk with ``load_feedback = gain``: each frame's (L,) leg clocks (s)
-    and normalised loads as ``MuscleDrive.sense`` has them, and the result."""
+    and normalised loads as the ``LoadFeedback`` controller reads them, and the result."""
     clocks, loads = [], []
-    sense = reflex.MuscleDrive.sense
+    act = reflex.LoadFeedback.act
 
-    def sensing(drive, ground_forces, dt):
-        clocks.append(drive.clock.copy())
-        sense(drive, ground_forces, dt)
-        on = drive.on_leg
-        loads.append(np.bincount(drive.body_leg[on], ground_forces[on], drive.legs.count)
-                     / drive.share)
+    def acting(controller, sensors):
+        if controller.gain and controller.started:
+            clocks.append(controller.clock.copy())
+            loads.append(sensors.leg_load / controller.share)
+        return act(controller, sensors)
 
-    monkeypatch.setattr(reflex.MuscleDrive, "sense", sensing)
+    monkeypatch.setattr(reflex.LoadFeedback, "act", acting)
     result = behave(body, "floor", seconds=1.5, seed=3,
                     settings=PhysicsSettings(load_feedback=gain))
     return np.array(clocks), np.array(loads), result
