@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from morphogen.atomic import atomic_write_text
+from morphogen.pipeline import jsonable
 
 #: The development seeds of every golden entry.
 SEEDS = (0, 1)
@@ -50,7 +51,7 @@ def behaviour_entry(embryo: Any) -> dict[str, Any]:
 
     metrics = behave(embryo, "floor", seconds=BEHAVIOUR_SECONDS, seed=0).metrics
     kept = {k: v for k, v in metrics.items() if k not in NOT_KEPT}
-    return json.loads(json.dumps(kept, default=_plain))
+    return json.loads(json.dumps(kept, default=jsonable))
 
 
 def grow(genome: str | os.PathLike[str], seed: int) -> Any:
@@ -96,13 +97,3 @@ def _same(a: Any, b: Any) -> bool:
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
     return bool(a == b)
-
-
-def _plain(value: Any) -> Any:
-    import numpy as np
-
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
