@@ -27,6 +27,8 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 from same_embryos import alternating, revision_workspace  # noqa: E402
 
+from morphogen.shipped import resolve  # noqa: E402
+
 #: Run in a fresh interpreter: a warm-up evaluation (seed 1), then the timed one.
 EVALUATION = r"""
 import json, sys, time, yaml, morphogen
@@ -58,14 +60,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.repeats < 1 or not args.seconds > 0 or args.seed < 0:
         parser.error("--repeats must be >= 1, --seconds > 0 and --seed >= 0")
-    genome = Path(args.genome)
-    if not genome.is_file():
-        genome = ROOT / "genomes" / f"{args.genome}.yaml"
+    genome = resolve(args.genome)  # a file, or a shipped genome's name
     if not genome.is_file():
         parser.error(f"--genome {args.genome}: no such file or shipped genome")
     with revision_workspace(parser, args.against, "bench_evaluation") as (source, work):
-        medians = alternating(EVALUATION, str(genome.resolve()), args.repeats, source, work,
-                              extra=(str(args.seconds), str(args.seed)), what="evaluation")
+        try:
+            medians = alternating(EVALUATION, str(genome.resolve()), args.repeats, source,
+                                  work, extra=(str(args.seconds), str(args.seed)),
+                                  what="evaluation")
+        except RuntimeError as exc:
+            print(f"bench_evaluation: a version failed:\n{exc}", file=sys.stderr)
+            return 1
     old, new = medians["revision"], medians["working tree"]
     ratios = {k: old[k] / new[k] for k in old}
     print(f"| median of {args.repeats} | {args.against} | working tree | faster |")
