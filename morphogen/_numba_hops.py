@@ -261,44 +261,9 @@ def _hop_sources(indptr, indices, g, sources, hops, far, p, q, border, equator_w
 
 
 @njit(cache=True, nogil=True)
-def _spread(indptr, indices, component, flags, hops):  # pragma: no cover - compiled
-    """``plugins.gradients.spread``: ``flags`` over ``hops`` links, or over their
-    whole pieces (``hops`` < 0)."""
-    n = flags.shape[0]
-    anything = False
-    for c in range(n):
-        anything = anything or flags[c]
-    if not anything:
-        return flags
-    if hops < 0:
-        n_comp = 0
-        for c in range(n):
-            n_comp = max(n_comp, component[c] + 1)
-        hit = np.zeros(n_comp, dtype=np.bool_)
-        for c in range(n):
-            if flags[c]:
-                hit[component[c]] = True
-        out = np.empty(n, dtype=np.bool_)
-        for c in range(n):
-            out[c] = hit[component[c]]
-        return out
-    out = flags.copy()
-    for _ in range(hops):
-        before = out.copy()
-        for c in range(n):
-            if before[c]:
-                continue
-            for e in range(indptr[c], indptr[c + 1]):
-                if before[indices[e]]:
-                    out[c] = True
-                    break
-    return out
-
-
-@njit(cache=True, nogil=True)
 def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias,
-                hops, source_hops, far, p, q, border, equator_weight, g_max, reversible,
-                stop_hops):  # pragma: no cover - compiled
+                hops, source_hops, far, p, q, border, equator_weight, g_max,
+                reversible):  # pragma: no cover - compiled
     """``plugins.gradients.counter_step`` in one call, bit for bit.
 
     Args:
@@ -312,7 +277,6 @@ def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias
         far, p, q, border: the seek rules' index tables (``_score_plan``);
             equator_weight: its penalty.
         g_max: the quorum threshold (< 0: none). reversible: the quorum's mode.
-        stop_hops: hops of the stop signal (< 0: whole pieces).
 
     Returns:
         (n, A) int64 counters (−1 where unreached), (n, A) bool sources, (n,)
@@ -338,8 +302,7 @@ def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias
                     local[c] = True
             if not reversible and stop_in[c]:
                 local[c] = True
-        stop_out = _spread(indptr, indices, component, local, stop_hops) if stop_hops != 0 \
-            else local
+        stop_out = local
         for c in range(n):
             if stop_out[c] != stop_in[c]:
                 fixed = False
@@ -373,7 +336,7 @@ def clear_outside(module, m, g_cols, src_cols):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, stopped,
                  bias, has_bias, hops, source_hops, far, p, q, border, equator_weight, g_max,
-                 reversible, stop_hops):  # pragma: no cover - compiled
+                 reversible):  # pragma: no cover - compiled
     """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns: reads the
     counters and source flags (tuples of columns, one per axis) and the stops
     (``stopped``, read where ``g_max`` >= 0), writes the results back; returns
@@ -394,7 +357,7 @@ def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, s
             stop_in[k] = stopped[cells[k]]
     g, sources, stop_out, fixed = module_step(
         indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias, hops,
-        source_hops, far, p, q, border, equator_weight, g_max, reversible, stop_hops)
+        source_hops, far, p, q, border, equator_weight, g_max, reversible)
     if not fixed:
         for a in range(n_axes):
             column = g_cols[a]

@@ -123,7 +123,7 @@ def develop_with_cuts(sim: Any, cuts: list[Cut], steps: int | None = None,
     """Run ``sim`` to the end with ``cuts`` made on the way; the embryo and the
     ``ablation`` records (step, selector, cells_removed; the last one also
     cells_at_end and steps_after)."""
-    limit = int(steps) if steps is not None else sim.genome.run.max_steps
+    limit = int(steps) if steps is not None else sim.genome.development.limits.max_steps
     records: list[dict[str, Any]] = []
     for cut in cuts:
         if cut.step is not None:

@@ -49,7 +49,9 @@ def genome_digest(genome: Any) -> str:
     (``rerun``, when a run records) changes nothing of the run's future, so a
     run recorded with ``--rerun`` resumes without it."""
     data = genome.model_dump(mode="json")
-    data["plugins"] = {k: v for k, v in (data.get("plugins") or {}).items() if v is not None}
+    development = data["development"]
+    development["behaviours"] = {k: v for k, v in (development.get("behaviours") or {}).items()
+                                 if v is not None}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
 
 

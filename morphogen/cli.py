@@ -125,7 +125,7 @@ def _add_run_parser(sub: Any) -> None:
                      help="directory for embryo.npz and summary.json")
     run.add_argument("--environment", type=Path, default=None, metavar="FILE.yaml",
                      help="develop in this environment (obstacles: what the genome's "
-                     "plugins.environment holds), replacing the genome's own")
+                     "development.behaviours.environment holds), replacing the genome's own")
     run.add_argument("--ablate", action="append", default=[], metavar="SELECTOR",
                      help="cut cells out during development: a module, a cell type "
                      "(patterns allowed) or a half-space of the body's frame such as x>0; "
@@ -142,7 +142,7 @@ def _add_run_parser(sub: Any) -> None:
                      "gradient such as g_W or limb.S")
     run.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
                      help="record every stage to this Rerun file (with the genome's "
-                     "plugins.recorder settings, if any)")
+                     "development.behaviours.recorder settings, if any)")
     run.add_argument("--checkpoint-every", type=_positive_int, default=0, metavar="N",
                      help="write the whole development state to OUT/checkpoint.npz every N "
                      "steps (atomically), for --resume")
@@ -173,7 +173,7 @@ def _add_physics_options(run: argparse.ArgumentParser) -> None:
 
 
 def _add_genome_parsers(sub: Any) -> None:
-    """validate, test, plugin new, schema, plugins, genomes."""
+    """validate, test, plugin new, migrate, schema, plugins, genomes."""
     val = sub.add_parser("validate", help="check genome files; exit 2 if any is bad")
     val.add_argument("genomes", nargs="+", help="genome YAML files")
 
@@ -203,6 +203,12 @@ def _add_genome_parsers(sub: Any) -> None:
     new.add_argument("name", help="the behaviour's name (lower-case letters, digits, _)")
     new.add_argument("--dir", type=Path, default=Path("."),
                      help="where to put the package folder morphogen-NAME (default: here)")
+
+    mig = sub.add_parser("migrate", help="rewrite version-1 genome files as version 2")
+    mig.add_argument("genomes", nargs="+", help="genome YAML files")
+    mig.add_argument("--in-place", action="store_true",
+                     help="replace each file (its version-1 text is kept as FILE.v1.yaml); "
+                     "default: print the one file's version 2")
 
     sch = sub.add_parser("schema", help="print the JSON Schema of genome files")
     sch.add_argument("--out", type=Path, default=None, help="write to this file instead")
@@ -618,6 +624,31 @@ def _cmd_plugin(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_migrate(args: argparse.Namespace) -> int:
+    from morphogen.atomic import atomic_write_text
+    from morphogen.migrate import migrated_text
+
+    if not args.in_place and len(args.genomes) > 1:
+        raise UsageError("several files: give --in-place (or one file to print)")
+    texts = {Path(p): migrated_text(p) for p in args.genomes}  # all valid, or none written
+    kept = {path: path.with_name(path.stem + ".v1" + path.suffix) for path in texts}
+    taken = [str(kept[p]) for p, text in texts.items() if text is not None
+             and args.in_place and kept[p].exists()]
+    if taken:
+        raise UsageError(f"{', '.join(taken)} exist already; move them away first "
+                         "(nothing was written)")
+    for path, text in texts.items():
+        if text is None:
+            print(f"{path}: version 2 already", file=sys.stderr)
+        elif not args.in_place:
+            sys.stdout.write(text)
+        else:
+            atomic_write_text(kept[path], path.read_text(encoding="utf-8"))
+            atomic_write_text(path, text)
+            print(f"{path}: version 2 (version 1 kept as {kept[path]})", file=sys.stderr)
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from morphogen.genome import genome_schema
 
@@ -738,7 +769,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "test": _cmd_test,
             "plugin": _cmd_plugin,
-            "schema": _cmd_schema,
+            "schema": _cmd_schema, "migrate": _cmd_migrate,
             "plugins": _cmd_plugins, "genomes": _cmd_genomes, "view": _cmd_view,
             "sweep": _cmd_sweep, "evolve": _cmd_evolve, "export": _cmd_export}
 

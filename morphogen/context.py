@@ -102,7 +102,7 @@ class StageContext:
 
     @property
     def capacity_left(self) -> int:
-        return max(self._sim.genome.run.max_cells - self._sim.state.n, 0)
+        return max(self._sim.genome.development.limits.max_cells - self._sim.state.n, 0)
 
     @property
     def type_names(self) -> list[str]:

@@ -93,8 +93,8 @@ def plugin_deadline(seconds: float | None, plugin: str, hook: str, step: int):
 
     def overrun(signum, frame):
         raise PluginError(f"plugin {plugin!r} still ran in {hook} at step {step} after "
-                          f"run.plugin_time_limit = {seconds:g} s", step=step, plugin=plugin,
-                          hook=hook)
+                          f"development.limits.plugin_time_limit = {seconds:g} s", step=step,
+                          plugin=plugin, hook=hook)
 
     previous = signal.signal(signal.SIGALRM, overrun)
     assert seconds is not None

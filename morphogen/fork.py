@@ -48,7 +48,10 @@ def forkable_modules(genomes: Sequence[Any]) -> tuple[str, ...]:
         parameters (their module lists, their root module, any module's
         ``sa``, or any other section), naming the first place.
     """
-    dumps = [g.model_dump(mode="json") for g in genomes]
+    whole = [g.model_dump(mode="json") for g in genomes]
+    dumps = [{**{k: v for k, v in d.items() if k != "development"},
+              **{k if k == "modules" else f"development.{k}": v
+                 for k, v in d["development"].items()}} for d in whole]
     first = dumps[0]
     names = list(first["modules"])
     differ: set[str] = set()
@@ -68,8 +71,9 @@ def forkable_modules(genomes: Sequence[Any]) -> tuple[str, ...]:
                 raise GenomeError(f"fork: genome {k} differs in the root module '{name}', "
                                   "where development starts: there is no shared prefix")
             if mine.get("sa") != theirs.get("sa"):
-                raise GenomeError(f"fork: genome {k} differs in modules.{name}.sa, which "
-                                  "every step's mechanics reads: there is no shared prefix")
+                raise GenomeError(f"fork: genome {k} differs in development.modules.{name}.sa,"
+                                  " which every step's mechanics reads: there is no shared "
+                                  "prefix")
             differ.add(name)
     return tuple(n for n in names if n in differ)
 

@@ -11,9 +11,10 @@ from __future__ import annotations
 import difflib
 import functools
 import os
+import sys
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -21,6 +22,7 @@ import yaml
 from pydantic import (
     BaseModel,
     Field,
+    RootModel,
     ValidationError,
     create_model,
     model_validator,
@@ -28,11 +30,12 @@ from pydantic import (
 
 from morphogen.errors import GenomeError
 from morphogen.genome_yaml import line_of, read_yaml
+from morphogen.migrate import is_v1, migrate
 from morphogen.registry import PluginRegistry
 from morphogen.strict import FieldProblems, NoParams, StrictModel
 
 __all__ = ["FieldProblems", "NoParams", "StrictModel", "genome_model", "genome_schema",
-           "load_genome", "radius_problems"]
+           "is_block_path", "load_genome", "radius_problems"]
 
 
 def radius_problems(r_c: float | None, r_e: float | None, r_0: float | None,
@@ -60,14 +63,18 @@ def radius_problems(r_c: float | None, r_e: float | None, r_0: float | None,
 class SelfAssembly(StrictModel):
     """G_SA: the mechanical and division parameters of a module (Fig. 3a)."""
 
-    d: float = Field(gt=0, description="Link cut-off: Delaunay links longer than d are removed "
-                     "(length units).")
-    r_c: float = Field(gt=0, description="Solid-core radius: no two linked cells closer than r_c.")
-    r_e: float = Field(gt=0, description="Equilibrium distance of the elastic part of V.")
-    r_0: float = Field(gt=0, description="Range of V: links longer than r_0 carry no force.")
-    p: float = Field(ge=0, le=1, description="Probability per step that a cell allowed to "
-                     "divide does so.")
-    delta: float = Field(gt=0, description="Initial mother-daughter distance δ at division.")
+    d: float = Field(default=1.4, gt=0, description="Link cut-off: Delaunay links longer "
+                     "than d are removed (length units).")
+    r_c: float = Field(default=0.6, gt=0, description="Solid-core radius: no two linked "
+                       "cells closer than r_c.")
+    r_e: float = Field(default=1.0, gt=0, description="Equilibrium distance of the elastic "
+                       "part of V.")
+    r_0: float = Field(default=1.15, gt=0, description="Range of V: links longer than r_0 "
+                       "carry no force.")
+    p: float = Field(default=0.2, ge=0, le=1, description="Probability per step that a cell "
+                     "allowed to divide does so.")
+    delta: float = Field(default=0.5, gt=0, description="Initial mother-daughter distance δ "
+                         "at division.")
     k: float = Field(default=1.0, gt=0, description="Spring stiffness of V (force per length).")
     gamma: float = Field(default=1.0, gt=0, description="Drag coefficient γ of the overdamped "
                          "motion γ dx/dt = F.")
@@ -96,11 +103,11 @@ class InitialCells(StrictModel):
 class RunLimits(StrictModel):
     """When development stops."""
 
-    max_steps: int = Field(default=1000, ge=1, description="Hard limit on the number of steps.")
-    max_cells: int = Field(default=1000, ge=1, description="No division once this many cells "
+    max_steps: int = Field(default=4000, ge=1, description="Hard limit on the number of steps.")
+    max_cells: int = Field(default=3000, ge=1, description="No division once this many cells "
                            "exist.")
     settle_speed: float | None = Field(
-        default=None, ge=0,
+        default=0.005, ge=0,
         description="Stop once no cell can divide any more and the fastest cell moves slower "
         "than this (length per time unit); null: run to max_steps.")
     plugin_time_limit: float | None = Field(
@@ -157,49 +164,73 @@ class Numerics(StrictModel):
 class ModuleBase(StrictModel):
     """A genetic module: its self-assembly parameters, division field and behaviours."""
 
-    sa: SelfAssembly = Field(description="Self-assembly parameters G_SA plus k and γ.")
+    sa: SelfAssembly = Field(default_factory=SelfAssembly,
+                             description="Self-assembly parameters G_SA plus k and γ.")
     # ``division`` (the division field: where S comes from) is a union of the kinds the
     # plugins contribute through the ``division_kinds`` hook, added in _genome_model_for
 
 
-class GenomeBase(StrictModel):
-    """A genome: everything a run needs, shared by every cell."""
+class DevelopmentBase(StrictModel):
+    """The development section: how the embryo grows from its first cells."""
 
+    start: InitialCells = Field(default_factory=InitialCells, description="Starting cells.")
+    limits: RunLimits = Field(default_factory=RunLimits, description="When growth stops.")
+    numerics: Numerics = Field(default_factory=Numerics, description="Integrator settings.")
+    # ``modules`` and the genome-wide ``behaviours`` come from the plugins, in
+    # _genome_model_for
+
+
+class GenomeBase(StrictModel):
+    """A genome (schema version 2): what a run needs, shared by every cell.
+
+    Four sections: ``development`` (the core's: modules, self-assembly,
+    division, patterning), and the sections the physical phase's plugins
+    contribute (``body``: tissues and muscles; ``controller``: what decides the
+    muscles and contacts; ``physics``: world, materials, solver).
+    """
+
+    schema_version: Literal[2] = Field(default=2, description="Version of the genome "
+                                       "format (files without it and with a top-level "
+                                       "`modules` are version 1: `morphogen migrate`).")
     name: str = Field(default="", description="Short name of the genome.")
     description: str = Field(default="", description="What this genome grows.")
     dimensions: Literal[2, 3] = Field(description="2 or 3 spatial dimensions.")
-    initial_cells: InitialCells = Field(default_factory=InitialCells,
-                                        description="Starting cells.")
-    run: RunLimits = Field(default_factory=RunLimits, description="Stop conditions.")
-    numerics: Numerics = Field(default_factory=Numerics, description="Integrator settings.")
-    # further top-level sections (``physics``) come from plugins of scope "section"
+    # ``development``, ``expect`` and the sections of plugins of scope "section" are
+    # added in _genome_model_for
 
     @model_validator(mode="after")
     def _consistent(self) -> GenomeBase:
-        modules = self.modules  # type: ignore[attr-defined]
+        development = self.development  # type: ignore[attr-defined]
+        modules = development.modules
         problems: list[tuple[tuple, str, Any]] = []
         if not modules:
-            problems.append((("modules",), "at least one module is needed", modules))
+            problems.append((("development", "modules"), "at least one module is needed",
+                             modules))
         dim = self.dimensions
-        for i, pos in enumerate(self.initial_cells.positions or []):
+        for i, pos in enumerate(development.start.positions or []):
             if len(pos) != dim:
-                problems.append((("initial_cells", "positions", i),
+                problems.append((("development", "start", "positions", i),
                                  f"has {len(pos)} numbers, expected {dim} (dimensions)", pos))
-        start = self.initial_cells.module
+        start = development.start.module
         if start is not None and modules and start not in modules:
-            problems.append((("initial_cells", "module"),
+            problems.append((("development", "start", "module"),
                              f"is not a module (modules: {', '.join(modules)})", start))
         if problems:
             raise FieldProblems(problems)
         return self
 
     @property
+    def modules(self) -> dict[str, Any]:
+        """The genetic modules by name (``development.modules``)."""
+        return self.development.modules  # type: ignore[attr-defined,no-any-return]
+
+    @property
     def module_names(self) -> tuple[str, ...]:
-        return tuple(self.modules)  # type: ignore[attr-defined]
+        return tuple(self.modules)
 
     @property
     def start_module(self) -> str:
-        return self.initial_cells.module or self.module_names[0]
+        return self.development.start.module or self.module_names[0]  # type: ignore[attr-defined]
 
 
 class BehaviourBlock(StrictModel):
@@ -255,13 +286,17 @@ def _genome_model_for(key: tuple) -> type[BaseModel]:
         behaviours=(module_block, Field(default_factory=module_block,
                                         description="Behaviours (plugins) this module enables "
                                         "and their parameters.")))
-    return create_model(  # type: ignore[call-overload]
-        "Genome", __base__=GenomeBase,
+    development = create_model(  # type: ignore[call-overload]
+        "Development", __base__=DevelopmentBase,
         modules=(dict[str, module_model], Field(  # type: ignore[valid-type]
             min_length=1, description="Genetic modules by name; the first is the root.")),
-        plugins=(genome_block, Field(default_factory=genome_block,
-                                     description="Genome-wide behaviours (plugins) and their "
-                                     "parameters.")),
+        behaviours=(genome_block, Field(default_factory=genome_block,
+                                        description="Genome-wide behaviours (plugins) and "
+                                        "their parameters.")))
+    return create_model(  # type: ignore[call-overload]
+        "Genome", __base__=GenomeBase,
+        development=(development, Field(description="How the embryo grows: its modules, "
+                                        "their self-assembly, division and patterning.")),
         expect=(expect_model(registry.expectation_kinds()) | None, Field(
             default=None, description="What the genome is for: checks on what it grows "
             "over seeds, run by `morphogen test` and `pytest` (see morphogen.expect).")),
@@ -359,6 +394,27 @@ def _model_at(model: Any, loc: tuple) -> type[BaseModel] | None:
     return tp if _is_model(tp) else None
 
 
+def is_block_path(keys: Sequence[str | int], registry: PluginRegistry | None = None) -> bool:
+    """Whether ``keys`` (a dotted path split) names a block of the genome model, one
+    whose fields all have defaults in the file's absence: e.g. ``("physics",)`` or
+    ``("controller", "gait")``, not a module name (a key of a mapping) nor a value.
+
+    A path setter creates such a block when a file leaves it out.
+    """
+    tp: Any = genome_model(registry)
+    for depth, key in enumerate(keys):
+        tp = _strip(tp)
+        if typing.get_origin(tp) is dict and depth < len(keys) - 1:
+            tp = typing.get_args(tp)[1]  # a mapping's key (a module name): its value's type
+            continue
+        if not (_is_model(tp) and isinstance(key, str) and key in tp.model_fields):
+            return False
+        tp = tp.model_fields[key].annotation
+    tp = _strip(tp)
+    return _is_model(tp) and not issubclass(tp, RootModel) and all(
+        not f.is_required() for f in tp.model_fields.values())
+
+
 def _unknown_key(model: Any, loc: tuple) -> str:
     block = _model_at(model, loc[:-1])
     if block is None:
@@ -402,6 +458,18 @@ def _format(exc: ValidationError, where: str, root: yaml.Node | None,
     return GenomeError(head + "\n  " + "\n  ".join(problems), source=where, problems=problems)
 
 
+_NOTICED: set[str] = set()
+
+
+def _notice_v1(where: str) -> None:
+    """One line on stderr, once per source and process: a v1 genome was migrated."""
+    if where in _NOTICED or where.startswith("<"):
+        return
+    _NOTICED.add(where)
+    print(f"{where}: a version-1 genome, read as version 2 (`morphogen migrate {where}` "
+          "rewrites it)", file=sys.stderr)
+
+
 def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
                 *, registry: PluginRegistry | None = None,
                 plugins: tuple = (), name: str | None = None,
@@ -441,6 +509,9 @@ def load_genome(source: str | os.PathLike | Mapping[str, Any] | BaseModel,
     if not isinstance(data, Mapping):
         raise GenomeError(f"{where}: a genome must be a mapping of keys to values, "
                           f"got {type(data).__name__}")
+    if is_v1(data):
+        data, root = migrate(data, where=where), None  # the file's lines are v1's
+        _notice_v1(where)
     try:
         genome = model.model_validate(data)
     except ValidationError as exc:

@@ -257,8 +257,7 @@ _NO_BIAS = np.zeros((0, 0))
 
 def hop_rule(hops: int, source_hops: int,
              plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-             equator_weight: float, g_max: int | None, reversible: bool,
-             stop_hops: int) -> tuple:
+             equator_weight: float, g_max: int | None, reversible: bool) -> tuple:
     """The constants of a module's counter step, as :func:`module_step` and
     :func:`step_columns` take them.
 
@@ -267,11 +266,10 @@ def hop_rule(hops: int, source_hops: int,
             source may make (0: none). plan: the seek rules' tables ``far, p, q,
             border`` (int64, int64, int64, float64). equator_weight: its penalty.
         g_max: the quorum threshold or None. reversible: the quorum's mode.
-        stop_hops: hops of the stop signal (−1: whole pieces).
     """
     far, p, q, border = plan
     return (int(hops), int(source_hops), far, p, q, border, float(equator_weight),
-            -1 if g_max is None else int(g_max), bool(reversible), int(stop_hops))
+            -1 if g_max is None else int(g_max), bool(reversible))
 
 
 def _bias(bias: np.ndarray | None) -> tuple[np.ndarray, bool]:

@@ -52,7 +52,7 @@ class RunRequest:
         steps: overrides ``run.max_steps``.
         out: the run's folder (``embryo.npz``, ``summary.json``, ...); None: no files.
         overrides: ``KEY=VALUE`` assignments of genome fields (``--set``).
-        environment: an environment file replacing ``plugins.environment``.
+        environment: an environment file replacing ``development.behaviours.environment``.
         ablate, at: cuts during development, each selector with its step or ``end``.
         rerun: record every stage to this ``.rrd`` file.
         checkpoint_every: write ``out/checkpoint.npz`` every this many steps (0: never).
@@ -158,7 +158,8 @@ def run(request: RunRequest) -> RunResult:
             folder, columns=tissues.columns() if tissues is not None else None,
             summary={"structure": dict(tissues.report)} if tissues is not None else None))
         result.files["genome"] = save_genome(embryo.genome, folder)
-    if embryo.stop_reason == "disconnected" and not sim.genome.run.expect_disconnected:
+    limits = sim.genome.development.limits
+    if embryo.stop_reason == "disconnected" and not limits.expect_disconnected:
         result.disconnected = True
         return result
     if scene is not None:
@@ -256,7 +257,7 @@ def with_overrides(genome: Any, assignments: tuple[str, ...] | list[str], *,
 
 def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, Any]:
     """The genome and the recorder of the run (None: not recording). The genome's own
-    ``plugins.recorder`` block records inside the run's folder; without rerun-sdk the
+    ``development.behaviours.recorder`` block records inside the run's folder; without rerun-sdk the
     recording is skipped with a note."""
     from morphogen.genome import load_genome
 
@@ -264,14 +265,14 @@ def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, An
     allowed = request.allow_outside_paths
     rerun_to, block = request.rerun, None
     if request.resume is None:
-        block = getattr(load_genome(genome, allow_outside_paths=allowed).plugins, "recorder",
-                        None)
+        loaded = load_genome(genome, allow_outside_paths=allowed)
+        block = getattr(loaded.development.behaviours, "recorder", None)
     if rerun_to is None and request.folder is not None and block is not None:
         rerun_to = request.folder / block.path
     if (rerun_to is not None or block is not None) and not extras.has("record"):
         notes.append(extras.skipped("recording", "record"))
         data = load_genome(genome, allow_outside_paths=allowed).model_dump(exclude_unset=True)
-        (data.get("plugins") or {}).pop("recorder", None)
+        (data["development"].get("behaviours") or {}).pop("recorder", None)
         return data, None
     if rerun_to is None:
         return genome, None
@@ -299,9 +300,9 @@ def _check_run(request: RunRequest, sim: Any) -> Any:
     if sim.genome.dimensions != 3:
         raise UsageError(f"--physics needs a 3D genome; {request.genome} is "
                          f"{sim.genome.dimensions}D")
-    if "structure" not in sim.enabled_plugins:
-        raise UsageError(f"--physics: {request.genome} has no structural fields (enable "
-                         "behaviours.structure in a module)")
+    if not getattr(sim.genome, "body", None):
+        raise UsageError(f"--physics: {request.genome} has no body (give a module structural "
+                         "fields in the body section: body.<module>)")
     try:
         return load_scene(request.physics)   # a bad scene fails now, not after development
     except GenomeError as exc:
@@ -330,7 +331,7 @@ def _develop(request: RunRequest, sim: Any, checkpoint_path: Path | None,
             from morphogen.ablation import develop_with_cuts, parse_cuts
 
             cuts = parse_cuts(list(request.ablate), list(request.at),
-                              request.steps or sim.genome.run.max_steps)
+                              request.steps or sim.genome.development.limits.max_steps)
             embryo, records = develop_with_cuts(sim, cuts, request.steps, progress=progress)
             embryo.ablation = records
             return embryo
@@ -384,6 +385,7 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
     try:
         behaviour = behave(body, scene, seconds=request.seconds, seed=request.seed,
                            settings=embryo.genome.physics,
+                           controller=embryo.genome.controller,
                            dissolve_flesh=request.dissolve == "flesh",
                            muscles=request.muscles, progress=request.progress,
                            on_frame=poses)

@@ -15,7 +15,7 @@ class StepProgress:
 
     def __init__(self, sim: Any, steps: int | None = None, stream: Any = None) -> None:
         self.stream = stream or sys.stderr
-        self.total = int(steps or sim.genome.run.max_steps)
+        self.total = int(steps or sim.genome.development.limits.max_steps)
         self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
         self._last = 0.0
         self._drawn = False

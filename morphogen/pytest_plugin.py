@@ -24,20 +24,22 @@ import pytest
 
 
 def _is_genome_with_expectations(path: Path) -> bool:
-    """A YAML mapping with ``modules`` and ``expect`` at the top (read safely)."""
+    """A YAML mapping with ``expect`` and ``development`` (or, version 1, ``modules``) at
+    the top (read safely)."""
     import yaml
 
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return False
-    if "expect:" not in text or "modules:" not in text:
+    if "expect:" not in text or ("development:" not in text and "modules:" not in text):
         return False
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError:
         return True  # it looks like one: collect it, and let loading report the error
-    return isinstance(data, dict) and "expect" in data and "modules" in data
+    return isinstance(data, dict) and "expect" in data and ("development" in data
+                                                            or "modules" in data)
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

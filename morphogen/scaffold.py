@@ -91,17 +91,17 @@ def cell_forces(ctx) -> np.ndarray:
 GENOME = '''\
 # A small blob whose cells drift along x: the {name} behaviour at work.
 # `pytest genomes/` (or `morphogen test genomes/{name}_demo.yaml`) checks what it grows.
+schema_version: 2
 name: {name}_demo
 description: A blob of 60 cells growing from one, drifting along x.
 dimensions: 3
-run: {{max_steps: 400, max_cells: 60, settle_speed: 0.001}}
-numerics: {{method: euler, dt: 0.1, skin: 0.2}}
-modules:
-  body:
-    sa: {{d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}}
-    division: {{kind: random}}
-    behaviours:
-      {name}: {{force: 0.05, axis: 0}}
+development:
+  limits: {{max_steps: 400, max_cells: 60, settle_speed: 0.001}}
+  modules:
+    body:
+      sa: {{p: 0.05}}
+      behaviours:
+        {name}: {{force: 0.05, axis: 0}}
 expect:
   seeds: 2
   checks:
@@ -136,7 +136,7 @@ def test_runs_are_deterministic():
 def test_the_installed_entry_point_enables_it_from_a_genome():
     embryo = morphogen.develop(GENOME, seed=0, steps=150)
     plain = morphogen.load_genome(GENOME).model_dump(exclude_unset=True)
-    plain["modules"]["body"]["behaviours"].pop("{name}")
+    plain["development"]["modules"]["body"]["behaviours"].pop("{name}")
     plain.pop("expect")
     baseline = morphogen.develop(plain, seed=0, steps=150)
     drift = embryo.positions[:, 0].mean() - baseline.positions[:, 0].mean()

@@ -95,7 +95,7 @@ class Simulation:
             seed = 0
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
-        self.dt = float(self.genome.numerics.dt)
+        self.dt = float(self.genome.development.numerics.dt)
         self.step = 0
         self.born = True
         self.graph: LinkGraph | None = None
@@ -104,8 +104,8 @@ class Simulation:
         self.stop_reason = ""
         self.timings: dict[str, float] = {name: 0.0 for name, _ in STAGES}
         self.last_speed = float("inf")
-        self._max_steps = self.genome.run.max_steps
-        self._time_limit = self.genome.run.plugin_time_limit
+        self._max_steps = self.genome.development.limits.max_steps
+        self._time_limit = self.genome.development.limits.plugin_time_limit
         self.module_names = self.genome.module_names
         self.sa_table = {f: np.array([getattr(m.sa, f) for m in self.genome.modules.values()],
                                      dtype=np.float64) for f in SA_FIELDS}
@@ -114,8 +114,8 @@ class Simulation:
         self._k_max = float(np.max(self.sa_table["k"]))
         self._r_e_min = float(np.min(self.sa_table["r_e"]))
         self._r_c_min = float(np.min(self.sa_table["r_c"]))
-        self.integrator = make_integrator(self.genome.numerics)
-        numerics = self.genome.numerics
+        self.integrator = make_integrator(self.genome.development.numerics)
+        numerics = self.genome.development.numerics
         #: The FIRE minimiser's state while settling (None unless ``numerics.settle: fire``).
         self.fire = (Fire(self.dt, numerics.fire_dt_max * self.dt)
                      if numerics.settle == "fire" else None)
@@ -176,7 +176,7 @@ class Simulation:
                 on = any(p is not None for p in per_module)
                 params = next((p for p in per_module if p is not None), None)
             else:
-                params = getattr(genome.plugins, b.name, None)
+                params = getattr(genome.development.behaviours, b.name, None)
                 per_module = tuple(params for _ in modules)
                 on = params is not None or b.name in self.registry.extra_names
                 if params is None and b.params is not None and on:
@@ -212,7 +212,7 @@ class Simulation:
 
     def _place_initial_cells(self) -> None:
         genome = self.genome
-        positions = genome.initial_cells.positions or [[0.0] * genome.dimensions]
+        positions = genome.development.start.positions or [[0.0] * genome.dimensions]
         module = self.module_names.index(genome.start_module)
         new = self.state.add_cells(np.array(positions, dtype=np.float64), step=0, module=module)
         self.state.column("cell_type")[new] = self.module_type[module]
@@ -277,7 +277,7 @@ class Simulation:
                 if not isinstance(graph, LinkGraph) or graph.n_cells != self.state.n:
                     raise PluginError(f"plugin {ctx.name!r}: update_links must return a "
                                       f"LinkGraph for {self.state.n} cells or None")
-                if self.genome.numerics.guard and self.graph is not None:
+                if self.genome.development.numerics.guard and self.graph is not None:
                     self._check_links_kept(self.graph, graph)
                 self.graph = graph
                 self.born = False
@@ -329,7 +329,7 @@ class Simulation:
             return
         if len(np.unique(m)) != len(m):
             raise PluginError(f"a cell was named twice as a mother at step {self.step}")
-        left = max(self.genome.run.max_cells - n, 0)
+        left = max(self.genome.development.limits.max_cells - n, 0)
         if len(m) > left:
             raise PluginError(f"plan_divisions asked for {len(m)} divisions but only {left} "
                               "cells may still be born (ctx.capacity_left)")
@@ -399,7 +399,8 @@ class Simulation:
         missing = sorted(forces - with_jac)
         if self.integrator.needs_jacobian and missing:
             raise PluginError(
-                f"numerics.method {self.integrator.name!r} needs the force Jacobian, but "
+                f"development.numerics.method {self.integrator.name!r} needs the force "
+                "Jacobian, but "
                 f"plugin(s) {', '.join(map(repr, missing))} implement cell_forces without "
                 "force_jacobian; add a force_jacobian hook (return None if the forces do not "
                 "depend on positions) or use method euler, rk23 or rkc")
@@ -475,7 +476,7 @@ class Simulation:
         x = self.state.positions
         if not (self._impls["cell_forces"] or self._impls["constrain_positions"]):
             return
-        guard = self.genome.numerics.guard
+        guard = self.genome.development.numerics.guard
         speed = None
         if self._impls["cell_forces"] and self.fire is not None and not self._may_divide():
             system = self.system()
@@ -548,12 +549,12 @@ class Simulation:
 
     def _may_divide(self) -> bool:
         """Whether some cell may still divide (else the embryo only settles)."""
-        return (self.state.n < self.genome.run.max_cells
+        return (self.state.n < self.genome.development.limits.max_cells
                 and bool(self.state.column("can_divide").any())
                 and self.implemented("plan_divisions"))
 
     def _settled(self) -> bool:
-        limit = self.genome.run.settle_speed
+        limit = self.genome.development.limits.settle_speed
         if limit is None:
             return False
         return not self._may_divide() and self.last_speed < limit
@@ -567,7 +568,7 @@ class Simulation:
     def start(self) -> None:
         """Build the first links and call ``on_start``; a long run that may grow large
         loads the compiled loops first (:func:`morphogen.kernels.worth_loading`)."""
-        if kernels.worth_loading(self.genome.run.max_cells, self._max_steps):
+        if kernels.worth_loading(self.genome.development.limits.max_cells, self._max_steps):
             kernels.available()
         self._timed("neighbours", self._update_links)
         self._call_each("on_start")
@@ -642,7 +643,8 @@ class Simulation:
             finish: call the ``on_finish`` hooks (False: development goes on
                 after this, e.g. after an ablation, and they are called then).
         """
-        self._max_steps = int(steps) if steps is not None else self.genome.run.max_steps
+        self._max_steps = (int(steps) if steps is not None
+                           else self.genome.development.limits.max_steps)
         if checkpoint_every and checkpoint_path is None:
             raise ValueError("checkpoint_every needs a checkpoint_path")
         saving_to = checkpoint_path if checkpoint_every else None
@@ -684,7 +686,7 @@ class Simulation:
             self.born = True
             self._energy_memo = None
             stats = self.integrator.stats
-            self.integrator = make_integrator(self.genome.numerics)
+            self.integrator = make_integrator(self.genome.development.numerics)
             self.integrator.stats = stats
             if self.fire is not None:
                 self.fire.reset()
@@ -719,7 +721,7 @@ class Simulation:
 
     def numerics_summary(self) -> dict[str, Any]:
         """Method and counters of the integrator (``stability()`` gives the dt bounds)."""
-        numerics = self.genome.numerics
+        numerics = self.genome.development.numerics
         return {"method": numerics.method, "dt": numerics.dt,
                 **self.integrator.stats.as_dict()}
 

@@ -32,7 +32,7 @@ def small_genome(dimensions: int = 3, n_cells: int = 40, seed: int = 0,
         dimensions: 2 or 3.
         n_cells: number of initial cells.
         seed: seed of the jitter (not of the run).
-        plugins: the genome's top-level ``plugins`` block.
+        plugins: the genome-wide behaviours (``development.behaviours``).
         behaviours: the module's ``behaviours`` block.
     """
     rng = np.random.default_rng(seed)
@@ -45,12 +45,15 @@ def small_genome(dimensions: int = 3, n_cells: int = 40, seed: int = 0,
     if behaviours:
         module["behaviours"] = behaviours
     return {
+        "schema_version": 2,
         "name": "conformance",
         "dimensions": dimensions,
-        "initial_cells": {"positions": points.tolist()},
-        "run": {"max_steps": 5, "max_cells": n_cells},
-        "modules": {"tissue": module},
-        "plugins": plugins or {},
+        "development": {
+            "start": {"positions": points.tolist()},
+            "limits": {"max_steps": 5, "max_cells": n_cells, "settle_speed": None},
+            "modules": {"tissue": module},
+            "behaviours": plugins or {},
+        },
     }
 
 

@@ -3,6 +3,7 @@
 from morphogen.plugins import (
     adhesion,
     body,
+    controller_section,
     controllers,
     division,
     environment,
@@ -17,7 +18,7 @@ from morphogen.plugins import (
 
 #: Every built-in plugin, in registration order.
 BUILTIN_PLUGINS = (links, adhesion, division, meristem, gradients, grn, structure, recorder,
-                   environment, physics_settings)
+                   environment, physics_settings, controller_section)
 
 #: The built-in physics plugins (hooks of morphogen.physics.hookspecs), in registration
 #: order.

@@ -85,7 +85,7 @@ def _tables(genome) -> tuple[dict[str, np.ndarray], list[str]]:
     for a, module in enumerate(modules):
         params = module.behaviours.adhesion
         for index, pair in enumerate(params.heterotypic if params is not None else ()):
-            where = f"modules.{names[a]}.behaviours.adhesion.heterotypic.{index}"
+            where = f"development.modules.{names[a]}.behaviours.adhesion.heterotypic.{index}"
             if pair.with_module not in names:
                 problems.append(f"{where}.with: {pair.with_module!r} is not a module "
                                 f"(modules: {', '.join(names)})")
@@ -238,8 +238,8 @@ def constrain_positions(ctx) -> np.ndarray | None:
     r_c = np.broadcast_to(np.asarray(r_c, dtype=np.float64), r.shape)
     if not (r < r_c).any():
         return None
-    return project_solid_core(ctx.positions, graph, r_c, ctx.genome.numerics.core_iterations,
-                              ctx.rng)
+    return project_solid_core(ctx.positions, graph, r_c,
+                              ctx.genome.development.numerics.core_iterations, ctx.rng)
 
 
 def project_solid_core(x: np.ndarray, graph, r_c: np.ndarray, max_sweeps: int,

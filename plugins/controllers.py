@@ -6,11 +6,11 @@ An ordinary physics plugin (the ``controller_kinds`` hook of
 - ``gait``: the open-loop gait, each muscle group on its schedule at the
   time t (:mod:`morphogen.physics.gait`);
 - ``load_feedback``: each leg's schedules on its own clock, slowed while the
-  leg bears weight (``physics.load_feedback``, :mod:`morphogen.physics.reflex`);
+  leg bears weight (``controller.legs``, :mod:`morphogen.physics.reflex`);
 - ``ratchet``: hooves that grip sliding backwards and glide ahead
-  (``physics.hoof_grip``, ``physics.hoof_glide``, :mod:`morphogen.physics.hooves`).
+  (``controller.hooves``, :mod:`morphogen.physics.hooves`).
 
-A genome's physics section chooses among them
+A genome's controller section chooses among them
 (:func:`morphogen.physics.controller.chosen_controllers`).
 """
 

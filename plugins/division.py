@@ -20,6 +20,7 @@ from morphogen.plugins.division_fields import (
     DIVISION_KINDS,
     FixedDivision,
     GradientDivision,
+    Polarity,
     TipDivision,
 )
 
@@ -54,7 +55,7 @@ def _vector_problems(genome) -> list[str]:
     for name, module in genome.modules.items():
         field = module.division
         if isinstance(field, FixedDivision):
-            where = f"modules.{name}.division.vector"
+            where = f"development.modules.{name}.division.vector"
             if len(field.vector) != genome.dimensions:
                 problems.append(f"{where}: has {len(field.vector)} numbers, expected "
                                 f"{genome.dimensions} (dimensions) (got {field.vector})")
@@ -76,13 +77,16 @@ def check_genome(genome) -> list[str] | None:
         if not isinstance(field, TipDivision):
             continue
         signals = signal_columns(genome)
-        uses = [("heading", letter) for letter in field.heading or {}
+        polarity = field.polarity
+        if polarity is None:
+            continue
+        uses = [("polarity.heading", letter) for letter in polarity.heading
                 if letter not in signals]
-        uses += [(f"splay.{pair}", letter) for pair in field.splay or {}
+        uses += [(f"polarity.splay.{pair}", letter) for pair in polarity.splay or {}
                  for letter in pair.split("-")]
         for where, letter in uses:
             if letter not in letters:
-                problems.append(f"modules.{name}.division.{where}: {letter!r} is not a "
+                problems.append(f"development.modules.{name}.division.{where}: {letter!r} is not a "
                                 f"gradient of the root module {root} "
                                 f"({', '.join(letters) or 'it has none'})")
     return problems or None
@@ -107,8 +111,8 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     if not ours.all():  # a module of another plugin's kind: that plugin divides its cells
         allowed &= ours[module]
     for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
-        if isinstance(field, TipDivision) and field.heading:
-            _initial_heading(ctx, index, field)
+        if isinstance(field, TipDivision) and field.polarity is not None:
+            _initial_heading(ctx, index, field.polarity)
     mothers = np.flatnonzero(allowed & (draw < p))
     left = ctx.capacity_left
     if len(mothers) > left:
@@ -155,7 +159,7 @@ def persisted_axis(polarity: np.ndarray, mothers: np.ndarray, axis: np.ndarray,
     return unit
 
 
-def _initial_heading(ctx, index: int, field: TipDivision) -> None:
+def _initial_heading(ctx, index: int, field: Polarity) -> None:
     """Give the cells that just joined module ``index`` their first polarity.
 
     The cells of the module with no polarity yet whose root-module counters
@@ -166,7 +170,7 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     vectors to them, negated); plus, for each ``A-B: w`` of ``field.splay``,
     w × the unit gradient of |g_A − g_B| (away from the plane midway between
     the two poles, whichever side the cell is on). With
-    ``field.shared_heading`` every connected piece of those cells takes the
+    ``field.shared`` every connected piece of those cells takes the
     mean of its cells' headings.
     """
     from morphogen.plugins.gradients import axis_name
@@ -180,7 +184,7 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
         return
     root = ctx.genome.module_names[0]
     splay = {tuple(pair.split("-")): w for pair, w in (field.splay or {}).items()}
-    letters = sorted(set(field.heading or {}) | {a for pair in splay for a in pair})
+    letters = sorted(set(field.heading) | {a for pair in splay for a in pair})
     counters = {a: ctx.column(a if a.startswith("env:") else axis_name(ctx.genome, root, a))
                 for a in letters}
     valid = np.all(np.stack(list(counters.values())) >= 0, axis=0)
@@ -188,7 +192,7 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
     if not fresh.any():
         return
     cells = np.flatnonzero(fresh)
-    if field.heading_frame == "axes":
+    if field.frame == "axes":
         grad = np.repeat(axes_heading(ctx, field.heading)[None, :], len(cells), axis=0)
     else:
         value = cast(np.ndarray, sum(w * counters[a].astype(np.float64)
@@ -212,7 +216,7 @@ def _initial_heading(ctx, index: int, field: TipDivision) -> None:
         np.add.at(away, links_j[second], vec[second])
         grad = grad + field.outward * _unit(away[cells])
     grad = _unit(grad)
-    if field.shared_heading:
+    if field.shared:
         from morphogen.plugins.meristem import region_pieces
 
         piece = region_pieces(ctx.links, fresh, ctx.n_cells)[cells]

@@ -1,6 +1,6 @@
 """Development in a world: obstacles the cells cannot enter, signals they sense.
 
-An ordinary genome-wide plugin, enabled by the genome's ``plugins.environment``
+An ordinary genome-wide plugin, enabled by the genome's ``development.behaviours.environment``
 block (or ``morphogen run --environment FILE``, which replaces it, so that one
 genome grows in several worlds)::
 
@@ -42,6 +42,9 @@ from pydantic import Field, model_validator
 from morphogen import Behaviour, Column, hookimpl
 from morphogen.expect import CheckBase, ExpectationKind, Outcome
 from morphogen.strict import StrictModel
+
+#: Where the environment block is in a genome file.
+WHERE = "development.behaviours.environment"
 
 
 class Plane(StrictModel):
@@ -127,7 +130,7 @@ def signal_column(name: str) -> str:
 
 
 def _environment(genome) -> Environment | None:
-    return getattr(genome.plugins, "environment", None)
+    return getattr(genome.development.behaviours, "environment", None)
 
 
 def signal_columns(genome) -> set[str]:
@@ -195,19 +198,19 @@ def check_genome(genome) -> list[str] | None:
     names = [s.name for s in env.signals]
     for i, signal in enumerate(env.signals):
         if len(signal.at) != genome.dimensions:
-            problems.append(f"plugins.environment.signals.{i}.at: has {len(signal.at)} "
+            problems.append(f"{WHERE}.signals.{i}.at: has {len(signal.at)} "
                             f"numbers, expected {genome.dimensions} (dimensions)")
         if names.count(signal.name) > 1:
-            problems.append(f"plugins.environment.signals.{i}.name: {signal.name!r} is "
+            problems.append(f"{WHERE}.signals.{i}.name: {signal.name!r} is "
                             "named twice")
     for i, obstacle in enumerate(env.obstacles):
         for name, vector in _vectors(obstacle).items():
             if len(vector) != genome.dimensions:
-                problems.append(f"plugins.environment.obstacles.{i}.{name}: has "
+                problems.append(f"development.behaviours.environment.obstacles.{i}.{name}: has "
                                 f"{len(vector)} numbers, expected {genome.dimensions} "
                                 "(dimensions)")
         if isinstance(obstacle, Plane) and not np.any(np.asarray(obstacle.normal)):
-            problems.append(f"plugins.environment.obstacles.{i}.normal: must not be zero")
+            problems.append(f"{WHERE}.obstacles.{i}.normal: must not be zero")
     return problems or None
 
 
@@ -326,12 +329,13 @@ def constrain_positions(ctx) -> np.ndarray | None:
 
 def with_environment(genome_path: str | Path, environment_path: str | Path, *,
                      allow_outside_paths: bool = False) -> dict:
-    """The genome file's content with ``plugins.environment`` replaced by the
+    """The genome file's content with ``development.behaviours.environment`` replaced by the
     environment file's (``morphogen run --environment``), validated.
 
     Raises:
         GenomeError: either file unreadable or invalid, naming the file and the
-            field (an environment file holds what ``plugins.environment`` holds).
+            field (an environment file holds what ``development.behaviours.environment``
+            holds).
     """
     from pydantic import ValidationError
 
@@ -340,7 +344,10 @@ def with_environment(genome_path: str | Path, environment_path: str | Path, *,
     from morphogen.genome_yaml import read_yaml
 
     load_genome(genome_path, allow_outside_paths=allow_outside_paths)  # named in its file
+    from morphogen.migrate import is_v1, migrate
+
     data, _ = read_yaml(Path(genome_path))
+    data = migrate(data, where=str(genome_path)) if is_v1(data) else data
     env, _ = read_yaml(Path(environment_path))
     try:
         Environment.model_validate(env)
@@ -348,8 +355,8 @@ def with_environment(genome_path: str | Path, environment_path: str | Path, *,
         problems = "; ".join(f"{'.'.join(map(str, e['loc'])) or '(top)'}: {e['msg']}"
                              for e in exc.errors())
         raise GenomeError(f"{environment_path}: not a valid environment: {problems}") from None
-    data.setdefault("plugins", {})
-    data["plugins"] = dict(data["plugins"] or {}, environment=env)
+    development = data.setdefault("development", {})
+    development["behaviours"] = dict(development.get("behaviours") or {}, environment=env)
     try:
         return load_genome(data, allow_outside_paths=allow_outside_paths).model_dump(
             exclude_unset=True)

@@ -20,9 +20,8 @@ r_0) by default, so that one hop is about one cell diameter.
 
 Size by quorum sensing: with ``g_max`` set, a cell whose counter reaches it
 stops dividing for good (with ``quorum: reversible``, only while it is there:
-a body that loses cells grows back); its stop signal spreads ``stop_hops`` links per step
-over the region (0 by default: each cell stops on its own counters, which
-measured the most reproducible final size; see the README table).
+a body that loses cells grows back). Each cell stops on its own counters (a stop
+signal spreading over the region measured a less reproducible final size).
 
 Axis names end in the source letter; the root module's axes are bare
 (``W``), a sub-module's are prefixed (``limb.S``).
@@ -110,9 +109,6 @@ class GradientParams(StrictModel):
         default="once", description="'once': a cell that reached g_max stops dividing for "
         "good; 'reversible': it stops while a counter is at g_max or beyond, and divides "
         "again when the counters fall back (cells were lost: regeneration).")
-    stop_hops: int | Literal["full"] = Field(
-        default=0, description="Hops the stop signal travels per step over the region; 0: "
-        "only the cells that reach g_max stop (measured the most reproducible size).")
     compute: Literal["auto", "always"] = Field(
         default="auto", description="'auto': compute the module's counters only when "
         "something reads them (its GRN, g_max, a division field naming one of its axes, or "
@@ -174,7 +170,7 @@ def check_genome(genome) -> list[str] | None:
     for module in genome.module_names:
         axes = axes_of(genome, module)
         letters = [a.source for a in axes]
-        where = f"modules.{module}.behaviours.gradients.axes"
+        where = f"development.modules.{module}.behaviours.gradients.axes"
         if len(set(letters)) != len(letters):
             problems.append(f"{where}: two axes share a source name ({', '.join(letters)})")
         for i, axis in enumerate(axes):
@@ -423,19 +419,6 @@ def relax(region: RegionGraph, counters: np.ndarray, sources: np.ndarray,
     return g
 
 
-def spread(region: RegionGraph, flags: np.ndarray, hops: int | str) -> np.ndarray:
-    """(n,) bool: ``flags`` spread over the region by ``hops`` links (or fully)."""
-    if not flags.any():
-        return flags
-    if hops == "full":
-        return np.isin(region.component, np.unique(region.component[flags]))
-    out = flags.copy()
-    for _ in range(int(hops)):
-        nb = region.matrix @ out.astype(np.float64)
-        out |= nb > 0
-    return out
-
-
 #: Seek-rule index tables by axes list (a genome's, shared by all its runs in a process,
 #: e.g. a sweep's); bounded: cleared once past 64 plans.
 _PLANS: dict[tuple[int, tuple[str, ...]], tuple[list[Axis], tuple]] = {}
@@ -597,20 +580,16 @@ def needed(genome: Any, module: str, recording: bool = False) -> bool:
     return any(getattr(m.division, "column", None) in names for m in genome.modules.values())
 
 
-def quorum_stop(region: RegionGraph, g: np.ndarray, stopped: np.ndarray,
-                params: GradientParams) -> np.ndarray:
+def quorum_stop(g: np.ndarray, stopped: np.ndarray, params: GradientParams) -> np.ndarray:
     """(n,) bool: the region's cells stopped after this step (quorum sensing).
 
     Args:
-        region: the region's links.
         g: (n, A) counters (UNREACHED where unknown).
         stopped: (n,) bool, stopped before this step.
         params: the module's gradient parameters (``g_max`` set).
     """
     reached = any_nonzero((g >= params.g_max) & (g < UNREACHED))
-    local = reached if params.quorum == "reversible" else stopped | reached
-    hops = params.stop_hops
-    return spread(region, local, hops) if hops != 0 else local
+    return reached if params.quorum == "reversible" else stopped | reached
 
 
 @hookimpl
@@ -780,7 +759,7 @@ def counter_step(region: RegionGraph, g_in: np.ndarray, src_in: np.ndarray,
         if bias is not None:
             scores[rows] += bias[rows]
         _hop_sources(region, sources, scores, hops)
-    stop_out = None if stop_in is None else quorum_stop(region, g, stop_in, params)
+    stop_out = None if stop_in is None else quorum_stop(g, stop_in, params)
     return np.where(g < UNREACHED, g, -1), sources, stop_out
 
 
@@ -821,7 +800,7 @@ def module_rule(params: GradientParams, axes: list[Axis], letters: list[str],
         -1 if params.hops_per_step == "full" else params.hops_per_step,
         params.source_hops_per_step if move_sources else 0,
         _score_plan(axes, tuple(letters)), params.equator_weight, params.g_max,
-        params.quorum == "reversible", -1 if params.stop_hops == "full" else params.stop_hops)
+        params.quorum == "reversible")
 
 
 @hookimpl

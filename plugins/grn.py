@@ -82,18 +82,12 @@ class GRNParams(StrictModel):
     trigger_when: Literal["grown", "always"] = Field(
         default="grown", description="'grown': once no cell of the module can divide; "
         "'always': as soon as cells express the identity.")
-    trigger_patch: int | None = Field(default=None, ge=0, description="Found each "
-        "sub-module on a patch of this many links around the region's outermost cell (the "
-        "one farthest from the module's centre) instead of on the whole region, so that a "
-        "limb starts the same size however many cells its corner region got. None: the "
-        "whole region.")
     trigger_missing: Literal["skip", "nearest"] = Field(
         default="skip", description="A trigger whose identity has no cell when the module "
         "triggers (its corner never formed in a body that grew short on one axis): 'skip' "
         "grows no sub-module there; 'nearest' founds it on the module's cell expressing "
         "that identity most (of those whose own identity triggers nothing, so no other "
-        "limb's region is taken) and the cells within trigger_patch links of it (1 if "
-        "trigger_patch is None).")
+        "limb's region is taken) and the cells linked to it.")
     retrigger: bool = Field(default=False, description="Regrow lost sub-modules: the cells "
                             "linked to a sub-module this module triggered remember it (their "
                             "socket), and a socket whose sub-module was cut away switches to "
@@ -152,7 +146,7 @@ def check_genome(genome) -> list[str] | None:
         params = _params(genome, module)
         if params is None:
             continue
-        where = f"modules.{module}.behaviours.grn"
+        where = f"development.modules.{module}.behaviours.grn"
         letters = [a.source for a in axes_of(genome, module)]
         if not letters and any(not k.startswith("env:") for gene in params.segmentation
                                for k in gene.weights):
@@ -330,9 +324,7 @@ def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.nda
     switched = False
     for gene, target in params.triggers.items():
         chosen = cells[identity == names.index(gene)]
-        if len(chosen) and params.trigger_patch is not None:
-            chosen = stump(ctx, chosen, cells, params.trigger_patch)
-        elif not len(chosen) and params.trigger_missing == "nearest":
+        if not len(chosen) and params.trigger_missing == "nearest":
             chosen = _nearest_patch(ctx, m, cells, params, identity, names.index(gene))
         if not len(chosen):
             continue
@@ -348,7 +340,7 @@ def _nearest_patch(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: 
     """Cells (indices) of module ``m`` that found the sub-module of identity gene
     ``gene`` when no cell has that identity: the free cell (its identity, if any,
     triggers nothing) expressing ``gene`` most, lowest index on a tie, and the free
-    cells within ``params.trigger_patch`` (default 1) links of it."""
+    cells linked to it."""
     names = [g.name for g in params.identity]
     claimed = np.array([names.index(g) for g in params.triggers])
     free = cells[~np.isin(identity, claimed) & (ctx.module[cells] == m)]
@@ -356,8 +348,7 @@ def _nearest_patch(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: 
         return free
     column = ctx.column(expression_column(ctx.genome.module_names[m]))
     level = column[free, len(params.segmentation) + gene]
-    hops = 1 if params.trigger_patch is None else params.trigger_patch
-    return _patch(ctx, free[np.argmax(level)], free, hops)
+    return _patch(ctx, free[np.argmax(level)], free, 1)
 
 
 def _patch(ctx, centre: int, within: np.ndarray, hops: int) -> np.ndarray:

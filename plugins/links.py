@@ -63,7 +63,7 @@ def declare_behaviour() -> Behaviour:
 
 @hookimpl
 def check_genome(genome) -> list[str] | None:
-    params = getattr(genome.plugins, "links", None)
+    params = getattr(genome.development.behaviours, "links", None)
     if params is None or params.backend == "auto":
         return None
     from morphogen.delaunay import resolve
@@ -71,7 +71,7 @@ def check_genome(genome) -> list[str] | None:
     try:
         resolve(params.backend, genome.dimensions)
     except ValueError as exc:
-        return [f"plugins.links.backend: {exc}"]
+        return [f"development.behaviours.links.backend: {exc}"]
     return None
 
 
@@ -84,7 +84,7 @@ def link_cutoff(ctx) -> float | np.ndarray:
 def update_links(ctx) -> LinkGraph | None:
     graph = ctx.graph
     x = ctx.positions
-    skin = ctx.genome.numerics.skin
+    skin = ctx.genome.development.numerics.skin
     if (graph is None or ctx.born or graph.n_cells != ctx.n_cells or skin == 0
             or graph.max_displacement(x, relative=True) > skin):
         inserted = _insert(ctx, graph, x, skin) if ctx.params.births == "insert" else None

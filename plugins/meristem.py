@@ -40,13 +40,15 @@ def compute_fields(ctx) -> None:
         if not can_divide[region].any():   # no cell left to choose from (or none at all)
             continue
         pieces, inner = _region_links(ctx, index, region)
-        if field.leading and ctx.graph.compiled and kernels.products_in_einsum_order():
+        polarity = field.polarity
+        leading = polarity is not None and polarity.leading
+        if leading and ctx.graph.compiled and kernels.products_in_einsum_order():
             tip = kernels.leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
-                                      ctx.column(field.column), field.width, field.radius,
+                                      ctx.column(field.column), field.width, polarity.radius,
                                       pieces, AHEAD_COS)
-        elif field.leading:
+        elif leading:
             tip = leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
-                              ctx.column(field.column), field.width, field.radius, pieces)
+                              ctx.column(field.column), field.width, polarity.radius, pieces)
         else:
             tip = tip_cells(ctx.column(field.column), region, field.width, pieces)
         can_divide &= ~region | tip

@@ -9,7 +9,7 @@ the run's ``ctx``.
 
 A genome's ``path`` is relative and stays inside the run's folder: an
 absolute path or one with ``..`` is refused (GenomeError naming
-``plugins.recorder.path``) unless the caller permits it
+``development.behaviours.recorder.path``) unless the caller permits it
 (``morphogen run --allow-outside-paths``, ``load_genome(...,
 allow_outside_paths=True)``); ``morphogen run --out DIR`` writes it under DIR.
 """
@@ -40,13 +40,14 @@ def declare_behaviour() -> Behaviour:
 @hookimpl
 def check_genome(genome: Any, allow_outside_paths: bool) -> list[str] | None:
     """A genome is data from anyone: its output path stays inside the run's folder."""
-    params = getattr(genome.plugins, "recorder", None)
+    params = getattr(genome.development.behaviours, "recorder", None)
     if params is None or allow_outside_paths:
         return None
     path = PurePath(params.path)
     if path.is_absolute() or PureWindowsPath(params.path).is_absolute() or ".." in path.parts:
-        return [f"plugins.recorder.path: {params.path!r} leaves the run's folder (an absolute "
-                "path or '..'); a genome may only name paths inside the run's --out folder "
+        return [f"development.behaviours.recorder.path: {params.path!r} leaves the run's "
+                "folder (an absolute path or '..'); a genome may only name paths inside the "
+                "run's --out folder "
                 "(run with --allow-outside-paths to permit it)"]
     return None
 

@@ -1,4 +1,4 @@
-"""Structural differentiation: bone, muscle, joint and hoof fields, and the gait.
+"""The genome's ``body`` section: bone, muscle, joint and hoof fields, and muscle groups.
 
 Like the division and type fields, each structural field of a module is a
 Boolean function of the module's local gradients, evaluated at birth (when
@@ -48,7 +48,9 @@ corner). The side is the half of the piece's muscle facing one source of the
 ``sides`` pair of the parent's axes (``F`` or ``B``), split through the
 piece's own axis at birth. Group ``WSF.F`` is the front half of the muscle of
 the leg grown from region WSF. Each group contracts on its own clock (period,
-phase, amplitude, duty from ``gait``): no central controller.
+phase, amplitude, duty from the controller section's ``gait``): no central
+controller. With ``matched_muscle`` every leg of a module is given the same
+number of muscle cells, its own and then the body's flesh at its hip.
 
 The fields are read when the born embryo is compiled to its body
 (:func:`morphogen.physics.compile_body`, through this plugin's part of it in
@@ -67,12 +69,13 @@ import numpy as np
 import scipy.sparse as sp
 from morphogen.plugins.gradients import axes_of, axis_name
 from morphogen.plugins.meristem import region_pieces
-from pydantic import Field, model_validator
+from pydantic import Field, RootModel, model_validator
 from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, hookimpl
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.compile import Tissues
+from morphogen.physics.controller_settings import Gait
 from morphogen.strict import StrictModel
 
 FLESH, BONE, MUSCLE, JOINT, HOOF = 0, 1, 2, 3, 4
@@ -115,40 +118,26 @@ class Term(StrictModel):
         return set(self.weights) | set(self.path or ())
 
 
-class GroupSchedule(StrictModel):
-    """Overrides of the gait for one muscle group."""
+class MatchedMuscle(StrictModel):
+    """Matched leg muscle: every leg of the module gets the same muscle however it grew."""
 
-    period: float | None = Field(default=None, gt=0, description="Seconds per cycle.")
-    phase: float | None = Field(default=None, ge=0, lt=1, description="Start of the "
-                                "contraction, as a fraction of the period.")
-    amplitude: float | None = Field(default=None, ge=0, le=0.9, description="Fractional "
-                                    "shortening of the muscle links' rest length.")
-    duty: float | None = Field(default=None, gt=0, le=1, description="Fraction of the "
-                               "period contracted.")
-
-
-class Gait(StrictModel):
-    """When each muscle group contracts."""
-
-    period: float = Field(default=1.0, gt=0, description="Seconds per cycle.")
-    phase: float = Field(default=0.0, ge=0, lt=1, description="Default phase (fraction of "
-                         "the period).")
-    amplitude: float = Field(default=0.3, ge=0, le=0.9, description="Fractional shortening "
-                             "of a contracted muscle link's rest length.")
-    duty: float = Field(default=0.5, gt=0, le=1, description="Fraction of the period "
-                        "contracted.")
-    groups: dict[str, GroupSchedule] = Field(default_factory=dict, description="Group name "
-                                             "(REGION.SIDE, e.g. 'WSF.F') -> overrides.")
-
-    def schedule(self, group: str) -> dict[str, float]:
-        own = self.groups.get(group, GroupSchedule())
-        return {key: float(getattr(own, key) if getattr(own, key) is not None
-                           else getattr(self, key))
-                for key in ("period", "phase", "amplitude", "duty")}
+    cells: int = Field(default=24, ge=1, le=1000, description="Muscle cells given to every "
+                       "piece of the module (each leg): its own muscle, then the root "
+                       "module's flesh nearest to it, cut in its two sides (two groups of "
+                       "one size); a leg whose muscle borders no root cell keeps its own.")
+    take: Literal["muscle", "socket", "hip"] = Field(default="hip", description=
+        "Where the matched muscle is found: muscle, breadth first from the leg's own muscle "
+        "(its cells linked to the root where it has none) through root cells only; socket, "
+        "the same from its own muscle and every one of its cells linked to the root, so "
+        "that a leg whose muscle lies a joint cell away from the body gets its cells too "
+        "(both cut in sides along the sides direction with the leg's own axis projected "
+        "out); hip, the root flesh cells nearest (straight-line distance, lowest index on "
+        "a tie) to the centre of those same cells, cut in sides along the root's sides "
+        "axis itself, so every hip's muscle is placed and split by the body's frame.")
 
 
-class StructureParams(StrictModel):
-    """Structural fields of a module (evaluated at birth)."""
+class ModuleBody(StrictModel):
+    """Structural fields of a module (evaluated at birth) and how its muscle is grouped."""
 
     bone: list[Term] = Field(default_factory=list, description="Bone field (rigid tissue).")
     joint: list[Term] = Field(default_factory=list, description="Joint field (articulations).")
@@ -161,51 +150,50 @@ class StructureParams(StrictModel):
     sides: tuple[str, str] = Field(default=("F", "B"), description="Pair of the parent "
                                    "module's axes that splits each piece's muscle in two "
                                    "sides.")
-    gait: Gait = Field(default_factory=Gait, description="Contraction schedule of the "
-                       "muscle groups.")
-    reach: int = Field(default=0, ge=0, le=10, description="Hip-spanning muscle: the root "
-                       "module's flesh cells within this many hops (over links through root "
-                       "flesh) of this module's muscle become muscle of the nearest muscle "
-                       "cell's group, so a limb's muscle crosses into the body; 0: off.")
-    muscle_cells: int = Field(default=0, ge=0, le=1000, description="Matched leg muscle: "
-                              "every piece of this module (each leg) is given up to this many "
-                              "muscle cells: its own muscle, then the root module's flesh "
-                              "nearest to it breadth first through root cells only (from its "
-                              "cells linked to the root where it has no muscle); a leg whose "
-                              "muscle borders no root cell keeps its own. The leg's muscle is "
-                              "cut into its two sides at the median along the sides direction "
-                              "(its own axis projected out), two groups of one size; reach is "
-                              "then not used. 0: off.")
-    muscle_from: Literal["muscle", "socket", "hip"] = Field(default="muscle", description=
-        "Where the matched muscle is found: muscle, breadth first from the leg's own muscle "
-        "(its cells linked to the root where it has none); socket, breadth first from its "
-        "own muscle and every one of its cells linked to the root, so that a leg whose "
-        "muscle lies a joint cell away from the body gets its muscle_cells too; hip, the "
-        "root flesh cells nearest (straight-line distance, lowest index on a tie) to the "
-        "centre of those same cells, cut into its two sides along the root's sides axis "
-        "itself (not with the leg's own axis projected out), so every hip's muscle is "
-        "placed and split by the body's frame.")
+    matched_muscle: MatchedMuscle | None = Field(default=None, description="Every leg the "
+                                                 "same muscle; absent: the muscle field's "
+                                                 "cells only.")
+
+
+class BodyPlan(RootModel[dict[str, ModuleBody]]):
+    """The body section: the structural fields of each module that has them, by name."""
+
+    root: dict[str, ModuleBody] = Field(default_factory=dict)
+
+    def get(self, module: str) -> ModuleBody | None:
+        """The fields of ``module``, None when it has none."""
+        return self.root.get(module)
+
+    def __bool__(self) -> bool:
+        return bool(self.root)
 
 
 @hookimpl
 def declare_behaviour() -> Behaviour:
-    return Behaviour(name="structure", params=StructureParams,
-                     description="Bone, joint, muscle and hoof fields from local gradients, "
-                     "muscle groups and their gait (evaluated at birth).")
+    return Behaviour(name="body", params=BodyPlan, scope="section", default=True,
+                     description="The body compiled at birth: each module's bone, joint, "
+                     "muscle and hoof fields from its local gradients, and its muscle "
+                     "groups (module name -> fields).")
 
 
-def _params(genome: Any, module: str) -> StructureParams | None:
-    return getattr(genome.modules[module].behaviours, "structure", None)
+def _params(genome: Any, module: str) -> ModuleBody | None:
+    body = getattr(genome, "body", None)
+    return body.get(module) if body is not None else None
 
 
 @hookimpl
 def check_genome(genome) -> list[str] | None:
     problems = []
+    body = getattr(genome, "body", None)
+    for module in body.root if body is not None else ():
+        if module not in genome.module_names:
+            problems.append(f"body.{module}: {module!r} is not a module "
+                            f"({', '.join(genome.module_names)})")
     for index, module in enumerate(genome.module_names):
         params = _params(genome, module)
         if params is None:
             continue
-        where = f"modules.{module}.behaviours.structure"
+        where = f"body.{module}"
         letters = [a.source for a in axes_of(genome, module)]
         grn = genome.modules[module].behaviours.grn
         identities = [g.name for g in grn.identity] if grn is not None else []
@@ -460,7 +448,7 @@ def muscle_groups(embryo: Any, genome: Any, tissue: np.ndarray
 
 def _group_module(module: np.ndarray, group: np.ndarray, g: int) -> int:
     """The module muscle group ``g`` was made in: the lowest limb module among its
-    cells (a hip-spanning group reaches into the root), else the root (0).
+    cells, else the root (0).
 
     Args:
         module: (N,) module index per cell. group: (N,) muscle group per cell.
@@ -469,26 +457,17 @@ def _group_module(module: np.ndarray, group: np.ndarray, g: int) -> int:
     return int(modules[modules > 0].min()) if (modules > 0).any() else 0
 
 
-def gait_schedules(genome: Any, names: Sequence[str], made_in: Sequence[int]
-                   ) -> list[dict[str, float]]:
-    """The schedules ``genome``'s gaits give the muscle groups ``names``.
-
-    A group takes the gait of the module it was made in (``made_in``: the
-    module index of the limb its muscle grew in; the root's, 0, for the root's
-    own muscle), so that an embryo grown with another gait (or other physics)
-    can be given this genome's: the rest of development never reads the gait.
+def gait_schedules(genome: Any, names: Sequence[str]) -> list[dict[str, float]]:
+    """The schedules the gait of ``genome``'s controller section gives the muscle groups
+    ``names`` (an embryo grown under another genome can be given this one's: development
+    never reads the gait).
 
     Returns:
         One dict (period, phase, amplitude, duty) per name, in order.
     """
-    out = []
-    for name, index in zip(names, made_in, strict=True):
-        params = _params(genome, genome.module_names[index])
-        if params is None:
-            raise ValueError(f"muscle group {name}: module "
-                             f"{genome.module_names[index]!r} has no structure")
-        out.append(params.gait.schedule(name))
-    return out
+    controller = getattr(genome, "controller", None)
+    gait = controller.gait if controller is not None else Gait()
+    return [gait.schedule(name) for name in names]
 
 
 def _region_name(embryo: Any, members: np.ndarray, i: np.ndarray, j: np.ndarray,
@@ -533,95 +512,6 @@ def _sides(embryo: Any, members: np.ndarray, muscle: np.ndarray, sides: tuple[st
     toward_first = (x[chosen] - x[chosen].mean(axis=0)) @ normal >= 0
     side[chosen] = np.where(toward_first, sides[0], sides[1])
     return side
-
-
-def group_reach(embryo: Any, genome: Any, group: np.ndarray, count: int) -> np.ndarray:
-    """(G,) int64 ``reach`` of each of ``count`` muscle groups (``group``: (N,) group of
-    every cell, −1 none): the largest of ``genome``'s modules its cells grew in."""
-    out = np.zeros(count, dtype=np.int64)
-    for g in range(count):
-        for index in np.unique(embryo.module[group == g]):
-            params = _params(genome, genome.module_names[int(index)])
-            out[g] = max(out[g], params.reach if params is not None else 0)
-    return out
-
-
-def spread_muscle(links: np.ndarray, module: np.ndarray, tissue: np.ndarray,
-                  group: np.ndarray, reach: np.ndarray, positions: np.ndarray,
-                  leg: np.ndarray, side: np.ndarray, normal: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Hip-spanning muscle: root flesh near a leg's muscle becomes muscle of that leg.
-
-    Breadth first from every muscle cell whose group has ``reach`` > 0, over
-    links into cells of the root module (module 0, any tissue: the hip's bone
-    socket is crossed): a root flesh cell d hops from the nearest such muscle
-    (d ≤ that group's reach) becomes muscle of that muscle's leg (of several
-    neighbours one layer nearer, the one of lowest index decides:
-    deterministic); bone, joint and hoof stay. Its side is that of the leg's
-    muscle centre it lies on along ``normal`` (the root's ``sides[0]`` →
-    ``sides[1]`` direction): side 0 ahead of the centre, 1 behind, so the
-    front and back of the hip extend the leg's two groups.
-
-    Args:
-        links: (E, 2) cell indices. module: (N,) module index of each cell.
-        tissue: (N,) int8 tissue codes. group: (N,) int64 muscle group (−1 none).
-        reach: (G,) int64 hops per group. positions: (N, D) cell centres.
-        leg: (G,) int64 label of the leg (limb) each group belongs to.
-        side: (G,) int64 side of each group (0 or 1). normal: (D,) direction.
-
-    Returns:
-        (N,) int8 tissue and (N,) int64 muscle group, new arrays.
-    """
-    tissue, group = tissue.copy(), group.copy()
-    mine = group >= 0
-    legs = int(leg.max()) + 1 if len(leg) else 0
-    centre = np.zeros((legs, positions.shape[1]))
-    for k in range(legs):
-        centre[k] = positions[mine & (leg[np.maximum(group, 0)] == k)].mean(axis=0)
-    by_side = np.full((legs, 2), -1, dtype=np.int64)
-    for g in range(len(leg))[::-1]:
-        by_side[leg[g], side[g]] = g
-    depth = np.where(mine & (reach[np.maximum(group, 0)] > 0), 0, -1)
-    carry = np.where(depth == 0, reach[np.maximum(group, 0)], 0)
-    reached = np.where(mine, group, -1)
-    frontier = depth == 0
-    both = np.concatenate([links, links[:, ::-1]])
-    d = 0
-    while frontier.any():
-        a, b = both[:, 0], both[:, 1]
-        go = frontier[a] & (depth[a] < carry[a]) & (depth[b] < 0) & (module[b] == 0)
-        a, b = a[go], b[go]
-        if not len(b):
-            break
-        order = np.lexsort((a, b))
-        a, b = a[order], b[order]
-        first = np.r_[True, b[1:] != b[:-1]]
-        d += 1
-        new = b[first]
-        carry[new], depth[new], reached[new] = carry[a[first]], d, reached[a[first]]
-        flesh = new[tissue[new] == FLESH]
-        k = leg[reached[flesh]]
-        behind = ((positions[flesh] - centre[k]) @ normal < 0).astype(np.int64)
-        chosen = by_side[k, behind]
-        group[flesh] = np.where(chosen >= 0, chosen, reached[flesh])
-        tissue[flesh] = MUSCLE
-        frontier = np.zeros(len(tissue), dtype=bool)
-        frontier[new] = True
-    return tissue, group
-
-
-def _legs_and_sides(embryo: Any, genome: Any, names: list[str]
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(G,) leg label and (G,) side (0: the first of its module's ``sides``, 1: the
-    second) of each muscle group named ``REGION.SIDE``, and the (D,) direction from
-    the root's first side source to its second (zeros without those sources)."""
-    leg = np.unique([name.rpartition(".")[0] for name in names],
-                    return_inverse=True)[1].astype(np.int64).reshape(-1)
-    found = (_params(genome, name) for name in genome.module_names)
-    first = next((p.sides for p in found if p is not None), ("F", "B"))
-    side = np.array([0 if name.rpartition(".")[2] == first[0] else 1 for name in names],
-                    dtype=np.int64)
-    return leg, side, _side_direction(embryo, first)
 
 
 def _side_direction(embryo: Any, sides: Sequence[str]) -> np.ndarray:
@@ -675,13 +565,13 @@ def _without_axis(direction: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def matched_muscle(embryo: Any, genome: Any, tissue: np.ndarray, group: np.ndarray,
                    names: list[str]) -> tuple[np.ndarray, np.ndarray, list[str], list[int]]:
-    """Every leg of a module with ``muscle_cells`` > 0 gets that many muscle cells in two
-    groups of one size (see :class:`StructureParams`).
+    """Every leg of a module with ``matched_muscle`` gets its ``cells`` muscle cells in
+    two groups of one size (see :class:`MatchedMuscle`).
 
     Returns:
         The (N,) tissue and (N,) group (new arrays), the group names (legs without
-        ``muscle_cells`` keep theirs; empty groups dropped) and the module index
-        each group's gait comes from (:func:`gait_schedules` reads it).
+        ``matched_muscle`` keep theirs; empty groups dropped) and the module index
+        each group was made in.
     """
     root = genome.module_names[0]
     tissue, group = tissue.copy(), group.copy()
@@ -698,27 +588,28 @@ def matched_muscle(embryo: Any, genome: Any, tissue: np.ndarray, group: np.ndarr
     for index, module in enumerate(genome.module_names):
         params = _params(genome, module)
         region = embryo.module == index
-        if not index or params is None or not params.muscle_cells or not region.any():
+        if not index or params is None or params.matched_muscle is None or not region.any():
             continue
+        take, cells = params.matched_muscle.take, params.matched_muscle.cells
         sides_direction = _side_direction(embryo, params.sides)
         piece = pieces(embryo.links, region)
         for label in np.unique(piece[region]):
             members = region & (piece == label)
             own = members & (tissue == MUSCLE)
             socket = members & linked_to_root
-            start = np.flatnonzero(own | socket if params.muscle_from in ("socket", "hip")
+            start = np.flatnonzero(own | socket if take in ("socket", "hip")
                                    else own if own.any() else socket)
-            need = params.muscle_cells - int(own.sum())
+            need = cells - int(own.sum())
             free = root_cells & (tissue == FLESH)
             found = (_nearest(x, free, x[start].mean(axis=0), need)
-                     if params.muscle_from == "hip"
+                     if take == "hip"
                      else _nearest_by_hops(ptr, ind, root_cells, free, start, need))
             chosen = np.flatnonzero(own).tolist() + found
             picked = np.array(sorted(chosen), dtype=np.int64)
             if not len(picked):
                 continue
             tissue[picked] = MUSCLE
-            normal = (sides_direction if params.muscle_from == "hip"
+            normal = (sides_direction if take == "hip"
                       else _without_axis(sides_direction, x[np.flatnonzero(members)]))
             ahead = (x[picked] - x[picked].mean(axis=0)) @ normal
             order = picked[np.lexsort((picked, -ahead))]
@@ -760,18 +651,11 @@ def born_tissues(embryo: Any, genome: Any) -> Tissues | None:
     tissue = tissues(embryo, genome)
     group, names = muscle_groups(embryo, genome, tissue)
     recorded: dict[str, Any] = {}
-    if any(p is not None and p.muscle_cells
+    if any(p is not None and p.matched_muscle is not None
            for p in (_params(genome, m) for m in genome.module_names)):
         tissue, group, names, made_in = matched_muscle(embryo, genome, tissue, group, names)
         recorded["group_modules"] = made_in
-    else:
-        reach = group_reach(embryo, genome, group, len(names))
-        if reach.any():
-            tissue, group = spread_muscle(embryo.links, embryo.module, tissue, group, reach,
-                                          embryo.positions,
-                                          *_legs_and_sides(embryo, genome, names))
-        made_in = [_group_module(embryo.module, group, g) for g in range(len(names))]
-    schedules = gait_schedules(genome, names, made_in)
+    schedules = gait_schedules(genome, names)
     report = {
         "tissues": {name: int((tissue == code).sum()) for code, name in enumerate(TISSUES)},
         "muscle_groups": names,

@@ -9,6 +9,8 @@ import pytest
 import morphogen
 
 pytest_plugins = ["pytester"]
+#: genome files kept as data (version-1 genomes of earlier commits, for test_migrate)
+collect_ignore = ["data"]
 
 ROOT = Path(__file__).resolve().parents[1]
 GENOMES = ROOT / "genomes"

@@ -108,9 +108,8 @@ def test_reversible_quorum_lets_stopped_cells_divide_again():
     stopped = np.array([True, False, True])
     once = GradientParams(g_max=5)
     again = GradientParams(g_max=5, quorum="reversible")
-    region = None  # stop_hops 0: the region's links are not read
-    assert quorum_stop(region, g, stopped, once).tolist() == [True, True, True]
-    assert quorum_stop(region, g, stopped, again).tolist() == [False, True, True]
+    assert quorum_stop(g, stopped, once).tolist() == [True, True, True]
+    assert quorum_stop(g, stopped, again).tolist() == [False, True, True]
 
 
 def test_an_ablated_limb_regrows_from_its_socket():

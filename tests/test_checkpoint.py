@@ -42,7 +42,7 @@ def _same_embryo(a: Path, b: Path) -> None:
 ])
 def test_a_resumed_run_is_the_uninterrupted_run_in_process(tmp_path, genome, settle, every):
     data = yaml.safe_load((ROOT / genome).read_text())
-    data.setdefault("numerics", {})["settle"] = settle
+    data["development"].setdefault("numerics", {})["settle"] = settle
     whole = Simulation(data, seed=3).run()
     path = tmp_path / "checkpoint.npz"
     stopped = Simulation(data, seed=3)
@@ -61,8 +61,8 @@ def test_a_resumed_run_is_the_uninterrupted_run_in_process(tmp_path, genome, set
 
 def test_rkc_resumes_with_its_spectral_estimate(tmp_path):
     data = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
-    data["numerics"] = {"method": "rkc", "dt": 0.5}
-    data["run"]["max_cells"] = 200
+    data["development"]["numerics"] = {"method": "rkc", "dt": 0.5}
+    data["development"].setdefault("limits", {})["max_cells"] = 200
     whole = Simulation(data, seed=1).run(steps=160)
     path = tmp_path / "c.npz"
     Simulation(data, seed=1).run(steps=110, checkpoint_every=50, checkpoint_path=str(path))

@@ -25,9 +25,10 @@ EMBRYO_HOOKS = ("on_finish", "body_tissues")
 
 
 def _muscle_blob() -> dict:
-    """A small 3D genome whose structure block makes every linked cell muscle."""
-    return small_genome(3, n_cells=27, behaviours={
-        "structure": {"muscle": [{"borders": ["tissue"]}], "gait": {"period": 0.7}}})
+    """A small 3D genome whose body section makes every linked cell muscle."""
+    return {**small_genome(3, n_cells=27),
+            "body": {"tissue": {"muscle": [{"borders": ["tissue"]}]}},
+            "controller": {"gait": {"period": 0.7}}}
 
 
 def test_compiling_leaves_the_developed_embryo_as_it_was(quadruped0):
@@ -58,8 +59,7 @@ def test_the_compiled_columns_are_those_of_the_body(quadruped0):
 
 def test_a_body_compiled_under_another_gait_takes_its_schedules(quadruped0):
     data = yaml.safe_load(QUADRUPED.read_text())
-    for limb in ("short_limb", "long_limb"):
-        data["modules"][limb]["behaviours"]["structure"]["gait"]["period"] = 0.37
+    data["controller"]["gait"]["period"] = 0.37
     slower = compile_body(quadruped0, load_genome(data))
     own = compile_body(quadruped0)
     assert np.array_equal(slower.tissue, own.tissue)
@@ -68,7 +68,7 @@ def test_a_body_compiled_under_another_gait_takes_its_schedules(quadruped0):
     assert {s.period for s in own.schedules} != {0.37}
 
 
-def test_a_small_genome_s_tissues_and_gait_come_from_its_structure_block():
+def test_a_small_genome_s_tissues_and_gait_come_from_its_body_and_controller():
     embryo = morphogen.develop(_muscle_blob(), seed=0)
     found = compile_tissues(embryo)
     assert isinstance(found, Tissues)
@@ -82,7 +82,7 @@ def test_a_small_genome_s_tissues_and_gait_come_from_its_structure_block():
 def test_an_embryo_without_tissues_is_refused_by_name():
     embryo = morphogen.develop(small_genome(3), seed=0)
     assert compile_tissues(embryo) is None
-    with pytest.raises(MorphogenError, match="structure plugin"):
+    with pytest.raises(MorphogenError, match="body section"):
         compile_body(embryo)
     with pytest.raises(MorphogenError, match="3D"):
         compile_body(morphogen.develop(small_genome(2), seed=0))

@@ -30,7 +30,8 @@ from morphogen.physics.controller import (
     build_controllers,
     chosen_controllers,
 )
-from morphogen.physics.gait import GaitClock, soft_start
+from morphogen.physics.controller_settings import ControllerSettings
+from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
 from morphogen.physics.legs import find_legs
 from morphogen.physics.plan import make_plan
@@ -39,12 +40,16 @@ from morphogen.physics.sensing import BodySensing, controller_context
 from morphogen.physics.testing import quadruped
 
 ROOT = Path(__file__).resolve().parents[1]
-SHOD = PhysicsSettings(horseshoe=2.0, hoof_grip=2.0, hoof_glide=0.25, placement="upright")
+SHOD = PhysicsSettings(horseshoe=2.0, placement="upright")
+RATCHET = ControllerSettings(hooves={"kind": "ratchet", "grip": 2.0, "glide": 0.25})
+FEEDBACK = ControllerSettings(legs={"kind": "load_feedback", "gain": 1.0})
 
 
-def _context(settings: PhysicsSettings = SHOD, body=None, hooves: int = 4) -> ControllerContext:
+def _context(settings: PhysicsSettings = SHOD, body=None, hooves: int = 4,
+             controller: ControllerSettings = RATCHET) -> ControllerContext:
     body = body if body is not None else quadruped()
-    return ControllerContext(body=body, settings=settings, dt=settings.dt, weight=10.0,
+    return ControllerContext(body=body, settings=settings, controller=controller,
+                             dt=settings.dt, weight=10.0,
                              hoof_cells=tuple(np.array([k]) for k in range(hooves)))
 
 
@@ -63,24 +68,22 @@ def test_the_ratchet_grips_a_hoof_sliding_backwards_and_glides_one_moving_ahead(
 
 
 def test_the_gait_clock_reads_every_schedule_at_the_time():
-    context = _context(PhysicsSettings(muscle_start=1.0, gravity_ramp=0.5))
+    context = _context(controller=ControllerSettings(gait={"ramp": 0.3}))
     gait = GaitClock(context)
     for t in (0.0, 0.6, 1.3, 2.9):
         out = gait.act(Sensors.given(t))
-        expected = [s.activation(t, context.settings.muscle_ramp)
-                    for s in context.body.schedules]
+        expected = [s.activation(t, 0.3) for s in context.body.schedules]
         assert out.activation.tolist() == expected
-        assert out.strength == soft_start(t, context.settings)
-        assert out.hoof_friction is None
-    assert soft_start(0.4, context.settings) == 0.0 and soft_start(1.5, context.settings) == 1.0
+        assert out.strength == 1.0 and out.hoof_friction is None
+    assert expected != [s.activation(2.9, 0.1) for s in context.body.schedules]
 
 
 def test_load_feedback_holds_a_loaded_leg_in_its_stroke_and_lets_an_unloaded_one_run():
     schedules = tuple(MuscleSchedule(1.0, 0.25, 0.3, 0.5) for _ in range(8))
     body = quadruped(schedules=schedules)
     legs = find_legs(body)
-    settings = PhysicsSettings(load_feedback=1.0)
-    context = _context(settings, body)
+    settings = PhysicsSettings()
+    context = _context(settings, body, controller=FEEDBACK)
     share = context.weight / legs.count
     free, held = LoadFeedback(context), LoadFeedback(context)
     dt = settings.dt
@@ -94,25 +97,25 @@ def test_load_feedback_holds_a_loaded_leg_in_its_stroke_and_lets_an_unloaded_one
         later_held = held.act(Sensors.given(k * dt, leg_load=np.full(4, share)))
     assert free.clock == pytest.approx(start + 29 * dt)
     assert held.clock == pytest.approx(np.full(4, start))
-    expected = [s.activation(start + 29 * dt, settings.muscle_ramp) for s in schedules]
+    expected = [s.activation(start + 29 * dt, FEEDBACK.gait.ramp) for s in schedules]
     assert later_free.activation == pytest.approx(expected)
     assert later_held.activation.tolist() == pytest.approx(first_free.activation.tolist())
 
 
 def test_without_gain_load_feedback_is_the_open_loop_gait():
-    context = _context(PhysicsSettings())
+    context = _context(PhysicsSettings(), controller=ControllerSettings())
     plain, gait = LoadFeedback(context), GaitClock(context)
     for t in (0.0, 0.7, 1.9):
         sensors = Sensors.given(t)   # no load read: none given
         assert plain.act(sensors).activation.tolist() == gait.act(sensors).activation.tolist()
 
 
-def test_the_genome_s_physics_section_chooses_the_built_in_controllers():
-    assert chosen_controllers(PhysicsSettings()) == ("gait",)
-    assert chosen_controllers(PhysicsSettings(load_feedback=0.5)) == ("load_feedback",)
-    assert chosen_controllers(SHOD) == ("gait", "ratchet")
-    assert chosen_controllers(SHOD, muscles=False) == ("ratchet",)
-    assert chosen_controllers(PhysicsSettings(), muscles=False) == ()
+def test_the_genome_s_controller_section_chooses_the_built_in_controllers():
+    assert chosen_controllers(ControllerSettings()) == ("gait",)
+    assert chosen_controllers(FEEDBACK) == ("load_feedback",)
+    assert chosen_controllers(RATCHET) == ("gait", "ratchet")
+    assert chosen_controllers(RATCHET, muscles=False) == ("ratchet",)
+    assert chosen_controllers(ControllerSettings(), muscles=False) == ()
 
 
 def test_two_controllers_may_not_give_one_output():
@@ -201,11 +204,11 @@ def test_an_unknown_controller_is_refused_before_the_run():
 
 def test_the_sensors_read_a_standing_body_and_change_nothing_of_a_run():
     body = quadruped()
-    walking = behave(body, "floor", seconds=1.0, seed=1, settings=SHOD,
+    walking = behave(body, "floor", seconds=1.0, seed=1, settings=SHOD, controller=RATCHET,
                      controllers=["gait", "ratchet", "listen"], plugins=[Listener()])
-    plain = behave(body, "floor", seconds=1.0, seed=1, settings=SHOD)
+    plain = behave(body, "floor", seconds=1.0, seed=1, settings=SHOD, controller=RATCHET)
     np.testing.assert_array_equal(walking.com, plain.com)   # reading is not acting
-    listener, upright = Listener(), PhysicsSettings(placement="upright")
+    listener, upright = Listener(), PhysicsSettings(placement="upright", horseshoe=1.0)
     standing = behave(body, "floor", seconds=1.0, seed=1, settings=upright,
                       controllers=["listen"], plugins=[listener])
     limp = behave(body, "floor", seconds=1.0, seed=1, settings=upright, muscles=False)
@@ -222,8 +225,8 @@ def test_the_sensors_read_a_standing_body_and_change_nothing_of_a_run():
     assert np.isfinite(last["joint_angle"]).all() and np.abs(last["joint_angle"]).max() < 0.5
     assert last["hoof_load"].shape == (0,)   # no hoof is rigid with its leg (horseshoe 1)
     shod = Listener()
-    behave(body, "floor", seconds=0.5, seed=1, settings=SHOD, muscles=False,
-           controllers=["ratchet", "listen"], plugins=[shod])
+    behave(body, "floor", seconds=0.5, seed=1, settings=SHOD, controller=RATCHET,
+           muscles=False, controllers=["ratchet", "listen"], plugins=[shod])
     # with horseshoes the synthetic body's feet fuse in pairs (their hooves touch): two hooves
     hooves = shod.frames[-1]
     assert hooves["hoof_load"].shape == (2,) and hooves["hoof_contact"].all()
@@ -231,9 +234,9 @@ def test_the_sensors_read_a_standing_body_and_change_nothing_of_a_run():
 
 
 def test_the_joint_angle_is_a_leg_s_turn_against_the_body_about_its_lateral_axis():
-    body, upright = quadruped(), PhysicsSettings(placement="upright")
+    body, upright = quadruped(), PhysicsSettings(placement="upright", horseshoe=1.0)
     plan = make_plan(body, upright, dissolve_flesh=False, rng=np.random.default_rng(0))
-    context = controller_context(body, plan, upright, 9.81)
+    context = controller_context(body, plan, upright, ControllerSettings(), 9.81)
     turned: dict[int, np.ndarray] = {}
 
     class StillWorld:
@@ -272,5 +275,5 @@ def test_the_backend_holds_no_controller_logic():
     names = {n.id for n in ast.walk(ast.parse(source)) if isinstance(n, ast.Name)} | {
         n.attr for n in ast.walk(ast.parse(source)) if isinstance(n, ast.Attribute)}
     decided = {"hoof_grip", "hoof_glide", "ratchet", "load_feedback", "schedules",
-               "activation", "muscle_start", "muscle_ramp", "forward"}
+               "activation", "grip", "glide", "gain", "ramp", "forward"}
     assert not names & decided, f"bullet.py reads {sorted(names & decided)}"

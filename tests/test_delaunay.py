@@ -101,7 +101,7 @@ def test_a_2d_genome_asking_for_tetgen_is_refused():
     from morphogen.errors import GenomeError
     from morphogen.genome import load_genome
 
-    with pytest.raises(GenomeError, match=r"plugins\.links\.backend"):
+    with pytest.raises(GenomeError, match=r"development\.behaviours\.links\.backend"):
         load_genome({"dimensions": 2, "modules": {"body": {"sa": {
             "d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5,
             "k": 1.0, "gamma": 1.0}}}, "plugins": {"links": {"backend": "tetgen"}}})
@@ -115,8 +115,11 @@ def test_both_backends_grow_the_same_embryo():
 
     with open("genomes/blob.yaml") as f:
         genome = yaml.safe_load(f)
-    grown = {backend: morphogen.develop({**genome, "plugins": {"links": {"backend": backend}}},
-                                        seed=1, steps=150)
+    def with_backend(backend: str) -> dict:
+        links = {"links": {"backend": backend}}
+        return {**genome, "development": {**genome["development"], "behaviours": links}}
+
+    grown = {backend: morphogen.develop(with_backend(backend), seed=1, steps=150)
              for backend in ("qhull", "tetgen")}
     np.testing.assert_array_equal(grown["qhull"].positions, grown["tetgen"].positions)
     np.testing.assert_array_equal(grown["qhull"].links, grown["tetgen"].links)

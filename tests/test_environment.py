@@ -28,9 +28,9 @@ def obstacles(world=WORLD):
 def blob(cells: int = 150, world=WORLD, method: str = "euler") -> dict:
     genome = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
     genome.pop("expect")
-    genome["run"].update(max_cells=cells, max_steps=700)
-    genome["numerics"]["method"] = method
-    genome["plugins"] = {"environment": world}
+    genome["development"].setdefault("limits", {}).update(max_cells=cells, max_steps=700)
+    genome["development"].setdefault("numerics", {})["method"] = method
+    genome["development"]["behaviours"] = {"environment": world}
     return genome
 
 
@@ -148,12 +148,15 @@ def test_cells_sense_a_signal_and_legs_grow_toward_it(monkeypatch):
 
 def test_a_heading_may_read_only_signals_the_environment_has(tmp_path):
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
-    genome["modules"]["long_limb"]["division"]["heading"]["env:heat"] = -1.0
-    genome["modules"]["long_limb"]["division"]["heading_frame"] = "gradient"  # reads signals
-    genome["plugins"] = {"environment": {"signals": [{"name": "light", "at": [0, 0, 9]}]}}
-    with pytest.raises(morphogen.GenomeError, match=r"long_limb\.division\.heading: 'env:heat'"):
+    polarity = genome["development"]["modules"]["long_limb"]["division"]["polarity"]
+    polarity["heading"]["env:heat"] = -1.0
+    polarity["frame"] = "gradient"  # reads signals
+    signals = [{"name": "light", "at": [0, 0, 9]}]
+    genome["development"]["behaviours"] = {"environment": {"signals": signals}}
+    with pytest.raises(morphogen.GenomeError,
+                       match=r"long_limb\.division\.polarity\.heading: 'env:heat'"):
         morphogen.load_genome(genome)
-    genome["plugins"]["environment"]["signals"].append({"name": "light", "at": [1, 0]})
+    signals.append({"name": "light", "at": [1, 0]})
     with pytest.raises(morphogen.GenomeError, match=r"signals\.1\.at: has 2 numbers"):
         morphogen.load_genome(genome)
 
@@ -169,7 +172,7 @@ def test_the_signal_column_is_each_cells_distance_to_it():
 def test_the_grn_reads_a_signal_as_an_input():
     world = {"signals": [{"name": "light", "at": [30.0, 0, 0]}]}
     genome = blob(cells=150, world=world)
-    genome["modules"]["body"]["behaviours"] = {"grn": {
+    genome["development"]["modules"]["body"]["behaviours"] = {"grn": {
         "segmentation": [{"name": "lit", "weights": {"env:light": -1.0}, "threshold": -30.0}],
         "identity": [{"name": "near", "all_of": ["lit"]}, {"name": "far", "all_of": ["!lit"]}]}}
     embryo = morphogen.develop(genome, seed=0, steps=300)
@@ -178,7 +181,7 @@ def test_the_grn_reads_a_signal_as_an_input():
     # cells move a little after the last expression stage of the run
     assert 0.2 < near.mean() < 0.8
     assert distance[near].max() < 30.5 and distance[~near].min() > 29.5
-    genome["modules"]["body"]["behaviours"]["grn"]["segmentation"][0]["weights"] = {
+    genome["development"]["modules"]["body"]["behaviours"]["grn"]["segmentation"][0]["weights"] = {
         "env:heat": 1.0}
     with pytest.raises(morphogen.GenomeError,
                        match=r"segmentation\.0\.weights: 'env:heat' is not a signal"):

@@ -44,16 +44,17 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 # --- genes ----------------------------------------------------------------------
 
-def test_default_genes_are_the_gait_and_stiffnesses_tied_through_anchors(quadruped_data):
+def test_default_genes_are_the_gait_and_the_stiffnesses(quadruped_data):
     genes = find_genes(quadruped_data)
     names = [g.name for g in genes]
-    # period, amplitude, 8 groups x (phase, duty), 3 stiffnesses; the two limbs share
-    # their gait through the YAML anchor, so each is one gene written to both limbs
-    assert len(genes) == 2 + 16 + 3
+    # the gait's period, amplitude and duty (defaults the file leaves out), the phase of
+    # each of the 4 groups it writes, and the 4 tissue stiffnesses (defaults too)
+    assert names[:3] == ["controller.gait.period", "controller.gait.amplitude",
+                         "controller.gait.duty"]
+    assert len(genes) == 3 + 4 + 4
     period = genes[0]
-    assert period.paths == ("modules.short_limb.behaviours.structure.gait.period",
-                            "modules.long_limb.behaviours.structure.gait.period")
-    base = get_path(quadruped_data, period.paths[0])   # as the file has it
+    assert period.paths == ("controller.gait.period",)
+    base = 0.25   # the default gait's
     assert (period.base, period.lo, period.hi) == (base, base / 2, 2 * base)
     phase = next(g for g in genes if g.name.endswith("[WSF.B].phase"))
     assert (phase.base, phase.lo, phase.hi) == (0.5, 0.0, 0.99)
@@ -62,15 +63,16 @@ def test_default_genes_are_the_gait_and_stiffnesses_tied_through_anchors(quadrup
 
 
 def test_param_patterns_and_ranges(quadruped_data):
-    genes = find_genes(quadruped_data, [parse_param("modules.body.sa.p=0.01:0.2"),
+    genes = find_genes(quadruped_data, [parse_param("development.modules.body.sa.p=0.01:0.2"),
                                         parse_param("physics.cell_mass")])
     assert [(g.name, g.lo, g.hi) for g in genes] == [
-        ("modules.body.sa.p", 0.01, 0.2), ("physics.cell_mass", 0.015, 0.045)]
+        ("development.modules.body.sa.p", 0.01, 0.2), ("physics.cell_mass", 0.015, 0.045)]
     for bad, what in [("x=1:0", "LO < HI"), ("x=a:b", "LO < HI"), ("=1:2", "PATTERN")]:
         with pytest.raises(UsageError, match=what):
             parse_param(bad)
-    with pytest.raises(UsageError, match="matches no number written as a float"):
-        find_genes(quadruped_data, [parse_param("modules.body.behaviours.gradients.g_max")])
+    with pytest.raises(UsageError, match="matches no float of the genome"):
+        find_genes(quadruped_data,
+                   [parse_param("development.modules.body.behaviours.gradients.g_max")])
 
 
 # --- body-plan mutations --------------------------------------------------------
@@ -93,7 +95,7 @@ def test_every_body_plan_operator_gives_a_valid_genome(quadruped_data):
         data = plain(base)
         new.apply(data)
         load_genome(data)   # valid
-        triggers = get_path(data, "modules.body.behaviours.grn.triggers")
+        triggers = get_path(data, "development.modules.body.behaviours.grn.triggers")
         if op == "add":
             assert len(triggers) == 5
         if op == "remove":
@@ -102,9 +104,9 @@ def test_every_body_plan_operator_gives_a_valid_genome(quadruped_data):
             (old, region), = new.renames
             assert old not in triggers and region in triggers
             assert sum(a != b for a, b in zip(old, region, strict=True)) == 1
-            groups = get_path(data, "modules.short_limb.behaviours.structure.gait.groups")
-            assert f"{region}.F" in groups and f"{old}.F" not in groups, \
-                "the moved leg keeps its gait"
+            groups = get_path(data, "controller.gait.groups")
+            legs = {name.rpartition(".")[0] for name in groups}
+            assert region in legs and old not in legs, "the moved leg keeps its gait"
         if op in ("limb_size", "body_size"):
             changed = [m for (m, g), (_, g0) in zip(new.g_max, plan.g_max, strict=True)
                        if g != g0]
@@ -168,7 +170,7 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
 def test_cli_evolve_bad_input_exits_2(small_genome, tmp_path, capsys):
     from morphogen.cli import main
 
-    cases = [(["--param", "physics.nothing_here"], "matches no number"),
+    cases = [(["--param", "physics.nothing_here"], "matches no float"),
              (["--param", "physics.cell_mass=2:1"], "LO < HI"),
              (["--structure-rate", "1.5"], "--structure-rate must be in [0, 1]"),
              (["--task", "fly"], "not a task"),
@@ -226,8 +228,9 @@ def test_a_worker_grows_a_seed_once_while_only_gaits_and_physics_vary():
 
     data = yaml.safe_load(QUADRUPED.read_text().replace("gradients: {g_max: 6}",
                                                         "gradients: {g_max: 5}"))
-    assert data["modules"]["body"]["behaviours"]["gradients"]["g_max"] == 5  # legged, 249 cells
-    gait = ("modules.short_limb.behaviours.structure.gait.period", 0.3)
+    body = data["development"]["modules"]["body"]
+    assert body["behaviours"]["gradients"]["g_max"] == 5  # legged, 249 cells
+    gait = ("controller.gait.period", 0.3)
     stiff = ("physics.muscle_stiffness", 15000.0)
 
     def spec(*overrides):
@@ -245,6 +248,6 @@ def test_a_worker_grows_a_seed_once_while_only_gaits_and_physics_vary():
     assert {k: v for k, v in reborn.items() if k not in timed} == \
         {k: v for k, v in grown.items() if k not in timed}
     assert reborn["distance"] != base["distance"]  # its own gait and physics did behave
-    ev.evaluate_spec(spec(("modules.body.behaviours.gradients.g_max", 4)))
+    ev.evaluate_spec(spec(("development.modules.body.behaviours.gradients.g_max", 4)))
     assert len(ev._BORN) == 2  # a development gene: grown anew
     ev._BORN.clear()

@@ -28,7 +28,7 @@ def small_blob(tmp_path: Path, checks: list, name: str = "small", cells: int = 4
     """A fast genome (a blob of ``cells`` cells) with an expect: block."""
     genome = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
     genome["name"] = name
-    genome["run"]["max_cells"] = cells
+    genome["development"].setdefault("limits", {})["max_cells"] = cells
     genome["expect"] = {"seeds": seeds, "checks": checks}
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(genome, sort_keys=False))
@@ -152,7 +152,7 @@ def test_a_snapshot_reports_exactly_the_genome_that_changed(tmp_path, capsys):
     assert main(["test", str(a), str(b), "--snapshot", str(snap)]) == 0
     assert capsys.readouterr().out.count("snapshot written") == 2
     g = yaml.safe_load(b.read_text())
-    g["run"]["max_cells"] = 45
+    g["development"].setdefault("limits", {})["max_cells"] = 45
     b.write_text(yaml.safe_dump(g))
     assert main(["test", str(a), str(b), "--snapshot", str(snap)]) == 0
     out = capsys.readouterr().out

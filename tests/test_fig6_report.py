@@ -15,6 +15,7 @@ fig6_report = load_tool("fig6_report")
 
 
 def test_the_report_of_the_shipped_sweep_agrees_with_its_rows(tmp_path, capsys):
+    # the sweep of the version-1 quadruped: its columns name version-1 paths
     shutil.copy(ROOT / "docs" / "fig6_results.csv", tmp_path / "results.csv")
     assert fig6_report.main([str(tmp_path)]) == 0
     for name in ("fig6_heatmaps.png", "fig6_lines.png"):
@@ -25,13 +26,13 @@ def test_the_report_of_the_shipped_sweep_agrees_with_its_rows(tmp_path, capsys):
         rows = [r for r in csv.DictReader(f) if r["status"] == "ok"]
     assert text.startswith(f"{len(rows)} successful evaluations")
     mine = [float(r["fitness"]) for r in rows
-            if r[fig6_report.BODY] == "8" and r[fig6_report.LIMB] == "14"]
+            if r[fig6_report.BODY_V1] == "8" and r[fig6_report.LIMB_V1] == "14"]
     line = next(x for x in text.splitlines() if x.startswith("| 8 |"))
     assert line.split(" | ")[5].startswith(f"{sum(mine) / len(mine):.2f} ± ")
 
     from scipy import stats
 
-    rho, p = stats.spearmanr([int(r[fig6_report.BODY]) for r in rows],
+    rho, p = stats.spearmanr([int(r[fig6_report.BODY_V1]) for r in rows],
                              [float(r["fitness"]) for r in rows])
     assert f"Spearman rho = {rho:+.2f}, p = {p:.2g} (n = {len(rows)})" in text
 

@@ -27,7 +27,7 @@ def test_a_folder_a_live_run_holds_is_refused_and_a_killed_run_frees_it(tmp_path
     holder = paused_run.start(tmp_path / "marker", "step:5", [*run, "--out", str(out)])
     try:
         others = [[*run, "--out", str(out)], [*run, "--resume", str(out)],
-                  ["sweep", BLOB, "--vary", "modules.body.sa.p=0.1", "--out", str(out)],
+                  ["sweep", BLOB, "--vary", "development.modules.body.sa.p=0.1", "--out", str(out)],
                   ["evolve", BLOB, "--budget", "4", "--out", str(out)]]
         for command in others:
             assert main(command) == 2, command

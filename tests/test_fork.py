@@ -18,9 +18,9 @@ from morphogen.search.paths import apply_overrides, parse_vary
 from morphogen.search.sweep import families, fork_axes, grid
 
 QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
-BODY = "modules.body.behaviours.gradients.g_max"
-SHORT = "modules.short_limb.behaviours.gradients.g_max"
-LONG = "modules.long_limb.behaviours.gradients.g_max"
+BODY = "development.modules.body.behaviours.gradients.g_max"
+SHORT = "development.modules.short_limb.behaviours.gradients.g_max"
+LONG = "development.modules.long_limb.behaviours.gradients.g_max"
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def test_only_non_root_modules_outside_their_sa_may_differ(quadruped):
     assert fork.forkable_modules([base, base]) == ()
     refused = {
         "root module 'body'": [(BODY, 6)],
-        "modules.short_limb.sa": [("modules.short_limb.sa.r_c", 0.55)],
+        "development.modules.short_limb.sa": [("development.modules.short_limb.sa.r_c", 0.55)],
         "'physics'": [("physics.cell_mass", 0.05)],
     }
     for words, overrides in refused.items():
@@ -99,7 +99,7 @@ def test_a_family_evaluation_gives_the_rows_of_lone_evaluations(quadruped):
 def test_a_sweep_forks_along_limb_axes_only(quadruped):
     body = parse_vary(f"{BODY}=4,5")
     limbs = parse_vary(f"{SHORT}+{LONG}=3/4,5/6,7/8")
-    sa = parse_vary("modules.short_limb.sa.r_c=0.5,0.6")
+    sa = parse_vary("development.modules.short_limb.sa.r_c=0.5,0.6")
     assert fork_axes(quadruped, [body, limbs, sa]) == [False, True, False]
     plan = grid([body, limbs], repeats=2, seed=0)
     specs = [EvalSpec(key=str(i), genome=quadruped, seed=s) for i, _, _, s in plan]

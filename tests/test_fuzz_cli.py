@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BLOB = str(ROOT / "genomes" / "blob.yaml")
 QUADRUPED = str(ROOT / "genomes" / "quadruped.yaml")
 
-VARY = "modules.body.behaviours.gradients.g_max=2,3"
+VARY = "development.modules.body.behaviours.gradients.g_max=2,3"
 
 #: (command line before the flag, flag, bad values): every one must exit 2 naming the flag
 BAD = [
@@ -102,7 +102,7 @@ def test_a_truncated_or_garbled_sweep_table_is_resumed_or_refused_naming_it(tmp_
     out = tmp_path / "sweep"
     argv = ["sweep", QUADRUPED, "--task", "walk", "--seconds", "0.2", "--repeats", "1",
             "--workers", "1", "--quiet", "--no-plots", "--out", str(out),
-            "--vary", "modules.body.behaviours.gradients.g_max=2,3"]
+            "--vary", "development.modules.body.behaviours.gradients.g_max=2,3"]
     assert main(argv) == 0
     table = out / "results.csv"
     whole = table.read_bytes()

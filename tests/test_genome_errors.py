@@ -1,6 +1,7 @@
 """Bad genomes: each gives a GenomeError / exit status 2 naming the file and field, no traceback.
 
-Every malformed genome below is blob.yaml with one thing broken, written to
+Every malformed genome below is a blob (:data:`BLOB`, the shipped blob with its
+defaults written out) with one thing broken, written to
 ``tmp_path`` as YAML text, and checked three ways: ``load_genome`` raises
 ``GenomeError`` whose message names the file and the field path (on a
 ``FILE:LINE: field.path: message`` line); ``morphogen validate`` and
@@ -23,9 +24,30 @@ import morphogen
 from morphogen.cli import main
 
 GENOMES = Path(__file__).resolve().parents[1] / "genomes"
-BLOB = (GENOMES / "blob.yaml").read_text(encoding="utf-8")
+#: genomes/blob.yaml with the fields the cases break written out; the development
+#: section last, so that text appended at two spaces lands in it
+BLOB = """\
+schema_version: 2
+name: blob
+description: A blob of 600 cells.
+dimensions: 3
+development:
+  limits:
+    max_steps: 3000
+    max_cells: 600
+    settle_speed: 0.001
+  numerics:
+    method: euler
+    dt: 0.1
+  modules:
+    body:
+      sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}
+      division: {kind: random}
+"""
 SA_LINE = "sa: {d: 1.4, r_c: 0.6, r_e: 1.0, r_0: 1.15, p: 0.05, delta: 0.5, k: 1.0, gamma: 1.0}"
 DIVISION = "division: {kind: random}"
+BODY = "development.modules.body."   # the field paths of the blob's one module
+BODY_RE = re.escape(BODY)
 MARKER = "@MARKER@"  # replaced by a path in tmp_path: the file a Python tag would create
 
 assert SA_LINE in BLOB and DIVISION in BLOB and "dimensions: 3\n" in BLOB
@@ -54,50 +76,54 @@ CASES = [
     ("dimensions-string", swap("dimensions: 3", 'dimensions: "three"'), "dimensions", "'three'"),
     ("dimensions-4", swap("dimensions: 3", "dimensions: 4"), "dimensions", "2 or 3"),
     ("dimensions-bool", swap("dimensions: 3", "dimensions: true"), "dimensions", "2 or 3"),
-    ("missing-modules", BLOB.split("modules:")[0], "modules", "required"),
-    ("empty-modules", BLOB.split("modules:")[0] + "modules: {}\n", "modules", "at least 1"),
-    ("modules-list", swap("  body:\n", "  - body:\n"), "modules", "dictionary"),
-    ("missing-sa", swap(f"    {SA_LINE}\n", ""), "modules.body.sa", "required"),
-    ("null-sa", swap(SA_LINE, "sa:"), "modules.body.sa", "got None"),
-    ("missing-r_e", swap(" r_e: 1.0,", ""), "modules.body.sa.r_e", "required"),
-    ("r_c-equals-r_e", sa(r_c="1.0"), "modules.body.sa.r_c", "less than r_e"),
-    ("r_c-above-r_e", sa(r_c="1.2"), "modules.body.sa.r_c", "0 < r_c < r_e < r_0 <= d"),
-    ("r_e-above-r_0", sa(r_e="1.3"), "modules.body.sa.r_e", "less than r_0"),
-    ("r_0-above-d", sa(r_0="1.5"), "modules.body.sa.r_0", "at most d"),
-    ("nan", sa(p=".nan"), "modules.body.sa.p", "finite"),
-    ("infinity", sa(delta=".inf"), "modules.body.sa.delta", "finite"),
-    ("minus-infinity-dt", swap("dt: 0.1", "dt: -.inf"), "numerics.dt", "finite"),
-    ("negative-p", sa(p="-0.1"), "modules.body.sa.p", "greater than or equal to 0"),
-    ("p-above-1", sa(p="1.5"), "modules.body.sa.p", "less than or equal to 1"),
-    ("delta-0", sa(delta="0"), "modules.body.sa.delta", "greater than 0"),
-    ("string-for-number", sa(d='"wide"'), "modules.body.sa.d", "'wide'"),
-    ("fractional-int", swap("max_steps: 3000", "max_steps: 2.5"), "run.max_steps", "integer"),
-    ("max_cells-0", swap("max_cells: 600", "max_cells: 0"), "run.max_cells", "1"),
-    ("unknown-method", swap("method: euler", "method: rk4"), "numerics.method", "'euler'"),
-    ("unknown-module-plugin", BLOB + "    behaviours: {teleport: {}}\n",
-     "modules.body.behaviours.teleport", "not a known plugin"),
-    ("unknown-genome-plugin", BLOB + "plugins:\n  teleport:\n",
-     "plugins.teleport", "not a known plugin"),
-    ("plugin-typo", BLOB + "    behaviours: {adhesio: {}}\n",
-     "modules.body.behaviours.adhesio", "did you mean 'adhesion'"),
+    ("missing-modules", BLOB.split("  modules:")[0], "development.modules", "required"),
+    ("empty-modules", BLOB.split("  modules:")[0] + "  modules: {}\n", "development.modules",
+     "at least 1"),
+    ("modules-list", swap("    body:\n", "    - body:\n"), "development.modules",
+     "dictionary"),
+    ("null-sa", swap(SA_LINE, "sa:"), BODY + "sa", "got None"),
+    ("r_e-left-out-above-r_c", sa(r_c="1.05").replace(" r_e: 1.0,", ""), BODY + "sa.r_c",
+     "less than r_e = 1.0"),
+    ("r_c-equals-r_e", sa(r_c="1.0"), BODY + "sa.r_c", "less than r_e"),
+    ("r_c-above-r_e", sa(r_c="1.2"), BODY + "sa.r_c", "0 < r_c < r_e < r_0 <= d"),
+    ("r_e-above-r_0", sa(r_e="1.3"), BODY + "sa.r_e", "less than r_0"),
+    ("r_0-above-d", sa(r_0="1.5"), BODY + "sa.r_0", "at most d"),
+    ("nan", sa(p=".nan"), BODY + "sa.p", "finite"),
+    ("infinity", sa(delta=".inf"), BODY + "sa.delta", "finite"),
+    ("minus-infinity-dt", swap("dt: 0.1", "dt: -.inf"), "development.numerics.dt", "finite"),
+    ("negative-p", sa(p="-0.1"), BODY + "sa.p", "greater than or equal to 0"),
+    ("p-above-1", sa(p="1.5"), BODY + "sa.p", "less than or equal to 1"),
+    ("delta-0", sa(delta="0"), BODY + "sa.delta", "greater than 0"),
+    ("string-for-number", sa(d='"wide"'), BODY + "sa.d", "'wide'"),
+    ("fractional-int", swap("max_steps: 3000", "max_steps: 2.5"), "development.limits.max_steps",
+     "integer"),
+    ("max_cells-0", swap("max_cells: 600", "max_cells: 0"), "development.limits.max_cells", "1"),
+    ("unknown-method", swap("method: euler", "method: rk4"), "development.numerics.method",
+     "'euler'"),
+    ("unknown-module-plugin", BLOB + "      behaviours: {teleport: {}}\n",
+     BODY + "behaviours.teleport", "not a known plugin"),
+    ("unknown-genome-plugin", BLOB + "  behaviours:\n    teleport:\n",
+     "development.behaviours.teleport", "not a known plugin"),
+    ("plugin-typo", BLOB + "      behaviours: {adhesio: {}}\n",
+     BODY + "behaviours.adhesio", "did you mean 'adhesion'"),
     ("unknown-top-level-key", BLOB + "colour: red\n", "colour", "unknown key"),
-    ("unknown-sa-key", swap("r_e:", "r_eq:"), "modules.body.sa.r_eq", "did you mean 'r_e'"),
+    ("unknown-sa-key", swap("r_e:", "r_eq:"), BODY + "sa.r_eq", "did you mean 'r_e'"),
     ("unknown-division-key", division("{kind: random, vector: [1, 0, 0]}"),
-     "modules.body.division.vector", "unknown key"),
-    ("positions-wrong-length", BLOB + "initial_cells:\n  positions: [[0, 0, 0], [1, 0]]\n",
-     "initial_cells.positions.1", "expected 3"),
-    ("positions-empty", BLOB + "initial_cells:\n  positions: []\n",
-     "initial_cells.positions", "at least 1"),
-    ("start-module-missing", BLOB + "initial_cells:\n  module: head\n",
-     "initial_cells.module", "'head'"),
+     BODY + "division.vector", "unknown key"),
+    ("positions-wrong-length", BLOB + "  start:\n    positions: [[0, 0, 0], [1, 0]]\n",
+     "development.start.positions.1", "expected 3"),
+    ("positions-empty", BLOB + "  start:\n    positions: []\n",
+     "development.start.positions", "at least 1"),
+    ("start-module-missing", BLOB + "  start:\n    module: head\n",
+     "development.start.module", "'head'"),
     ("vector-wrong-length", division("{kind: fixed, vector: [1, 0]}"),
-     "modules.body.division.vector", "expected 3"),
+     BODY + "division.vector", "expected 3"),
     ("vector-zero", division("{kind: fixed, vector: [0, 0, 0]}"),
-     "modules.body.division.vector", "not be zero"),
+     BODY + "division.vector", "not be zero"),
     ("vector-nan", division("{kind: fixed, vector: [.nan, 0, 1]}"),
-     "modules.body.division.vector.0", "finite"),
-    ("division-kind-unknown", division("{kind: spiral}"), "modules.body.division", "'spiral'"),
-    ("division-kind-missing", division("{vector: [1, 0, 0]}"), "modules.body.division", "kind"),
+     BODY + "division.vector.0", "finite"),
+    ("division-kind-unknown", division("{kind: spiral}"), BODY + "division", "'spiral'"),
+    ("division-kind-missing", division("{vector: [1, 0, 0]}"), BODY + "division", "kind"),
     ("empty-file", "", None, "empty"),
     ("only-a-comment", "# a genome, some day\n", None, "empty"),
     ("unbalanced-brackets", swap(DIVISION, "division: {kind: random"), None,
@@ -199,9 +225,9 @@ def test_validate_reports_every_bad_file_and_every_problem(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert out.splitlines() == [f"{GENOMES / 'blob.yaml'}: ok", f"{GENOMES / 'disc2d.yaml'}: ok"]
     assert f"{two}: 2 problems in genome" in err
-    assert re.search(rf"{re.escape(str(two))}:\d+: modules\.body\.sa\.p: .*\(got -1\)", err)
-    assert re.search(rf"{re.escape(str(two))}:\d+: modules\.body\.sa\.delta: .*\(got 0\)", err)
-    assert re.search(rf"{re.escape(str(nan))}:\d+: modules\.body\.sa\.r_0: .*finite", err)
+    assert re.search(rf"{re.escape(str(two))}:\d+: {BODY_RE}sa\.p: .*\(got -1\)", err)
+    assert re.search(rf"{re.escape(str(two))}:\d+: {BODY_RE}sa\.delta: .*\(got 0\)", err)
+    assert re.search(rf"{re.escape(str(nan))}:\d+: {BODY_RE}sa\.r_0: .*finite", err)
     assert f"{empty}: the file is empty" in err
     assert "Traceback" not in err
 
@@ -225,13 +251,15 @@ def line_of(text: str, needle: str) -> int:
 
 @pytest.mark.parametrize(("text", "needle", "field"), [
     (swap("dimensions: 3", "dimensions: 4"), "dimensions: 4", "dimensions"),
-    (swap(SA_LINE, "sa:\n      d: 1.4\n      r_c: 1.0\n      r_e: 1.0\n      r_0: 1.15\n"
-          "      p: 0.05\n      delta: 0.5"), "r_c: 1.0", "modules.body.sa.r_c"),
-    (swap(SA_LINE, "sa:\n      d: 1.4\n      r_c: 0.6\n      r_e: 1.0\n      r_0: 1.15\n"
-          "      p: 7\n      delta: 0.5"), "p: 7", "modules.body.sa.p"),
-    (BLOB + "initial_cells:\n  positions:\n    - [0, 0, 0]\n    - [1, 0]\n", "- [1, 0]",
-     "initial_cells.positions.1"),
-    (BLOB + "initial_cells:\n  module: head\n", "module: head", "initial_cells.module"),
+    (swap(SA_LINE, "sa:\n        d: 1.4\n        r_c: 1.0\n        r_e: 1.0\n"
+          "        r_0: 1.15\n        p: 0.05\n        delta: 0.5"), "r_c: 1.0",
+     BODY + "sa.r_c"),
+    (swap(SA_LINE, "sa:\n        d: 1.4\n        r_c: 0.6\n        r_e: 1.0\n"
+          "        r_0: 1.15\n        p: 7\n        delta: 0.5"), "p: 7",
+     BODY + "sa.p"),
+    (BLOB + "  start:\n    positions:\n      - [0, 0, 0]\n      - [1, 0]\n", "- [1, 0]",
+     "development.start.positions.1"),
+    (BLOB + "  start:\n    module: head\n", "module: head", "development.start.module"),
 ], ids=["top-level", "nested-block", "nested-range", "list-item", "cross-field"])
 def test_field_error_gives_its_line(tmp_path, text, needle, field):
     path = write_case(tmp_path, "lines", text)
@@ -253,13 +281,14 @@ def test_valid_genome_as_dict_loads():
     assert genome.dimensions == 3
     assert genome.module_names == ("body",)
     assert genome.modules["body"].sa.r_c == 0.6
-    assert genome.run.max_cells == 600
+    assert genome.development.limits.max_cells == 600
 
 
 def test_bad_dict_names_the_field():
     data = yaml.safe_load(sa(r_c="1.0"))
     with pytest.raises(morphogen.GenomeError,
-                       match=r"<genome mapping>: modules\.body\.sa\.r_c: must be less than r_e"):
+                       match=r"<genome mapping>: development\.modules\.body\.sa\.r_c: must be less "
+                       r"than r_e"):
         morphogen.load_genome(data)
     with pytest.raises(morphogen.GenomeError, match="must be a mapping"):
         morphogen.load_genome([data])  # type: ignore[arg-type]
@@ -285,7 +314,7 @@ def test_directory_is_not_a_genome(tmp_path):
 
 def test_yaml_merge_keys_are_plain_data(tmp_path):
     text = swap(f"    {SA_LINE}\n", f"    sa: &sa {SA_LINE[4:]}\n") + (
-        "  head:\n    sa: {<<: *sa, r_c: 0.5}\n")
+        "    head:\n      sa: {<<: *sa, r_c: 0.5}\n")
     genome = morphogen.load_genome(write_case(tmp_path, "merge", text))
     assert genome.modules["head"].sa.r_c == 0.5
     assert genome.modules["head"].sa.d == 1.4

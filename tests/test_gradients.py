@@ -20,7 +20,7 @@ def _fixed_swarm(hops=1, source_hops=0, n=64, links="all"):
     genome = small_genome(3, n_cells=n, behaviours={"gradients": {
         "hops_per_step": hops, "source_hops_per_step": source_hops, "links": links,
         "compute": "always"}})
-    genome["run"]["max_steps"] = 100
+    genome["development"].setdefault("limits", {})["max_steps"] = 100
     sim = Simulation(genome, seed=0)
     sim.start()
     return sim
@@ -109,8 +109,9 @@ def test_sources_place_themselves_far_apart_on_orthogonal_axes(seed):
 
 def test_cells_outside_the_region_hold_minus_one_and_names_end_in_the_letter(blob_path):
     genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
-    genome["modules"]["other"] = {"sa": genome["modules"]["body"]["sa"]}
-    genome["run"]["max_steps"] = 30
+    modules = genome["development"]["modules"]
+    modules["other"] = {"sa": modules["body"]["sa"]}
+    genome["development"].setdefault("limits", {})["max_steps"] = 30
 
     class Split:
         @morphogen.hookimpl
@@ -133,8 +134,8 @@ def test_cells_outside_the_region_hold_minus_one_and_names_end_in_the_letter(blo
 
 def _final_count(g_max, seed):
     genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
-    genome["run"] = {"max_steps": 1500, "max_cells": 5000, "settle_speed": 100.0}
-    genome["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max}
+    genome["development"]["limits"] = {"max_steps": 1500, "max_cells": 5000, "settle_speed": 100.0}
+    genome["development"]["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max}
     return morphogen.develop(genome, seed=seed).n_cells
 
 
@@ -149,8 +150,8 @@ def _quorum_size(args):
     """Final size of the README's quorum scene (tools/patterning_report.py) for one seed."""
     g_max, seed = args
     genome = morphogen.load_genome("genomes/gradients.yaml").model_dump(exclude_unset=True)
-    genome["run"] = {"max_steps": 3000, "max_cells": 20000, "settle_speed": 100.0}
-    genome["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max,
+    genome["development"]["limits"] = {"max_steps": 3000, "max_cells": 20000, "settle_speed": 100.0}
+    genome["development"]["modules"]["body"]["behaviours"]["gradients"] = {"g_max": g_max,
                                                             "links": "contact"}
     embryo = morphogen.develop(genome, seed=seed)
     return embryo.n_cells, embryo.stop_reason
@@ -249,7 +250,7 @@ def test_compiled_counters_equal_the_numpy_step(case):
     params = GradientParams(
         hops_per_step=["full", 1, 2][case % 3], source_hops_per_step=[1, 0, 2, 3][case % 4],
         equator_weight=[1.0, 0.5, 2.0][case % 3], g_max=[None, 3, 5][case % 3],
-        quorum=["once", "reversible"][case % 2], stop_hops=[0, 1, "full", 2][case % 4])
+        quorum=["once", "reversible"][case % 2])
     for step in range(6):
         g_in = np.where(rng.random((n, 6)) < 0.3, -1, rng.integers(0, 12, (n, 6))).astype(
             np.int32)
@@ -272,8 +273,7 @@ def test_compiled_counters_equal_the_numpy_step(case):
     full = params.model_copy(update={"hops_per_step": "full"})
     again = compiled_step(compiled, g_out, sources, stop_out, full, False, None)
     once = compiled_step(compiled, again[0], again[1], again[2], full, False, None)
-    spreading = params.quorum == "once" and params.stop_hops not in (0, "full")
-    assert once[3] or (spreading and params.g_max is not None)
+    assert once[3]
 
 
 @needs_numba

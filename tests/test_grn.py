@@ -59,9 +59,8 @@ def test_regions_genome_paints_every_cell_with_a_typed_region():
 
 def _budding_genome():
     body_sa = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5}
-    return {
-        "dimensions": 3,
-        "run": {"max_steps": 1500, "max_cells": 2000, "settle_speed": 0.01},
+    return {"dimensions": 3, "development": {
+        "limits": {"max_steps": 1500, "max_cells": 2000, "settle_speed": 0.01},
         "modules": {
             "body": {"sa": body_sa, "behaviours": {
                 "gradients": {"g_max": 4},
@@ -72,12 +71,12 @@ def _budding_genome():
                                      {"name": "rest", "all_of": ["!west"]}],
                         "triggers": {"tip": "bud"}}}},
             "bud": {"sa": {**body_sa, "p": 0.2},
-                    "division": {"kind": "tip", "column": "bud.S", "width": 1},
+                    "division": {"kind": "tip", "column": "bud.S", "width": 1,
+                                 "persistence": 0.0},
                     "behaviours": {"gradients": {"g_max": 9, "axes": [
                         {"source": "S", "seek": {"border": 1.0}},
                         {"source": "N", "seek": {"far_from": ["S"]}}]}}},
-        },
-    }
+        }}}
 
 
 def test_identity_triggers_a_sub_module_that_grows_from_its_tip():
@@ -97,19 +96,6 @@ def test_identity_triggers_a_sub_module_that_grows_from_its_tip():
     assert cross.sum() < 0.1 * len(embryo.links)
 
 
-def test_a_trigger_patch_founds_the_sub_module_on_the_regions_outermost_cell():
-    whole = morphogen.develop(_budding_genome(), seed=0)
-    genome = _budding_genome()
-    genome["modules"]["body"]["behaviours"]["grn"]["trigger_patch"] = 0
-    one = morphogen.develop(genome, seed=0)
-    tip = whole.type_names.index("body.tip")
-    # the rest of the region stays body (a region of about ten cells)
-    assert np.sum(one.module == 0) >= np.sum(whole.module == 0) + 5
-    bud = one.module == 1
-    assert 20 < bud.sum() < np.sum(whole.module == 1), "it grew, from a smaller patch"
-    assert np.sum(one.cell_type == tip) > 0
-
-
 def test_the_founding_patch_is_the_outermost_cell_and_its_neighbours_in_the_region():
     from types import SimpleNamespace
 
@@ -125,8 +111,9 @@ def test_the_founding_patch_is_the_outermost_cell_and_its_neighbours_in_the_regi
 
 def test_grn_cross_references_are_checked():
     genome = _budding_genome()
-    genome["modules"]["body"]["behaviours"]["grn"]["triggers"] = {"tip": "wing"}
-    genome["modules"]["body"]["behaviours"]["grn"]["segmentation"][0]["weights"] = {"Q": 1}
+    genome["development"]["modules"]["body"]["behaviours"]["grn"]["triggers"] = {"tip": "wing"}
+    grn = genome["development"]["modules"]["body"]["behaviours"]["grn"]
+    grn["segmentation"][0]["weights"] = {"Q": 1}
     with pytest.raises(morphogen.GenomeError) as info:
         morphogen.load_genome(genome)
     text = str(info.value)
@@ -148,10 +135,11 @@ def test_a_missing_corner_founds_its_limb_on_the_cell_most_like_it():
     genome = yaml.safe_load((Path(__file__).resolve().parents[1] / "genomes"
                              / "quadruped.yaml").read_text())
     genome.pop("expect")
-    genome["run"]["max_steps"] = 600  # the legs are founded at step 424, then grow
+    # the legs are founded at step 424, then grow
+    genome["development"].setdefault("limits", {})["max_steps"] = 600
     legs = {}
     for mode in ("skip", "nearest"):
-        genome["modules"]["body"]["behaviours"]["grn"]["trigger_missing"] = mode
+        genome["development"]["modules"]["body"]["behaviours"]["grn"]["trigger_missing"] = mode
         embryo = morphogen.develop(genome, seed=19)
         legs[mode] = 0
         for index in (1, 2):  # each limb module's pieces of at least 5 cells

@@ -17,7 +17,7 @@ growth_bound = load_tool("growth_bound")
 @pytest.fixture(scope="module")
 def small_blob(tmp_path_factory) -> Path:
     data = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
-    data["run"]["max_cells"] = 40
+    data["development"].setdefault("limits", {})["max_cells"] = 40
     path = tmp_path_factory.mktemp("growth_bound") / "blob40.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

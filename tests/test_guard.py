@@ -17,9 +17,9 @@ SA = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.05, "delta": 0.5, "k
 
 
 def _blob(**sa) -> dict:
-    return {"dimensions": 3, "run": {"max_steps": 3000, "max_cells": 600, "settle_speed": 1e-3},
-            "numerics": {"method": "euler", "dt": 0.1, "skin": 0.2},
-            "modules": {"body": {"sa": {**SA, **sa}, "division": {"kind": "random"}}}}
+    return {"dimensions": 3, "development": {
+        "limits": {"max_steps": 3000, "max_cells": 600, "settle_speed": 1e-3},
+        "modules": {"body": {"sa": {**SA, **sa}}}}}
 
 
 def test_the_stiff_euler_blob_exits_2_naming_the_step_and_a_dt(tmp_path, capsys):
@@ -56,7 +56,7 @@ class _LinkThief:
 
 def test_a_rebuild_that_loses_most_links_stops_the_run():
     genome = small_genome(n_cells=60)
-    genome["run"]["max_steps"] = 10
+    genome["development"].setdefault("limits", {})["max_steps"] = 10
     with pytest.raises(morphogen.SimulationError, match="lost 100% of its links") as e:
         morphogen.develop(genome, seed=0, plugins=[_LinkThief()])
     assert e.value.step == 3 and len(e.value.cells) == 10
@@ -64,18 +64,18 @@ def test_a_rebuild_that_loses_most_links_stops_the_run():
 
 def _apart(expect: bool) -> dict:
     genome = _blob()
-    genome["initial_cells"] = {"positions": [[0, 0, 0], [5, 0, 0]]}
-    genome["modules"]["body"]["sa"]["p"] = 0.0
-    genome["run"]["expect_disconnected"] = expect
+    genome["development"]["start"] = {"positions": [[0, 0, 0], [5, 0, 0]]}
+    genome["development"]["modules"]["body"]["sa"]["p"] = 0.0
+    genome["development"].setdefault("limits", {})["expect_disconnected"] = expect
     return genome
 
 
 def test_an_embryo_without_links_stops_as_disconnected_not_settled():
     embryo = morphogen.develop(_apart(False), seed=0)
     assert embryo.stop_reason == "disconnected"
-    assert morphogen.develop(small_genome(n_cells=30) | {
-        "run": {"max_steps": 400, "max_cells": 30, "settle_speed": 1e-3}}).stop_reason \
-        == "settled"
+    settling = small_genome(n_cells=30)
+    settling["development"]["limits"] = {"max_steps": 400, "max_cells": 30, "settle_speed": 1e-3}
+    assert morphogen.develop(settling).stop_reason == "settled"
 
 
 @pytest.mark.parametrize("expect, code", [(False, 2), (True, 0)])
@@ -92,10 +92,9 @@ def test_the_cli_fails_a_disconnected_run_unless_the_genome_expects_it(tmp_path,
 
 def test_an_exploding_body_is_flagged_with_its_fastest_cells():
     pytest.importorskip("pybullet")
-    from morphogen.physics import PhysicsSettings
-    from morphogen.physics.testing import quadruped
+    from morphogen.physics.testing import materials, quadruped
 
-    settings = PhysicsSettings(explosion_speed=1e-3)
+    settings = materials(explosion_speed=1e-3)
     m = morphogen.behave(quadruped(), "floor", seconds=0.5, settings=settings).metrics
     assert m["nan_or_explosion"] and m["sim_seconds"] < 0.5
     assert len(m["exploded_cells"]) == 10
@@ -106,9 +105,12 @@ def test_an_exploding_body_is_flagged_with_its_fastest_cells():
 
 # --- genomes are data: no paths out of the run's folder, no alias bombs ------------------
 
+RECORDER_LEAVES = r"development\.behaviours\.recorder\.path.*leaves"
+
+
 def _recording(path: str) -> dict:
     genome = small_genome(n_cells=10)
-    genome["plugins"] = {"recorder": {"path": path}}
+    genome["development"]["behaviours"] = {"recorder": {"path": path}}
     return genome
 
 
@@ -116,10 +118,10 @@ def _recording(path: str) -> dict:
 def test_a_genome_naming_an_output_outside_its_run_is_refused(path, monkeypatch):
     from morphogen.genome import load_genome
 
-    with pytest.raises(morphogen.GenomeError, match=r"plugins\.recorder\.path.*leaves"):
+    with pytest.raises(morphogen.GenomeError, match=RECORDER_LEAVES):
         load_genome(_recording(path))
     monkeypatch.setenv("MORPHOGEN_ALLOW_OUTSIDE_PATHS", "1")  # no permission from outside
-    with pytest.raises(morphogen.GenomeError, match=r"plugins\.recorder\.path.*leaves"):
+    with pytest.raises(morphogen.GenomeError, match=RECORDER_LEAVES):
         load_genome(_recording(path))
     load_genome(_recording(path), allow_outside_paths=True)
 
@@ -129,7 +131,7 @@ def test_the_cli_refuses_an_outside_path_and_writes_an_inside_one_under_out(tmp_
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(_recording("../escape.rrd")))
     assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
-    assert "plugins.recorder.path" in capsys.readouterr().err
+    assert "development.behaviours.recorder.path" in capsys.readouterr().err
     assert not (tmp_path / "escape.rrd").exists()
     good = tmp_path / "good.yaml"
     good.write_text(yaml.safe_dump(_recording("rec/run.rrd")))
@@ -244,8 +246,8 @@ class _Misbehaving:
 ])
 def test_a_misbehaving_plugin_is_blamed_by_name_and_step(how, message):
     genome = small_genome(n_cells=20)
-    genome["run"]["max_steps"] = 6
-    genome["run"]["plugin_time_limit"] = 0.5
+    genome["development"].setdefault("limits", {})["max_steps"] = 6
+    genome["development"].setdefault("limits", {})["plugin_time_limit"] = 0.5
     with pytest.raises(morphogen.PluginError, match=message) as e:
         morphogen.develop(genome, seed=0, plugins=[_Misbehaving(how)])
     if how != "shape":
@@ -257,7 +259,7 @@ def test_the_cli_saves_the_last_good_state_when_a_plugin_raises(tmp_path, capsys
     import morphogen.scheduler as scheduler
 
     genome = small_genome(n_cells=20)
-    genome["run"]["max_steps"] = 6
+    genome["development"].setdefault("limits", {})["max_steps"] = 6
     path = tmp_path / "g.yaml"
     path.write_text(yaml.safe_dump(genome))
     real = scheduler.Simulation.__init__

@@ -200,7 +200,8 @@ def test_a_read_only_out_folder_is_refused_before_the_run(tmp_path, capsys):
      "{bad}"),
     (["run", BLOB, "--steps", "5", "--quiet", "--out", "{ok}", "--rerun", "{bad}/r.rrd"],
      "{bad}/r.rrd"),
-    (["sweep", BLOB, "--vary", "modules.body.sa.p=0.1", "--quiet", "--out", "{bad}"], "{bad}"),
+    (["sweep", BLOB, "--vary", "development.modules.body.sa.p=0.1", "--quiet", "--out",
+      "{bad}"], "{bad}"),
     (["evolve", BLOB, "--budget", "4", "--quiet", "--out", "{bad}"], "{bad}"),
 ], ids=["run-out", "run-checkpoint", "run-rerun", "sweep-out", "evolve-out"])
 def test_an_out_path_through_a_file_is_one_line_exit_1(tmp_path, capsys, command, target):
@@ -215,8 +216,8 @@ def test_an_out_path_through_a_file_is_one_line_exit_1(tmp_path, capsys, command
 # --- sweep and evolve ----------------------------------------------------------
 
 @pytest.mark.parametrize("kind, extra", [
-    ("sweep", ["--vary", "modules.body.sa.p=0.1"]),
-    ("evolve", ["--budget", "4", "--param", "modules.body.sa.p=0.01:0.1"]),
+    ("sweep", ["--vary", "development.modules.body.sa.p=0.1"]),
+    ("evolve", ["--budget", "4", "--param", "development.modules.body.sa.p=0.01:0.1"]),
 ])
 def test_a_full_disk_at_the_first_write_of_a_search_is_one_line(tmp_path, monkeypatch,
                                                                 capsys, kind, extra):
@@ -234,11 +235,12 @@ def test_a_sweep_whose_disk_fills_mid_way_resumes_when_it_is_freed(tmp_path, mon
     pytest.importorskip("pybullet")
     pytest.importorskip("distributed")
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
-    genome["modules"]["body"]["behaviours"]["gradients"]["g_max"] = 2  # a few dozen cells
+    body = genome["development"]["modules"]["body"]
+    body["behaviours"]["gradients"]["g_max"] = 2  # a few dozen cells
     small = tmp_path / "small.yaml"
     small.write_text(yaml.safe_dump(genome, sort_keys=False))
     out = tmp_path / "out"
-    args = ["sweep", str(small), "--vary", "modules.body.behaviours.gradients.g_max=2",
+    args = ["sweep", str(small), "--vary", "development.modules.body.behaviours.gradients.g_max=2",
             "--repeats", "2", "--task", "floor", "--seconds", "0.3", "--workers", "1",
             "--quiet", "--no-plots", "--out", str(out)]
     disk = FullDisk(tmp_path, monkeypatch)
@@ -266,7 +268,7 @@ def test_a_search_table_is_written_whole_or_not_at_all(tmp_path, monkeypatch, ta
     path = tmp_path / "table.csv"
     path.write_text("the previous table\n")
     if table.startswith("sweep"):
-        vary = parse_vary("modules.body.sa.p=0.1,0.2")
+        vary = parse_vary("development.modules.body.sa.p=0.1,0.2")
         rows = [{vary.label: v, "n": 2, "n_ok": 2, "mean": 0.5, "std": 0.1, "min": 0.4,
                  "max": 0.6} for v in vary.texts]
         write = lambda: sweep.write_summary(rows, [vary], path)  # noqa: E731
@@ -285,7 +287,8 @@ def test_a_search_table_is_written_whole_or_not_at_all(tmp_path, monkeypatch, ta
 def test_an_os_error_that_no_writer_names_is_still_one_line(tmp_path, capsys):
     out = tmp_path / "out"
     (out / "results.csv").mkdir(parents=True)  # where the table is read back from
-    assert main(["sweep", BLOB, "--vary", "modules.body.sa.p=0.1", "--resume", "--quiet",
+    assert main(["sweep", BLOB, "--vary", "development.modules.body.sa.p=0.1", "--resume",
+                 "--quiet",
                  "--out", str(out)]) == 1
     assert capsys.readouterr().err == (f"morphogen sweep: {out / 'results.csv'}: "
                                        f"{os.strerror(errno.EISDIR)}\n")

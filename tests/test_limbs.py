@@ -42,11 +42,14 @@ def test_polarity_is_remembered_for_the_daughters():
     assert np.allclose(polarity[2], [0, 0, 1])
 
 
-def test_heading_needs_persistence():
+def test_a_polarity_needs_persistence_and_a_heading():
     with pytest.raises(ValueError, match="persistence"):
-        TipDivision(kind="tip", column="limb.S", heading={"N": 1, "S": -1})
-    with pytest.raises(ValueError, match="at least one"):
-        TipDivision(kind="tip", column="limb.S", persistence=0.5, heading={})
+        TipDivision(kind="tip", column="limb.S", persistence=0.0,
+                    polarity={"heading": {"N": 1, "S": -1}})
+    with pytest.raises(ValueError, match="at least 1"):
+        TipDivision(kind="tip", column="limb.S", polarity={"heading": {}})
+    with pytest.raises(ValueError, match="heading"):
+        TipDivision(kind="tip", column="limb.S", polarity={"leading": True})
 
 
 def test_a_genome_with_a_bad_heading_is_a_genome_error(tmp_path):
@@ -55,7 +58,7 @@ def test_a_genome_with_a_bad_heading_is_a_genome_error(tmp_path):
     from morphogen.genome import load_genome
 
     genome = yaml.safe_load(QUADRUPED.read_text())
-    genome["modules"]["short_limb"]["division"].pop("persistence")
+    genome["development"]["modules"]["short_limb"]["division"]["persistence"] = 0.0
     path = tmp_path / "g.yaml"
     path.write_text(yaml.safe_dump(genome))
     with pytest.raises(GenomeError, match="persistence"):
@@ -68,10 +71,11 @@ def test_a_heading_must_name_root_gradients(tmp_path):
     from morphogen.genome import load_genome
 
     genome = yaml.safe_load(QUADRUPED.read_text())
-    genome["modules"]["short_limb"]["division"]["heading"] = {"Q": 1}
+    genome["development"]["modules"]["short_limb"]["division"]["polarity"]["heading"] = {"Q": 1}
     path = tmp_path / "g.yaml"
     path.write_text(yaml.safe_dump(genome))
-    with pytest.raises(GenomeError, match=r"modules\.short_limb\.division\.heading.*'Q'"):
+    with pytest.raises(GenomeError,
+                       match=r"modules\.short_limb\.division\.polarity\.heading.*'Q'"):
         load_genome(path)
 
 
@@ -95,11 +99,10 @@ def test_the_leading_face_is_where_the_polarity_points():
     assert not none.any(), "cells without polarity never lead"
 
 
-def test_outward_and_leading_need_a_heading():
-    with pytest.raises(ValueError, match="heading"):
-        TipDivision(kind="tip", column="limb.S", persistence=1.0, leading=True)
-    with pytest.raises(ValueError, match="heading"):
-        TipDivision(kind="tip", column="limb.S", persistence=1.0, outward=1.0)
+def test_outward_and_leading_belong_to_a_polarity():
+    for field in ({"leading": True}, {"outward": 1.0}, {"shared_heading": True}):
+        with pytest.raises(ValueError, match="Extra inputs are not permitted"):
+            TipDivision(kind="tip", column="limb.S", **field)
 
 
 def test_tip_counter_counts_hops_from_each_pieces_far_end():
@@ -119,7 +122,7 @@ def test_a_sources_parent_bias_must_name_root_gradients(tmp_path):
     from morphogen.genome import load_genome
 
     genome = yaml.safe_load(QUADRUPED.read_text())
-    axes = genome["modules"]["short_limb"]["behaviours"]["gradients"]["axes"]
+    axes = genome["development"]["modules"]["short_limb"]["behaviours"]["gradients"]["axes"]
     axes[0]["seek"]["parent"] = {"Q": -2}
     path = tmp_path / "g.yaml"
     path.write_text(yaml.safe_dump(genome))
@@ -136,8 +139,8 @@ def test_a_parent_bias_draws_a_limb_base_toward_the_parent_pole():
 
     genome = yaml.safe_load(QUADRUPED.read_text())
     for limb in ("short_limb", "long_limb"):
-        genome["modules"][limb]["behaviours"]["gradients"]["axes"][0]["seek"]["parent"] = \
-            {"N": -2}
+        axes = genome["development"]["modules"][limb]["behaviours"]["gradients"]["axes"]
+        axes[0]["seek"]["parent"] = {"N": -2}
     embryo = morphogen.develop(genome, seed=0)
     assert embryo.n_cells > 300
     g_n, body = embryo.gradients["N"], embryo.module == 0
@@ -162,15 +165,14 @@ def test_splay_names_axes_of_two_root_gradients(tmp_path):
     from morphogen.genome import load_genome
 
     with pytest.raises(ValueError, match=r"splay.*'WE'"):
-        TipDivision(kind="tip", column="limb.S", persistence=1.0, heading={"S": -1},
-                    splay={"WE": 1.0})
-    with pytest.raises(ValueError, match="heading"):
-        TipDivision(kind="tip", column="limb.S", persistence=1.0, shared_heading=True)
+        TipDivision(kind="tip", column="limb.S",
+                    polarity={"heading": {"S": -1}, "splay": {"WE": 1.0}})
     genome = yaml.safe_load(QUADRUPED.read_text())
-    genome["modules"]["short_limb"]["division"]["splay"] = {"W-Q": 1.0}
+    genome["development"]["modules"]["short_limb"]["division"]["polarity"]["splay"] = {
+        "W-Q": 1.0}
     path = tmp_path / "g.yaml"
     path.write_text(yaml.safe_dump(genome))
-    with pytest.raises(GenomeError, match=r"short_limb\.division\.splay\.W-Q.*'Q'"):
+    with pytest.raises(GenomeError, match=r"short_limb\.division\.polarity\.splay\.W-Q.*'Q'"):
         load_genome(path)
 
 
@@ -183,7 +185,7 @@ def _legs(embryo) -> list[np.ndarray]:
 
 
 def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them():
-    """shared_heading: every cell of a leg carries the same polarity (the founding
+    """polarity.shared: every cell of a leg carries the same polarity (the founding
     patch's mean); splay {W-E, F-B}: the feet land farther from the body's axis."""
     import yaml
 
@@ -193,13 +195,13 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
     grown = {}
     # headed by the hop counts' local gradient (a heading from the axes is the same
     # for every cell, shared or not)
-    local = {"heading_frame": "gradient", "outward": 1.0}
-    for label, extra in (("plain", {**local, "shared_heading": False, "splay": None}),
-                         ("splayed", {**local, "shared_heading": True,
+    local = {"frame": "gradient", "outward": 1.0}
+    for label, extra in (("plain", {**local, "shared": False, "splay": None}),
+                         ("splayed", {**local, "shared": True,
                                       "splay": {"W-E": 1.0, "F-B": 1.0}})):
         genome = yaml.safe_load(yaml.safe_dump(base))
         for limb in ("short_limb", "long_limb"):
-            genome["modules"][limb]["division"].update(extra)
+            genome["development"]["modules"][limb]["division"]["polarity"].update(extra)
         grown[label] = morphogen.develop(genome, seed=1)
 
     def spread(embryo) -> list[float]:
@@ -248,18 +250,19 @@ def _feet_ahead(genome: dict, seed: int) -> list[float]:
 
 def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
     # seed 8 of the quadruped headed by the hop counts' local gradient (the genome
-    # before heading_frame axes): with the splay of the hop-count gradient too one leg
+    # before frame axes): with the splay of the hop-count gradient too one leg
     # grows sideways, its foot 1.8 units from the body's F-B mid-plane (docs/physics.md)
     import yaml
 
     genome = yaml.safe_load(QUADRUPED.read_text())
     genome.pop("expect")
-    for limb in ("short_limb", "long_limb"):
-        genome["modules"][limb]["division"].update(heading_frame="gradient", outward=1.0)
-        genome["modules"][limb]["division"]["splay_frame"] = "gradient"
+    polarities = [genome["development"]["modules"][limb]["division"]["polarity"]
+                  for limb in ("short_limb", "long_limb")]
+    for polarity in polarities:
+        polarity.update(frame="gradient", outward=1.0, splay_frame="gradient")
     assert min(_feet_ahead(genome, 8)) < 2.5
-    for limb in ("short_limb", "long_limb"):
-        genome["modules"][limb]["division"]["splay_frame"] = "axes"
+    for polarity in polarities:
+        polarity["splay_frame"] = "axes"
     feet = _feet_ahead(genome, 8)
     assert len(feet) == 4 and min(feet) > 3.0, feet
 
@@ -281,14 +284,13 @@ def test_a_heading_read_from_the_body_axes_is_the_same_for_every_cell():
     assert np.allclose(axes_heading(ctx, {"F": 1.0}), 0)  # no such source: no heading
 
 
-def test_heading_frame_axes_needs_root_sources():
-    with pytest.raises(ValueError, match="heading_frame axes"):
-        TipDivision(kind="tip", column="limb.S", persistence=1.0, heading={"env:light": 1.0},
-                    heading_frame="axes")
+def test_a_heading_read_from_the_axes_needs_root_sources():
+    with pytest.raises(ValueError, match="frame axes"):
+        TipDivision(kind="tip", column="limb.S", polarity={"heading": {"env:light": 1.0}})
 
 
 def test_legs_headed_from_the_body_axes_start_at_one_tilt():
-    """heading_frame axes (outward 0): the four legs of seed 3 start within a few
+    """polarity frame axes (outward 0): the four legs of seed 3 start within a few
     degrees of one tilt from the body's S-N axis; headed by the hop counts' local
     gradient (outward 1, as in the genome before) they start 20 degrees apart."""
     import yaml
@@ -298,12 +300,14 @@ def test_legs_headed_from_the_body_axes_start_at_one_tilt():
 
     base = yaml.safe_load(QUADRUPED.read_text())
     base.pop("expect")
-    base["run"]["max_steps"] = 600  # the legs are founded at step 427 and keep their heading
+    # the legs are founded at step 427 and keep their heading
+    base["development"].setdefault("limits", {})["max_steps"] = 600
     spread = {}
     for frame, outward in (("gradient", 1.0), ("axes", 0.0)):
         genome = yaml.safe_load(yaml.safe_dump(base))
         for limb in ("short_limb", "long_limb"):
-            genome["modules"][limb]["division"].update(heading_frame=frame, outward=outward)
+            genome["development"]["modules"][limb]["division"]["polarity"].update(
+                frame=frame, outward=outward)
         embryo = morphogen.develop(genome, seed=3)
         limb = embryo.module > 0
         piece = region_pieces(embryo.links, limb, embryo.n_cells)

@@ -166,7 +166,7 @@ def test_skin_criterion_ignores_translation_but_not_relative_motion():
 
 def test_links_are_kept_under_drift_and_rebuilt_on_relative_motion():
     genome = small_genome(3, n_cells=60)
-    genome["numerics"] = {"skin": 0.2}
+    genome["development"]["numerics"] = {"skin": 0.2}
     sim = Simulation(genome, seed=0)
     sim.start()
     graph = sim.graph

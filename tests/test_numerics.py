@@ -43,10 +43,10 @@ def close_packing(n, dim=3, spacing=1.0, jitter=0.0, seed=0):
 def _relaxing(dim=3, n=64, method="euler", dt=0.1, jitter=0.05, seed=3, **numerics):
     """A jittered close packing with no division, links built; returns the Simulation."""
     genome = small_genome(dim, n_cells=n, seed=seed)
-    genome["initial_cells"]["positions"] = close_packing(n, dim, jitter=jitter,
+    genome["development"]["start"]["positions"] = close_packing(n, dim, jitter=jitter,
                                                          seed=seed).tolist()
-    genome["numerics"] = {"method": method, "dt": dt, **numerics}
-    genome["run"] = {"max_steps": 10_000, "max_cells": n}
+    genome["development"]["numerics"] = {"method": method, "dt": dt, **numerics}
+    genome["development"]["limits"] = {"max_steps": 10_000, "max_cells": n, "settle_speed": None}
     sim = Simulation(genome, seed=seed)
     sim.start()
     return sim
@@ -69,7 +69,7 @@ def test_adhesion_jacobian_matches_finite_differences_of_the_forces(dim):
     genome = small_genome(dim, n_cells=40, seed=1)
     # stretched 7%: every link has r_e < r < r_0, where the projected Hessian is exact
     x = close_packing(40, dim, spacing=1.07, jitter=0.01, seed=1)
-    genome["initial_cells"]["positions"] = x.tolist()
+    genome["development"]["start"]["positions"] = x.tolist()
     sim = Simulation(genome, seed=1)
     sim.start()
     r = np.linalg.norm(sim.graph.vectors(x), axis=1)
@@ -92,7 +92,7 @@ def test_jacobian_is_symmetric_negative_semidefinite_even_when_compressed():
     assert top <= 1e-9
     # and it is the plugin's per-link parameters (differential adhesion) that enter
     stiff = small_genome(3, n_cells=60, seed=3)
-    stiff["modules"]["tissue"]["sa"]["k"] = 7.0
+    stiff["development"]["modules"]["tissue"]["sa"]["k"] = 7.0
     sim7 = Simulation(stiff, seed=3)
     sim7.start()
     sim7.graph = sim.graph
@@ -122,13 +122,13 @@ class _DriftWithJacobian(_Drift):
 
 def test_implicit_refuses_a_force_plugin_without_jacobian_and_names_it():
     genome = small_genome(3, n_cells=20)
-    genome["numerics"] = {"method": "implicit"}
+    genome["development"]["numerics"] = {"method": "implicit"}
     with pytest.raises(morphogen.PluginError, match=r"'drift'.*force_jacobian"):
         Simulation(genome, plugins=[_Drift()])
     sim = Simulation(genome, plugins=[_DriftWithJacobian()])
     sim.run(3)
     for method in ("euler", "rk23", "rkc"):  # they need no Jacobian
-        genome["numerics"] = {"method": method}
+        genome["development"]["numerics"] = {"method": method}
         Simulation(genome, plugins=[_Drift()]).run(3)
 
 
@@ -182,10 +182,10 @@ def test_rkc_is_second_order_and_stable_on_its_interval():
 def test_every_method_is_deterministic_in_2d_and_3d():
     for dim in (2, 3):
         genome = small_genome(dim, n_cells=10)
-        genome["modules"]["tissue"]["sa"]["p"] = 0.3
-        genome["run"] = {"max_steps": 15, "max_cells": 60}
+        genome["development"]["modules"]["tissue"]["sa"]["p"] = 0.3
+        genome["development"]["limits"] = {"max_steps": 15, "max_cells": 60, "settle_speed": None}
         for method in METHODS:
-            genome["numerics"] = {"method": method}
+            genome["development"]["numerics"] = {"method": method}
             a = morphogen.develop(genome, seed=4).positions
             b = morphogen.develop(genome, seed=4).positions
             assert a.tobytes() == b.tobytes(), method
@@ -269,7 +269,7 @@ def test_neighbour_rebuilds_are_skipped_until_a_cell_moves_beyond_the_skin():
     sim.step_once()
     assert sim.graph is not graph and sim.graph.built_step == sim.step - 1
     graph = sim.graph
-    sim.genome.numerics.skin = 0.0  # skin 0: rebuilt every step
+    sim.genome.development.numerics.skin = 0.0  # skin 0: rebuilt every step
     sim.step_once()
     assert sim.graph is not graph
 

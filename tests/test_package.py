@@ -78,17 +78,19 @@ def test_version_is_the_package_version(capsys):
 def test_set_overrides_a_field_for_one_run(tmp_path, disc_path, capsys):
     out = tmp_path / "d"
     assert main(["run", str(disc_path), "--out", str(out), "--quiet",
-                 "--set", "run.max_cells=40", "--set", "run.max_steps=400"]) == 0
+                 "--set", "development.limits.max_cells=40",
+                 "--set", "development.limits.max_steps=400"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["n_cells"] == 40
-    assert yaml.safe_load(disc_path.read_text())["run"]["max_cells"] != 40  # the file unchanged
+    limits = yaml.safe_load(disc_path.read_text())["development"]["limits"]
+    assert limits["max_cells"] != 40  # the file unchanged
 
 
 @pytest.mark.parametrize(("assignment", "says"), [
-    ("run.max_cellz=40", "did you mean 'max_cells'"),
-    ("run.max_cells", "expected KEY=VALUE"),
-    ("modules.wing.sa.d=1", "modules has no key 'wing'"),
-    ("run.max_cells=[1", "the value is not YAML"),
+    ("development.limits.max_cellz=40", "did you mean 'max_cells'"),
+    ("development.limits.max_cells", "expected KEY=VALUE"),
+    ("development.modules.wing.sa.d=1", "modules has no key 'wing'"),
+    ("development.limits.max_cells=[1", "the value is not YAML"),
 ])
 def test_a_bad_set_exits_2_naming_it(disc_path, capsys, assignment, says):
     assert main(["run", str(disc_path), "--steps", "5", "--set", assignment]) == 2
@@ -120,7 +122,7 @@ def test_without_rerun_a_run_skips_its_recording(tmp_path, disc_path, monkeypatc
 def test_a_genomes_own_recorder_block_is_skipped_without_rerun(tmp_path, disc_path,
                                                                monkeypatch, capsys):
     data = yaml.safe_load(disc_path.read_text())
-    data.setdefault("plugins", {})["recorder"] = {"path": "disc.rrd"}
+    data["development"]["behaviours"] = {"recorder": {"path": "disc.rrd"}}
     genome = tmp_path / "disc.yaml"
     genome.write_text(yaml.safe_dump(data))
     monkeypatch.setattr(extras, "has", lambda extra: extra != "record")

@@ -315,19 +315,16 @@ def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
     import yaml
 
     genome = yaml.safe_load(Path(GENOME).read_text())
-    modules = genome["modules"]
+    modules = genome["development"]["modules"]
     modules["body"]["behaviours"]["gradients"]["g_max"] = 7
     for limb in ("short_limb", "long_limb"):
         modules[limb]["behaviours"]["gradients"] = {
             **modules[limb]["behaviours"]["gradients"], "g_max": 6}
         division = modules[limb]["division"] = dict(modules[limb]["division"])
-        division.update(outward=1.0, heading_frame="gradient")
-        structure = modules[limb]["behaviours"]["structure"] = dict(
-            modules[limb]["behaviours"]["structure"])
-        structure["muscle_from"] = "muscle"
-        gait = structure["gait"] = dict(structure["gait"], period=0.3)
-        gait["groups"] = {k: dict(v, duty=0.35) for k, v in gait["groups"].items()}
-    genome["physics"]["joints"] = "spring"
+        division["polarity"] = dict(division["polarity"], outward=1.0, frame="gradient")
+        genome["body"][limb] = dict(genome["body"][limb], matched_muscle={"take": "muscle"})
+    genome["controller"]["gait"].update(period=0.3, duty=0.35)
+    genome["physics"] = {"joints": "spring"}
     embryo = morphogen.develop(genome, seed=15)
     settings = embryo.genome.physics
     once = morphogen.behave(embryo, "stairs", seconds=0.3,

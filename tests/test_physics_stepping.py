@@ -10,19 +10,28 @@ and the numpy loops agree.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
+
+from morphogen.errors import GenomeError
+from morphogen.genome import load_genome
 
 pybullet = pytest.importorskip("pybullet")
 
-from morphogen.physics import PhysicsSettings, behave, load_scene  # noqa: E402
+from morphogen.physics import behave, load_scene  # noqa: E402
 from morphogen.physics import springs as sp  # noqa: E402
 from morphogen.physics.body import HOOF  # noqa: E402
 from morphogen.physics.bullet import World  # noqa: E402
+from morphogen.physics.controller_settings import ControllerSettings  # noqa: E402
 from morphogen.physics.hooves import Ratchet  # noqa: E402
 from morphogen.physics.plan import make_plan  # noqa: E402
 from morphogen.physics.sensing import BodySensing, controller_context  # noqa: E402
-from morphogen.physics.testing import quadruped  # noqa: E402
+from morphogen.physics.testing import materials, quadruped  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_free_flight_is_pybullets_own_step():
@@ -65,7 +74,7 @@ def test_no_cell_near_the_world_is_parked():
     cell within two radii of the floor or of the ball's box is in PyBullet, and
     most cells of the body (those up in the air) are parked."""
     body = quadruped()
-    settings = PhysicsSettings()
+    settings = materials()
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
     scene = load_scene("ball")
     parked_share = []
@@ -97,7 +106,7 @@ def test_parking_matches_the_all_in_pybullet_reference():
     what a perturbation of the start at the 1e-9 level changes (contacts make the
     motion sensitive: both differences are of the order of a millimetre)."""
     body = quadruped()
-    base = PhysicsSettings()
+    base = materials()
     ref = behave(body, "floor", seconds=1.0, settings=base.model_copy(update={"exact_reads": True}))
     fast = behave(body, "floor", seconds=1.0, settings=base)
     nudged = behave(body, "floor", seconds=1.0, settings=base.model_copy(
@@ -160,9 +169,9 @@ def test_hinge_joints_hold_their_pivots(joints):
     swing. ``spring_hinge`` keeps the joint links as springs beside the ball joints,
     ``hinge`` drops them."""
     body = quadruped()
-    settings = PhysicsSettings(joints=joints)
+    settings = materials(joints=joints)
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
-    springs = make_plan(body, PhysicsSettings(), dissolve_flesh=False,
+    springs = make_plan(body, materials(), dissolve_flesh=False,
                         rng=np.random.default_rng(0))
     assert not springs.hinges
     joint_springs = int((springs.stiffness == settings.joint_stiffness).sum())
@@ -193,17 +202,17 @@ def test_hinge_joints_hold_their_pivots(joints):
 
 
 def test_ratchet_hooves_grip_backwards_and_glide_ahead():
-    """``hoof_grip`` 2, ``hoof_glide`` 0.25: a hoof sliding against the body's forward
+    """Ratchet hooves of grip 2 and glide 0.25: a hoof sliding against the body's forward
     direction (+x, the body set down upright) gets twice ``hoof_friction``, one sliding
     ahead a quarter of it; the direction turns with the leg that carries the hoof, so
     after a quarter turn about the vertical, ahead is +y. From the world's sensors
     (``hoof_forward_speed``) through the ``ratchet`` controller to the friction
     PyBullet is given."""
     body = quadruped()
-    settings = PhysicsSettings(horseshoe=2.0, hoof_grip=2.0, hoof_glide=0.25,
-                               placement="upright")
+    settings = materials(horseshoe=2.0, placement="upright")
+    ratchet_hooves = ControllerSettings(hooves={"kind": "ratchet", "grip": 2.0, "glide": 0.25})
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
-    context = controller_context(body, plan, settings, 9.81)
+    context = controller_context(body, plan, settings, ratchet_hooves, 9.81)
     ratchet = Ratchet(context)
     mu = settings.hoof_friction
     with World(plan, load_scene("floor"), settings) as world:
@@ -238,8 +247,11 @@ def test_ratchet_hooves_grip_backwards_and_glide_ahead():
 
 
 def test_a_ratchet_hoof_needs_a_leg_to_carry_it():
-    with pytest.raises(ValueError, match="horseshoe > 1"):
-        PhysicsSettings(hoof_grip=2.0)
-    with pytest.raises(ValueError, match="backend: constraints"):
-        PhysicsSettings(hoof_glide=0.5, horseshoe=2.0, backend="softbody")
-    assert not PhysicsSettings(horseshoe=2.0).ratchet
+    """Ratchet hooves read their direction ahead from the leg that carries them: the
+    genome's controller section may ask for them only with hooves rigid with their legs."""
+    data = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    data["controller"]["hooves"] = {"kind": "ratchet", "grip": 2.0}
+    assert load_genome(data).controller.ratchet.grip == 2.0
+    for physics in ({"horseshoe": 1.0}, {"backend": "softbody"}):
+        with pytest.raises(GenomeError, match="ratchet hooves need a hoof rigid with its leg"):
+            load_genome({**data, "physics": physics})

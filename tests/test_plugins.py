@@ -62,9 +62,9 @@ def test_plugin_parameters_come_from_the_genome():
 
 def test_plugin_parameters_are_validated_with_the_genome():
     genome = small_genome(3, plugins={"push": {"strenght": 0.2}})
-    with pytest.raises(morphogen.GenomeError, match=r"plugins\.push\.strenght"):
+    with pytest.raises(morphogen.GenomeError, match=r"development\.behaviours\.push\.strenght"):
         morphogen.develop(genome, plugins=[Push()])
-    with pytest.raises(morphogen.GenomeError, match=r"plugins\.push"):
+    with pytest.raises(morphogen.GenomeError, match=r"development\.behaviours\.push"):
         morphogen.load_genome(genome)  # not installed: an unknown plugin
 
 
@@ -284,8 +284,8 @@ class Lifecycle:
 def test_hooks_run_in_the_documented_order_and_can_stop_the_run():
     life = Lifecycle(stop_at=3)
     genome = small_genome(3, n_cells=8)
-    genome["modules"]["tissue"]["sa"]["p"] = 0.5
-    genome["run"]["max_cells"] = 100
+    genome["development"]["modules"]["tissue"]["sa"]["p"] = 0.5
+    genome["development"].setdefault("limits", {})["max_cells"] = 100
     embryo = morphogen.develop(genome, seed=0, plugins=[life], steps=50)
     assert embryo.step == 3
     assert embryo.stop_reason == "lifecycle: enough"
@@ -334,9 +334,9 @@ class Helix:
 
 def helix_genome(division):
     genome = small_genome(3, n_cells=1)
-    genome["modules"]["tissue"]["sa"]["p"] = 1.0
-    genome["modules"]["tissue"]["division"] = division
-    genome["run"] = {"max_steps": 3, "max_cells": 8}
+    genome["development"]["modules"]["tissue"]["sa"]["p"] = 1.0
+    genome["development"]["modules"]["tissue"]["division"] = division
+    genome["development"]["limits"] = {"max_steps": 3, "max_cells": 8, "settle_speed": None}
     return genome
 
 

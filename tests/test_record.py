@@ -115,7 +115,7 @@ def test_every_stage_has_its_entities(recorded):
         assert {"mother_id", "daughter_id", "Arrows3D:vectors"} <= set(rec.components(
             "/divisions"))
     assert "TextDocument:text" in rec.components("/genome")
-    assert rec.latest("/genome", "TextDocument:text")[0].count("\nmodules:") == 1
+    assert rec.latest("/genome", "TextDocument:text")[0].count("\n  modules:") == 1
     assert rec.latest("/cells", "AnnotationContext:context") is not None
     last = rec.latest("/log/run", "TextLog:text")[0]
     assert embryo.stop_reason in last and f"{embryo.n_cells} cells" in last
@@ -248,7 +248,7 @@ def test_genome_switch_and_links_every(tmp_path, blob_path, monkeypatch):
     genome = yaml.safe_load(blob_path.read_text())
     monkeypatch.chdir(tmp_path)  # a genome's path is relative (tests/test_guard.py)
     path = tmp_path / "sub" / "switch.rrd"
-    genome["plugins"] = {"recorder": {"path": "sub/switch.rrd", "links_every": 5,
+    genome["development"]["behaviours"] = {"recorder": {"path": "sub/switch.rrd", "links_every": 5,
                                       "energy_every": 0}}
     embryo = morphogen.develop(genome, seed=0, steps=42)
     rec = read_recording(path)
@@ -264,7 +264,7 @@ def test_bad_recorder_parameters_are_genome_errors(blob_path):
 
     genome = yaml.safe_load(blob_path.read_text())
     for bad in ({"path": "out.txt"}, {"links_every": -1}, {"colour": "red"}):
-        genome["plugins"] = {"recorder": bad}
+        genome["development"]["behaviours"] = {"recorder": bad}
         with pytest.raises(morphogen.GenomeError, match="recorder"):
             morphogen.load_genome(genome)
 
@@ -314,7 +314,7 @@ def test_run_with_rerun_records_and_the_cli_path_wins(tmp_path, disc_path, capsy
     import yaml
 
     genome = yaml.safe_load(disc_path.read_text())
-    genome["plugins"] = {"recorder": {"path": "genome.rrd", "links_every": 4}}
+    genome["development"]["behaviours"] = {"recorder": {"path": "genome.rrd", "links_every": 4}}
     gpath = tmp_path / "disc.yaml"
     gpath.write_text(yaml.safe_dump(genome))
     out = tmp_path / "deep" / "cli.rrd"

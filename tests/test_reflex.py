@@ -11,10 +11,11 @@ import pytest
 
 from morphogen.physics import behave, reflex
 from morphogen.physics.body import MuscleSchedule
+from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.legs import find_legs
 from morphogen.physics.reflex import advance_clocks
 from morphogen.physics.settings import PhysicsSettings
-from morphogen.physics.testing import quadruped
+from morphogen.physics.testing import materials, quadruped
 
 
 def test_find_legs_names_each_leg_and_its_rear_group():
@@ -59,7 +60,7 @@ def test_clocks_run_at_one_without_load_and_stop_in_a_loaded_stroke():
 
 
 def _walk_sensed(body, monkeypatch, gain: float) -> tuple[np.ndarray, np.ndarray, Any]:
-    """A 1.5 s walk with ``load_feedback = gain``: each frame's (L,) leg clocks (s)
+    """A 1.5 s walk with load feedback of ``gain``: each frame's (L,) leg clocks (s)
     and normalised loads as the ``LoadFeedback`` controller reads them, and the result."""
     clocks, loads = [], []
     act = reflex.LoadFeedback.act
@@ -71,8 +72,8 @@ def _walk_sensed(body, monkeypatch, gain: float) -> tuple[np.ndarray, np.ndarray
         return act(controller, sensors)
 
     monkeypatch.setattr(reflex.LoadFeedback, "act", acting)
-    result = behave(body, "floor", seconds=1.5, seed=3,
-                    settings=PhysicsSettings(load_feedback=gain))
+    result = behave(body, "floor", seconds=1.5, seed=3, settings=materials(),
+                    controller=ControllerSettings(legs={"kind": "load_feedback", "gain": gain}))
     return np.array(clocks), np.array(loads), result
 
 
@@ -99,14 +100,3 @@ def test_load_feedback_makes_each_leg_bear_its_load_in_its_power_stroke(monkeypa
     assert np.all(closed > open_loop), (open_loop, closed)
     _, _, b = _walk_sensed(body, monkeypatch, 1.0)
     np.testing.assert_array_equal(a.com, b.com)  # and stays deterministic
-
-
-def test_a_soft_start_keeps_the_muscles_relaxed_while_gravity_ramps_up():
-    body = quadruped()
-    settings = PhysicsSettings(muscle_start=1.0, gravity_ramp=0.5)
-    relaxed = behave(body, "floor", seconds=0.5, seed=1, muscles=False, settings=settings)
-    soft = behave(body, "floor", seconds=0.5, seed=1, settings=settings)
-    np.testing.assert_array_equal(soft.com, relaxed.com)
-    later = behave(body, "floor", seconds=1.0, seed=1, settings=settings)
-    still = behave(body, "floor", seconds=1.0, seed=1, muscles=False, settings=settings)
-    assert not np.array_equal(later.com, still.com)

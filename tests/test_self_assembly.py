@@ -26,7 +26,7 @@ def _mesh(embryo):
 def test_grown_swarm_is_a_compact_quasi_regular_mesh(name, request):
     embryo = request.getfixturevalue(name)
     sa, lengths, bearing, interior, degree = _mesh(embryo)
-    assert embryo.n_cells == embryo.genome.run.max_cells
+    assert embryo.n_cells == embryo.genome.development.limits.max_cells
     assert embryo.stop_reason == "settled"
     assert lengths.min() >= sa.r_c, "a linked pair is closer than the solid core r_c"
     assert abs(lengths[bearing].mean() - sa.r_e) <= 0.05 * sa.r_e
@@ -111,8 +111,8 @@ def test_same_seed_is_bit_identical_and_seeds_differ(blob_path, blob):
 
 def test_max_cells_is_never_exceeded():
     genome = small_genome(3, n_cells=1)
-    genome["modules"]["tissue"]["sa"]["p"] = 1.0
-    genome["run"] = {"max_steps": 20, "max_cells": 37}
+    genome["development"]["modules"]["tissue"]["sa"]["p"] = 1.0
+    genome["development"]["limits"] = {"max_steps": 20, "max_cells": 37, "settle_speed": None}
     embryo = morphogen.develop(genome, seed=2)
     assert embryo.n_cells == 37
 
@@ -148,9 +148,9 @@ class _Chemical:
 
 def _division_offsets(division, dim=3, extra=()):
     genome = small_genome(dim, n_cells=27)
-    genome["modules"]["tissue"]["sa"]["p"] = 0.5
-    genome["modules"]["tissue"]["division"] = division
-    genome["run"] = {"max_steps": 3, "max_cells": 400}
+    genome["development"]["modules"]["tissue"]["sa"]["p"] = 0.5
+    genome["development"]["modules"]["tissue"]["division"] = division
+    genome["development"]["limits"] = {"max_steps": 3, "max_cells": 400, "settle_speed": None}
     recorder = _RecordDivisions()
     morphogen.develop(genome, seed=4, plugins=[recorder, *extra])
     return np.concatenate(recorder.offsets)
@@ -183,8 +183,8 @@ def test_gradient_aligned_division_vector():
 
 def test_every_step_of_growth_keeps_linked_cells_outside_the_core():
     genome = small_genome(3, n_cells=1)
-    genome["modules"]["tissue"]["sa"].update(p=0.3, delta=0.2)
-    genome["run"] = {"max_steps": 40, "max_cells": 200}
+    genome["development"]["modules"]["tissue"]["sa"].update(p=0.3, delta=0.2)
+    genome["development"]["limits"] = {"max_steps": 40, "max_cells": 200, "settle_speed": None}
     sim = Simulation(genome, seed=5)
     sim.start()
     while sim.step < 40:

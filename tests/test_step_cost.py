@@ -15,7 +15,7 @@ step_cost = load_tool("step_cost")
 
 def test_a_step_at_a_fixed_size_is_timed_per_stage_for_both_versions(tmp_path, capsys):
     data = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
-    data["run"]["max_cells"] = 12  # a short warm-up growth
+    data["development"].setdefault("limits", {})["max_cells"] = 12  # a short warm-up growth
     genome = tmp_path / "blob12.yaml"
     genome.write_text(yaml.safe_dump(data, sort_keys=False))
     assert step_cost.main(["--against", "HEAD", "--genome", str(genome), "--cells", "12",

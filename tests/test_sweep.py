@@ -28,9 +28,9 @@ from morphogen.search.tasks import SearchRegistry
 
 ROOT = Path(__file__).resolve().parents[1]
 QUADRUPED = ROOT / "genomes" / "quadruped.yaml"
-BODY = "modules.body.behaviours.gradients.g_max"
-LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
-         "modules.long_limb.behaviours.gradients.g_max")
+BODY = "development.modules.body.behaviours.gradients.g_max"
+LIMBS = ("development.modules.short_limb.behaviours.gradients.g_max+"
+         "development.modules.long_limb.behaviours.gradients.g_max")
 VARY = [f"{BODY}=2,3", f"{LIMBS}=3/4,4/5"]
 SECONDS = 0.5
 REPEATS = 2
@@ -40,7 +40,7 @@ TOTAL = 2 * 2 * REPEATS   # evaluations of the reduced sweep
 @pytest.fixture(scope="module")
 def small_genome(tmp_path_factory) -> Path:
     data = plain(yaml.safe_load(QUADRUPED.read_text()))
-    data["modules"]["body"]["behaviours"]["gradients"]["g_max"] = 3
+    data["development"]["modules"]["body"]["behaviours"]["gradients"]["g_max"] = 3
     path = tmp_path_factory.mktemp("genome") / "small.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
@@ -68,28 +68,29 @@ def test_dotted_paths_reach_mapping_keys_and_list_items():
     data = yaml.safe_load(QUADRUPED.read_text())
     assert split_path("a.b[0].c") == ("a", "b", 0, "c") == split_path("a.b.0.c")
     assert get_path(data, BODY) == 6
-    seg = "modules.body.behaviours.grn.segmentation.0.threshold"
+    seg = "development.modules.body.behaviours.grn.segmentation.0.threshold"
     assert get_path(data, seg) == 2.5
     changed = apply_overrides(data, [(seg, 3.5), (BODY, 8)])
     assert get_path(changed, seg) == 3.5 and get_path(changed, BODY) == 8
     assert get_path(data, seg) == 2.5, "the file's data is not changed"
     with pytest.raises(GenomeError, match="modules has no key 'bdy'"):
-        get_path(data, "modules.bdy.sa.p")
+        get_path(data, "development.modules.bdy.sa.p")
     with pytest.raises(GenomeError, match="list of 6 items"):
-        apply_overrides(data, [("modules.body.behaviours.grn.segmentation.9.threshold", 1)])
+        apply_overrides(
+            data, [("development.modules.body.behaviours.grn.segmentation.9.threshold", 1)])
 
 
 def test_overrides_do_not_leak_through_yaml_anchors():
-    """The two limbs share their structure block by a YAML anchor; setting one limb's
-    gait must not change the other's."""
+    """The two limbs share their body block by a YAML anchor; setting one limb's
+    bone must not change the other's."""
     data = yaml.safe_load(QUADRUPED.read_text())
-    path = "modules.short_limb.behaviours.structure.gait.period"
-    other = "modules.long_limb.behaviours.structure.gait.period"
-    period = get_path(data, other)
-    assert get_path(data, path) == period and period != 0.7
-    changed = apply_overrides(data, [(path, 0.7)])
-    assert get_path(changed, path) == 0.7
-    assert get_path(changed, other) == period
+    path = "body.short_limb.bone.0.min"
+    other = "body.long_limb.bone.0.min"
+    first = get_path(data, other)
+    assert get_path(data, path) == first and first != 2
+    changed = apply_overrides(data, [(path, 2)])
+    assert get_path(changed, path) == 2
+    assert get_path(changed, other) == first
 
 
 def test_vary_syntax_single_tied_and_per_path_values():
@@ -242,8 +243,8 @@ def test_reduced_fig6_sweep_on_a_local_cluster(reference):
     ok = [r for r in rows if r["status"] == "ok"]
     assert len(ok) >= 2 * TOTAL // 3, [r["error"] for r in rows if r["status"] != "ok"]
     first = rows[REPEATS + 1]   # point (0, 1), repeat 1
-    assert (first[BODY], first["modules.short_limb.behaviours.gradients.g_max"],
-            first["modules.long_limb.behaviours.gradients.g_max"], first["seed"]) == \
+    assert (first[BODY], first["development.modules.short_limb.behaviours.gradients.g_max"],
+            first["development.modules.long_limb.behaviours.gradients.g_max"], first["seed"]) == \
         ("2", "4", "5", "1")
     assert len(outcome.summary) == 4
     p = outcome.summary[0]
@@ -367,7 +368,7 @@ def test_cli_sweep_on_an_existing_cluster_and_bad_input(small_genome, client, tm
     assert len(_rows(out / "results.csv")) == 2
     cases = [
         (["--vary", f"{BODY[:-5]}gmax=2"], "did you mean 'g_max'"),
-        (["--vary", "modules.bdy.sa.p=0.1"], "modules has no key 'bdy'"),
+        (["--vary", "development.modules.bdy.sa.p=0.1"], "modules has no key 'bdy'"),
         (["--vary", f"{BODY}=2", "--task", "swim"], "not a task"),
         (["--vary", f"{BODY}=2", "--fitness", "speed"], "not a fitness function"),
         (["--vary", f"{BODY}=2", "--scheduler", "nowhere"], "tcp://HOST:PORT"),

@@ -168,12 +168,13 @@ def scene_genome(positions: np.ndarray, steps: int,
     """
     genome = yaml.safe_load(BLOB.read_text(encoding="utf-8"))
     if skin is not None:
-        genome.setdefault("numerics", {})["skin"] = skin
+        genome["development"].setdefault("numerics", {})["skin"] = skin
     genome["name"] = f"bench-sa-{len(positions)}"
-    for module in genome["modules"].values():
+    for module in genome["development"]["modules"].values():
         module["sa"]["p"] = 0.0
-    genome["run"].update(max_cells=len(positions), max_steps=steps, settle_speed=None)
-    genome["initial_cells"] = {"positions": positions.tolist()}
+    genome["development"].setdefault("limits", {}).update(
+        max_cells=len(positions), max_steps=steps, settle_speed=None)
+    genome["development"]["start"] = {"positions": positions.tolist()}
     return genome
 
 
@@ -316,7 +317,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
     per = 1e3 / max(done, 1)
 
     log(f"  n={n_cells}: timing the Delaunay build apart ({breakdown_tries} tries)")
-    parts = build_breakdown(positions, float(genome["modules"]["body"]["sa"]["d"]),
+    parts = build_breakdown(positions, float(genome["development"]["modules"]["body"]["sa"]["d"]),
                             breakdown_tries)
     compiled = bool(getattr(sim.graph, "compiled", False))
     paths: dict[str, float | None] = {"mechanics_numpy_ms": None, "mechanics_compiled_ms": None}
@@ -329,7 +330,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
         "n_cells": int(sim.state.n),
         "steps": done,
         "jitter": jitter,
-        "skin": float(sim.genome.numerics.skin),
+        "skin": float(sim.genome.development.numerics.skin),
         "seed": seed,
         "links_start": int(first_links),
         "links_end": int(n_links),
@@ -532,7 +533,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="scenes: a jittered cubic lattice relaxing (it keeps "
                         "rearranging), a jittered fcc packing at rest, or both (default)")
     parser.add_argument("--skin", type=float, default=None,
-                        help="override numerics.skin of the scenes (default: blob.yaml's)")
+                        help="override development.numerics.skin of the scenes "
+                        "(default: blob.yaml's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of scene and run")
     parser.add_argument("--blob-repeats", type=int, default=None,
                         help="seeds for growing the blob (default 7, 3 with --quick; "

@@ -55,7 +55,7 @@ def small_genome(folder: Path) -> Path:
     from morphogen.shipped import genome_path
 
     data = plain(yaml.safe_load(genome_path("quadruped").read_text()))
-    data["modules"]["body"]["behaviours"]["gradients"]["g_max"] = 3
+    data["development"]["modules"]["body"]["behaviours"]["gradients"]["g_max"] = 3
     data.pop("expect", None)
     path = folder / "small.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -143,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--sweeps", type=int, default=2)
     parser.add_argument("--genome", default="quadruped", help="shipped name or file")
-    parser.add_argument("--steps", type=int, default=None, help="override run.max_steps")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="override development.limits.max_steps")
     parser.add_argument("--no-physics", action="store_true", help="development only")
     parser.add_argument("--out", type=Path, default=Path("out/crowded"))
     args = parser.parse_args(argv)

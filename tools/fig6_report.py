@@ -30,22 +30,27 @@ from typing import Any
 
 import numpy as np
 
-BODY = "modules.body.behaviours.gradients.g_max"
-LIMB = "modules.short_limb.behaviours.gradients.g_max"
+BODY = "development.modules.body.behaviours.gradients.g_max"
+LIMB = "development.modules.short_limb.behaviours.gradients.g_max"
+BODY_V1, LIMB_V1 = (path.removeprefix("development.") for path in (BODY, LIMB))
 
 
 def read(folder: Path) -> list[dict[str, Any]]:
     """The successful evaluations of ``DIR/results.csv`` as typed rows."""
     with open(folder / "results.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    if not rows or BODY not in rows[0] or LIMB not in rows[0]:
+    # a sweep of a version-1 genome names its columns by version-1 paths
+    columns = next(((body, limb) for body, limb in ((BODY, LIMB), (BODY_V1, LIMB_V1))
+                    if rows and body in rows[0] and limb in rows[0]), None)
+    if columns is None:
         raise SystemExit(f"{folder}/results.csv: not a body x limb sweep (needs columns "
                          f"{BODY} and {LIMB})")
+    body, limb = columns
     out = []
     for r in rows:
         if r["status"] != "ok":
             continue
-        out.append({"body": int(float(r[BODY])), "limb": int(float(r[LIMB])),
+        out.append({"body": int(float(r[body])), "limb": int(float(r[limb])),
                     "seed": int(r["seed"]), "fitness": float(r["fitness"]),
                     "climb": float(r["climb"] or "nan"),
                     "distance": float(r["distance"] or "nan"),

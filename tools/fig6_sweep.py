@@ -25,9 +25,9 @@ from __future__ import annotations
 import shlex
 import sys
 
-BODY = "modules.body.behaviours.gradients.g_max=4,5,6,7,8"
-LIMBS = ("modules.short_limb.behaviours.gradients.g_max+"
-         "modules.long_limb.behaviours.gradients.g_max=6,8,10,12,14")
+BODY = "development.modules.body.behaviours.gradients.g_max=4,5,6,7,8"
+LIMBS = ("development.modules.short_limb.behaviours.gradients.g_max+"
+         "development.modules.long_limb.behaviours.gradients.g_max=6,8,10,12,14")
 
 
 def command(extra: list[str]) -> list[str]:

@@ -58,7 +58,7 @@ def _error(sim: Simulation) -> float:
 def run(hops: int | str, seed: int) -> dict[str, Any]:
     genome = Simulation(ROOT / "genomes" / "regions.yaml").genome.model_dump(
         exclude_unset=True)
-    genome["modules"]["body"]["behaviours"]["gradients"]["hops_per_step"] = hops
+    genome["development"]["modules"]["body"]["behaviours"]["gradients"]["hops_per_step"] = hops
     sim = Simulation(genome, seed=seed)
     sim.start()
     errors = []

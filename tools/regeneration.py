@@ -59,7 +59,8 @@ def one_seed(genome: dict[str, Any], seed: int, cut: str, walk: bool = False
 
     whole = morphogen.develop(genome, seed=seed)
     sim = Simulation(genome, seed=seed)
-    after, records = develop_with_cuts(sim, parse_cuts([cut], ["end"], sim.genome.run.max_steps))
+    limit = sim.genome.development.limits.max_steps
+    after, records = develop_with_cuts(sim, parse_cuts([cut], ["end"], limit))
     from morphogen.ablation import select
 
     regrown = int(select(sim, cut).sum())
@@ -104,7 +105,7 @@ def triptych(genome: dict[str, Any], seed: int, cut: str, path: Path) -> Path:
     whole = sim.run()
     removed = sim.remove_cells(select(sim, cut))
     cut_now = sim.embryo()
-    regrown = sim.run(sim.step + sim.genome.run.max_steps)
+    regrown = sim.run(sim.step + sim.genome.development.limits.max_steps)
     centre = whole.positions.mean(axis=0)
     lo, hi = whole.positions.min(axis=0) - centre, whole.positions.max(axis=0) - centre
     cmap = plt.get_cmap("gist_ncar" if len(whole.type_names) > 20 else "tab20")

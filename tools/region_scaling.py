@@ -59,7 +59,7 @@ def body_genome(g_max: int) -> dict[str, Any]:
     limb modules, skeleton, adhesion table and physics section are dropped.
     """
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
-    body = genome["modules"]["body"]
+    body = genome["development"]["modules"]["body"]
     behaviours = body["behaviours"]
     for key in ("structure", "adhesion"):
         behaviours.pop(key, None)
@@ -67,16 +67,17 @@ def body_genome(g_max: int) -> dict[str, Any]:
     for gene in behaviours["grn"]["segmentation"]:
         gene["threshold"] = gene["threshold"] * g_max / SHIPPED_G_MAX
     behaviours["gradients"]["g_max"] = g_max
-    genome["modules"] = {"body": body}
+    genome["development"]["modules"] = {"body": body}
     genome.pop("physics", None)
     genome["name"] = f"quadruped body, g_max {g_max}"
-    genome["run"].update(max_cells=60000, max_steps=20000)
+    genome["development"].setdefault("limits", {}).update(max_cells=60000, max_steps=20000)
     return genome
 
 
 def thresholds(genome: dict[str, Any]) -> dict[str, float]:
     """Segmentation threshold θ of the gene ``west``, ``north``, ``front`` per axis pair."""
-    genes = {g["name"]: g for g in genome["modules"]["body"]["behaviours"]["grn"]["segmentation"]}
+    grn = genome["development"]["modules"]["body"]["behaviours"]["grn"]
+    genes = {g["name"]: g for g in grn["segmentation"]}
     return {"W": genes["west"]["threshold"], "N": genes["north"]["threshold"],
             "F": genes["front"]["threshold"]}
 

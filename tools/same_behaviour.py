@@ -28,7 +28,13 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from same_embryos import add_comparison_args, checked_cases, revision_workspace, run_child
+from same_embryos import (
+    add_comparison_args,
+    checked_cases,
+    for_revision,
+    revision_workspace,
+    run_child,
+)
 
 DEFAULT_CASES = [f"quadruped:{s}" for s in range(3)]
 DEFAULT_SCENES = ["floor", "stairs", "ball"]
@@ -65,6 +71,8 @@ def log(message: str) -> None:
 def behaviours(cases: list[tuple[str, int]], scenes: list[str], seconds: float,
                source: Path | None, work: Path) -> list[dict[str, Any]]:
     """One row per case and scene, run with ``source``'s code (None: the working tree)."""
+    if source is not None:
+        cases = [(for_revision(genome, source), seed) for genome, seed in cases]
     out = run_child(BEHAVE, [json.dumps(cases), json.dumps(scenes), str(seconds)], source, work)
     return json.loads(out.strip().splitlines()[-1])
 

@@ -163,6 +163,30 @@ def parse_cases(specs: list[str]) -> list[tuple[str, int]]:
     return cases
 
 
+def for_revision(genome: str, source: Path) -> str:
+    """The genome file the revision in ``source`` grows for ``genome``: ``genome``
+    itself, or, for a file of this repository written in genome version 2 whose copy
+    in the revision is version 1 (which that code reads) and is the same genome once
+    migrated, that copy."""
+    import yaml
+
+    from morphogen.genome import load_genome
+    from morphogen.migrate import is_v1
+
+    path = Path(genome).resolve()
+    try:
+        own = source / path.relative_to(ROOT)
+    except ValueError:
+        return genome
+    if not own.is_file() or is_v1(yaml.safe_load(path.read_text())):
+        return genome
+    if not is_v1(yaml.safe_load(own.read_text())):
+        return genome
+    same = (load_genome(own).model_dump(exclude={"expect"})
+            == load_genome(path).model_dump(exclude={"expect"}))
+    return str(own) if same else genome
+
+
 def differing_arrays(a: Path, b: Path) -> list[str]:
     """Names of the arrays that differ between two saved embryos (value, dtype or presence)."""
     with np.load(a) as x, np.load(b) as y:
@@ -178,7 +202,8 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
     for label, source in (("revision", old), ("working tree", None)):
         dirs[label].mkdir()
         log(f"growing {len(cases)} embryos with the {label}'s code")
-        run_child(GROW, [str(dirs[label]), json.dumps(cases)], source, work)
+        mine = cases if source is None else [(for_revision(g, source), s) for g, s in cases]
+        run_child(GROW, [str(dirs[label]), json.dumps(mine)], source, work)
     rows = []
     for genome, seed in cases:
         name = f"{Path(genome).stem}_{seed}.npz"
@@ -200,7 +225,7 @@ def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
     """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
     for k in range(repeats):
-        for label, source, path in (("revision", old, genome),
+        for label, source, path in (("revision", old, for_revision(genome, old)),
                                     ("working tree", None, new_genome or genome)):
             runs[label].append(json.loads(run_child(code, [path, *extra], source, work)))
         log(f"{what}: {k + 1}/{repeats} pairs")

@@ -103,8 +103,8 @@ def small_sweep(out: Path) -> int:
         code = main(["sweep", str(ROOT / "genomes" / "quadruped.yaml"), "--task", "walk",
                      "--seconds", "0.3", "--repeats", "1", "--workers", "2", "--quiet",
                      "--no-plots", "--out", str(out),
-                     "--vary", "modules.body.behaviours.gradients.g_max=2,3",
-                     "--vary", "modules.short_limb.behaviours.gradients.g_max=3,4"])
+                     "--vary", "development.modules.body.behaviours.gradients.g_max=2,3",
+                     "--vary", "development.modules.short_limb.behaviours.gradients.g_max=3,4"])
     if code != 0:
         raise RuntimeError(f"the soak's sweep exited {code}")
     return sum(1 for _ in open(out / "results.csv")) - 1

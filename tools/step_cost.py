@@ -37,7 +37,9 @@ with open(sys.argv[1]) as f:
 genome.pop("expect", None)
 cells, steps = int(sys.argv[2]), int(sys.argv[3])
 morphogen.develop(genome, seed=1)
-genome["run"].update(max_cells=cells, settle_speed=None, max_steps=10**6)
+limits = (genome["development"].setdefault("limits", {}) if "development" in genome
+          else genome.setdefault("run", {}))   # genome version 2, or a revision's version 1
+limits.update(max_cells=cells, settle_speed=None, max_steps=10**6)
 sim = Simulation(genome, seed=0)
 sim.start()
 while sim.state.n < cells:

@@ -96,20 +96,20 @@ def genome(sa: dict[str, float] | None = None, *, dim: int = 3, positions: Any =
            steps: int = 20, max_cells: int = 1000, dt: float = 0.1,
            **numerics: Any) -> dict[str, Any]:
     """A one-module genome mapping with blob's SA parameters updated by ``sa``."""
-    out: dict[str, Any] = {
-        "name": "stress", "dimensions": dim,
-        "run": {"max_steps": steps, "max_cells": max_cells, "settle_speed": None},
+    out: dict[str, Any] = {"name": "stress", "dimensions": dim, "development": {
+        "limits": {"max_steps": steps, "max_cells": max_cells, "settle_speed": None},
         "numerics": {"dt": dt, **numerics},
         "modules": {"body": {"sa": {**SA, **(sa or {})}}},
-    }
+    }}
     if positions is not None:
-        out["initial_cells"] = {"positions": np.asarray(positions).tolist()}
+        out["development"]["start"] = {"positions": np.asarray(positions).tolist()}
     return out
 
 
 def explicit_bound(g: dict[str, Any]) -> float:
     """2/ρ at the genome's initial cells (links built)."""
-    sim = Simulation({**g, "numerics": {**g["numerics"], "method": "euler"}}, seed=0)
+    euler = {**g["development"], "numerics": {**g["development"]["numerics"], "method": "euler"}}
+    sim = Simulation({**g, "development": euler}, seed=0)
     sim.start()
     return float(sim.stability()["dt_euler"])
 
@@ -158,13 +158,15 @@ class Probe:
 def check(scene: Scene, method: str, seed: int = 0) -> dict[str, Any]:
     """Run one scene with one method; the outcome row."""
     g = scene.build(method)
-    g["numerics"]["method"] = method
+    development = g["development"]
+    development.setdefault("numerics", {})["method"] = method
     probe = Probe()
     sim = Simulation(g, seed=seed, plugins=[probe])
     row: dict[str, Any] = {"scene": scene.name, "method": method,
-                           "cells_start": len(g.get("initial_cells", {}).get("positions")
+                           "cells_start": len(development.get("start", {}).get("positions")
                                               or [0]),
-                           "dt": g["numerics"]["dt"], "steps_asked": g["run"]["max_steps"]}
+                           "dt": development["numerics"]["dt"],
+                           "steps_asked": development["limits"]["max_steps"]}
     t0 = time.perf_counter()
     problems: list[str] = []
     try:

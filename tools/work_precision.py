@@ -152,8 +152,9 @@ def grown_blob(n_cells: int, cache: Path | None, seed: int = 0) -> np.ndarray:
     if path is not None and path.exists():
         return np.load(path)["positions"]
     genome = base_genome()
-    genome["modules"]["body"]["sa"]["p"] = 0.2
-    genome["run"] = {"max_cells": n_cells, "max_steps": 3000, "settle_speed": 1e-3}
+    genome["development"]["modules"]["body"]["sa"]["p"] = 0.2
+    genome["development"]["limits"] = {"max_cells": n_cells, "max_steps": 3000,
+                                       "settle_speed": 1e-3}
     t0 = time.perf_counter()
     embryo = morphogen.develop(genome, seed=seed)
     log(f"  grew blob of {embryo.n_cells} cells in {embryo.step} steps "
@@ -230,19 +231,21 @@ def relaxation_genome(positions: np.ndarray, sim_time: float, method: str, dt: f
     genome = base_genome()
     genome["name"] = f"work-precision-{len(positions)}"
     genome["dimensions"] = positions.shape[1]
-    for module in genome["modules"].values():
+    for module in genome["development"]["modules"].values():
         module["sa"]["p"] = 0.0
     if stiffness is not None:
-        body = genome["modules"]["body"]
+        body = genome["development"]["modules"]["body"]
         bone = {"sa": {**body["sa"], "k": body["sa"].get("k", 1.0) * stiffness}}
-        genome["modules"]["bone"] = bone
+        genome["development"]["modules"]["bone"] = bone
     steps = max(1, round(sim_time / dt))
-    genome["run"] = {"max_cells": len(positions), "max_steps": steps, "settle_speed": None}
-    genome["initial_cells"] = {"positions": positions.tolist()}
-    genome["numerics"] = {**genome.get("numerics", {}), "method": method, "dt": dt,
-                          "skin": FROZEN_SKIN, **numerics}
+    development = genome["development"]
+    development["limits"] = {"max_cells": len(positions), "max_steps": steps,
+                             "settle_speed": None}
+    development["start"] = {"positions": positions.tolist()}
+    development["numerics"] = {**development.get("numerics", {}), "method": method, "dt": dt,
+                               "skin": FROZEN_SKIN, **numerics}
     if method in ("rk23", "rkc"):  # measure tight tolerances instead of stopping them
-        genome["numerics"].setdefault("max_substeps", 1_000_000)
+        development["numerics"].setdefault("max_substeps", 1_000_000)
     return genome
 
 
@@ -592,7 +595,8 @@ def skin_study(skins: Sequence[float], seeds: Sequence[int]) -> list[dict[str, A
     for skin in skins:
         for seed in seeds:
             genome = base_genome()
-            genome["numerics"] = {**genome.get("numerics", {}), "skin": skin}
+            development = genome["development"]
+            development["numerics"] = {**development.get("numerics", {}), "skin": skin}
             sim = Simulation(genome, seed=seed)
             counter = _BuildCounter()
             t0 = time.perf_counter()

@@ -347,7 +347,7 @@ def recording_frames(rec: Any, every: int, reference: Frame
 
 def development_recordings(run_dir: Path) -> list[Path]:
     """The development recordings (``.rrd``, not ``.physics.rrd``) under ``run_dir``
-    (a genome's ``plugins.recorder.path`` may be in a subfolder), sorted."""
+    (a genome's ``development.behaviours.recorder.path`` may be in a subfolder), sorted."""
     return sorted(p for p in run_dir.rglob("*.rrd") if not p.name.endswith(".physics.rrd"))
 
 

@@ -3,7 +3,8 @@
 :func:`compile_body` is the only path from an :class:`~morphogen.embryo.Embryo`
 to a :class:`~morphogen.physics.body.PhysicalBody`. Which cell is bone, muscle,
 joint or hoof, the muscle groups and their schedules come from a physics
-plugin's ``body_tissues`` hook (the structure plugin's, ``plugins/body.py``);
+plugin's ``body_tissues`` hook (the built-in one reads the genome's ``body``
+section, ``plugins/body.py``);
 this module adds what every body needs: the embryo turned upright in its own
 frame, its links and parts. The embryo is only read: development's result is
 never changed after development, so one embryo can be compiled under several
@@ -36,7 +37,7 @@ class Tissues:
             JOINT, HOOF of :mod:`morphogen.physics.body`).
         muscle_group: (N,) int64 muscle group of every cell, −1 outside the
             muscles, else an index into ``schedules``.
-        group_names: one name per muscle group (the structure plugin's
+        group_names: one name per muscle group (the body section's
             ``REGION.SIDE``, e.g. ``WSF.F``).
         schedules: one :class:`MuscleSchedule` per muscle group.
         report: what the plugin says of them, JSON values (written as the
@@ -60,7 +61,7 @@ def compile_tissues(embryo: Any, genome: Any = None, *,
                     plugins: Sequence[Any] = ()) -> Tissues | None:
     """The tissues of a born ``embryo`` under ``genome`` (default ``embryo.genome``),
     from the physics plugins (the built-ins, the installed ones and ``plugins``);
-    None when none gives any (no module enables the structure plugin)."""
+    None when none gives any (the genome's body section names no module)."""
     from morphogen.physics.registry import physics_registry
 
     genome = embryo.genome if genome is None else genome
@@ -93,8 +94,8 @@ def compile_body(embryo: Any, genome: Any = None, *, bone: bool = True,
                              f"{embryo.dim}D")
     found = compile_tissues(embryo, genome, plugins=plugins)
     if found is None:
-        raise MorphogenError("the embryo has no tissues: enable the structure plugin "
-                             "(behaviours.structure) in at least one module of its genome")
+        raise MorphogenError("the embryo has no tissues: give at least one module of its "
+                             "genome structural fields (the body section: body.<module>)")
     tissue = np.asarray(found.tissue, dtype=np.int8).copy()
     if not bone:
         tissue[(tissue == BONE) | (tissue == JOINT)] = FLESH

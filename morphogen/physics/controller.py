@@ -32,6 +32,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from morphogen.physics.body import PhysicalBody
+from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.legs import Legs, find_legs
 from morphogen.physics.settings import PhysicsSettings
 
@@ -165,6 +166,8 @@ class ControllerContext:
     Attributes:
         body: the body (its muscle groups, schedules, parts).
         settings: the run's :class:`~morphogen.physics.settings.PhysicsSettings`.
+        controller: the genome's controller section
+            (:class:`~morphogen.physics.controller_settings.ControllerSettings`).
         dt: the frame, s: the time between two calls of ``act``.
         weight: the simulated cells' weight at full gravity, N.
         hoof_cells: the body cells of each hoof (H arrays of cell indices).
@@ -172,6 +175,7 @@ class ControllerContext:
 
     body: PhysicalBody
     settings: PhysicsSettings
+    controller: ControllerSettings
     dt: float
     weight: float
     hoof_cells: tuple[np.ndarray, ...] = ()
@@ -253,18 +257,19 @@ class ControllerStack:
         given[output] = name
 
 
-def chosen_controllers(settings: PhysicsSettings, muscles: bool = True) -> tuple[str, ...]:
-    """The built-in controllers a genome's physics section asks for.
+def chosen_controllers(controller: ControllerSettings, muscles: bool = True
+                       ) -> tuple[str, ...]:
+    """The built-in controllers a genome's controller section asks for.
 
-    ``gait`` (the open-loop clock) or, with ``load_feedback`` > 0,
-    ``load_feedback`` (each leg's clock slowed by its load); then ``ratchet``
-    when the hooves grip and glide (``hoof_grip`` or ``hoof_glide`` not 1).
-    ``muscles`` False leaves the muscle controller out (relaxed muscles).
+    ``gait`` (legs of kind clock: the open-loop gait) or ``load_feedback``
+    (each leg's clock slowed by its load); then ``ratchet`` for ratchet
+    hooves. ``muscles`` False leaves the muscle controller out (relaxed
+    muscles).
     """
     names = []
     if muscles:
-        names.append("load_feedback" if settings.load_feedback > 0 else "gait")
-    if settings.ratchet:
+        names.append("load_feedback" if controller.legs.kind == "load_feedback" else "gait")
+    if controller.ratchet is not None:
         names.append("ratchet")
     return tuple(names)
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.compile import compile_body
+from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.scene import Scene
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.simulate import BehaviourResult
@@ -20,7 +21,8 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
            bone: bool = True, muscles: bool = True, progress: bool = False,
            on_frame: Callable[[float, np.ndarray], None] | None = None,
            controllers: Sequence[str] | None = None,
-           plugins: Sequence[Any] = ()) -> BehaviourResult:
+           plugins: Sequence[Any] = (),
+           controller: ControllerSettings | None = None) -> BehaviourResult:
     """Put a born creature into a physics world and let it behave.
 
     Args:
@@ -40,10 +42,12 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         progress: a progress line on stderr.
         on_frame: called with (time s, (N, 3) cell centres m) at every frame,
             e.g. a :class:`morphogen.record.physics.PoseRecorder`.
-        controllers: the controllers to run by name (default: those the physics
-            settings ask for; see :mod:`morphogen.physics.controller`).
+        controllers: the controllers to run by name (default: those the
+            controller section asks for; see :mod:`morphogen.physics.controller`).
         plugins: physics plugins beyond the built-in and installed ones (their
             tissues and controllers; see :mod:`morphogen.physics.hookspecs`).
+        controller: default: the embryo genome's ``controller`` section (or the
+            defaults for a bare body).
 
     Returns:
         The :class:`BehaviourResult`: times (T,), com (T, 3), footprints
@@ -53,8 +57,12 @@ def behave(creature: Any, scene: Scene | str, *, seconds: float, seed: int = 0,
         body = creature if bone else creature.without_bone()
     else:
         body = compile_body(creature, bone=bone, plugins=plugins)
-        if settings is None and getattr(creature, "genome", None) is not None:
-            settings = creature.genome.physics
+        genome = getattr(creature, "genome", None)
+        if settings is None and genome is not None:
+            settings = genome.physics
+        if controller is None and genome is not None:
+            controller = genome.controller
     return behave_body(body, scene, seconds=seconds, seed=seed, settings=settings,
                        dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
-                       on_frame=on_frame, controllers=controllers, plugins=plugins)
+                       on_frame=on_frame, controllers=controllers, plugins=plugins,
+                       controller=controller)

@@ -1,13 +1,13 @@
 """Ratchet hooves: a hoof grips while it slides backwards and glides while it moves ahead.
 
 Like a ski's skin or an earthworm's setae: each hoof's friction for the next
-frame is ``hoof_grip`` × ``hoof_friction`` while the hoof slides backwards
+frame is ``grip`` × ``hoof_friction`` while the hoof slides backwards
 (its velocity against the forward direction its own leg carries now, on the
-floor's plane: the sensor ``hoof_forward_speed`` < 0) and ``hoof_glide`` × it
+floor's plane: the sensor ``hoof_forward_speed`` < 0) and ``glide`` × it
 otherwise. Local: each hoof reads only its own motion and its own leg's pose.
 The controller ``ratchet`` (see :mod:`morphogen.physics.controller`); the
-genome asks for it with ``hoof_grip`` or ``hoof_glide`` other than 1, which
-needs hooves rigid with their legs (``horseshoe`` > 1).
+genome asks for it with ``controller.hooves: {kind: ratchet}``, which needs
+hooves rigid with their legs (``physics.horseshoe`` > 1).
 """
 
 from __future__ import annotations
@@ -21,14 +21,15 @@ class Ratchet:
     """Controller ``ratchet``: each hoof's friction from the sign of its forward speed.
 
     Args:
-        context: the run's :class:`ControllerContext` (its settings'
-            ``hoof_friction``, ``hoof_grip`` and ``hoof_glide``).
+        context: the run's :class:`ControllerContext` (the physics settings'
+            ``hoof_friction``, the controller's ratchet ``grip`` and ``glide``).
     """
 
     def __init__(self, context: ControllerContext) -> None:
-        s = context.settings
-        self.grip = s.hoof_friction * s.hoof_grip
-        self.glide = s.hoof_friction * s.hoof_glide
+        friction = context.settings.hoof_friction
+        ratchet = context.controller.ratchet
+        self.grip = friction * (ratchet.grip if ratchet is not None else 1.0)
+        self.glide = friction * (ratchet.glide if ratchet is not None else 1.0)
 
     def act(self, sensors: Sensors) -> Actions:
         backwards = sensors.hoof_forward_speed < 0.0

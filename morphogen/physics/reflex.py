@@ -26,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
-from morphogen.physics.gait import soft_start
 from morphogen.physics.legs import Legs
 
 
@@ -56,20 +55,18 @@ class LoadFeedback:
     start at 0 and advance once a frame, from the second frame on, by
     :func:`advance_clocks` with the legs' loads (``leg_load``, divided by the
     body's weight shared equally among the legs) and gain σ =
-    ``settings.load_feedback``. The strength is the gait's soft start
-    (:func:`morphogen.physics.gait.soft_start`).
+    ``controller.legs.gain``.
 
     Args:
         context: the run's :class:`ControllerContext`.
     """
 
     def __init__(self, context: ControllerContext) -> None:
-        settings = context.settings
+        legs = context.controller.legs
         self.schedules = context.body.schedules
-        self.settings = settings
-        self.ramp = settings.muscle_ramp
+        self.ramp = context.controller.gait.ramp
         self.dt = context.dt
-        self.gain = settings.load_feedback
+        self.gain = float(getattr(legs, "gain", 0.0))
         self.legs = context.legs if self.gain else None
         if self.legs is None or self.legs.count == 0:
             self.gain = 0.0
@@ -92,4 +89,4 @@ class LoadFeedback:
                                    for s, c in zip(self.schedules, clocks, strict=True)])
         else:
             activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
-        return Actions(activation=activation, strength=soft_start(t, self.settings))
+        return Actions(activation=activation)

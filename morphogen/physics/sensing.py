@@ -17,6 +17,7 @@ import numpy as np
 
 from morphogen.physics.body import HOOF, PhysicalBody
 from morphogen.physics.controller import ControllerContext, Sensors
+from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.plan import Plan
 from morphogen.physics.settings import PhysicsSettings
 
@@ -56,11 +57,12 @@ def hoof_bodies(plan: Plan) -> list[tuple[int, np.ndarray]]:
 
 
 def controller_context(body: PhysicalBody, plan: Plan, settings: PhysicsSettings,
-                       gravity: float) -> ControllerContext:
+                       controller: ControllerSettings, gravity: float) -> ControllerContext:
     """The :class:`ControllerContext` of ``body`` laid out as ``plan`` in a scene of
     ``gravity`` m/s² (its weight, its hooves as body cells)."""
     weight = settings.cell_mass * len(plan.active) * gravity
-    return ControllerContext(body=body, settings=settings, dt=settings.dt, weight=weight,
+    return ControllerContext(body=body, settings=settings, controller=controller,
+                             dt=settings.dt, weight=weight,
                              hoof_cells=tuple(plan.active[c] for _, c in hoof_bodies(plan)))
 
 

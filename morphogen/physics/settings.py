@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 #: The most PyBullet steps per frame (a refined run stops doubling there).
 MAX_SUBSTEPS = 32
@@ -29,7 +29,7 @@ class PhysicsSettings(BaseModel):
         "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
         "(bone slightly elastic, slower); both in PyBullet. mujoco: the constraints body "
         "in MuJoCo (morphogen[mujoco]): its MJCF, elastic links as tendons.")
-    joints: Literal["spring", "hinge", "spring_hinge"] = Field(default="spring",
+    joints: Literal["spring", "hinge", "spring_hinge"] = Field(default="spring_hinge",
         description="the articulations between two parts' skeletons (a limb at the "
         "body): spring: their joint links are stiff springs (joint_stiffness), which "
         "bend every way; hinge: two ball joints on the body's W-E axis through the "
@@ -43,7 +43,7 @@ class PhysicsSettings(BaseModel):
         "morphogen.physics.placement), so a creature with uneven limbs does not start by "
         "toppling; tall: the stable face farthest below the centre of mass")
     dt: float = Field(default=1 / 240, gt=0, le=0.05, description="time step of a frame, s")
-    substeps: int = Field(default=2, ge=1, le=MAX_SUBSTEPS, description="PyBullet steps (and "
+    substeps: int = Field(default=4, ge=1, le=MAX_SUBSTEPS, description="PyBullet steps (and "
                           "spring evaluations) per frame; the PyBullet step is dt/substeps")
     exact_reads: bool = Field(default=False, description="keep every cell in PyBullet at "
         "every step (the reference); by default a cell that cannot touch a world body in "
@@ -57,21 +57,18 @@ class PhysicsSettings(BaseModel):
     cell_size: float = Field(default=0.05, gt=0, description="metres per development length unit")
     cell_radius: float = Field(default=0.5, gt=0, le=1.0, description="collision sphere radius of "
                                "a cell, development units")
-    cell_mass: float = Field(default=0.1, gt=0, description="mass of one cell, kg")
-    flesh_stiffness: float = Field(default=600.0, ge=0, description="spring constant of a flesh "
+    cell_mass: float = Field(default=0.03, gt=0, description="mass of one cell, kg")
+    flesh_stiffness: float = Field(default=1200.0, ge=0, description="spring constant of a flesh "
                                    "link, N/m")
     flesh_damping: float = Field(default=1.0, ge=0, description="damping of a flesh link, N·s/m")
-    muscle_stiffness: float = Field(default=2500.0, ge=0, description="spring constant of a muscle "
-                                    "link (its strength: force = k·amplitude·L0), N/m")
+    muscle_stiffness: float = Field(default=20000.0, ge=0, description="spring constant of "
+                                    "a muscle link (its strength: force = k·amplitude·L0), N/m")
     muscle_damping: float = Field(default=1.0, ge=0, description="damping of a muscle link, N·s/m")
-    muscle_ramp: float = Field(default=0.1, gt=0, le=0.5,
-        description="raised-cosine on/off ramp of a "
-                               "contraction, fraction of the period")
     hoof_stiffness: float = Field(default=2500.0, ge=0,
         description="spring constant of a hoof link "
                                   "(hardened feet), N/m")
     hoof_damping: float = Field(default=1.0, ge=0, description="damping of a hoof link, N·s/m")
-    joint_stiffness: float = Field(default=20000.0, ge=0, description="spring constant of a joint "
+    joint_stiffness: float = Field(default=8000.0, ge=0, description="spring constant of a joint "
                                    "link (between the skeletons of two parts: the hip), "
                                    "N/m; the joint's bending stiffness comes from its links "
                                    "spread over the contact patch")
@@ -81,17 +78,10 @@ class PhysicsSettings(BaseModel):
     cell_friction: float = Field(default=0.8, ge=0, description="lateral friction of a cell sphere "
                                  "(combined with the surface's by multiplication)")
     hoof_friction: float = Field(default=1.2, ge=0, description="lateral friction of hoof cells")
-    horseshoe: float = Field(default=1.0, ge=1.0, le=3.0, description="collision radius "
+    horseshoe: float = Field(default=2.0, ge=1.0, le=3.0, description="collision radius "
         "of a hoof cell, in cell radii: above 1 every foot rests on wider, harder "
         "'saucers' (the paper's horseshoes; a hoof cell does not roll, so a wider one is "
         "a wider contact); its friction is hoof_friction")
-    hoof_grip: float = Field(default=1.0, ge=0, le=10, description="a ratchet hoof (like "
-        "a ski's skin or an earthworm's setae): the factor on hoof_friction while the hoof "
-        "slides backwards, against the body's forward direction as its own leg carries it; "
-        "with hoof_glide, needs horseshoe > 1 (a hoof rigid with its leg); 1 and 1: an "
-        "ordinary hoof")
-    hoof_glide: float = Field(default=1.0, ge=0, le=10, description="the ratchet hoof's "
-        "factor on hoof_friction while the hoof slides ahead or stands (see hoof_grip)")
     bone_rolling_friction: float = Field(default=0.05, ge=0, description="rolling and spinning "
                                          "friction of bone bodies, m: a bone end touching the "
                                          "floor resists tipping like a flat foot of about this "
@@ -110,29 +100,9 @@ class PhysicsSettings(BaseModel):
                              "(times, com, kinetic energy), s; rounded to whole frames")
     footprint_dt: float = Field(default=0.05, gt=0, description="interval at which floor contacts "
                                 "are collected as footprints, s")
-    muscle_start: float = Field(default=0.0, ge=0, description="the gait's strength grows "
-        "smoothly from 0 to full over this many seconds after the gravity ramp, so the "
-        "body has settled on its feet before it steps, s; 0: full strength from t = 0")
-    load_feedback: float = Field(default=0.0, ge=0, le=10, description="gain σ of the "
-        "legs' local load feedback (morphogen.physics.reflex): each leg reads its muscle "
-        "schedules on its own clock, which slows by σ·(its load share)·cos(phase from its "
-        "power stroke), so a leg bearing weight is not lifted; 0: the open-loop gait")
     explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
                                    "flags nan_or_explosion and ends the run")
     refine: int = Field(default=2, ge=0, le=5, description="times a run that blows up "
         "(nan_or_explosion) is run again from the start with twice the substeps (the "
         "PyBullet step halved), at most 32 substeps; the metrics record the substeps used "
         "and each attempt refused (refined); 0: never, the blow-up is the result")
-
-    @model_validator(mode="after")
-    def _ratchet_needs_a_shod_leg(self) -> PhysicsSettings:
-        if self.ratchet and (self.horseshoe == 1.0 or self.backend == "softbody"):
-            raise ValueError("hoof_grip and hoof_glide need a hoof rigid with its leg "
-                             "(horseshoe > 1 and backend: constraints): its direction "
-                             "ahead is read from the leg's orientation")
-        return self
-
-    @property
-    def ratchet(self) -> bool:
-        """Whether hooves grip differently backwards and ahead (hoof_grip, hoof_glide)."""
-        return self.hoof_grip != 1.0 or self.hoof_glide != 1.0

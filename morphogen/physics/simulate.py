@@ -13,6 +13,7 @@ import numpy as np
 from morphogen.physics import springs
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.controller import build_controllers, chosen_controllers
+from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.metrics import summarize
 from morphogen.physics.muscles import Muscles
 from morphogen.physics.plan import make_plan
@@ -61,7 +62,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
            muscles: bool = True, progress: bool = False,
            on_frame: Callable[[float, np.ndarray], None] | None = None,
            controllers: Sequence[str] | None = None,
-           plugins: Sequence[object] = ()) -> BehaviourResult:
+           plugins: Sequence[object] = (),
+           controller: ControllerSettings | None = None) -> BehaviourResult:
     """Simulate ``body`` in ``scene`` for ``seconds`` of simulated time.
 
     The body is placed with its lowest cell touching the floor and its centre
@@ -88,10 +90,12 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
             simulated), e.g. a :class:`morphogen.record.physics.PoseRecorder`.
         controllers: the names of the controllers to run (registered by the
             physics plugins, see :mod:`morphogen.physics.hookspecs`); default:
-            those ``settings`` asks for
+            those ``controller`` asks for
             (:func:`morphogen.physics.controller.chosen_controllers`).
         plugins: physics plugins beyond the built-in and installed ones (their
             controllers may be named in ``controllers``).
+        controller: the controller section (gait ramp, legs, hooves); default
+            :class:`ControllerSettings()`.
 
     Returns:
         A :class:`BehaviourResult`; ``metrics`` holds scene, backend,
@@ -114,7 +118,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         from t = 0 (a recording shows the latest frame logged at a time).
     """
     settings = settings or PhysicsSettings()
-    names = tuple(chosen_controllers(settings, muscles) if controllers is None
+    controller = controller or ControllerSettings()
+    names = tuple(chosen_controllers(controller, muscles) if controllers is None
                   else controllers)
     from morphogen.physics.registry import physics_registry
 
@@ -125,7 +130,8 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
     while True:
         result = _attempt(body, scene, seconds=seconds, seed=seed, settings=settings,
                           dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
-                          on_frame=on_frame, controllers=names, plugins=plugins)
+                          on_frame=on_frame, controllers=names, plugins=plugins,
+                          controller=controller)
         m = result.metrics
         wall += m["wall_seconds"]
         if (not m["nan_or_explosion"] or len(refused) >= settings.refine
@@ -163,7 +169,8 @@ def world_class(settings: PhysicsSettings) -> Any:
 def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
              settings: PhysicsSettings, dissolve_flesh: bool, muscles: bool, progress: bool,
              on_frame: Callable[[float, np.ndarray], None] | None,
-             controllers: Sequence[str], plugins: Sequence[object]) -> BehaviourResult:
+             controllers: Sequence[str], plugins: Sequence[object],
+             controller: ControllerSettings) -> BehaviourResult:
     """One run of :func:`behave` at ``settings.substeps``, blow-up or not."""
     World = world_class(settings)
 
@@ -181,7 +188,7 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
     bone_l0 = np.linalg.norm(plan.x0[bone[:, 1]] - plan.x0[bone[:, 0]], axis=1)
     mass = settings.cell_mass
 
-    context = controller_context(body, plan, settings, scene.gravity)
+    context = controller_context(body, plan, settings, controller, scene.gravity)
     control = build_controllers(controllers, context, plugins)
     muscle = Muscles(body, plan)
     times, com, ke, ball, prints = [], [], [], [], []

@@ -32,11 +32,21 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from morphogen.physics.body import BONE, FLESH, HOOF, JOINT, MUSCLE, MuscleSchedule, PhysicalBody
+from morphogen.physics.settings import PhysicsSettings
 
 #: (x, y) of the bone rod of each leg: left hind, left fore, right hind, right fore.
 LEGS = ((1, 1), (10, 1), (1, 4), (10, 4))
 #: Order in which the legs swing forward (a lateral-sequence walk).
 WALK_ORDER = (0, 1, 2, 3)
+
+
+def materials(**changes: object) -> PhysicsSettings:
+    """The materials the synthetic quadruped is built for: heavier cells and softer
+    springs than a grown creature's defaults, ball-jointed hips and plain hooves
+    (``changes`` on top)."""
+    return PhysicsSettings(**{"joints": "spring", "substeps": 2, "cell_mass": 0.1,
+                              "flesh_stiffness": 600.0, "muscle_stiffness": 2500.0,
+                              "joint_stiffness": 20000.0, "horseshoe": 1.0, **changes})
 
 
 def wave_gait(period: float = 1.2, amplitude: float = 0.4,

@@ -2,7 +2,7 @@
 
 - :class:`Recorder` (``recorder.py``): the plugin that logs every stage of a
   run to an ``.rrd`` file; :class:`RecorderParams` its parameters, also the
-  genome block ``plugins: {recorder: {...}}`` (``plugins/recorder.py``).
+  genome block ``development.behaviours.recorder`` (``plugins/recorder.py``).
 - ``layout.py``: the default blueprint shipped in the file.
 - ``readback.py``: :func:`read_recording`, what a file holds, without a GUI.
 - ``viewer.py``: ``morphogen view FILE.rrd [--web]``.

@@ -86,7 +86,8 @@ class Recorder:
 
     @classmethod
     def from_params(cls, params: RecorderParams) -> Recorder:
-        """A recorder with the parameters of a genome's ``plugins.recorder`` block."""
+        """A recorder with the parameters of a genome's recorder block
+        (``development.behaviours.recorder``)."""
         return cls(**params.model_dump())
 
     @property
@@ -298,15 +299,17 @@ class Recorder:
 
         rr = self._rr
         data = ctx.genome.model_dump(mode="json")
-        blocks = [data.get("plugins") or {}]
-        blocks += [m.get("behaviours") or {} for m in (data.get("modules") or {}).values()]
+        development = data["development"]
+        blocks = [development.get("behaviours") or {}]
+        blocks += [m.get("behaviours") or {}
+                   for m in (development.get("modules") or {}).values()]
         for block in blocks:  # behaviours the genome does not enable
             for name in [k for k, v in block.items() if v is None]:
                 del block[name]
-        founders = (data.get("initial_cells") or {}).get("positions") or []
+        founders = (development.get("start") or {}).get("positions") or []
         if len(founders) > 8:  # a scene of 10^4 cells: YAML of them all takes seconds
-            data["initial_cells"]["positions"] = (f"{len(founders)} positions, the first: "
-                                                  f"{founders[:2]}")
+            development["start"]["positions"] = (f"{len(founders)} positions, the first: "
+                                                 f"{founders[:2]}")
         text = yaml.safe_dump(data, sort_keys=False)
         self._rec.log("/genome", rr.TextDocument(f"```yaml\n{text}```\n",
                                                  media_type=rr.MediaType.MARKDOWN),
@@ -434,7 +437,7 @@ def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str]
                     allow_outside_paths: bool = False) -> tuple[dict[str, Any], Recorder]:
     """The genome and recorder of ``morphogen run GENOME --rerun FILE.rrd``.
 
-    The genome's own ``plugins.recorder`` block, if any, gives the settings
+    The genome's own ``development.behaviours.recorder`` block, if any, gives the settings
     (with ``path`` replaced) and is taken out of the genome, so that the run
     records once, to ``path``.
 
@@ -452,6 +455,6 @@ def recording_setup(genome: str | os.PathLike[str], path: str | os.PathLike[str]
         exclude_unset=True)
     with writing(path):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-    block = (data.get("plugins") or {}).pop("recorder", None) or {}
+    block = (data.get("development", {}).get("behaviours") or {}).pop("recorder", None) or {}
     params = RecorderParams.model_validate({**block, "path": os.fspath(path)})
     return data, Recorder.from_params(params)

@@ -2,7 +2,8 @@
 
 A body plan is the discrete part of a genome that evolution may change:
 
-- the root module's limb triggers (``modules.<root>.behaviours.grn.triggers``,
+- the root module's limb triggers
+  (``development.modules.<root>.behaviours.grn.triggers``,
   identity region -> limb module): how many limbs and where;
 - the size of each module by quorum sensing (``behaviours.gradients.g_max``).
 
@@ -55,8 +56,8 @@ class BodyPlan:
 
     @classmethod
     def of(cls, data: Mapping[str, Any]) -> BodyPlan:
-        """The plan written in a genome file's data."""
-        modules = data["modules"]
+        """The plan written in a genome file's data (version 2)."""
+        modules = data["development"]["modules"]
         root = next(iter(modules))
         grn = (modules[root].get("behaviours") or {}).get("grn") or {}
         identities = tuple(i["name"] for i in grn.get("identity") or [] if "name" in i)
@@ -82,9 +83,10 @@ class BodyPlan:
         :meth:`rename_groups` later: genes name the groups as in the file).
         """
         if self.triggers or self._had_triggers(data):
-            set_path(data, f"modules.{self.root}.behaviours.grn.triggers", dict(self.triggers))
+            set_path(data, f"development.modules.{self.root}.behaviours.grn.triggers",
+                     dict(self.triggers))
         for module, g in self.g_max:
-            set_path(data, f"modules.{module}.behaviours.gradients.g_max", g)
+            set_path(data, f"development.modules.{module}.behaviours.gradients.g_max", g)
         if rename:
             self.rename_groups(data)
 
@@ -93,18 +95,18 @@ class BodyPlan:
         renames = dict(self.renames)
         if not renames:
             return
-        for module in data["modules"].values():
-            gait = ((module.get("behaviours") or {}).get("structure") or {}).get("gait")
-            if not isinstance(gait, dict) or not isinstance(gait.get("groups"), dict):
-                continue
-            groups = {}
-            for name, schedule in gait["groups"].items():
-                region, dot, side = str(name).partition(".")
-                groups[f"{renames.get(region, region)}{dot}{side}"] = schedule
-            gait["groups"] = groups
+        gait = (data.get("controller") or {}).get("gait")
+        if not isinstance(gait, dict) or not isinstance(gait.get("groups"), dict):
+            return
+        groups = {}
+        for name, schedule in gait["groups"].items():
+            region, dot, side = str(name).partition(".")
+            groups[f"{renames.get(region, region)}{dot}{side}"] = schedule
+        gait["groups"] = groups
 
     def _had_triggers(self, data: Any) -> bool:
-        grn = (data["modules"][self.root].get("behaviours") or {}).get("grn") or {}
+        grn = (data["development"]["modules"][self.root].get("behaviours") or {}).get("grn") \
+            or {}
         return "triggers" in grn
 
     # -- mutation ------------------------------------------------------------

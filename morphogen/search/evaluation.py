@@ -122,21 +122,16 @@ BORN_CACHE = 64
 
 
 def development_key(data: Any, seed: int) -> str:
-    """What a development reads, as text: genome ``data`` (with its overrides; not
-    modified) without the fields read only after birth (``physics``, ``expect`` and
-    every module's ``behaviours.structure.gait``), and the ``seed``. Two evaluations
-    with the same key grow the same embryo, bit for bit, but for its muscle
-    schedules."""
+    """What a development reads, as text: genome ``data``'s (version 2, with its
+    overrides) ``dimensions`` and ``development`` section, and the ``seed``. Two
+    evaluations with the same key grow the same embryo, bit for bit; the body,
+    controller and physics sections are read after birth."""
+    from morphogen.migrate import is_v1, migrate
     from morphogen.search.paths import plain
 
-    data = plain(data)
-    data.pop("physics", None)
-    data.pop("expect", None)
-    for module in (data.get("modules") or {}).values():
-        structure = ((module or {}).get("behaviours") or {}).get("structure")
-        if isinstance(structure, dict):
-            structure.pop("gait", None)
-    return json.dumps([data, seed], sort_keys=True)
+    data = migrate(data) if is_v1(data) else plain(data)
+    return json.dumps([data.get("dimensions"), data.get("development"), seed],
+                      sort_keys=True)
 
 
 def _born(key: str, genome: Any, seed: int) -> Any:

@@ -1,9 +1,11 @@
 """The continuous parameters CMA-ES searches over ("genes"), found in a genome file.
 
-A gene is a float written in the genome file, with a search range. A value
-written once under a YAML anchor and used twice (``structure: &limb_structure``
-... ``structure: *limb_structure``) is *one* gene set at every place it is
-used: the file states it once. ``--param PATTERN[=LO:HI]`` chooses genes by
+A gene is a float of the genome, with a search range: one written in the
+file, or, for the default patterns, a default the file leaves out (the gait's
+period, the physics' stiffnesses: written into the searched genomes). A value
+written once under a YAML anchor and used twice (``short_limb: &limb_body``
+... ``long_limb: *limb_body``) is *one* gene set at every place it is used:
+the file states it once. ``--param PATTERN[=LO:HI]`` chooses genes by
 ``fnmatch`` patterns over dotted paths (``*`` also crosses dots; a key holding
 a dot, ``groups[WSF.F]``, also matches as ``groups.WSF.F``); without it,
 the default patterns :data:`DEFAULT_PATTERNS` take the gait and the tissue
@@ -29,10 +31,11 @@ from morphogen.search.paths import join_path, set_path, split_path
 
 #: Genes searched when no ``--param`` is given.
 DEFAULT_PATTERNS = (
-    "modules.*.behaviours.structure.gait.period",
-    "modules.*.behaviours.structure.gait.amplitude",
-    "modules.*.behaviours.structure.gait.groups.*.phase",
-    "modules.*.behaviours.structure.gait.groups.*.duty",
+    "controller.gait.period",
+    "controller.gait.amplitude",
+    "controller.gait.duty",
+    "controller.gait.groups.*.phase",
+    "controller.gait.groups.*.duty",
     "physics.*_stiffness",
 )
 
@@ -147,6 +150,8 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
     """
     chosen = list(params) or [(p, None) for p in DEFAULT_PATTERNS]
     leaves = float_leaves(data)
+    if isinstance(data, dict) and (params or data.get("body")):
+        leaves += _default_leaves(data, {p for paths, _ in leaves for p in paths})
     genes: list[Gene] = []
     taken: set[tuple[str, ...]] = set()
     for pattern, rng in chosen:
@@ -155,8 +160,9 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
                        or fnmatch.fnmatchcase(".".join(map(str, split_path(p))), pattern)
                        for p in paths)]
         if not hits and params:
-            raise UsageError(f"--param {pattern}: matches no number written as a float in "
-                              "the genome file (write e.g. 1.0, not 1)")
+            raise UsageError(f"--param {pattern}: matches no float of the genome (a number "
+                              "written in the file as e.g. 1.0, not 1, or a float field "
+                              "left at its default)")
         for paths, value in hits:
             if paths in taken:
                 continue
@@ -167,6 +173,17 @@ def find_genes(data: Any, params: Sequence[tuple[str, tuple[float, float] | None
         raise UsageError("evolve: no parameter to search (the genome has none of the default "
                           f"genes {', '.join(DEFAULT_PATTERNS)}); name some with --param")
     return genes
+
+
+def _default_leaves(data: Any, written: set[str]) -> list[tuple[tuple[str, ...], float]]:
+    """The float fields of the genome ``data`` stands for that the file leaves at their
+    defaults (not at a path ``written``), with their default values."""
+    from morphogen.genome import load_genome
+    from morphogen.search.paths import plain
+
+    full = load_genome(plain(data)).model_dump(mode="json", exclude_none=True)
+    full.pop("expect", None)
+    return [(paths, value) for paths, value in float_leaves(full) if paths[0] not in written]
 
 
 def set_genes(data: Any, genes: Sequence[Gene], x: Sequence[float]) -> None:

@@ -29,6 +29,8 @@ from typing import Any
 import yaml
 
 from morphogen.errors import GenomeError, UsageError
+from morphogen.genome import is_block_path
+from morphogen.migrate import is_v1, migrate, migrate_path
 
 _PART = re.compile(r"\[([^\[\]]+)\]|([^.\[\]]+)")
 
@@ -99,7 +101,9 @@ def _child(node: Any, key: str | int, path: str, done: list[str]) -> Any:
         if str(key) in node:
             return node[str(key)]
         known = ", ".join(map(str, node)) or "none"
-        raise GenomeError(f"{path}: {where} has no key {key!r} (keys there: {known})")
+        v2 = migrate_path(path)
+        hint = f"; version 2 writes it {v2}" if v2 is not None else ""
+        raise GenomeError(f"{path}: {where} has no key {key!r} (keys there: {known}){hint}")
     if isinstance(node, list):
         if isinstance(key, int) and 0 <= key < len(node):
             return node[key]
@@ -111,9 +115,11 @@ def _child(node: Any, key: str | int, path: str, done: list[str]) -> Any:
 def set_path(data: Any, path: str, value: Any) -> None:
     """Set ``path`` in ``data`` to ``value`` in place.
 
-    Every component but the last must exist; the last may be a new mapping
-    key (a field left at its default in the file, e.g. ``g_max``), which the
-    genome's validation then checks like any other.
+    Every component but the last must exist, or be a block of the genome the
+    file leaves at its defaults (``physics``, ``controller.gait``: created
+    empty); the last may be a new mapping key (a field left at its default in
+    the file, e.g. ``g_max``), which the genome's validation then checks like
+    any other.
 
     Raises:
         GenomeError: naming the first missing component.
@@ -121,7 +127,9 @@ def set_path(data: Any, path: str, value: Any) -> None:
     keys = split_path(path)
     node = data
     done: list[str] = []
-    for key in keys[:-1]:
+    for depth, key in enumerate(keys[:-1]):
+        if isinstance(node, dict) and str(key) not in node and is_block_path(keys[:depth + 1]):
+            node[str(key)] = {}
         node = _child(node, key, path, done)
         done.append(str(key))
     last = keys[-1]
@@ -194,7 +202,7 @@ class Vary:
 
     @property
     def label(self) -> str:
-        """Short name of the axis: ``body.g_max`` for ``modules.body....g_max``."""
+        """Short name of the axis: ``body.g_max`` for ``development.modules.body....g_max``."""
         return "+".join(short_label(p) for p in self.paths)
 
     def overrides(self, point: int) -> list[tuple[str, Any]]:
@@ -206,10 +214,11 @@ class Vary:
 
 
 def short_label(path: str) -> str:
-    """``modules.body.behaviours.gradients.g_max`` -> ``body.g_max``; else the path."""
+    """``development.modules.body.behaviours.gradients.g_max`` -> ``body.g_max``; else
+    the path."""
     keys = split_path(path)
-    if len(keys) >= 3 and keys[0] == "modules":
-        return f"{keys[1]}.{keys[-1]}"
+    if len(keys) >= 4 and keys[:2] == ("development", "modules"):
+        return f"{keys[2]}.{keys[-1]}"
     return path
 
 
@@ -252,6 +261,9 @@ def parse_vary(text: str) -> Vary:
 def read_genome_data(path: str | Path) -> tuple[dict[str, Any], str]:
     """The genome file's data (validated first, with line-numbered errors) and its text.
 
+    A version-1 file's data is its migration to version 2 (:mod:`morphogen.migrate`),
+    whose paths the search then names.
+
     Raises:
         GenomeError: as :func:`morphogen.load_genome` for the file.
     """
@@ -261,7 +273,7 @@ def read_genome_data(path: str | Path) -> tuple[dict[str, Any], str]:
     load_genome(path)  # a bad file fails here, naming its lines
     text = path.read_text(encoding="utf-8")
     data = yaml.safe_load(text)
-    return data, text
+    return (migrate(data, where=str(path)) if is_v1(data) else data), text
 
 
 def check_varied_paths(data: Any, varies: Sequence[Vary], where: str) -> None:

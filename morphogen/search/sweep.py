@@ -150,13 +150,13 @@ def fork_axes(genome: dict[str, Any], varies: Sequence[Vary]) -> list[bool]:
     """For each axis, whether all its paths lie inside non-root modules, outside
     their ``sa`` blocks: values along it share development until such a module is
     founded (the rule of :mod:`morphogen.fork`)."""
-    modules = list(genome.get("modules") or {})
+    modules = list((genome.get("development") or {}).get("modules") or {})
     root = modules[0] if modules else None
 
     def inside(path: str) -> bool:
         parts = path.split(".")
-        return (len(parts) >= 3 and parts[0] == "modules" and parts[1] in modules
-                and parts[1] != root and parts[2] != "sa")
+        return (len(parts) >= 4 and parts[:2] == ["development", "modules"]
+                and parts[2] in modules and parts[2] != root and parts[3] != "sa")
 
     return [all(inside(p) for p in v.paths) for v in varies]
 
