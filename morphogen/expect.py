@@ -9,8 +9,8 @@ A genome may state what it grows::
         - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4}
         - {kind: types, pattern: "body.*", at_least: 27}
 
-Each check has a ``kind``; the kinds of the embryo (cells, module_cells,
-types, pieces, fraction, symmetric_pieces) are defined here, plugins add
+Each check has a ``kind``; the kinds of the embryo (cells, types, pieces,
+fraction, symmetric_pieces) are defined here, plugins add
 theirs through the ``expectation_kinds`` hook (the physical phase adds
 ``stands`` and ``walks``). A kind's check reads one grown embryo and returns
 an :class:`Outcome`: the value it measured and whether it passed.
@@ -103,16 +103,11 @@ class _Range(CheckBase):
 
 
 class CellsCheck(_Range):
-    """The embryo's cell count is in [min, max]."""
+    """The embryo's cell count (or one module's) is in [min, max]."""
 
     kind: Literal["cells"] = Field(description="Number of cells.")
-
-
-class ModuleCellsCheck(_Range):
-    """The number of cells of one module is in [min, max]."""
-
-    kind: Literal["module_cells"] = Field(description="Number of cells of a module.")
-    module: str = Field(description="The module's name.")
+    module: str | None = Field(default=None, description="Count this module's cells only; "
+                               "default: all cells.")
 
 
 class TypesCheck(CheckBase):
@@ -230,11 +225,9 @@ def _types_matching(embryo: Any, pattern: str) -> np.ndarray:
 
 
 def _cells(embryo: Any, c: CellsCheck) -> Outcome:
-    n = embryo.n_cells
-    return Outcome(n, within(n, c.min, c.max), "cells")
-
-
-def _module_cells(embryo: Any, c: ModuleCellsCheck) -> Outcome:
+    if c.module is None:
+        n = embryo.n_cells
+        return Outcome(n, within(n, c.min, c.max), "cells")
     n = int(np.sum(embryo.module == _module_index(embryo, c.module)))
     return Outcome(n, within(n, c.min, c.max), f"cells of {c.module}")
 
@@ -275,9 +268,8 @@ def _symmetric(embryo: Any, c: SymmetricPiecesCheck) -> Outcome:
 
 
 EMBRYO_KINDS: tuple[ExpectationKind, ...] = (
-    ExpectationKind("cells", CellsCheck, _cells, "number of cells in [min, max]"),
-    ExpectationKind("module_cells", ModuleCellsCheck, _module_cells,
-                    "number of cells of a module in [min, max]"),
+    ExpectationKind("cells", CellsCheck, _cells,
+                    "number of cells (of the embryo, or of a module) in [min, max]"),
     ExpectationKind("types", TypesCheck, _types, "cell types matching a pattern present"),
     ExpectationKind("fraction", FractionCheck, _fraction,
                     "fraction of cells of matching types in [min, max]"),

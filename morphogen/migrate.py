@@ -134,6 +134,15 @@ def _tip(division: Mapping[str, Any]) -> dict[str, Any]:
     return tip
 
 
+def _expect(expect: Any) -> Any:
+    """The v2 expect block: a ``module_cells`` check is a ``cells`` check of its module."""
+    if not isinstance(expect, Mapping) or not isinstance(expect.get("checks"), list):
+        return expect
+    checks = [dict(c, kind="cells") if isinstance(c, Mapping) and c.get("kind") == "module_cells"
+              else c for c in expect["checks"]]
+    return {**expect, "checks": checks}
+
+
 def _one_gait(gaits: dict[str, dict[str, Any]], problems: list[str]) -> dict[str, Any]:
     """The controller's gait from the v1 gaits of the modules that grow muscle (version
     2 has one gait per body: theirs must agree; a module without muscle has no group
@@ -205,7 +214,7 @@ def migrate(data: Mapping[str, Any], *, where: str = "<genome>") -> dict[str, An
                     gaits[name] = gait or {}
     out["development"] = development
     if "expect" in v1:
-        out["expect"] = v1.pop("expect")
+        out["expect"] = _expect(v1.pop("expect"))
     physics = dict(v1.pop("physics", None) or {})
     if body:
         out["body"] = body

@@ -105,12 +105,15 @@ def test_the_embryo_kinds_measure_the_quadruped(quadruped0):
     legs = run({"kind": "pieces", "modules": ["short_limb", "long_limb"], "count": 4})
     assert legs.passed and legs.value == 4
     assert not run({"kind": "pieces", "modules": ["short_limb"], "count": 4}).passed
-    assert run({"kind": "module_cells", "module": "body", "min": 200}).passed
+    assert run({"kind": "cells", "module": "body", "min": 200}).passed
+    body = int((embryo.module == 0).sum())
+    assert run({"kind": "cells", "module": "body", "max": body}).value == body < embryo.n_cells
+    assert not run({"kind": "cells", "module": "body", "min": body + 1}).passed
     share = run({"kind": "fraction", "pattern": "short_limb*", "min": 0.01, "max": 0.5})
     assert share.passed and share.value == pytest.approx(
         np.mean(embryo.module == embryo.module_names.index("short_limb")))
     with pytest.raises(ValueError, match="module 'tail'"):
-        run({"kind": "module_cells", "module": "tail", "min": 1})
+        run({"kind": "cells", "module": "tail", "min": 1})
 
 
 def test_elongation_tells_a_rod_from_a_ball():

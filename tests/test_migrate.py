@@ -131,6 +131,15 @@ def test_an_option_version_2_removed_migrates_only_when_off():
     assert "physics.muscle_start: 1.0: removed in version 2" in message
 
 
+def test_a_module_cells_check_is_a_cells_check_of_its_module():
+    v1 = {"dimensions": 3, "modules": {"body": {"sa": {
+        "d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.1, "delta": 0.5}}},
+        "expect": {"checks": [{"kind": "module_cells", "module": "body", "min": 5},
+                              {"kind": "cells", "max": 9}]}}
+    checks = load_genome(migrate(v1)).expect.checks
+    assert [(c.kind, c.module) for c in checks] == [("cells", "body"), ("cells", None)]
+
+
 def test_gaits_that_differ_between_muscled_modules_do_not_migrate():
     sa = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.1, "delta": 0.5}
     muscle = [{"weights": {"S": 1}, "max": 2}]
