@@ -261,14 +261,15 @@ def chosen_controllers(controller: ControllerSettings, muscles: bool = True
                        ) -> tuple[str, ...]:
     """The built-in controllers a genome's controller section asks for.
 
-    ``gait`` (legs of kind clock: the open-loop gait) or ``load_feedback``
-    (each leg's clock slowed by its load); then ``ratchet`` for ratchet
-    hooves. ``muscles`` False leaves the muscle controller out (relaxed
+    ``gait`` (legs of kind clock: the open-loop gait), ``load_feedback``
+    (each leg's clock slowed by its load) or ``reflex`` (each leg's clock
+    waiting for its load to allow the next stroke); then ``ratchet`` for
+    ratchet hooves. ``muscles`` False leaves the muscle controller out (relaxed
     muscles).
     """
     names = []
     if muscles:
-        names.append("load_feedback" if controller.legs.kind == "load_feedback" else "gait")
+        names.append({"clock": "gait"}.get(controller.legs.kind, controller.legs.kind))
     if controller.ratchet is not None:
         names.append("ratchet")
     return tuple(names)
