@@ -409,7 +409,7 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
               "kinetic_energy": behaviour.kinetic_energy}
     if behaviour.ball_track is not None:
         arrays["ball_track"] = behaviour.ball_track
-    result.files["physics"] = atomic_savez(out / "physics.npz", **arrays)
+    result.files["physics"] = atomic_savez(out / "physics.npz", True, **arrays)
     result.physics = metrics
     if poses is not None:
         result.files["poses"], result.poses = poses.path, poses.poses

@@ -25,7 +25,7 @@ PACKAGE = "morphogen.genomes"
 
 def genome_folder() -> Path:
     """The folder of the shipped genomes (``worlds/`` beside them)."""
-    return Path(os.fspath(resources.files(PACKAGE)))
+    return Path(str(resources.files(PACKAGE)))
 
 
 def shipped_names() -> list[str]:

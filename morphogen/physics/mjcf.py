@@ -103,17 +103,17 @@ def _scene(world: ET.Element, scene: Scene, plan: Plan) -> None:
     world for where each goes)."""
     bits = {"contype": str(WORLD_BITS), "conaffinity": str(WORLD_BITS | CELL_BITS)}
     mu = _vec((scene.floor.friction, 0.005, 0.0001))
-    ET.SubElement(world, "geom", name="floor", type="plane", size="0 0 0.05", friction=mu,
-                  **bits)
+    ET.SubElement(world, "geom", bits, name="floor", type="plane", size="0 0 0.05", friction=mu)
     front = float(plan.x0[:, 0].max()) + plan.radius
     if scene.stairs is not None:
         st = scene.stairs
         first = stairs_start(st, front)
         for i in range(st.count):
-            half = ((st.count - i) * st.run / 2, st.width / 2, st.rise / 2)
+            half: tuple[float, ...] = ((st.count - i) * st.run / 2, st.width / 2,
+                                       st.rise / 2)
             centre = (first + (i + st.count) * st.run / 2, 0.0, (i + 0.5) * st.rise)
-            ET.SubElement(world, "geom", name=f"step{i}", type="box", size=_vec(half),
-                          pos=_vec(centre), friction=mu, **bits)
+            ET.SubElement(world, "geom", bits, name=f"step{i}", type="box", size=_vec(half),
+                          pos=_vec(centre), friction=mu)
     for k, box in enumerate(scene.boxes):
         half = tuple(v / 2 for v in box.size)
         if box.mass > 0:
@@ -123,20 +123,21 @@ def _scene(world: ET.Element, scene: Scene, plan: Plan) -> None:
             ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(box.mass), diaginertia=_vec(
                 [box.mass / 12 * (b * b + c * c), box.mass / 12 * (a * a + c * c),
                  box.mass / 12 * (a * a + b * b)]))
-            ET.SubElement(el, "geom", type="box", size=_vec(half), friction=mu, **bits)
+            ET.SubElement(el, "geom", bits, type="box", size=_vec(half), friction=mu)
         else:
-            ET.SubElement(world, "geom", name=f"box{k}", type="box", size=_vec(half),
-                          pos=_vec(box.position), friction=mu, **bits)
+            ET.SubElement(world, "geom", bits, name=f"box{k}", type="box", size=_vec(half),
+                          pos=_vec(box.position), friction=mu)
     if scene.ball is not None:
-        b = scene.ball
-        centre = ((front + b.position[0] + b.radius, b.position[1], b.position[2] + b.radius)
-                  if b.relative_to == "front" else b.position)
+        ball = scene.ball
+        centre = ((front + ball.position[0] + ball.radius, ball.position[1],
+                   ball.position[2] + ball.radius)
+                  if ball.relative_to == "front" else ball.position)
         el = ET.SubElement(world, "body", name="ball", pos=_vec(centre))
         ET.SubElement(el, "freejoint", name="ball_free")
-        ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(b.mass),
-                      diaginertia=_vec([0.4 * b.mass * b.radius**2] * 3))
-        ET.SubElement(el, "geom", type="sphere", size=_num(b.radius),
-                      friction=_vec((b.friction, 1e-4, 1e-4)), **bits)
+        ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(ball.mass),
+                      diaginertia=_vec([0.4 * ball.mass * ball.radius**2] * 3))
+        ET.SubElement(el, "geom", bits, type="sphere", size=_num(ball.radius),
+                      friction=_vec((ball.friction, 1e-4, 1e-4)))
 
 
 def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int,

@@ -28,6 +28,8 @@ together in a power stroke that pushes the body ahead.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -40,13 +42,13 @@ LEGS = ((1, 1), (10, 1), (1, 4), (10, 4))
 WALK_ORDER = (0, 1, 2, 3)
 
 
-def materials(**changes: object) -> PhysicsSettings:
+def materials(**changes: Any) -> PhysicsSettings:
     """The materials the synthetic quadruped is built for: heavier cells and softer
     springs than a grown creature's defaults, ball-jointed hips and plain hooves
     (``changes`` on top)."""
-    return PhysicsSettings(**{"joints": "spring", "substeps": 2, "cell_mass": 0.1,
-                              "flesh_stiffness": 600.0, "muscle_stiffness": 2500.0,
-                              "joint_stiffness": 20000.0, "horseshoe": 1.0, **changes})
+    return PhysicsSettings.model_validate({
+        "joints": "spring", "substeps": 2, "cell_mass": 0.1, "flesh_stiffness": 600.0,
+        "muscle_stiffness": 2500.0, "joint_stiffness": 20000.0, "horseshoe": 1.0, **changes})
 
 
 def wave_gait(period: float = 1.2, amplitude: float = 0.4,
