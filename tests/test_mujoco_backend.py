@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import morphogen
+from morphogen.physics.body import HOOF
 from morphogen.physics.compile import compile_body
 
 pytest.importorskip("mujoco", reason="needs mujoco (pip install 'morphogen[mujoco]')")
@@ -58,3 +59,103 @@ def test_the_scenes_are_in_the_mujoco_world(body_and_settings, scene):
         assert result.ball_track is not None and len(result.ball_track) == len(result.times)
     else:
         assert result.metrics["steps_reached"] is not None
+
+
+def _plan_and_world(body_and_settings, settings=None, scene="floor"):
+    from morphogen.physics.mujoco_world import MujocoWorld
+    from morphogen.physics.plan import make_plan
+    from morphogen.physics.scene import load_scene
+
+    body, shipped = body_and_settings
+    settings = settings or shipped
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    return plan, MujocoWorld(plan, load_scene(scene), settings)
+
+
+def test_the_springs_it_applies_are_the_tendons_of_its_mjcf(body_and_settings):
+    """One step of the world (springs and forces computed here, explicit contact pairs)
+    against MuJoCo stepping the exported MJCF (tendon springs, its broad phase) from the
+    same state: the same accelerations. The world is first walked with a stroke of its
+    muscles so that links are stretched and cells touch the floor."""
+    import mujoco
+
+    from morphogen.physics.mjcf import mjcf_text
+    from morphogen.physics.scene import load_scene
+
+    plan, world = _plan_and_world(body_and_settings)
+    _, settings = body_and_settings
+    rest = plan.rest.copy()
+    muscle = plan.spring_group >= 0
+    rest[muscle] *= 0.9
+    for _ in range(200):
+        world.advance(rest)
+    model = mujoco.MjModel.from_xml_string(mjcf_text(plan, settings,
+                                                     scene=load_scene("floor")))
+    model.dof_damping[:] = world.model.dof_damping
+    model.tendon_lengthspring[:, 0] = model.tendon_lengthspring[:, 1] = rest
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = world.data.qpos, world.data.qvel
+    mujoco.mj_forward(model, data)
+    assert data.ncon > 0 and np.abs(data.ten_length - rest).max() > 1e-4
+    mujoco.mj_step(model, data)
+    world.advance(rest)
+    assert world.data.ncon == data.ncon
+    scale = np.abs(data.qacc).max()
+    assert np.abs(world.data.qacc - data.qacc).max() <= 1e-6 * scale
+    assert np.allclose(world.data.qpos, data.qpos, rtol=0, atol=1e-12)
+
+
+def test_its_cells_move_with_their_bodies(body_and_settings):
+    """The cells' velocities are their bodies' rigid motion: the finite difference of
+    their positions over a step, to the step's second-order term."""
+    plan, world = _plan_and_world(body_and_settings)
+    rest = plan.rest.copy()
+    for _ in range(100):
+        world.advance(rest)
+    x0, v0 = world.x.copy(), world.v.copy()
+    world.advance(rest)
+    moved = (world.x - x0) / world.h
+    assert np.abs(v0).max() > 0.01
+    assert np.abs(moved - world.v).max() < 0.05 * np.abs(v0).max()
+
+
+@pytest.mark.parametrize("field, value", [
+    ("collision_spheres", "pybullet"), ("friction", "per_body"),
+    ("rolling_friction", True), ("contact_timeconst", 0.0025)])
+def test_each_of_pybullets_ways_changes_that_one_thing(body_and_settings, field, value):
+    """physics.mujoco switches: the compiled world differs from the default in what the
+    field names, and only there."""
+    from morphogen.physics.compound import MAX_COMPOUND_CHILDREN, collision_cells
+
+    _, settings = body_and_settings
+    changed = settings.model_copy(update={"mujoco": settings.mujoco.model_copy(
+        update={field: value})})
+    plan, base = _plan_and_world(body_and_settings)
+    _, world = _plan_and_world(body_and_settings, changed)
+    m, b = world.model, base.model
+    compounds = [rb for rb in plan.bodies if len(rb.cells) > 1]
+    if field == "collision_spheres":
+        big = [rb for rb in compounds if len(rb.cells) > MAX_COMPOUND_CHILDREN]
+        assert big and m.npair < b.npair
+        colliding = {int(g) for g in m.pair_geom2}
+        for rb in big:
+            names = {f"c{c}" for c in rb.cells[collision_cells(rb.local)].tolist()}
+            mine = {m.geom(g).name for g in colliding if m.geom(g).name[1:].isdigit()
+                    and int(m.geom(g).name[1:]) in set(rb.cells.tolist())}
+            assert mine == names
+        return
+    assert m.npair == b.npair
+    if field == "friction":
+        hoofed = [rb for rb in compounds if (plan.tissue[rb.cells] == HOOF).any()]
+        geoms = [m.geom(f"c{c}").id for rb in hoofed for c in rb.cells.tolist()]
+        assert np.all(m.geom_friction[geoms, 0] == settings.hoof_friction)
+        assert (b.geom_friction[geoms, 0] != m.geom_friction[geoms, 0]).any()
+        assert np.array_equal(m.pair_friction[:, 0], m.geom_friction[m.pair_geom2, 0])
+    elif field == "rolling_friction":
+        assert set(m.pair_dim.tolist()) == {3, 6} and set(b.pair_dim.tolist()) == {3}
+        bone = m.pair_dim == 6
+        assert np.all(m.pair_friction[bone, 3] == settings.bone_rolling_friction)
+    else:
+        assert np.all(m.pair_solref[:, 0] == value) and np.all(b.pair_solref[:, 0] == 0.02)
+    assert np.array_equal(m.geom_size, b.geom_size) and np.array_equal(m.body_mass,
+                                                                        b.body_mass)

@@ -202,7 +202,7 @@ def test_bone_stays_rigid_when_the_flesh_dissolves(embryo):
 def test_long_bone_bodies_collide_at_every_end():
     """PyBullet keeps only 16 children of a compound shape: a rod of 30 bone cells
     (more than 16) must still rest on its ends, not sink through the floor."""
-    from morphogen.physics.bullet import MAX_COMPOUND_CHILDREN, collision_cells
+    from morphogen.physics.compound import MAX_COMPOUND_CHILDREN, collision_cells
 
     rod = np.zeros((30, 3))
     rod[:, 0] = np.arange(30.0)

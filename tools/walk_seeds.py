@@ -78,10 +78,11 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, A
             **stand_and_walk(embryo, behave_seed)}
 
 
-def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
-    """The born embryo 2 s on the floor with relaxed muscles (does it stand?), then
-    10 s of its gait (does it walk?): the criteria of the module docstring, which are
-    the ``stands`` (on hooves) and ``walks`` expectation kinds with their defaults."""
+def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None) -> dict[str, Any]:
+    """The born embryo (or its compiled body) 2 s on the floor with relaxed muscles
+    (does it stand?), then 10 s of its gait (does it walk?): the criteria of the module
+    docstring, which are the ``stands`` (on hooves) and ``walks`` expectation kinds with
+    their defaults. ``settings``: the physics settings (default: the embryo genome's)."""
     from morphogen.plugins.physics_settings import (
         StandsCheck,
         WalksCheck,
@@ -93,8 +94,9 @@ def stand_and_walk(embryo: Any, behave_seed: int) -> dict[str, Any]:
 
     stands, walks = StandsCheck(kind="stands", resting_on="hoof"), WalksCheck(kind="walks")
     stand = behave(embryo, "floor", seconds=stands.seconds, seed=behave_seed,
-                   muscles=False).metrics
-    walk = behave(embryo, walks.scene, seconds=walks.seconds, seed=behave_seed).metrics
+                   settings=settings, muscles=False).metrics
+    walk = behave(embryo, walks.scene, seconds=walks.seconds, seed=behave_seed,
+                  settings=settings).metrics
     stood, walked = stand_verdict(stand, stands), walk_verdict(walk, walks)
     return {
         "stand_height": stood.value, "rests_on": stand["placement"].get("face_tissues", []),

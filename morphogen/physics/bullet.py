@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from morphogen.physics.body import BONE, HOOF, JOINT
+from morphogen.physics.compound import collision_cells
 from morphogen.physics.plan import Plan
 from morphogen.physics.quiet import import_pybullet
 from morphogen.physics.scene import Scene, stairs_start
@@ -46,31 +47,6 @@ from morphogen.physics.springs import body_wrench, free_flight, rigid_poses, spr
 p = import_pybullet()
 
 WORLD_GROUP, CELL_GROUP = 1, 2
-
-#: PyBullet (3.2.x) keeps at most this many children of a compound collision shape made
-#: by ``createCollisionShapeArray`` and silently drops the rest (a leg of 26 bone cells
-#: kept only 16 spheres and its foot sank through the floor).
-MAX_COMPOUND_CHILDREN = 16
-
-
-def collision_cells(local: np.ndarray, limit: int = MAX_COMPOUND_CHILDREN) -> np.ndarray:
-    """Indices of at most ``limit`` of the (n, 3) cell centres ``local`` that carry the
-    collision spheres of a compound body: all of them when they fit, else a farthest-
-    point sample (deterministic, from the first cell farthest from the centre), so the
-    ends of a rod and the rim of a plate always collide. All cells keep their mass."""
-    n = len(local)
-    if n <= limit:
-        return np.arange(n)
-    centre = local.mean(axis=0)
-    first = int(np.argmax(np.einsum("ij,ij->i", local - centre, local - centre)))
-    chosen = [first]
-    dist = np.linalg.norm(local - local[first], axis=1)
-    for _ in range(limit - 1):
-        nxt = int(np.argmax(dist))
-        chosen.append(nxt)
-        dist = np.minimum(dist, np.linalg.norm(local - local[nxt], axis=1))
-    return np.sort(np.array(chosen))
-
 
 def matrix_to_quat(r: np.ndarray) -> list[float]:
     """(3, 3) rotation matrix to a quaternion [x, y, z, w]."""

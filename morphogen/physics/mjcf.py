@@ -46,6 +46,7 @@ import numpy as np
 
 from morphogen.atomic import atomic_write_text
 from morphogen.physics.body import BONE, HOOF, JOINT, MuscleSchedule
+from morphogen.physics.compound import collision_cells
 from morphogen.physics.plan import Plan
 from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
@@ -64,7 +65,8 @@ def body_name(plan: Plan, b: int) -> str:
 
 def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
               schedules: Sequence[MuscleSchedule] = (), group_names: Sequence[str] = (),
-              model: str = "morphogen", scene: Scene | None = None) -> str:
+              model: str = "morphogen", scene: Scene | None = None, springs: bool = True,
+              contact_pairs: bool = False) -> str:
     """The MJCF document of ``plan`` (see the module).
 
     Args:
@@ -74,18 +76,28 @@ def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
         group_names: the muscle groups' names, as many as ``schedules``.
         model: the model's name.
         scene: the world around the body (default: a floor, gravity 9.81 m/s²).
+        springs: write the elastic links as tendons (False: left to the caller, as the
+            MuJoCo world applies them itself).
+        contact_pairs: every colliding cell touches each world geom through an
+            explicit ``<pair>`` (with the cell's contact parameters, those MuJoCo's
+            mixing by priority gives it) instead of MuJoCo's broad phase; the cells then
+            collide with nothing else, as before.
     """
     scene = scene if scene is not None else Scene(name="floor")
     root = ET.Element("mujoco", model=model)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true",
                   inertiafromgeom="false", boundmass="0", boundinertia="0")
     ET.SubElement(root, "option", timestep=_num(settings.dt / settings.substeps),
-                  gravity=_vec((0.0, 0.0, -scene.gravity)))
+                  gravity=_vec((0.0, 0.0, -scene.gravity)),
+                  noslip_iterations=str(settings.mujoco.noslip_iterations))
     world = ET.SubElement(root, "worldbody")
     _scene(world, scene, plan)
     for b in range(len(plan.bodies)):
         _body(world, plan, settings, b, scene.floor.friction)
-    _tendons(root, plan)
+    if contact_pairs:
+        _pairs(root, world)
+    if springs:
+        _tendons(root, plan)
     _hinges(root, plan)
     _muscles(root, plan, schedules, group_names)
     ET.indent(root)
@@ -123,7 +135,8 @@ def _scene(world: ET.Element, scene: Scene, plan: Plan) -> None:
             ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(box.mass), diaginertia=_vec(
                 [box.mass / 12 * (b * b + c * c), box.mass / 12 * (a * a + c * c),
                  box.mass / 12 * (a * a + b * b)]))
-            ET.SubElement(el, "geom", type="box", size=_vec(half), friction=mu, **bits)
+            ET.SubElement(el, "geom", name=f"box{k}_geom", type="box", size=_vec(half),
+                          friction=mu, **bits)
         else:
             ET.SubElement(world, "geom", name=f"box{k}", type="box", size=_vec(half),
                           pos=_vec(box.position), friction=mu, **bits)
@@ -135,7 +148,7 @@ def _scene(world: ET.Element, scene: Scene, plan: Plan) -> None:
         ET.SubElement(el, "freejoint", name="ball_free")
         ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(b.mass),
                       diaginertia=_vec([0.4 * b.mass * b.radius**2] * 3))
-        ET.SubElement(el, "geom", type="sphere", size=_num(b.radius),
+        ET.SubElement(el, "geom", name="ball_geom", type="sphere", size=_num(b.radius),
                       friction=_vec((b.friction, 1e-4, 1e-4)), **bits)
 
 
@@ -148,13 +161,65 @@ def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int,
     ET.SubElement(el, "inertial", pos="0 0 0", mass=_num(rb.mass),
                   diaginertia=_vec(rb.inertia))
     skeletal = len(rb.cells) > 1 or plan.tissue[rb.cells[0]] in (BONE, JOINT)
-    for c, local in zip(rb.cells.tolist(), rb.local, strict=True):
-        mu = settings.hoof_friction if plan.tissue[c] == HOOF else settings.cell_friction
-        roll = settings.bone_rolling_friction if skeletal else 0.0001
+    for c, local, mu, collides in zip(rb.cells.tolist(), rb.local, cell_friction(plan, settings, b),
+                                      colliding_cells(plan, settings, b), strict=True):
         ET.SubElement(el, "geom", name=f"c{c}", type="sphere", size=_num(plan.radii[c]),
-                      pos=_vec(local), friction=_vec((mu * floor_friction, roll, roll)),
-                      priority="1", contype=str(CELL_BITS), conaffinity=str(WORLD_BITS))
+                      pos=_vec(local), **_contact(settings, mu * floor_friction, skeletal,
+                                                  floor_friction, collides))
         ET.SubElement(el, "site", name=f"s{c}", pos=_vec(local))
+
+
+def cell_friction(plan: Plan, settings: PhysicsSettings, b: int) -> np.ndarray:
+    """(n,) lateral friction of each cell of rigid body ``b`` (its tissue's, or with
+    ``mujoco.friction: per_body`` the body's: hoof_friction where it holds a hoof)."""
+    hoof = plan.tissue[plan.bodies[b].cells] == HOOF
+    if settings.mujoco.friction == "per_body":
+        hoof[:] = hoof.any()
+    return np.where(hoof, settings.hoof_friction, settings.cell_friction)
+
+
+def colliding_cells(plan: Plan, settings: PhysicsSettings, b: int) -> np.ndarray:
+    """(n,) bool: which cells of rigid body ``b`` collide (all, or with
+    ``mujoco.collision_spheres: pybullet`` those PyBullet keeps of a compound)."""
+    rb = plan.bodies[b]
+    out = np.ones(len(rb.cells), bool)
+    if settings.mujoco.collision_spheres == "pybullet" and len(rb.cells) > 1:
+        out[:] = False
+        out[collision_cells(rb.local)] = True
+    return out
+
+
+def _contact(settings: PhysicsSettings, mu: float, skeletal: bool, floor_friction: float,
+             collides: bool) -> dict[str, str]:
+    """The contact attributes of a cell geom: friction, softness, collision bits."""
+    ms = settings.mujoco
+    roll = settings.bone_rolling_friction * floor_friction if skeletal else 0.0001
+    out = {"friction": _vec((mu, roll, roll)), "priority": "1",
+           "solref": _vec((ms.contact_timeconst, ms.contact_dampratio)),
+           "solimp": _vec(ms.contact_impedance),
+           "contype": str(CELL_BITS if collides else 0),
+           "conaffinity": str(WORLD_BITS if collides else 0)}
+    if ms.rolling_friction and skeletal:
+        out["condim"] = "6"
+    return out
+
+
+def _pairs(root: ET.Element, world: ET.Element) -> None:
+    """Replace the cells' dynamic contacts by explicit pairs with each world geom."""
+    ground = [g.get("name") for g in world.iter("geom")
+              if g.get("contype") == str(WORLD_BITS)]
+    contact = ET.SubElement(root, "contact")
+    for g in world.iter("geom"):
+        if g.get("contype") != str(CELL_BITS):
+            continue
+        mu, spin, roll = g.get("friction", "").split()
+        attrs = {"condim": g.get("condim", "3"), "friction": f"{mu} {mu} {spin} {roll} {roll}",
+                 "solref": g.get("solref", ""), "solimp": g.get("solimp", "")}
+        g.set("contype", "0")
+        g.set("conaffinity", "0")
+        for other in ground:
+            ET.SubElement(contact, "pair", geom1=str(other), geom2=str(g.get("name")),
+                          **attrs)
 
 
 def _tendons(root: ET.Element, plan: Plan) -> None:

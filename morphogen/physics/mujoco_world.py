@@ -3,20 +3,27 @@ mujoco, from the extra ``morphogen[mujoco]``).
 
 The world is the body's MJCF (:mod:`morphogen.physics.mjcf`) with the scene,
 compiled once: the same rigid bodies, cells, hinges and masses as PyBullet's
-``constraints`` world, every elastic link a tendon spring whose rest length is
-set each frame (a muscle's contraction), stepped by MuJoCo's own integrator
-(semi-implicit Euler, its soft contacts). :class:`MujocoWorld` answers what the
-stepping loop of :mod:`morphogen.physics.simulate` asks of a world, as the
-PyBullet :class:`~morphogen.physics.bullet.World` does: the cells' positions
-``x`` and velocities ``v`` ((M, 3), m and m/s, read from the cell sites; the
-velocities as finite differences of the positions over the step), each rigid
-body's rotation, the ground's normal force on each, the floor contacts, the
-ball; and it applies what the controllers decide: gravity (the settling ramp),
-the hooves' friction, the springs' rest lengths for one step. PyBullet's linear
-and angular damping is set per degree of freedom: a body's translation is
-damped by its mass times the rate, its rotation by its principal moments times
-it. The same plan and seed give the same run, bit for bit (MuJoCo is
-deterministic on one thread).
+``constraints`` world, stepped by MuJoCo's own integrator (semi-implicit Euler,
+its soft contacts). :class:`MujocoWorld` answers what the stepping loop of
+:mod:`morphogen.physics.simulate` asks of a world, as the PyBullet
+:class:`~morphogen.physics.bullet.World` does: the cells' positions ``x`` and
+velocities ``v`` ((M, 3), m and m/s, the cell sites and the rigid motion of their
+bodies at the state now), each rigid body's rotation, the ground's normal force on
+each, the floor contacts, the ball; and it applies what the controllers decide:
+gravity (the settling ramp), the hooves' friction, the springs' rest lengths for one
+step.
+
+Every step is MuJoCo's in two halves: ``mj_step1`` (positions, contacts,
+velocities), then the elastic links' forces at that state, computed here as in the
+PyBullet world (:func:`morphogen.physics.springs.spring_forces`: the tendon springs
+of the exported MJCF, the same force along each link) and given to each body as a
+force and a torque about its centre of mass, then ``mj_step2`` (the solver and the
+integration). MuJoCo would otherwise build 1,700 tendon Jacobians a step; the cells
+touch the world through explicit contact pairs (``mjcf_text(contact_pairs=True)``),
+not the broad phase over every body. PyBullet's linear and angular damping is set
+per degree of freedom: a body's translation is damped by its mass times the rate,
+its rotation by its principal moments times it. The same plan and seed give the
+same run, bit for bit (MuJoCo is deterministic on one thread).
 """
 
 from __future__ import annotations
@@ -27,10 +34,12 @@ import mujoco
 import numpy as np
 
 from morphogen.physics.body import HOOF
-from morphogen.physics.mjcf import body_name, mjcf_text
+from morphogen.physics.mjcf import body_name, cell_friction, mjcf_text
 from morphogen.physics.plan import Plan
+from morphogen.physics.rigid_state import apply_forces, cell_velocities
 from morphogen.physics.scene import Scene
 from morphogen.physics.settings import PhysicsSettings
+from morphogen.physics.springs import spring_forces
 
 
 class MujocoWorld:
@@ -39,7 +48,8 @@ class MujocoWorld:
     def __init__(self, plan: Plan, scene: Scene, settings: PhysicsSettings) -> None:
         self.plan, self.scene, self.settings = plan, scene, settings
         self.h = settings.dt / settings.substeps
-        self.model = mujoco.MjModel.from_xml_string(mjcf_text(plan, settings, scene=scene))
+        self.model = mujoco.MjModel.from_xml_string(
+            mjcf_text(plan, settings, scene=scene, springs=False, contact_pairs=True))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._damping(plan, settings)
@@ -58,9 +68,47 @@ class MujocoWorld:
         self._world_geoms = np.flatnonzero(m.geom_bodyid == 0)
         self._gravity = scene.gravity
         self._force6 = np.zeros(6)
+        self._hoof_geoms: dict[int, np.ndarray] = {}
+        self._stepping()
         mujoco.mj_forward(m, self.data)
-        self.x = self.data.site_xpos[self._site].copy()
-        self.v = np.zeros_like(self.x)
+        self._read_state()
+
+    def _stepping(self) -> None:
+        """Index arrays of the per-step work (see :meth:`advance`)."""
+        m, plan = self.model, self.plan
+        self._dof = m.body_dofadr[self._body_id].astype(np.int64)
+        self._owner = plan.cell_body.astype(np.int64)
+        self._force = np.zeros_like(plan.x0)
+        self._v = np.zeros_like(plan.x0)
+        self._fresh = False
+        #: The contact pairs of each cell geom (one per world geom it can touch).
+        self._pairs_of_geom: dict[int, list[int]] = {}
+        for i, g in enumerate(m.pair_geom2.tolist()):
+            self._pairs_of_geom.setdefault(int(g), []).append(i)
+
+    def _read_state(self) -> None:
+        """The cells' positions and velocities at MuJoCo's kinematics now."""
+        d, bodies = self.data, self._body_id
+        self._com = d.xpos[bodies]
+        self._turn = d.xmat[bodies]
+        self._x = d.site_xpos[self._site]
+        self._v = cell_velocities(d.qvel, self._com, self._turn, self._x, self._owner,
+                                  self._dof, np.empty_like(self._x))
+        self._fresh = True
+
+    @property
+    def x(self) -> np.ndarray:
+        """(M, 3) the cells' positions now, m."""
+        if not self._fresh:
+            mujoco.mj_kinematics(self.model, self.data)
+            self._read_state()
+        return self._x
+
+    @property
+    def v(self) -> np.ndarray:
+        """(M, 3) the cells' velocities now, m/s (the rigid motion of their bodies)."""
+        self.x  # noqa: B018 - the state of now
+        return self._v
 
     def _damping(self, plan: Plan, settings: PhysicsSettings) -> None:
         """PyBullet's damping, v *= (1 - d)^h per step, as MuJoCo's per-dof damping."""
@@ -80,16 +128,28 @@ class MujocoWorld:
 
     def set_friction(self, bodies: list[int], friction: np.ndarray) -> None:
         """Give the hoof cells of each of the rigid ``bodies`` (plan indices) the lateral
-        ``friction`` coefficient (one each, times the floor's) from the next step on."""
+        ``friction`` coefficient (one each, times the floor's) from the next step on
+        (every cell of the body with ``mujoco.friction: per_body``)."""
         m = self.model
         for b, mu in zip(bodies, np.asarray(friction, float).tolist(), strict=True):
-            m.geom_friction[self._hoof_geoms_of(b), 0] = mu * self.scene.floor.friction
+            geoms = self._hoof_geoms_of(b)
+            m.geom_friction[geoms, 0] = mu * self.scene.floor.friction
+            pairs = [i for g in geoms.tolist() for i in self._pairs_of_geom.get(g, [])]
+            m.pair_friction[pairs, :2] = mu * self.scene.floor.friction
 
     def _hoof_geoms_of(self, b: int) -> np.ndarray:
-        rb = self.plan.bodies[b]
-        hoof = rb.cells[self.plan.tissue[rb.cells] == HOOF]
-        return np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"c{c}")
-                         for c in hoof.tolist()], np.int64)
+        """The geoms whose friction is the hoof's, of rigid body ``b`` (found once)."""
+        found = self._hoof_geoms.get(b)
+        if found is None:
+            rb = self.plan.bodies[b]
+            cells = rb.cells[cell_friction(self.plan, self.settings, b)
+                             == self.settings.hoof_friction] \
+                if self.settings.mujoco.friction == "per_body" \
+                else rb.cells[self.plan.tissue[rb.cells] == HOOF]
+            found = np.array([mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"c{c}")
+                              for c in cells.tolist()], np.int64)
+            self._hoof_geoms[b] = found
+        return found
 
     def body_rotation(self, body: int) -> np.ndarray:
         """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
@@ -97,15 +157,18 @@ class MujocoWorld:
         return self.data.xmat[self._body_id[body]].reshape(3, 3).copy()
 
     def advance(self, rest: np.ndarray) -> None:
-        """One step of ``h`` s with the springs' ``rest`` lengths (S,), m."""
-        m, d = self.model, self.data
-        if len(rest):
-            m.tendon_lengthspring[:, 0] = rest
-            m.tendon_lengthspring[:, 1] = rest
-        mujoco.mj_step(m, d)
-        new = d.site_xpos[self._site].copy()
-        self.v = (new - self.x) / self.h
-        self.x = new
+        """One step of ``h`` s with the springs' ``rest`` lengths (S,), m; then ``x`` and
+        ``v`` hold the new state (MuJoCo's kinematics of it is computed when they are
+        read: the next step's first half computes it anyway)."""
+        m, d, plan = self.model, self.data, self.plan
+        mujoco.mj_step1(m, d)
+        self._read_state()
+        force = spring_forces(self._x, self._v, plan.springs, rest, plan.stiffness,
+                              plan.damping, self._force)
+        apply_forces(self._x, force, self._owner, self._com, self._turn, self._dof,
+                     d.qfrc_applied)
+        mujoco.mj_step2(m, d)
+        self._fresh = False
 
     def ball_position(self) -> np.ndarray | None:
         return None if self._ball < 0 else self.data.xpos[self._ball].copy()

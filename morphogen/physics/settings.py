@@ -10,6 +10,47 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 MAX_SUBSTEPS = 32
 
 
+class MujocoSettings(BaseModel):
+    """How the MuJoCo world (``backend: mujoco``) models what PyBullet models otherwise.
+
+    The defaults are MuJoCo's own; each field can be set to PyBullet's way, one at a
+    time, to measure what the difference does (``tools/xsim_causes.py``).
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
+
+    contact_timeconst: float = Field(default=0.02, gt=0, le=1, description="time "
+        "constant of a cell's contact (MuJoCo's solref[0], s): how soft it is, the time "
+        "a penetration takes to recover; MuJoCo's default 0.02 s; MuJoCo makes it at "
+        "least two of its steps (2·dt/substeps)")
+    contact_dampratio: float = Field(default=1.0, gt=0, le=10, description="damping ratio "
+        "of a cell's contact (solref[1]); 1: critically damped")
+    contact_impedance: tuple[float, float, float] = Field(default=(0.9, 0.95, 0.001),
+        description="MuJoCo's solimp of a cell's contact: the impedance at zero and at "
+        "full penetration, in (0, 1) (nearer 1: harder), and the penetration (m) between")
+    collision_spheres: Literal["all", "pybullet"] = Field(default="all", description="all: "
+        "every cell of a compound rigid body collides; pybullet: only the (at most 16) "
+        "spheres PyBullet keeps of a compound shape (morphogen.physics.compound)")
+    friction: Literal["per_cell", "per_body"] = Field(default="per_cell", description=(
+        "per_cell: a hoof cell has hoof_friction, the other cells cell_friction; per_body: "
+        "every cell of a rigid body holding a hoof cell has hoof_friction, as PyBullet's "
+        "one friction per body"))
+    rolling_friction: bool = Field(default=False, description="bone bodies resist rolling "
+        "and spinning on the ground with bone_rolling_friction (contacts of six "
+        "dimensions, as PyBullet's rolling and spinning friction); false: three "
+        "(sliding friction only)")
+    noslip_iterations: int = Field(default=0, ge=0, le=100, description="MuJoCo's noslip "
+        "solver iterations after each step (removes the slip its soft friction allows)")
+
+    @model_validator(mode="after")
+    def _impedance_in_range(self) -> MujocoSettings:
+        dmin, dmax, width = self.contact_impedance
+        if not (0 < dmin < 1 and 0 < dmax < 1 and width > 0):
+            raise ValueError(f"contact_impedance {list(self.contact_impedance)}: expected "
+                             "[dmin, dmax, width] with dmin and dmax in (0, 1), width > 0 m")
+        return self
+
+
 class PhysicsSettings(BaseModel):
     """How a body is turned into a PyBullet world and stepped.
 
@@ -117,6 +158,8 @@ class PhysicsSettings(BaseModel):
         "legs' local load feedback (morphogen.physics.reflex): each leg reads its muscle "
         "schedules on its own clock, which slows by σ·(its load share)·cos(phase from its "
         "power stroke), so a leg bearing weight is not lifted; 0: the open-loop gait")
+    mujoco: MujocoSettings = Field(default_factory=MujocoSettings, description="the "
+        "MuJoCo world's contact and friction model (backend: mujoco only)")
     explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
                                    "flags nan_or_explosion and ends the run")
     refine: int = Field(default=2, ge=0, le=5, description="times a run that blows up "
