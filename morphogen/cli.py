@@ -338,7 +338,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if isinstance(outcome, int):
         return outcome
     lines = [f"sweep       {len(outcome.summary)} points x {args.repeats} seeds; "
-             f"{outcome.evaluated} evaluated now"]
+             f"{outcome.evaluated} evaluated now{_rate(outcome.per_minute)}"]
     for e in outcome.summary:
         where = "  ".join(f"{v.label}={e[v.label]}".ljust(len(v.label) + 1 +
                           max(map(len, v.texts))) for v in varies)
@@ -372,10 +372,18 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
     if isinstance(outcome, int):
         return outcome
     print(f"evolve      {outcome.generations} generations, {outcome.evaluations} evaluations "
-          f"({outcome.evaluated} now); best {outcome.best_score:.4g}\n"
+          f"({outcome.evaluated} now{_rate(outcome.per_minute)}); "
+          f"best {outcome.best_score:.4g}\n"
           f"best        {outcome.best_file}\n"
           "wrote       " + "  ".join(str(p) for p in outcome.files.values()))
     return 0
+
+
+def _rate(per_minute: float) -> str:
+    """', N per minute' of a search's evaluations run now ('' when none ran)."""
+    import math
+
+    return "" if math.isnan(per_minute) else f", {per_minute:.1f} per minute"
 
 
 def plots_wanted(args: argparse.Namespace) -> bool:

@@ -124,6 +124,7 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
     out = tmp_path / "run"
     outcome = run_evolve(small_genome, out=out, **kwargs)
     assert outcome.generations == 3 and outcome.evaluations == outcome.evaluated == 12
+    assert math.isfinite(outcome.per_minute) and outcome.per_minute > 0
     rows = _rows(out / "results.csv")
     assert [int(r["key"]) for r in rows] == list(range(12))
     assert {r["generation"] for r in rows} == {"0", "1", "2"}
@@ -160,6 +161,9 @@ def test_evolve_runs_seeded_saves_valid_best_genomes_and_resumes_by_replay(
     assert (again / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
     assert (again / "best.yaml").read_bytes() == (out / "best.yaml").read_bytes()
     assert (again / "mean.yaml").read_bytes() == (out / "mean.yaml").read_bytes()
+
+    assert math.isnan(run_evolve(small_genome, out=again, resume=True,
+                                 **kwargs).per_minute)  # nothing left to evaluate
 
     with pytest.raises(UsageError, match="different run"):
         run_evolve(small_genome, out=again, resume=True, **{**kwargs, "seed": 6})

@@ -30,6 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tools.walk_seeds import seed_list, stand_and_walk
 
+#: A variant's key for the behave seed (the start jitter) instead of ``--behave-seed``.
+BEHAVE_SEED = "behave_seed"
 #: Each variant: the physics fields it sets on the genome's (dotted below ``physics``).
 VARIANTS: dict[str, dict[str, Any]] = {
     "pybullet": {},
@@ -40,6 +42,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "body_friction": {"backend": "mujoco", "mujoco.friction": "per_body"},
     "rolling_friction": {"backend": "mujoco", "mujoco.rolling_friction": True},
     "no_slip": {"backend": "mujoco", "mujoco.noslip_iterations": 10},
+    # the noise floor: each simulator against itself with another start jitter
+    "pybullet_jitter": {BEHAVE_SEED: 1},
+    "mujoco_jitter": {"backend": "mujoco", BEHAVE_SEED: 1},
 }
 
 
@@ -80,6 +85,8 @@ def with_fields(settings: Any, fields: dict[str, Any]) -> Any:
 
 def run_one(path: Path, fields: dict[str, Any], behave_seed: int) -> dict[str, Any]:
     body, settings = pickle.loads(path.read_bytes())
+    fields = dict(fields)
+    behave_seed = fields.pop(BEHAVE_SEED, behave_seed)
     t0 = time.perf_counter()
     row = stand_and_walk(body, behave_seed, settings=with_fields(settings, fields))
     return {"seed": int(path.stem.removeprefix("seed")), "wall_s": time.perf_counter() - t0,

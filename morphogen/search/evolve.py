@@ -97,6 +97,8 @@ class EvolveOutcome:
     generations: int
     evaluations: int
     evaluated: int
+    #: evaluations run by this call per minute of evaluating (NaN: none ran)
+    per_minute: float = math.nan
 
 
 def _digest(data: Any) -> str:
@@ -404,7 +406,7 @@ def run_evolve(genome: str | Path, *, out: str | Path, task: str = "walk", budge
                          best_file=best.get("best"), files=files,
                          generations=len(search.history),
                          evaluations=len(search.history) * lam * repeats,
-                         evaluated=run.evaluated)
+                         evaluated=run.evaluated, per_minute=run.per_minute)
 
 
 def _save_best(folder: Path, ranking: dict[str, Candidate], keep: int, task: str,

@@ -27,6 +27,7 @@ import contextlib
 import hashlib
 import json
 import math
+import time
 import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -106,6 +107,8 @@ class SearchRun:
     Attributes:
         table: the results table (open inside the block).
         evaluated: evaluations run by this call (the others were resumed).
+        evaluate_seconds: wall seconds spent in :meth:`evaluate` (the cluster's start
+            included), s.
     """
 
     def __init__(self, folder: str | Path, kind: str, description: dict[str, Any],
@@ -120,6 +123,7 @@ class SearchRun:
         self.where: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "client": client}
         self.table = ResultsTable(self.folder, columns, order_key="key")
         self.evaluated = 0
+        self.evaluate_seconds = 0.0
         self._token = f"{kind}-{uuid.uuid4().hex[:8]}"
         self._stack = contextlib.ExitStack()
         self._runner: Any = None
@@ -166,6 +170,21 @@ class SearchRun:
         """
         if not specs:
             return
+        t0 = time.perf_counter()
+        try:
+            self._evaluate(specs, meta, batch)
+        finally:
+            self.evaluate_seconds += time.perf_counter() - t0
+
+    @property
+    def per_minute(self) -> float:
+        """Evaluations this call ran per minute of :meth:`evaluate` (NaN: none ran)."""
+        if not self.evaluated or self.evaluate_seconds <= 0:
+            return math.nan
+        return 60.0 * self.evaluated / self.evaluate_seconds
+
+    def _evaluate(self, specs: Sequence[EvalSpec | tuple[EvalSpec, ...]],
+                  meta: Mapping[str, Mapping[str, Any]], batch: str | None) -> None:
         if self._runner is None:
             from morphogen.search.runner import DaskRunner
 

@@ -45,12 +45,14 @@ class SweepOutcome:
             successes), ``min``, ``max``.
         files: every file written, by role.
         evaluated: evaluations run by this call (the others were resumed).
+        per_minute: of those, how many per minute of evaluating (NaN: none ran).
     """
 
     table: Path
     summary: list[dict[str, Any]]
     files: dict[str, Path]
     evaluated: int
+    per_minute: float = math.nan
 
 
 def sweep_columns(varies: Sequence[Vary]) -> list[str]:
@@ -143,7 +145,7 @@ def run_sweep(genome: str | Path, varies: Sequence[Vary], *, out: str | Path,
         files.update(sweep_plots(summary, varies, run.folder, fitness=fit, task=label,
                                  repeats=repeats))
     return SweepOutcome(table=run.table.path, summary=summary, files=files,
-                        evaluated=run.evaluated)
+                        evaluated=run.evaluated, per_minute=run.per_minute)
 
 
 def fork_axes(genome: dict[str, Any], varies: Sequence[Vary]) -> list[bool]:
