@@ -121,7 +121,7 @@ def test_its_cells_move_with_their_bodies(body_and_settings):
 
 @pytest.mark.parametrize("field, value", [
     ("collision_spheres", "pybullet"), ("friction", "per_body"),
-    ("rolling_friction", True), ("contact_timeconst", 0.0025)])
+    ("rolling_friction", True), ("contact_timeconst", 0.0025), ("hinge_timeconst", 0.0025)])
 def test_each_of_pybullets_ways_changes_that_one_thing(body_and_settings, field, value):
     """physics.mujoco switches: the compiled world differs from the default in what the
     field names, and only there."""
@@ -155,7 +155,10 @@ def test_each_of_pybullets_ways_changes_that_one_thing(body_and_settings, field,
         assert set(m.pair_dim.tolist()) == {3, 6} and set(b.pair_dim.tolist()) == {3}
         bone = m.pair_dim == 6
         assert np.all(m.pair_friction[bone, 3] == settings.bone_rolling_friction)
-    else:
+    elif field == "contact_timeconst":
         assert np.all(m.pair_solref[:, 0] == value) and np.all(b.pair_solref[:, 0] == 0.02)
+    else:
+        assert m.neq > 0 and np.all(m.eq_solref[:, 0] == value)
+        assert np.all(b.eq_solref[:, 0] == 0.02)
     assert np.array_equal(m.geom_size, b.geom_size) and np.array_equal(m.body_mass,
                                                                         b.body_mass)

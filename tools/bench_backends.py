@@ -33,7 +33,7 @@ PARTS = {
     "MuJoCo mj_kinematics (state read each frame)": [("", "mj_kinematics")],
     "springs and body forces (compiled)": [("springs.py", "spring_forces"),
                                            ("rigid_state.py", "apply_forces"),
-                                           ("rigid_state.py", "cell_velocities")],
+                                           ("rigid_state.py", "read_cells")],
     "controllers (gait, reflexes)": [("controller.py", "act")],
 }
 

@@ -38,6 +38,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "mujoco": {"backend": "mujoco"},
     "stiff_contacts": {"backend": "mujoco", "mujoco.contact_timeconst": 0.0025,
                        "mujoco.contact_impedance": [0.99, 0.999, 0.001]},
+    "stiff_hinges": {"backend": "mujoco", "mujoco.hinge_timeconst": 0.0025},
     "16_spheres": {"backend": "mujoco", "mujoco.collision_spheres": "pybullet"},
     "body_friction": {"backend": "mujoco", "mujoco.friction": "per_body"},
     "rolling_friction": {"backend": "mujoco", "mujoco.rolling_friction": True},

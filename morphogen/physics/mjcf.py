@@ -98,7 +98,7 @@ def mjcf_text(plan: Plan, settings: PhysicsSettings, *,
         _pairs(root, world)
     if springs:
         _tendons(root, plan)
-    _hinges(root, plan)
+    _hinges(root, plan, settings.mujoco.hinge_timeconst)
     _muscles(root, plan, schedules, group_names)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -234,7 +234,7 @@ def _tendons(root: ET.Element, plan: Plan) -> None:
         ET.SubElement(el, "site", site=f"s{b}")
 
 
-def _hinges(root: ET.Element, plan: Plan) -> None:
+def _hinges(root: ET.Element, plan: Plan, timeconst: float) -> None:
     if not plan.hinges:
         return
     equality = ET.SubElement(root, "equality")
@@ -243,7 +243,7 @@ def _hinges(root: ET.Element, plan: Plan) -> None:
         for j, pivot in enumerate(hinge.pivots_a):
             ET.SubElement(equality, "connect", name=f"hinge{k}_{j}",
                           body1=body_name(plan, a), body2=body_name(plan, b),
-                          anchor=_vec(pivot))
+                          anchor=_vec(pivot), solref=_vec((timeconst, 1.0)))
 
 
 def _muscles(root: ET.Element, plan: Plan, schedules: Sequence[MuscleSchedule],

@@ -36,7 +36,7 @@ import numpy as np
 from morphogen.physics.body import HOOF
 from morphogen.physics.mjcf import body_name, cell_friction, mjcf_text
 from morphogen.physics.plan import Plan
-from morphogen.physics.rigid_state import apply_forces, cell_velocities
+from morphogen.physics.rigid_state import apply_forces, read_cells
 from morphogen.physics.scene import Scene
 from morphogen.physics.settings import PhysicsSettings
 from morphogen.physics.springs import spring_forces
@@ -79,7 +79,10 @@ class MujocoWorld:
         self._dof = m.body_dofadr[self._body_id].astype(np.int64)
         self._owner = plan.cell_body.astype(np.int64)
         self._force = np.zeros_like(plan.x0)
+        self._x = np.zeros_like(plan.x0)
         self._v = np.zeros_like(plan.x0)
+        self._com = np.zeros((len(plan.bodies), 3))
+        self._turn = np.zeros((len(plan.bodies), 9))
         self._fresh = False
         #: The contact pairs of each cell geom (one per world geom it can touch).
         self._pairs_of_geom: dict[int, list[int]] = {}
@@ -87,13 +90,12 @@ class MujocoWorld:
             self._pairs_of_geom.setdefault(int(g), []).append(i)
 
     def _read_state(self) -> None:
-        """The cells' positions and velocities at MuJoCo's kinematics now."""
-        d, bodies = self.data, self._body_id
-        self._com = d.xpos[bodies]
-        self._turn = d.xmat[bodies]
-        self._x = d.site_xpos[self._site]
-        self._v = cell_velocities(d.qvel, self._com, self._turn, self._x, self._owner,
-                                  self._dof, np.empty_like(self._x))
+        """The cells' positions and velocities at MuJoCo's kinematics now (new arrays:
+        those handed out before keep their values)."""
+        d = self.data
+        self._x, self._v = np.empty_like(self._x), np.empty_like(self._v)
+        read_cells(d.site_xpos, d.xpos, d.xmat, d.qvel, self._site, self._body_id,
+                   self._owner, self._dof, self._x, self._v, self._com, self._turn)
         self._fresh = True
 
     @property

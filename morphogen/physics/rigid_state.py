@@ -19,29 +19,44 @@ import numpy as np
 from morphogen import kernels
 
 
-def _motion_loop(qvel: np.ndarray, com: np.ndarray, turn: np.ndarray, x: np.ndarray,
-                 owner: np.ndarray, dof: np.ndarray,
-                 v_out: np.ndarray) -> None:  # pragma: no cover - compiled
-    for c in range(x.shape[0]):
+def _motion_loop(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
+                 qvel: np.ndarray, site: np.ndarray, bodies: np.ndarray, owner: np.ndarray,
+                 dof: np.ndarray, x_out: np.ndarray, v_out: np.ndarray, com_out: np.ndarray,
+                 turn_out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for b in range(bodies.shape[0]):
+        i = bodies[b]
+        for k in range(3):
+            com_out[b, k] = xpos[i, k]
+        for k in range(9):
+            turn_out[b, k] = xmat[i, k]
+    for c in range(site.shape[0]):
         b = owner[c]
         a = dof[b]
+        for k in range(3):
+            x_out[c, k] = site_xpos[site[c], k]
         wx, wy, wz = qvel[a + 3], qvel[a + 4], qvel[a + 5]
-        sx = turn[b, 0] * wx + turn[b, 1] * wy + turn[b, 2] * wz
-        sy = turn[b, 3] * wx + turn[b, 4] * wy + turn[b, 5] * wz
-        sz = turn[b, 6] * wx + turn[b, 7] * wy + turn[b, 8] * wz
-        rx = x[c, 0] - com[b, 0]
-        ry = x[c, 1] - com[b, 1]
-        rz = x[c, 2] - com[b, 2]
+        sx = turn_out[b, 0] * wx + turn_out[b, 1] * wy + turn_out[b, 2] * wz
+        sy = turn_out[b, 3] * wx + turn_out[b, 4] * wy + turn_out[b, 5] * wz
+        sz = turn_out[b, 6] * wx + turn_out[b, 7] * wy + turn_out[b, 8] * wz
+        rx = x_out[c, 0] - com_out[b, 0]
+        ry = x_out[c, 1] - com_out[b, 1]
+        rz = x_out[c, 2] - com_out[b, 2]
         v_out[c, 0] = qvel[a] + sy * rz - sz * ry
         v_out[c, 1] = qvel[a + 1] + sz * rx - sx * rz
         v_out[c, 2] = qvel[a + 2] + sx * ry - sy * rx
 
 
-def _motion_numpy(qvel: np.ndarray, com: np.ndarray, turn: np.ndarray, x: np.ndarray,
-                  owner: np.ndarray, dof: np.ndarray, v_out: np.ndarray) -> None:
+def _motion_numpy(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
+                  qvel: np.ndarray, site: np.ndarray, bodies: np.ndarray, owner: np.ndarray,
+                  dof: np.ndarray, x_out: np.ndarray, v_out: np.ndarray, com_out: np.ndarray,
+                  turn_out: np.ndarray) -> None:
+    com_out[:] = xpos[bodies]
+    turn_out[:] = xmat[bodies]
+    x_out[:] = site_xpos[site]
     lin = qvel[dof[:, None] + np.arange(3)]
-    spin = np.einsum("bij,bj->bi", turn.reshape(-1, 3, 3), qvel[dof[:, None] + np.arange(3, 6)])
-    v_out[:] = lin[owner] + np.cross(spin[owner], x - com[owner])
+    spin = np.einsum("bij,bj->bi", turn_out.reshape(-1, 3, 3),
+                     qvel[dof[:, None] + np.arange(3, 6)])
+    v_out[:] = lin[owner] + np.cross(spin[owner], x_out - com_out[owner])
 
 
 def _wrench_loop(x: np.ndarray, force: np.ndarray, owner: np.ndarray, com: np.ndarray,
@@ -101,25 +116,31 @@ def _kernels() -> tuple[Callable[..., None], ...]:
     return _chosen
 
 
-def cell_velocities(qvel: np.ndarray, com: np.ndarray, turn: np.ndarray, x: np.ndarray,
-                    owner: np.ndarray, dof: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Velocities of the cells (m/s), written into ``out`` (M, 3) and returned.
+def read_cells(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
+               qvel: np.ndarray, site: np.ndarray, bodies: np.ndarray, owner: np.ndarray,
+               dof: np.ndarray, x_out: np.ndarray, v_out: np.ndarray, com_out: np.ndarray,
+               turn_out: np.ndarray) -> None:
+    """The cells' positions (m) and velocities (m/s) and their bodies' poses, from
+    MuJoCo's kinematics and velocities.
 
     Args:
-        qvel: (nv,) MuJoCo's generalized velocities.
-        com: (B, 3) each rigid body's centre of mass (its free joint's origin), m.
-        turn: (B, 9) its rotation matrix, row-major (its frame to the world's).
-        x: (M, 3) the cells' positions, m.
-        owner: (M,) int64 rigid body of each cell.
-        dof: (B,) int64 first degree of freedom of each body's free joint.
+        site_xpos, xpos, xmat, qvel: MjData's arrays ((nsite, 3), (nbody, 3),
+            (nbody, 9), (nv,)).
+        site: (M,) int64 the site of each cell; ``bodies``: (B,) int64 MuJoCo's body
+            of each rigid body; ``owner``: (M,) int64 the rigid body of each cell;
+            ``dof``: (B,) int64 the first degree of freedom of each body's free joint
+            (its linear velocity is the world's, its angular one the body's own).
+        x_out, v_out: (M, 3) outputs; ``com_out``: (B, 3) each body's centre of mass
+            (its free joint's origin); ``turn_out``: (B, 9) its rotation, row-major.
     """
-    _kernels()[0](qvel, com, turn, x, owner, dof, out)
-    return out
+    _kernels()[0](site_xpos, xpos, xmat, qvel, site, bodies, owner, dof, x_out, v_out,
+                  com_out, turn_out)
 
 
 def apply_forces(x: np.ndarray, force: np.ndarray, owner: np.ndarray, com: np.ndarray,
                  turn: np.ndarray, dof: np.ndarray, qfrc: np.ndarray) -> None:
     """Set ``qfrc`` (nv,) at each body's free joint to the net force (N, world frame)
     and torque about its centre of mass (N·m, the body's frame) of the cell forces
-    ``force`` (M, 3) at ``x`` (M, 3); the arguments as in :func:`cell_velocities`."""
+    ``force`` (M, 3) at ``x`` (M, 3); ``com`` (B, 3), ``turn`` (B, 9), ``owner`` and
+    ``dof`` as :func:`read_cells` gives and takes them."""
     _kernels()[1](x, force, owner, com, turn, dof, qfrc)

@@ -28,6 +28,9 @@ class MujocoSettings(BaseModel):
     contact_impedance: tuple[float, float, float] = Field(default=(0.9, 0.95, 0.001),
         description="MuJoCo's solimp of a cell's contact: the impedance at zero and at "
         "full penetration, in (0, 1) (nearer 1: harder), and the penetration (m) between")
+    hinge_timeconst: float = Field(default=0.02, gt=0, le=1, description="time constant "
+        "of a hinge's two ball joints (their connect equalities' solref[0], s): how far "
+        "and how long a pivot may come apart; MuJoCo's default 0.02 s")
     collision_spheres: Literal["all", "pybullet"] = Field(default="all", description="all: "
         "every cell of a compound rigid body collides; pybullet: only the (at most 16) "
         "spheres PyBullet keeps of a compound shape (morphogen.physics.compound)")
