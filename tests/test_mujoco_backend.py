@@ -119,18 +119,32 @@ def test_its_cells_move_with_their_bodies(body_and_settings):
     assert np.abs(moved - world.v).max() < 0.05 * np.abs(v0).max()
 
 
+#: MuJoCo's own soft defaults, the base each switch below is measured against.
+SOFT = {"contact_timeconst": 0.02, "contact_impedance": (0.9, 0.95, 0.001),
+        "hinge_timeconst": 0.02, "rolling_friction": False, "noslip_iterations": 0}
+
+
+def test_the_default_world_is_the_rigid_one(body_and_settings):
+    """Stiff contacts and hinges, no slip, bone's rolling friction (docs/studies.md)."""
+    _, world = _plan_and_world(body_and_settings)
+    m = world.model
+    assert m.opt.noslip_iterations == 10 and np.all(m.pair_solref[:, 0] == 0.0025)
+    assert np.all(m.eq_solref[:, 0] == 0.0025) and 6 in set(m.pair_dim.tolist())
+
+
 @pytest.mark.parametrize("field, value", [
     ("collision_spheres", "pybullet"), ("friction", "per_body"),
     ("rolling_friction", True), ("contact_timeconst", 0.0025), ("hinge_timeconst", 0.0025)])
 def test_each_of_pybullets_ways_changes_that_one_thing(body_and_settings, field, value):
-    """physics.mujoco switches: the compiled world differs from the default in what the
-    field names, and only there."""
+    """physics.mujoco switches: from MuJoCo's soft defaults, the compiled world differs
+    in what the field names, and only there."""
     from morphogen.physics.compound import MAX_COMPOUND_CHILDREN, collision_cells
 
     _, settings = body_and_settings
-    changed = settings.model_copy(update={"mujoco": settings.mujoco.model_copy(
+    soft = settings.model_copy(update={"mujoco": settings.mujoco.model_copy(update=SOFT)})
+    changed = soft.model_copy(update={"mujoco": soft.mujoco.model_copy(
         update={field: value})})
-    plan, base = _plan_and_world(body_and_settings)
+    plan, base = _plan_and_world(body_and_settings, soft)
     _, world = _plan_and_world(body_and_settings, changed)
     m, b = world.model, base.model
     compounds = [rb for rb in plan.bodies if len(rb.cells) > 1]

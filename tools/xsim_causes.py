@@ -4,12 +4,16 @@ Grows the shipped genome's bodies once (``--seeds``, cached as pickles under
 ``--cache``), then for each variant runs every body 2 s on the floor with relaxed
 muscles (does it stand?) and 10 s of its gait (does it walk?), with the criteria of
 ``tools/walk_seeds.py``. A variant is the genome's physics settings with a few fields
-set (``VARIANTS``): PyBullet as shipped, MuJoCo as shipped, and MuJoCo with one of
-its differences from PyBullet switched to PyBullet's (``physics.mujoco``, see
-``morphogen/physics/settings.py``). Prints one table: for each variant how many stand
-and walk, on how many bodies it agrees with PyBullet on standing and on walking, and
-the Spearman ρ of its walk distances against PyBullet's; writes DIR/causes.json and
-one DIR/<variant>.json each (a variant already there is read, not run again).
+set (``VARIANTS``): PyBullet as shipped, MuJoCo as shipped (stiff contacts and
+hinges, no slip, rolling friction), MuJoCo with its own soft defaults, that soft
+MuJoCo with one of its differences from PyBullet switched to PyBullet's
+(``physics.mujoco``, see ``morphogen/physics/settings.py``), all of them at once, and
+each simulator again with another start jitter (behave seeds 1 and 2: how far a
+simulator agrees with itself). Prints one table: for each variant how many stand and
+walk, and on how many bodies it agrees with PyBullet, with soft MuJoCo and with
+PyBullet at the same behave seed, on standing and on walking, with the Spearman ρ
+of the walk distances; writes DIR/causes.json and one DIR/<variant>.json
+each (a variant already there is read, not run again).
 
     .venv/bin/python tools/xsim_causes.py --seeds 0-31 --jobs 2 --out out/xsim/causes
     .venv/bin/python tools/xsim_causes.py --variants pybullet,mujoco,stiff_contacts
@@ -32,20 +36,34 @@ from tools.walk_seeds import seed_list, stand_and_walk
 
 #: A variant's key for the behave seed (the start jitter) instead of ``--behave-seed``.
 BEHAVE_SEED = "behave_seed"
+#: MuJoCo with its own soft defaults (the MuJoCo world as shipped before the rigid
+#: defaults): the base of the rows that switch one difference to PyBullet's way.
+SOFT: dict[str, Any] = {"backend": "mujoco", "mujoco.contact_timeconst": 0.02,
+                        "mujoco.contact_impedance": [0.9, 0.95, 0.001],
+                        "mujoco.hinge_timeconst": 0.02, "mujoco.rolling_friction": False,
+                        "mujoco.noslip_iterations": 0}
 #: Each variant: the physics fields it sets on the genome's (dotted below ``physics``).
 VARIANTS: dict[str, dict[str, Any]] = {
     "pybullet": {},
     "mujoco": {"backend": "mujoco"},
-    "stiff_contacts": {"backend": "mujoco", "mujoco.contact_timeconst": 0.0025,
+    "mujoco_soft": SOFT,
+    "stiff_contacts": {**SOFT, "mujoco.contact_timeconst": 0.0025,
                        "mujoco.contact_impedance": [0.99, 0.999, 0.001]},
-    "stiff_hinges": {"backend": "mujoco", "mujoco.hinge_timeconst": 0.0025},
-    "16_spheres": {"backend": "mujoco", "mujoco.collision_spheres": "pybullet"},
-    "body_friction": {"backend": "mujoco", "mujoco.friction": "per_body"},
-    "rolling_friction": {"backend": "mujoco", "mujoco.rolling_friction": True},
-    "no_slip": {"backend": "mujoco", "mujoco.noslip_iterations": 10},
+    "stiff_hinges": {**SOFT, "mujoco.hinge_timeconst": 0.0025},
+    "16_spheres": {**SOFT, "mujoco.collision_spheres": "pybullet"},
+    "body_friction": {**SOFT, "mujoco.friction": "per_body"},
+    "rolling_friction": {**SOFT, "mujoco.rolling_friction": True},
+    "no_slip": {**SOFT, "mujoco.noslip_iterations": 10},
+    # all six at once: the shipped MuJoCo world with PyBullet's spheres and friction too
+    "all_pybullet_ways": {"backend": "mujoco", "mujoco.collision_spheres": "pybullet",
+                          "mujoco.friction": "per_body"},
     # the noise floor: each simulator against itself with another start jitter
     "pybullet_jitter": {BEHAVE_SEED: 1},
+    "pybullet_jitter2": {BEHAVE_SEED: 2},
     "mujoco_jitter": {"backend": "mujoco", BEHAVE_SEED: 1},
+    "mujoco_jitter2": {"backend": "mujoco", BEHAVE_SEED: 2},
+    "mujoco_soft_jitter": {**SOFT, BEHAVE_SEED: 1},
+    "mujoco_soft_jitter2": {**SOFT, BEHAVE_SEED: 2},
 }
 
 
@@ -151,29 +169,45 @@ def main(argv: list[str] | None = None) -> int:
     table = summary(results)
     (args.out / "causes.json").write_text(json.dumps(table, indent=1))
     print(f"seeds {args.seeds}, behave seed {args.behave_seed}\n")
-    print("| variant | stands | walks | agrees on standing | agrees on walking "
-          "| Spearman ρ of distances | median distance m |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| variant | stands | walks | median distance m | vs PyBullet: agree on standing, "
+          "walking, ρ | vs soft MuJoCo: the same | vs PyBullet at its behave seed: the same |")
+    print("|---|---:|---:|---:|---|---|---|")
     for t in table:
-        print(f"| {t['variant']} | {t['stand']} | {t['walk']} | {t['stand_agree']} | "
-              f"{t['walk_agree']} | {t['rho']:.2f} | {t['median_distance_m']:.2f} |")
+        vs = ["{stand}, {walk}, {rho:.2f}".format(**t[r]) if r in t else "" for r in
+              ("pybullet", "mujoco_soft", "pybullet_same_seed")]
+        print(f"| {t['variant']} | {t['stand']} | {t['walk']} | "
+              f"{t['median_distance_m']:.2f} | {' | '.join(vs)} |")
     return 0
 
 
 def summary(results: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
-    """Per variant: counts, agreement with the pybullet rows, ρ of distances."""
-    ref = results["pybullet"]
+    """Per variant: counts, agreement with the pybullet rows (and with the mujoco_soft
+    rows, when there, and with PyBullet at the same behave seed), ρ of distances."""
+    twins = {VARIANTS[n].get(BEHAVE_SEED, 0): n for n in VARIANTS
+             if "backend" not in VARIANTS[n] and n in results}
     out = []
     for name, rows in results.items():
-        out.append({
-            "variant": name, "fields": VARIANTS[name], "seeds": len(rows),
-            "stand": sum(r["stands"] for r in rows), "walk": sum(r["walks"] for r in rows),
-            "stand_agree": sum(a["stands"] == b["stands"] for a, b in zip(rows, ref, strict=True)),
-            "walk_agree": sum(a["walks"] == b["walks"] for a, b in zip(rows, ref, strict=True)),
-            "rho": spearman([r["distance_m"] for r in rows], [r["distance_m"] for r in ref]),
-            "median_distance_m": statistics.median(r["distance_m"] for r in rows),
-            "median_wall_s": statistics.median(r["wall_s"] for r in rows)})
+        entry = {"variant": name, "fields": VARIANTS[name], "seeds": len(rows),
+                 "stand": sum(r["stands"] for r in rows),
+                 "walk": sum(r["walks"] for r in rows),
+                 "median_distance_m": statistics.median(r["distance_m"] for r in rows),
+                 "median_wall_s": statistics.median(r["wall_s"] for r in rows)}
+        for ref in ("pybullet", "mujoco_soft"):
+            if ref in results:
+                entry[ref] = agreement(rows, results[ref])
+        twin = twins.get(VARIANTS[name].get(BEHAVE_SEED, 0))
+        if twin in results:
+            entry["pybullet_same_seed"] = agreement(rows, results[twin])
+        out.append(entry)
     return out
+
+
+def agreement(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> dict[str, Any]:
+    """On how many bodies ``rows`` and ``ref`` agree on standing and on walking, and the
+    Spearman ρ of their distances."""
+    return {"stand": sum(a["stands"] == b["stands"] for a, b in zip(rows, ref, strict=True)),
+            "walk": sum(a["walks"] == b["walks"] for a, b in zip(rows, ref, strict=True)),
+            "rho": spearman([r["distance_m"] for r in rows], [r["distance_m"] for r in ref])}
 
 
 if __name__ == "__main__":

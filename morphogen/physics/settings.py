@@ -11,26 +11,31 @@ MAX_SUBSTEPS = 32
 
 
 class MujocoSettings(BaseModel):
-    """How the MuJoCo world (``backend: mujoco``) models what PyBullet models otherwise.
+    """How the MuJoCo world (``backend: mujoco``) models contacts, hinges and friction.
 
-    The defaults are MuJoCo's own; each field can be set to PyBullet's way, one at a
-    time, to measure what the difference does (``tools/xsim_causes.py``).
+    The defaults make MuJoCo's soft constraints as stiff as its step allows, remove
+    the creep of its soft friction and give bone the rolling friction the settings
+    ask for: with them MuJoCo and PyBullet agree on who walks (ρ 0.70 of the walk
+    distances over seeds 0-31, against 0.39 with MuJoCo's own soft defaults;
+    ``tools/xsim_causes.py``, docs/studies.md). Each field can be set back to
+    MuJoCo's own, or to PyBullet's way where the two differ, one at a time.
     """
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
 
-    contact_timeconst: float = Field(default=0.02, gt=0, le=1, description="time "
+    contact_timeconst: float = Field(default=0.0025, gt=0, le=1, description="time "
         "constant of a cell's contact (MuJoCo's solref[0], s): how soft it is, the time "
-        "a penetration takes to recover; MuJoCo's default 0.02 s; MuJoCo makes it at "
-        "least two of its steps (2·dt/substeps)")
+        "a penetration takes to recover; MuJoCo makes it at least two of its steps "
+        "(2·dt/substeps: 0.0021 s at 4 substeps); MuJoCo's own default 0.02 s")
     contact_dampratio: float = Field(default=1.0, gt=0, le=10, description="damping ratio "
         "of a cell's contact (solref[1]); 1: critically damped")
-    contact_impedance: tuple[float, float, float] = Field(default=(0.9, 0.95, 0.001),
+    contact_impedance: tuple[float, float, float] = Field(default=(0.99, 0.999, 0.001),
         description="MuJoCo's solimp of a cell's contact: the impedance at zero and at "
-        "full penetration, in (0, 1) (nearer 1: harder), and the penetration (m) between")
-    hinge_timeconst: float = Field(default=0.02, gt=0, le=1, description="time constant "
+        "full penetration, in (0, 1) (nearer 1: harder), and the penetration (m) "
+        "between; MuJoCo's own [0.9, 0.95, 0.001]")
+    hinge_timeconst: float = Field(default=0.0025, gt=0, le=1, description="time constant "
         "of a hinge's two ball joints (their connect equalities' solref[0], s): how far "
-        "and how long a pivot may come apart; MuJoCo's default 0.02 s")
+        "and how long a pivot may come apart; MuJoCo's own default 0.02 s")
     collision_spheres: Literal["all", "pybullet"] = Field(default="all", description="all: "
         "every cell of a compound rigid body collides; pybullet: only the (at most 16) "
         "spheres PyBullet keeps of a compound shape (morphogen.physics.compound)")
@@ -38,12 +43,13 @@ class MujocoSettings(BaseModel):
         "per_cell: a hoof cell has hoof_friction, the other cells cell_friction; per_body: "
         "every cell of a rigid body holding a hoof cell has hoof_friction, as PyBullet's "
         "one friction per body"))
-    rolling_friction: bool = Field(default=False, description="bone bodies resist rolling "
+    rolling_friction: bool = Field(default=True, description="bone bodies resist rolling "
         "and spinning on the ground with bone_rolling_friction (contacts of six "
         "dimensions, as PyBullet's rolling and spinning friction); false: three "
-        "(sliding friction only)")
-    noslip_iterations: int = Field(default=0, ge=0, le=100, description="MuJoCo's noslip "
-        "solver iterations after each step (removes the slip its soft friction allows)")
+        "(sliding friction only, MuJoCo's default)")
+    noslip_iterations: int = Field(default=10, ge=0, le=100, description="MuJoCo's noslip "
+        "solver iterations after each step (they remove the slip its soft friction "
+        "allows); 0: none, MuJoCo's default")
 
     @model_validator(mode="after")
     def _impedance_in_range(self) -> MujocoSettings:
@@ -72,7 +78,8 @@ class PhysicsSettings(BaseModel):
         "body (bone exactly rigid), other cells are spheres, joints are point-to-point "
         "constraints; softbody: every cell its own sphere, bone links FIXED constraints "
         "(bone slightly elastic, slower); both in PyBullet. mujoco: the constraints body "
-        "in MuJoCo (morphogen[mujoco]): its MJCF, elastic links as tendons.")
+        "in MuJoCo (morphogen[mujoco]): its MJCF, the elastic links' forces applied each "
+        "step as in PyBullet (physics.mujoco: its contact and friction model)")
     joints: Literal["spring", "hinge", "spring_hinge"] = Field(default="spring",
         description="the articulations between two parts' skeletons (a limb at the "
         "body): spring: their joint links are stiff springs (joint_stiffness), which "
@@ -162,7 +169,7 @@ class PhysicsSettings(BaseModel):
         "schedules on its own clock, which slows by σ·(its load share)·cos(phase from its "
         "power stroke), so a leg bearing weight is not lifted; 0: the open-loop gait")
     mujoco: MujocoSettings = Field(default_factory=MujocoSettings, description="the "
-        "MuJoCo world's contact and friction model (backend: mujoco only)")
+        "MuJoCo world's contact, hinge and friction model (backend: mujoco only)")
     explosion_speed: float = Field(default=50.0, gt=0, description="a cell faster than this (m/s) "
                                    "flags nan_or_explosion and ends the run")
     refine: int = Field(default=2, ge=0, le=5, description="times a run that blows up "
