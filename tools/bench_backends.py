@@ -6,9 +6,11 @@ machine, the same load), and reports the CPU seconds of each run (the process's,
 ``time.process_time``) and the median per backend. Then one more MuJoCo run under
 cProfile: the share of the walk spent in MuJoCo's step (its two halves), in the
 cells' springs and the forces on the bodies, in the controllers, and in the rest
-(the stepping loop, sensing, samples). Writes OUT/bench_backends.json.
+(the stepping loop, sensing, samples). ``--step-costs``: the CPU time of one
+step of the MuJoCo world with and without its rigid settings. Writes
+OUT/bench_backends.json.
 
-    .venv/bin/python tools/bench_backends.py --rounds 3 --out out/bench_backends
+    .venv/bin/python tools/bench_backends.py --rounds 3 --step-costs --out out/bench_backends
 """
 
 from __future__ import annotations
@@ -68,6 +70,42 @@ def profile(body: Any, settings: Any, seconds: float) -> dict[str, float]:
     return out
 
 
+#: ``--step-costs``: MuJoCo worlds whose step is timed, and their physics.mujoco fields.
+STEP_ROWS = {
+    "rigid (the default)": {},
+    "soft (MuJoCo's own contacts and hinges)": {"contact_timeconst": 0.02,
+        "contact_impedance": (0.9, 0.95, 0.001), "hinge_timeconst": 0.02,
+        "rolling_friction": False, "noslip_iterations": 0},
+    "rigid without the no-slip pass": {"noslip_iterations": 0},
+    "rigid with three-dimensional contacts": {"rolling_friction": False},
+}
+
+
+def step_costs(body: Any, settings: Any, steps: int = 1500) -> dict[str, float]:
+    """CPU ms of one step of each :data:`STEP_ROWS` world, the body standing (its
+    springs at rest length, after 300 steps of settling)."""
+    import numpy as np
+
+    from morphogen.physics import load_scene
+    from morphogen.physics.mujoco_world import MujocoWorld
+    from morphogen.physics.plan import make_plan
+
+    out = {}
+    for label, fields in STEP_ROWS.items():
+        chosen = settings.model_copy(update={"backend": "mujoco", "mujoco": (
+            settings.mujoco.model_copy(update=fields))})
+        plan = make_plan(body, chosen, dissolve_flesh=False, rng=np.random.default_rng(0))
+        with MujocoWorld(plan, load_scene("floor"), chosen) as world:
+            rest = plan.rest.copy()
+            for _ in range(300):
+                world.advance(rest)
+            t0 = time.process_time()
+            for _ in range(steps):
+                world.advance(rest)
+            out[label] = 1e3 * (time.process_time() - t0) / steps
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genome", default="genomes/quadruped.yaml")
@@ -75,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("out/bench_backends"))
+    parser.add_argument("--step-costs", action="store_true",
+                        help="also time one step of MuJoCo worlds with and without the "
+                        "rigid settings (STEP_ROWS)")
     args = parser.parse_args(argv)
     import morphogen
     from morphogen.physics import compile_body
@@ -96,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     summary = {"seed": args.seed, "seconds": args.seconds, "cpu_s": runs,
                "median_cpu_s": median, "distance_m": distance,
                "mujoco_speedup": median["constraints"] / median["mujoco"],
-               "profile_s": parts}
+               "profile_s": parts,
+               "step_ms": step_costs(body, settings) if args.step_costs else None}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_backends.json").write_text(json.dumps(summary, indent=1))
     print(f"| {args.seconds:g} s walk, seed {args.seed} | CPU s (median of {args.rounds}) "
@@ -109,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
     for label in PARTS:
         if parts[label] > 0:
             print(f"| {label} | {parts[label]:.2f} | {parts[label] / parts['total']:.0%} |")
+    if summary["step_ms"]:
+        print("\n| MuJoCo world, standing | CPU ms per step |\n|---|---:|")
+        for label, ms in summary["step_ms"].items():
+            print(f"| {label} | {ms:.3f} |")
     return 0
 
 

@@ -28,6 +28,14 @@ loads, element for element:
   larger: each cell geom has priority 1 and the product of its tissue's
   friction and the floor's, so that a cell on the ground has PyBullet's
   friction.
+- each cell geom carries its contact's softness (``solref``, ``solimp``), its
+  rolling friction (bone: six-dimensional contacts) and which cells collide,
+  and the hinges' equalities their ``solref``, as ``settings.mujoco`` sets them
+  (:class:`~morphogen.physics.settings.MujocoSettings`), with the no-slip
+  iterations in ``<option>``;
+- ``springs=False`` leaves the tendons out and ``contact_pairs=True`` replaces
+  the cells' dynamic contacts by explicit pairs: the model the MuJoCo world
+  steps, which applies the springs itself.
 
 Units are SI (m, kg, s), as in the plan. PyBullet's per-body linear and angular
 damping has no MJCF attribute (a free joint's damping is one number for its six
