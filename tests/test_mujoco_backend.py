@@ -176,3 +176,22 @@ def test_each_of_pybullets_ways_changes_that_one_thing(body_and_settings, field,
         assert np.all(b.eq_solref[:, 0] == 0.02)
     assert np.array_equal(m.geom_size, b.geom_size) and np.array_equal(m.body_mass,
                                                                         b.body_mass)
+
+
+def test_a_rollout_over_threads_gives_the_loops_states_bit_for_bit(body_and_settings):
+    """mujoco.rollout, a frame a call for three runs of the exported MJCF on two
+    threads, against the same frames stepped one run after another."""
+    from morphogen.physics.mujoco_batch import MuscleModel, loop_frames, rollout_frames
+    from morphogen.physics.scene import load_scene
+
+    body, settings = body_and_settings
+    plan, _ = _plan_and_world(body_and_settings)
+    muscles = MuscleModel(plan, body, settings, load_scene("floor"))
+    assert muscles.model.nu > 0
+    rng = np.random.default_rng(0)
+    groups = len(body.schedules)
+    controls = [muscles.controls(rng.random((3, groups))) for _ in range(6)]
+    loop = loop_frames(muscles, controls, settings.substeps)
+    assert np.array_equal(rollout_frames(muscles, controls, settings.substeps, 2), loop)
+    assert not np.array_equal(loop[0], loop[1])  # the runs' controls differ, and so do they
+    assert not np.array_equal(loop[0], muscles.start)

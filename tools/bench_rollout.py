@@ -37,36 +37,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def tendon_model(plan: Any, body: Any, settings: Any, scene: Any) -> Any:
-    """The exported MJCF with the scene, compiled, with the MuJoCo world's damping."""
-    import mujoco
-
-    from morphogen.physics.mjcf import mjcf_text
-    from morphogen.physics.mujoco_world import MujocoWorld
-
-    text = mjcf_text(plan, settings, schedules=body.schedules,
-                     group_names=body.group_names, scene=scene)
-    model = mujoco.MjModel.from_xml_string(text)
-    world = MujocoWorld(plan, scene, settings)  # its per-dof damping, copied
-    model.dof_damping[:] = world.model.dof_damping
-    return model
-
-
-def controls(body: Any, plan: Any, model: Any, t: float, shifts: np.ndarray,
-             ramp: float) -> np.ndarray:
-    """(B, nu) actuator controls at ``t`` s of B gait clocks shifted by ``shifts`` s."""
-    group = np.array([int(plan.spring_group[int(model.actuator(a).name.split(":")[-1])])
-                      for a in range(model.nu)], np.int64)
-    act = np.array([[s.activation(t + dt, ramp) for s in body.schedules] for dt in shifts])
-    return act[:, group]
-
-
 def main(argv: list[str] | None = None) -> int:
-    import mujoco
-    from mujoco import rollout
-
     import morphogen
     from morphogen.physics import compile_body, load_scene
+    from morphogen.physics.mujoco_batch import MuscleModel, loop_frames, rollout_frames
     from morphogen.physics.plan import make_plan
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -82,16 +56,13 @@ def main(argv: list[str] | None = None) -> int:
         update={"backend": "mujoco"})
     scene = load_scene("floor")
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
-    model = tendon_model(plan, body, settings, scene)
+    muscles = MuscleModel(plan, body, settings, scene)
     period = body.schedules[0].period if body.schedules else 1.0
     shifts = np.arange(args.batch) * period / max(args.batch, 1)
     frames, sub = round(args.seconds / settings.dt), settings.substeps
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    start = np.empty(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, start, spec)
-    schedule = [controls(body, plan, model, f * settings.dt, shifts, settings.muscle_ramp)
+    schedule = [muscles.controls(np.array([[s.activation(f * settings.dt + dt,
+                                                          settings.muscle_ramp)
+                                             for s in body.schedules] for dt in shifts]))
                 for f in range(frames)]
     out: dict[str, Any] = {"batch": args.batch, "seconds": args.seconds,
                            "steps": args.batch * frames * sub}
@@ -112,37 +83,12 @@ def main(argv: list[str] | None = None) -> int:
             moved = dataclasses.replace(body, schedules=type(body.schedules)(shifted))
             morphogen.behave(moved, scene, seconds=args.seconds, seed=0, settings=settings)
 
-    def loop_runs() -> np.ndarray:
-        final = np.empty((args.batch, len(start)))
-        for b in range(args.batch):
-            state = start.copy()
-            for f in range(frames):  # as rollout: each frame from its state, cold solver
-                mujoco.mj_setState(model, data, state, spec)
-                data.qacc_warmstart[:] = 0.0
-                data.ctrl[:] = schedule[f][b]
-                for _ in range(sub):
-                    mujoco.mj_step(model, data)
-                mujoco.mj_getState(model, data, state, spec)
-            final[b] = state
-        return final
-
-    def rollout_runs(threads: int) -> np.ndarray:
-        state = np.tile(start, (args.batch, 1))
-        datas = [mujoco.MjData(model) for _ in range(max(threads, 1))]
-        cold = np.zeros((args.batch, model.nv))
-        with rollout.Rollout(nthread=threads) as pool:
-            for f in range(frames):
-                ctrl = np.repeat(schedule[f][:, None, :], sub, axis=1)
-                states, _ = pool.rollout(model, datas, state, ctrl, nstep=sub,
-                                         initial_warmstart=cold)
-                state = states[:, -1].copy()
-        return state
-
     morphogen.behave(body, scene, seconds=0.05, seed=0, settings=settings)  # compile, cache
     timed("world", world_runs)
-    reference = timed("loop", loop_runs)
+    reference = timed("loop", lambda: loop_frames(muscles, schedule, sub))
     for threads in [int(t) for t in args.threads.split(",")]:
-        got = timed(f"rollout x{threads}", lambda threads=threads: rollout_runs(threads))
+        got = timed(f"rollout x{threads}", lambda threads=threads: rollout_frames(
+            muscles, schedule, sub, threads))
         same = bool(np.array_equal(got, reference))
         out[f"rollout x{threads}"]["same_as_loop"] = same
         print(f"rollout x{threads}: the loop's states bit for bit: {same}", file=sys.stderr)
