@@ -180,10 +180,11 @@ def time_morphogen(n: int, mode: str = "grow", seed: int = 0) -> dict:
     from morphogen.scheduler import Simulation
 
     start, cap, limit = start_of(mode, n)
-    genome = {"dimensions": 3, "run": {"max_steps": 10**9, "max_cells": cap},
-              "initial_cells": {"positions": start.tolist()},
-              "numerics": {"method": "euler", "dt": DT, "skin": 0.2},
-              "modules": {"body": {"sa": SA, "division": {"kind": "random"}}}}
+    genome = {"schema_version": 2, "dimensions": 3, "development": {
+        "limits": {"max_steps": 10**9, "max_cells": cap, "settle_speed": None},
+        "start": {"positions": start.tolist()},
+        "numerics": {"method": "euler", "dt": DT, "skin": 0.2},
+        "modules": {"body": {"sa": SA, "division": {"kind": "random"}}}}}
     sim = Simulation(genome, seed=seed)
     sim.start()
     cell_steps, steps = 0, 0

@@ -6,7 +6,7 @@ What it measures
    lattice of spacing r_e = 1 inside a ball, each coordinate jittered by a normal
    deviate (``--jitter``, default 0.1), so the packing is near mechanical rest but
    still relaxes. The genome is ``genomes/blob.yaml`` with ``p = 0``,
-   ``max_cells = N``, ``settle_speed = null`` and ``initial_cells.positions`` set:
+   ``max_cells = N``, ``settle_speed = null`` and ``development.start.positions`` set:
    nothing divides, the cell count stays N. K steps run through the real
    :class:`morphogen.Simulation` (``start()`` then ``run(steps=K, progress=...)``),
    and the per-stage timers ``Simulation.timings`` give, per step:
@@ -164,7 +164,7 @@ def scene_genome(positions: np.ndarray, steps: int,
                  skin: float | None = None) -> dict[str, Any]:
     """blob.yaml with no division, N = len(positions) cells given, no settle stop.
 
-    ``skin`` overrides ``numerics.skin`` (None: keep blob.yaml's).
+    ``skin`` overrides ``development.numerics.skin`` (None: keep blob.yaml's).
     """
     genome = yaml.safe_load(BLOB.read_text(encoding="utf-8"))
     if skin is not None:
@@ -317,7 +317,7 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
     per = 1e3 / max(done, 1)
 
     log(f"  n={n_cells}: timing the Delaunay build apart ({breakdown_tries} tries)")
-    parts = build_breakdown(positions, float(genome["development"]["modules"]["body"]["sa"]["d"]),
+    parts = build_breakdown(positions, float(sim.genome.development.modules["body"].sa.d),
                             breakdown_tries)
     compiled = bool(getattr(sim.graph, "compiled", False))
     paths: dict[str, float | None] = {"mechanics_numpy_ms": None, "mechanics_compiled_ms": None}

@@ -6,7 +6,7 @@
 
 It runs ``morphogen sweep genomes/quadruped.yaml`` with
 
-- body size: ``modules.body.behaviours.gradients.g_max`` = 4, 5, 6, 7, 8
+- body size: ``development.modules.body.behaviours.gradients.g_max`` = 4, 5, 6, 7, 8
   (the quadruped's is 6);
 - limb size: both limb modules' ``g_max`` tied and equal, as in the quadruped
   (12): 6, 8, 10, 12, 14 (the paper varies one limb g_max, optimum near 12);

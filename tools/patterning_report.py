@@ -41,7 +41,8 @@ def quorum_genome(g_max: int, links: str = "contact") -> dict[str, Any]:
     """genomes/gradients.yaml with ``g_max`` set, grown until no cell may divide."""
     genome = morphogen.load_genome(ROOT / "genomes" / "gradients.yaml").model_dump(
         exclude_unset=True)
-    genome["development"]["limits"] = {"max_steps": 3000, "max_cells": 20000, "settle_speed": 100.0}
+    genome["development"]["limits"] = {"max_steps": 3000, "max_cells": 20000,
+                                       "settle_speed": 100.0}
     body = genome["development"]["modules"]["body"]
     body["behaviours"]["gradients"] = {"g_max": g_max, "links": links}
     return genome

@@ -12,7 +12,7 @@ tools/walk_seeds.py.
 
     .venv/bin/python tools/regeneration.py --cut long_limb --walk --jobs 2
     .venv/bin/python tools/regeneration.py --cut long_limb --jobs 2 \\
-      --set modules.body.behaviours.gradients.quorum=reversible
+      --set development.modules.body.behaviours.gradients.quorum=reversible
     .venv/bin/python tools/regeneration.py --genome genomes/regions.yaml --cut "x>0" \\
       --jobs 2 --seeds 0 --png docs/regeneration.png
 """

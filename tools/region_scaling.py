@@ -56,19 +56,20 @@ def body_genome(g_max: int) -> dict[str, Any]:
     """The quadruped's body module alone, its quorum threshold set to ``g_max``.
 
     Segmentation thresholds are scaled by ``g_max / 6``; the limb triggers,
-    limb modules, skeleton, adhesion table and physics section are dropped.
+    limb modules, adhesion table and the body, controller and physics sections are
+    dropped.
     """
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
     body = genome["development"]["modules"]["body"]
     behaviours = body["behaviours"]
-    for key in ("structure", "adhesion"):
-        behaviours.pop(key, None)
+    behaviours.pop("adhesion", None)
     behaviours["grn"].pop("triggers", None)
     for gene in behaviours["grn"]["segmentation"]:
         gene["threshold"] = gene["threshold"] * g_max / SHIPPED_G_MAX
     behaviours["gradients"]["g_max"] = g_max
     genome["development"]["modules"] = {"body": body}
-    genome.pop("physics", None)
+    for section in ("body", "controller", "physics"):
+        genome.pop(section, None)
     genome["name"] = f"quadruped body, g_max {g_max}"
     genome["development"].setdefault("limits", {}).update(max_cells=60000, max_steps=20000)
     return genome

@@ -1,6 +1,6 @@
 """The fixed cost of a development step at a given size, against a git revision.
 
-Grows a genome (the quadruped by default) with ``run.max_cells`` set to
+Grows a genome (the quadruped by default) with ``development.limits.max_cells`` set to
 ``--cells``, so that it stops dividing there, then times ``--steps`` more
 steps of the full step protocol (signals, expression, fields, division,
 mechanics: every stage runs; no cell is born), after a whole growth in the

@@ -12,7 +12,7 @@ For each development seed: grows the genome, then
 Prints a markdown table (cells, growth steps and seconds, distance in body
 lengths, COM start → end, what it rests on) and the counts, and writes
 DIR/walk_seeds.json. ``--set KEY=VALUE`` overrides a genome field (dotted
-path, YAML value) for every seed, e.g. ``--set numerics.settle=fire``.
+path, YAML value) for every seed, e.g. ``--set development.numerics.settle=fire``.
 ``--split train|validate|test`` (or ``train+validate``) takes the seeds of the
 held-out protocol (morphogen/protocol.py: train 0-15, validate 16-47, test
 48-111) and counts each block of 16 too; choices are made on train and
@@ -20,7 +20,7 @@ validate, test reports them once.
 
     .venv/bin/python tools/walk_seeds.py --split validate --jobs 2 --out out/walk_validate
     .venv/bin/python tools/walk_seeds.py --seeds 0-15 --out out/walk_seeds
-    .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set numerics.settle=fire
+    .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set development.numerics.settle=fire
     .venv/bin/python tools/walk_seeds.py --jobs 2 --set physics.horseshoe=2.0
 """
 
@@ -56,7 +56,7 @@ def seed_list(text: str) -> list[int]:
 def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
     """A copy of ``genome`` with a dotted field set from ``KEY=VALUE`` (VALUE read as
     YAML). The copy shares no block with the file's anchors: setting a field of one
-    module never changes another module that reused the block (``*limb_structure``),
+    module never changes another module that reused the block (``*limb_body``),
     as in ``morphogen sweep``."""
     from morphogen.errors import GenomeError, UsageError
     from morphogen.search.paths import apply_overrides, parse_assignment

@@ -5,7 +5,7 @@ What it measures
 Scenes without division, run through the real :class:`morphogen.Simulation` (solid
 core projected after every development step, the blow-up guard on), with
 ``genomes/blob.yaml``'s self-assembly parameters. The links are built once at t = 0
-and kept (``numerics.skin`` 10^9), so that every method integrates the same ODE:
+and kept (``development.numerics.skin`` 10^9), so that every method integrates the same ODE:
 with the skin on, a pair that comes within r_0 is linked at the first rebuild, at a
 time that depends on the development step, which adds an O(dt) error of its own that
 no integrator controls (it is measured apart, on development outcomes, by the skin
