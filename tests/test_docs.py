@@ -93,3 +93,32 @@ def test_every_shown_command_is_valid(path, line, command):
     elif program in ("make",):
         targets = re.findall(r"^([\w-]+):", (ROOT / "Makefile").read_text(), re.M)
         assert all(t in targets for t in words[1:]), where
+
+
+#: ``--set PATH=...``, ``--vary PATH+PATH=...``, ``--param PATTERN=...`` in a shown line
+_GENOME_PATHS = re.compile(r"--(?:set|vary|param)[ =]['\"]?([^\s'\"=]+)")
+
+
+def _shown_lines(path: Path) -> list[tuple[int, str]]:
+    """(line number, text) of every line of the file's ```sh blocks and inline commands."""
+    out, inside = [], False
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if line.startswith("```"):
+            inside = line.strip() in ("```sh", "```bash") and not inside
+            continue
+        if inside:
+            out.append((number, line))
+        else:
+            out += [(number, span) for span in re.findall(r"`(\.venv/bin/[^`]+)`", line)]
+    return out
+
+
+@pytest.mark.parametrize("path", ALL, ids=[p.name for p in ALL])
+def test_every_genome_path_a_command_sets_is_a_version_2_path(path):
+    from morphogen.migrate import migrate_path
+
+    for number, line in _shown_lines(path):
+        for paths in _GENOME_PATHS.findall(line):
+            for one in paths.split("+"):
+                v2 = migrate_path(one)
+                assert v2 is None, f"{path.name}:{number}: {one} is a version-1 path ({v2})"

@@ -167,7 +167,7 @@ def for_revision(genome: str, source: Path) -> str:
     """The genome file the revision in ``source`` grows for ``genome``: ``genome``
     itself, or, for a file of this repository written in genome version 2 whose copy
     in the revision is version 1 (which that code reads) and is the same genome once
-    migrated, that copy."""
+    migrated (:func:`same_genome`), that copy."""
     import yaml
 
     from morphogen.genome import load_genome
@@ -182,9 +182,39 @@ def for_revision(genome: str, source: Path) -> str:
         return genome
     if not is_v1(yaml.safe_load(own.read_text())):
         return genome
-    same = (load_genome(own).model_dump(exclude={"expect"})
-            == load_genome(path).model_dump(exclude={"expect"}))
-    return str(own) if same else genome
+    with contextlib.redirect_stderr(io.StringIO()):  # the note that it read version 1
+        old = load_genome(own)
+    return str(own) if same_genome(old, load_genome(path)) else genome
+
+
+def same_genome(a: Any, b: Any) -> bool:
+    """Whether the loaded genomes ``a`` and ``b`` grow the same embryo and behave the
+    same: equal but for their words (name, description, expect), the physics and
+    controller of a genome without a body (which never behaves), a gait written per
+    group or once (the schedules of the groups either names are compared, or, when
+    neither names one, the gaits' own) and the splay frame of a polarity without
+    splay (unread)."""
+    gaits = [g.controller.gait for g in (a, b) if getattr(g, "controller", None)]
+    groups = set().union(*(gait.groups for gait in gaits)) or {""}
+    return _as_grown(a, groups) == _as_grown(b, groups)
+
+
+def _as_grown(genome: Any, groups: set[str]) -> dict[str, Any]:
+    """The fields of ``genome`` that :func:`same_genome` compares, gaits as the
+    schedules of ``groups`` ("": the gait's own, for a group it does not name)."""
+    data = genome.model_dump(exclude={"expect", "name", "description"})
+    if not data.get("body"):
+        data.pop("physics", None)
+        data.pop("controller", None)
+    elif data.get("controller"):
+        gait = genome.controller.gait
+        data["controller"]["gait"] = {"ramp": gait.ramp,
+                                      **{name: gait.schedule(name) for name in groups}}
+    for module in data["development"]["modules"].values():
+        polarity = (module.get("division") or {}).get("polarity")
+        if isinstance(polarity, dict) and polarity.get("splay") is None:
+            polarity.pop("splay_frame", None)
+    return data
 
 
 def differing_arrays(a: Path, b: Path) -> list[str]:

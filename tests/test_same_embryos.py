@@ -1,0 +1,60 @@
+"""tools/same_embryos.py: which genome file a revision's code grows for a shipped one."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+from tool_module import load_tool
+
+from morphogen.genome import load_genome
+
+ROOT = Path(__file__).resolve().parents[1]
+V1 = ROOT / "tests" / "data" / "v1"
+same_embryos = load_tool("same_embryos")
+
+
+def _v1(name: str):
+    return load_genome(V1 / f"{name}.yaml")
+
+
+@pytest.mark.parametrize("name", ["blob", "disc2d", "gradients", "regions", "quadruped",
+                                  "quadruped_evolved", "phototropic"])
+def test_the_version_1_files_of_a7c946b_are_the_shipped_genomes(name):
+    # they differ in words, in the v1 physics defaults of a genome with no body, and
+    # in gaits written per group rather than once: none of which grows or walks
+    assert same_embryos.same_genome(_v1(f"{name}_a7c946b"),
+                                    load_genome(ROOT / "genomes" / f"{name}.yaml"))
+
+
+def test_an_older_quadruped_or_a_changed_gait_is_another_genome():
+    shipped = ROOT / "genomes" / "quadruped.yaml"
+    assert not same_embryos.same_genome(_v1("quadruped_a47c1cc"), load_genome(shipped))
+    data = yaml.safe_load(shipped.read_text())
+    data["controller"]["gait"]["groups"]["WSF.B"]["phase"] = 0.3
+    assert not same_embryos.same_genome(_v1("quadruped_a7c946b"), load_genome(data))
+    data = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
+    data["development"]["modules"]["body"]["sa"]["p"] = 0.06
+    assert not same_embryos.same_genome(_v1("blob_a7c946b"), load_genome(data))
+
+
+@pytest.mark.parametrize("copy, picked", [("quadruped_a7c946b", "copy"),
+                                          ("quadruped_a47c1cc", "own")])
+def test_a_revision_grows_its_own_version_1_copy_only_when_it_is_the_same(
+        tmp_path, copy, picked):
+    (tmp_path / "genomes").mkdir()
+    shutil.copy(V1 / f"{copy}.yaml", tmp_path / "genomes" / "quadruped.yaml")
+    genome = str(ROOT / "genomes" / "quadruped.yaml")
+    chosen = same_embryos.for_revision(genome, tmp_path)
+    assert chosen == (str(tmp_path / "genomes" / "quadruped.yaml") if picked == "copy"
+                      else genome)
+
+
+def test_a_file_outside_the_repository_or_without_a_copy_is_grown_as_it_is(tmp_path):
+    outside = tmp_path / "mine.yaml"
+    shutil.copy(ROOT / "genomes" / "blob.yaml", outside)
+    assert same_embryos.for_revision(str(outside), tmp_path) == str(outside)
+    blob = str(ROOT / "genomes" / "blob.yaml")
+    assert same_embryos.for_revision(blob, tmp_path) == blob
