@@ -64,7 +64,7 @@ def parse_cuts(selectors: list[str], ats: list[str], max_steps: int) -> list[Cut
             continue
         if not re.fullmatch(r"\d+", at) or not 1 <= int(at) < max_steps:
             raise GenomeError(f"--at {at!r}: expected a step in [1, {max_steps}) "
-                              "(run.max_steps) or 'end'")
+                              "(development.limits.max_steps) or 'end'")
         cuts.append(Cut(selector, int(at)))
     timed = [c.step for c in cuts if c.step is not None]
     if timed != sorted(timed):

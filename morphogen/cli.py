@@ -117,10 +117,10 @@ def _add_run_parser(sub: Any) -> None:
                      "(morphogen genomes)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      dest="overrides", help="override a genome field for this run (dotted "
-                     "path, YAML value; repeatable), e.g. --set run.max_cells=300")
+                     "path, YAML value; repeatable), e.g. --set development.limits.max_cells=300")
     run.add_argument("--seed", type=_non_negative_int, default=0, help="random seed (default 0)")
     run.add_argument("--steps", type=_positive_int, default=None,
-                     help="override run.max_steps")
+                     help="override development.limits.max_steps")
     run.add_argument("--out", type=Path, default=None,
                      help="directory for embryo.npz and summary.json")
     run.add_argument("--environment", type=Path, default=None, metavar="FILE.yaml",
@@ -334,7 +334,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if not args.vary:
         raise UsageError("give at least one --vary PATH=VALUES (e.g. --vary "
-                         "modules.body.behaviours.gradients.g_max=4,6,8)")
+                         "development.modules.body.behaviours.gradients.g_max=4,6,8)")
     varies = [parse_vary(v) for v in args.vary]
     outcome = _search_call(args, lambda: run_sweep(
         args.genome, varies, out=args.out, repeats=args.repeats, task=args.task,

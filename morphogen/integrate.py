@@ -389,7 +389,8 @@ class _Adaptive(Integrator):
         return IntegrationError(
             f"{self.name} needed more than {self.max_substeps} substeps (last h = {h:.3g}) "
             f"in one step of dt = {dt:g} at rtol = {self.rtol:g}: too stiff or too tight for "
-            f"it; use method {others}, or raise numerics.max_substeps or numerics.rtol",
+            f"it; use method {others}, or raise development.numerics.max_substeps or "
+            f"development.numerics.rtol",
             cells, suggested_dt=None)
 
     def advance(self, x: np.ndarray, system: System, dt: float) -> np.ndarray:

@@ -254,8 +254,18 @@ _PATH_RULES: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...] = (
 def migrate_path(path: str) -> str | None:
     """The version-2 path of the version-1 genome path ``path`` (dotted, e.g.
     ``modules.body.sa.p`` -> ``development.modules.body.sa.p``); None when ``path``
-    is no version-1 path (a version-2 one, or one of a section both share)."""
+    is no version-1 path (a version-2 one, or one of a section both share) or names
+    an option version 2 removed (:data:`REMOVED`)."""
     parts = path.split(".")
+    for removed in REMOVED:
+        pattern = removed.split(".")
+        if len(parts) >= len(pattern) and all(
+                p == "*" or p == q for p, q in zip(pattern, parts, strict=False)):
+            return None
+    if (len(parts) >= 4 and parts[0] == "modules" and parts[2] == "division"
+            and parts[3] in _TIP_POLARITY):   # a tip field's polarity key
+        return ".".join(["development", *parts[:3], "polarity", _TIP_POLARITY[parts[3]][0],
+                         *parts[4:]])
     for old, new in _PATH_RULES:
         if len(parts) < len(old):
             continue

@@ -463,7 +463,8 @@ class Simulation:
             suggested = 0.5 * dt_euler if dt_euler else self.dt / 4
         bound = f"; largest stable explicit-Euler dt ~ {dt_euler:.3g}" if dt_euler else ""
         other = ("" if self.integrator.name == "implicit"
-                 else " or numerics.method rkc / implicit (stable for stiff springs)")
+                 else " or development.numerics.method rkc / implicit (stable for stiff "
+                 "springs)")
         return SimulationError(
             f"step {self.step}: {what}; worst cells {cells}. The method "
             f"{self.integrator.name!r} with dt {self.dt:g} is unstable here{bound}: try "

@@ -599,6 +599,8 @@ def matched_muscle(embryo: Any, genome: Any, tissue: np.ndarray, group: np.ndarr
             socket = members & linked_to_root
             start = np.flatnonzero(own | socket if take in ("socket", "hip")
                                    else own if own.any() else socket)
+            if not len(start):   # a piece with no muscle and no cell at the body
+                continue
             need = cells - int(own.sum())
             free = root_cells & (tissue == FLESH)
             found = (_nearest(x, free, x[start].mean(axis=0), need)

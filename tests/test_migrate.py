@@ -170,3 +170,17 @@ def test_gaits_that_differ_between_muscled_modules_do_not_migrate():
 ])
 def test_a_version_1_path_has_its_version_2_place(old, new):
     assert migrate_path(old) == new
+
+
+@pytest.mark.parametrize(("old", "new"), [
+    ("modules.short_limb.division.heading_frame", "development.modules.short_limb.division."
+     "polarity.frame"),
+    ("modules.short_limb.division.splay.W-E", "development.modules.short_limb.division."
+     "polarity.splay.W-E"),
+    ("modules.short_limb.division.persistence", "development.modules.short_limb.division."
+     "persistence"),
+    ("modules.short_limb.behaviours.structure.reach", None),
+    ("physics.muscle_start", None),
+])
+def test_a_polarity_key_moves_into_its_block_and_a_removed_option_has_no_place(old, new):
+    assert migrate_path(old) == new

@@ -18,8 +18,8 @@ Controllers are registered by physics plugins (the ``controller_kinds`` hook of
 (``load_feedback``, :mod:`morphogen.physics.reflex`) and the ratchet hooves
 (``ratchet``, :mod:`morphogen.physics.hooves`). Several run together as one
 :class:`ControllerStack`, each output given by one of them.
-:func:`chosen_controllers` picks the built-ins a genome's physics section asks
-for.
+:func:`chosen_controllers` picks the built-ins a genome's controller section
+asks for.
 """
 
 from __future__ import annotations

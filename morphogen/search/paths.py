@@ -1,8 +1,8 @@
 """Dotted paths into genome data, and the ``--vary`` syntax of sweeps.
 
 A path names one field of a genome file: mapping keys and list indices
-joined by dots, ``modules.body.behaviours.gradients.g_max`` or
-``modules.body.behaviours.grn.segmentation.0.threshold`` (``[0]`` is accepted
+joined by dots, ``development.modules.body.behaviours.gradients.g_max`` or
+``development.modules.body.behaviours.grn.segmentation.0.threshold`` (``[0]`` is accepted
 for an index too). Overrides are applied to plain genome *data* (the YAML
 file's mapping), which is then validated by :func:`morphogen.load_genome` like
 any file: the genome model itself is built dynamically and cannot be pickled,
@@ -13,8 +13,8 @@ comma-separated YAML scalars (``4,6,8``, ``0.5,1e-1``, ``true``). Paths joined
 by ``+`` are *tied*: they move together, one value each from ``a/b`` (one
 value per path, in order) or the same value for all from a plain ``v``::
 
-    modules.body.behaviours.gradients.g_max=4,5,6,7,8
-    modules.short_limb.behaviours.gradients.g_max+modules.long_limb.behaviours.gradients.g_max=8/12,10/14,12/16
+    development.modules.body.behaviours.gradients.g_max=4,5,6,7,8
+    development.modules.short_limb.behaviours.gradients.g_max+development.modules.long_limb.behaviours.gradients.g_max=8/12,10/14,12/16
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def split_path(path: str) -> tuple[str | int, ...]:
         pos = m.end()
     if not ok or not parts:
         raise GenomeError(f"{path!r}: not a dotted genome path (e.g. "
-                          "modules.body.behaviours.gradients.g_max)")
+                          "development.modules.body.behaviours.gradients.g_max)")
     return tuple(parts)
 
 
@@ -160,7 +160,8 @@ def parse_assignment(text: str, flag: str = "--set") -> tuple[str, Any]:
 
     key, sep, value = text.partition("=")
     if not sep or not key:
-        raise UsageError(f"{flag} {text!r}: expected KEY=VALUE, e.g. {flag} run.max_cells=300")
+        raise UsageError(f"{flag} {text!r}: expected KEY=VALUE, e.g. {flag} "
+                          "development.limits.max_cells=300")
     try:
         return key, yaml.safe_load(value)
     except yaml.YAMLError as exc:
@@ -231,7 +232,7 @@ def parse_vary(text: str) -> Vary:
     head, sep, tail = text.partition("=")
     if not sep or not head.strip() or not tail.strip():
         raise UsageError(f"--vary {text!r}: expected PATH=V1,V2,... (e.g. "
-                          "modules.body.behaviours.gradients.g_max=4,6,8)")
+                          "development.modules.body.behaviours.gradients.g_max=4,6,8)")
     paths = tuple(p.strip() for p in head.split("+"))
     for p in paths:
         try:
