@@ -18,6 +18,7 @@ expect:   # morphogen test genomes/quadruped.yaml, or pytest genomes/
     - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.4,
        quorum: 0.75}
     - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
+    - {name: walks a body length, kind: walks, quorum: 0.5}   # seeds 0-3: 2 (17 of 0-31)
 development:
   modules:
     body:
@@ -83,8 +84,7 @@ development:
       division: {kind: tip, column: long_limb.S,
                  polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
       behaviours: {gradients: *limb_gradients, grn: *limb_grn}
-# a skeleton of one piece: a belly plate, a column to the centre (MMM), a socket at each
-# leg; in each leg a rod to the hoof, a wide hip, and 24 muscle cells at the hip
+# a skeleton of one piece (belly plate, column, sockets, leg rods), wide hips, hip muscle
 body:
   body:
     bone:
