@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all test-random lint bench clean chromium
+.PHONY: demo test test-all test-random lint bench clean chromium mutants
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ is needed, found " + sys.version.split()[0]'
@@ -46,6 +46,14 @@ test-random: $(STAMP)
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -n auto --dist worksteal -p no:randomly
 
+# Mutation testing (mutmut 3, tools/mutants.py): each module of [tool.morphogen.mutants] in
+# pyproject.toml against its test files; mutants/ keeps the results, a second run goes on
+# from them. MODULES="morphogen/expect.py ..." runs some; about an hour for all on 2 cores.
+MODULES ?=
+mutants: $(STAMP)
+	$(BIN)/python -c 'import mutmut' 2>/dev/null || $(BIN)/python -m pip install --quiet -e '.[mutants]'
+	$(BIN)/python tools/mutants.py $(MODULES)
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy morphogen plugins --ignore-missing-imports
@@ -55,4 +63,4 @@ bench: $(STAMP)
 	$(BIN)/python tools/bench_record.py --out out/bench
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) out build *.egg-info mutants
