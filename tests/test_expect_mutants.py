@@ -104,6 +104,7 @@ def test_cells_and_module_cells_count_the_cells(limbs):
     assert run(limbs, "module_cells", module="limb", min=8, max=8) == Outcome(
         8, True, "cells of limb")
     assert not run(limbs, "module_cells", module="arm", min=2).passed
+    assert not run(limbs, "module_cells", module="limb", max=7).passed
     with pytest.raises(ValueError, match=r"module 'tail' is not one of the genome's "
                        r"\(body, limb, arm\)"):
         run(limbs, "module_cells", module="tail", min=1)
@@ -124,6 +125,7 @@ def test_fraction_is_the_share_of_matching_cells_among_a_module_or_all(limbs):
     share = run(limbs, "fraction", pattern="*.S", min=0.6, max=0.7)
     assert share == Outcome(pytest.approx(9 / 13), True, "fraction of *.S")
     assert not run(limbs, "fraction", pattern="*.S", max=0.69).passed
+    assert not run(limbs, "fraction", pattern="*.S", min=0.7).passed
     assert run(limbs, "fraction", pattern="limb.*", module="limb", min=1.0).value == 1.0
     assert run(limbs, "fraction", pattern="arm.*", module="limb", max=0.0).passed
     empty = embryo(limbs.positions, [0] * 13, limbs.links, ["body", "limb", "arm"])
@@ -146,6 +148,7 @@ def test_pieces_are_connected_within_one_module_and_largest_first(limbs):
 def test_elongation_is_the_root_of_the_two_largest_variances():
     assert elongation(np.zeros((1, 3))) == 1.0
     assert elongation(np.array([[0.0, 0.0], [1.0, 0.0]])) == math.inf
+    assert elongation(np.array([[2.0, 1.0], [2.0, 1.0]])) == math.inf  # one place, twice
     # variances 18/5, 8/5 and 2/5 along x, y and z
     cross = np.array([(3, 0, 0), (-3, 0, 0), (0, 2, 0), (0, -2, 0), (0, 0, 1), (0, 0, -1)],
                      dtype=np.float64)
@@ -177,7 +180,7 @@ def test_symmetric_pieces_compare_the_largest_with_the_smallest(limbs):
     assert run(limbs, "symmetric_pieces", modules=["limb", "arm"], max_ratio=5).value == 5
     assert run(limbs, "symmetric_pieces", modules=["limb", "arm"], min_cells=2).value == 5 / 3
     alone = run(limbs, "symmetric_pieces", modules=["limb"], min_cells=4)
-    assert math.isnan(alone.value) and not alone.passed
+    assert math.isnan(alone.value) and alone.passed is False
     assert alone.detail == "1 piece(s): nothing to compare"
     assert run(limbs, "symmetric_pieces", modules=["body", "arm"]).value == 4
 
@@ -196,6 +199,39 @@ def test_headings_go_from_the_three_cells_nearest_the_body_to_the_farthest(limbs
                                          ["limb"])
     np.testing.assert_allclose(base, [3.0, 0.5])
     np.testing.assert_allclose(heading, [0.6, 0.8])
+
+
+@pytest.fixture
+def away():
+    """A body square centred at (10, 20) (module 0), a limb of 8 cells going +x from it
+    (11 to 18 at y = 20) and one of 3 going -y (10 at y = 18.5, 17.5, 16.5), module
+    ``limb``, and one ``arm`` cell at (30, 30): the body is far from the origin and from
+    the limbs' own centre."""
+    x = [(9.5, 19.5), (10.5, 19.5), (9.5, 20.5), (10.5, 20.5)]
+    x += [(float(i), 20.0) for i in range(11, 19)] + [(10.0, 18.5), (10.0, 17.5), (10.0, 16.5)]
+    x += [(30.0, 30.0)]
+    links = [(0, 1), (0, 2), (1, 3), (2, 3)] + [(i, i + 1) for i in range(4, 11)]
+    links += [(12, 13), (13, 14)]
+    return embryo(x, [0] * 4 + [1] * 11 + [2], links, ["body", "limb", "arm"])
+
+
+def test_headings_are_measured_from_the_body_centre(away):
+    (base_a, head_a), (base_b, head_b) = piece_headings(away, ["limb"])
+    np.testing.assert_allclose(base_a, [12.0, 20.0])  # cells 11, 12, 13 are nearest
+    np.testing.assert_allclose(head_a, [1.0, 0.0])
+    np.testing.assert_allclose(base_b, [10.0, 17.5])
+    np.testing.assert_allclose(head_b, [0.0, -1.0])
+    with np.errstate(invalid="ignore"):  # a piece of one cell points nowhere
+        assert len(piece_headings(away, ["limb", "arm"])) == 3
+    assert len(piece_headings(away, ["limb", "arm"], min_cells=2)) == 2
+
+
+def test_an_angle_at_the_end_of_the_cosine_range_is_0_or_180_degrees():
+    # (h @ to) / |to| rounds to 1 + 2^-52 for these: the cosine is clipped to [-1, 1]
+    v = np.array([-2.3, -0.2])
+    assert mean_angle_to([(np.zeros(2), v / np.linalg.norm(v))], 3 * v) == 0.0
+    w = np.array([-0.5, -0.3])
+    assert mean_angle_to([(np.zeros(2), w / np.linalg.norm(w))], -3 * w) == 180.0
 
 
 def test_the_mean_angle_to_a_point_is_in_degrees_per_limb(limbs):
@@ -223,6 +259,19 @@ def test_the_expect_model_takes_each_kind_by_its_name():
     block = model.model_validate({"checks": [{"kind": "types", "pattern": "a"},
                                              {"kind": "cells", "max": 2}]})
     assert [type(c) for c in block.checks] == [TypesCheck, CellsCheck]
+    block = model.model_validate({"checks": [{"kind": "module_cells", "module": "a", "min": 1},
+                                             {"kind": "symmetric_pieces", "modules": ["a"]}]})
+    assert [type(c) for c in block.checks] == [ModuleCellsCheck, SymmetricPiecesCheck]
+    assert model.model_json_schema()["title"] == "Expect"
+    # a bad field is reported under its check's kind, once (the kind discriminates)
+    for kinds in (EMBRYO_KINDS, EMBRYO_KINDS[:2]):
+        with pytest.raises(ValidationError) as bad:
+            expect_model(kinds).model_validate({"checks": [{"kind": "cells", "min": "x"}]})
+        assert [e["loc"] for e in bad.value.errors()] == [("checks", 0, "cells", "min")]
+    with pytest.raises(ValidationError) as bad:
+        expect_model(EMBRYO_KINDS[:1]).model_validate({"checks": [{"kind": "cells",
+                                                                   "min": "x"}]})
+    assert [e["loc"] for e in bad.value.errors()] == [("checks", 0, "min")]
     description = model.model_fields["checks"].description
     assert description == ("The checks, each with a kind: cells, module_cells, types, "
                            "fraction, pieces, symmetric_pieces.")
