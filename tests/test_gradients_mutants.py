@@ -20,13 +20,6 @@ from morphogen.plugins.gradients import (
     Axis,
     GradientParams,
     Seek,
-    _hop_sources,
-    _make_plan,
-    _near_sources,
-    _neighbour_table,
-    _one_source_per_component,
-    _score_plan,
-    _scores,
     concentration,
     counter_step,
     neighbour_min,
@@ -98,7 +91,8 @@ def test_the_matrix_is_built_from_the_csr_arrays_when_missing(region):
 
 
 def test_neighbour_min_over_the_padded_table(region):
-    np.testing.assert_array_equal(_neighbour_table(region), [[1, 0, 1, 2, 5], [5, 2, 3, 5, 5]])
+    np.testing.assert_array_equal(gradients._neighbour_table(region),
+                                  [[1, 0, 1, 2, 5], [5, 2, 3, 5, 5]])
     values = np.array([[10, 1], [20, 2], [30, 3], [40, 4], [50, 5]], dtype=np.int64)
     np.testing.assert_array_equal(neighbour_min(region, values),
                                   [[20, 2], [10, 1], [20, 2], [30, 3], [U, U]])
@@ -161,7 +155,7 @@ AXES = [Axis(source="A", seek=Seek(far_from=["B"], border=0.5)),
 
 
 def test_the_seek_plan_indexes_the_rules_padded_with_a_zero_column():
-    far, p, q, border = _make_plan(AXES, ("A", "B"))
+    far, p, q, border = gradients._make_plan(AXES, ("A", "B"))
     np.testing.assert_array_equal(far, [[1], [0]])
     np.testing.assert_array_equal(p, [[2], [0]])
     np.testing.assert_array_equal(q, [[2], [1]])
@@ -169,65 +163,65 @@ def test_the_seek_plan_indexes_the_rules_padded_with_a_zero_column():
     assert border.dtype == np.float64
     wide = [Axis(source="A", seek=Seek(far_from=["B", "C"])), Axis(source="B"),
             Axis(source="C", seek=Seek(equator=[("A", "B"), ("B", "C")]))]
-    far, p, q, _ = _make_plan(wide, ("A", "B", "C"))
+    far, p, q, _ = gradients._make_plan(wide, ("A", "B", "C"))
     np.testing.assert_array_equal(far, [[1, 2], [3, 3], [3, 3]])
     np.testing.assert_array_equal(p, [[3, 3], [3, 3], [0, 1]])
     np.testing.assert_array_equal(q, [[3, 3], [3, 3], [1, 2]])
-    assert [a.shape for a in _make_plan([Axis(source="A")], ("A",))[:3]] == [(1, 0)] * 3
-    plan = _score_plan(AXES, ("A", "B"))
-    assert _score_plan(AXES, ("A", "B")) is plan
-    assert _score_plan(list(AXES), ("A", "B")) is not plan
+    assert [a.shape for a in gradients._make_plan([Axis(source="A")], ("A",))[:3]] == [(1, 0)] * 3
+    plan = gradients._score_plan(AXES, ("A", "B"))
+    assert gradients._score_plan(AXES, ("A", "B")) is plan
+    assert gradients._score_plan(list(AXES), ("A", "B")) is not plan
 
 
 def test_the_plans_memo_is_bounded(monkeypatch):
     monkeypatch.setattr(gradients, "_PLANS", {})
     kept = [[Axis(source="A")] for _ in range(70)]
     for axes in kept:
-        _score_plan(axes, ("A",))
+        gradients._score_plan(axes, ("A",))
     assert 0 < len(gradients._PLANS) <= 65
 
 
 def test_seek_scores_add_far_counters_equator_penalties_and_the_border(region):
     g = np.array([[0, 3], [1, 2], [2, 1], [3, 0], [U, U]], dtype=np.int64)
-    scores = _scores(AXES, ["A", "B"], g, region, 2.0)
+    scores = gradients._scores(AXES, ["A", "B"], g, region, 2.0)
     # A: g_B + 0.5 outside; B: g_A - 2 (|g_A - g_B| - 1)+; unknown counters: -inf
     np.testing.assert_array_equal(scores, [[3.5, -4.0], [2.0, 1.0], [1.0, 2.0],
                                            [0.5, -1.0], [-np.inf, -np.inf]])
-    np.testing.assert_array_equal(_scores(AXES, ["A", "B"], g, region, 2.0, np.array([1, 3])),
-                                  [[2.0, 1.0], [0.5, -1.0]])
+    rows = gradients._scores(AXES, ["A", "B"], g, region, 2.0, np.array([1, 3]))
+    np.testing.assert_array_equal(rows, [[2.0, 1.0], [0.5, -1.0]])
     half = g.copy()
     half[0, 1] = U  # B unknown at cell 0: A (far from B) and B (its equator) unknown there
-    np.testing.assert_array_equal(_scores(AXES, ["A", "B"], half, region, 2.0)[0],
+    np.testing.assert_array_equal(gradients._scores(AXES, ["A", "B"], half, region, 2.0)[0],
                                   [-np.inf, -np.inf])
     alone = [Axis(source="A", seek=Seek(border=2.0))]
-    np.testing.assert_array_equal(_scores(alone, ["A"], g[:, :1], region, 1.0)[:, 0],
+    np.testing.assert_array_equal(gradients._scores(alone, ["A"], g[:, :1], region, 1.0)[:, 0],
                                   [2.0, 0.0, 0.0, 2.0, 2.0])
 
 
 def test_a_hop_may_visit_the_cells_next_to_a_source(region):
     src = np.zeros((5, 2), bool)
     src[1, 0] = src[3, 1] = True
-    np.testing.assert_array_equal(_near_sources(region, src, 1), [0, 1, 2, 3])
+    np.testing.assert_array_equal(gradients._near_sources(region, src, 1), [0, 1, 2, 3])
     src = np.zeros((5, 2), bool)
     src[2, 0] = src[3, 1] = True
-    np.testing.assert_array_equal(_near_sources(region, src, 1), [1, 2, 3])
+    np.testing.assert_array_equal(gradients._near_sources(region, src, 1), [1, 2, 3])
     src = np.zeros((5, 1), bool)
     src[0] = True
-    np.testing.assert_array_equal(_near_sources(region, src, 1), [0, 1])
-    np.testing.assert_array_equal(_near_sources(region, src, 2), [0, 1, 2])
+    np.testing.assert_array_equal(gradients._near_sources(region, src, 1), [0, 1])
+    np.testing.assert_array_equal(gradients._near_sources(region, src, 2), [0, 1, 2])
     src[4] = True
-    np.testing.assert_array_equal(_near_sources(region, src, 1), [0, 1, 4])
+    np.testing.assert_array_equal(gradients._near_sources(region, src, 1), [0, 1, 4])
 
 
 def test_each_piece_gets_one_source_per_axis(region):
     usual = np.zeros((5, 2), bool)
     usual[2, 0] = usual[4, 0] = usual[0, 1] = usual[4, 1] = True
-    got = _one_source_per_component(region, usual)
+    got = gradients._one_source_per_component(region, usual)
     np.testing.assert_array_equal(got, usual)
     assert got is not usual
     merged = np.zeros((5, 2), bool)
     merged[[2, 1], 0] = True  # two sources in one piece: the lowest cell keeps the role
-    got = _one_source_per_component(region, merged)
+    got = gradients._one_source_per_component(region, merged)
     np.testing.assert_array_equal(np.flatnonzero(got[:, 0]), [1, 4])
     np.testing.assert_array_equal(np.flatnonzero(got[:, 1]), [0, 4])  # none: first cells
 
@@ -236,26 +230,26 @@ def test_sources_hop_uphill_and_never_onto_another_source(region):
     scores = np.array([[0, 0], [1, 5], [2, 1], [3, 1], [9, 0]], dtype=np.float64)
     src = np.zeros((5, 2), bool)
     src[0] = True  # both sources start on cell 0
-    _hop_sources(region, src, scores, 1)
+    gradients._hop_sources(region, src, scores, 1)
     # A moves first to cell 1; B's only neighbour is then taken
     np.testing.assert_array_equal(np.flatnonzero(src[:, 0]), [1])
     np.testing.assert_array_equal(np.flatnonzero(src[:, 1]), [0])
     src = np.zeros((5, 2), bool)
     src[0] = True
-    _hop_sources(region, src, scores, 3)
+    gradients._hop_sources(region, src, scores, 3)
     np.testing.assert_array_equal(np.flatnonzero(src[:, 0]), [3])
     np.testing.assert_array_equal(np.flatnonzero(src[:, 1]), [1])
     flat = np.ones((5, 1))
     src = np.zeros((5, 1), bool)
     src[2] = True
-    _hop_sources(region, src, flat, 2)  # a tie is no reason to move
+    gradients._hop_sources(region, src, flat, 2)  # a tie is no reason to move
     np.testing.assert_array_equal(np.flatnonzero(src[:, 0]), [2])
     peak = np.array([[0.0], [1.0], [0.5], [2.0], [0.0]])
-    _hop_sources(region, src, peak, 1)  # of neighbours 1 and 3 the higher
+    gradients._hop_sources(region, src, peak, 1)  # of neighbours 1 and 3 the higher
     np.testing.assert_array_equal(np.flatnonzero(src[:, 0]), [3])
     lone = np.zeros((5, 1), bool)
     lone[4] = True
-    _hop_sources(region, lone, peak, 1)
+    gradients._hop_sources(region, lone, peak, 1)
     np.testing.assert_array_equal(np.flatnonzero(lone[:, 0]), [4])
 
 

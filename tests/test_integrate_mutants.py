@@ -17,6 +17,7 @@ import pytest
 import scipy.sparse as sp
 from numpy.polynomial import chebyshev
 
+from morphogen import integrate
 from morphogen.genome import Numerics
 from morphogen.integrate import (
     INTEGRATORS,
@@ -28,7 +29,6 @@ from morphogen.integrate import (
     RungeKuttaChebyshev,
     Stats,
     System,
-    _start_vector,
     cell_error,
     conjugate_gradients,
     gershgorin_radius,
@@ -77,7 +77,7 @@ def test_gershgorin_bounds_each_row_by_its_cells_mobility():
 
 
 def test_the_power_iteration_starts_from_a_fixed_vector():
-    v = _start_vector((3, 2))
+    v = integrate._start_vector((3, 2))
     assert v.shape == (3, 2)
     i = np.arange(6)
     np.testing.assert_array_equal(v.reshape(-1), np.sin(1.0 + i * 0.7548776662)
@@ -91,7 +91,7 @@ def test_power_iteration_finds_the_spectral_radius_from_below():
     assert 5.0 * 0.97 < rho <= 5.0 * (1 + 1e-6)
     assert 3 <= evals < 201 and v.shape == (3, 1)
     # one iteration: |K v0| / |v0| for the start vector, one evaluation more for F(x)
-    start = _start_vector((3, 1))
+    start = integrate._start_vector((3, 1))
     once, _, evals = power_radius(system, x, iterations=1)
     assert once == pytest.approx(np.linalg.norm([1, 2, 5] * start[:, 0])
                                  / np.linalg.norm(start), rel=1e-5)
