@@ -87,6 +87,9 @@ def test_a_check_is_labelled_by_its_name_or_its_kind_and_fields():
     assert check("cells", min=3, name="enough").label() == "enough"
     assert check("cells", min=3, max=9, quorum=0.5).label() == "cells(min=3.0, max=9.0)"
     assert check("types", pattern="b*").label() == "types(pattern=b*, at_least=1)"
+    # fields left unset are not listed; an empty name is no name
+    assert check("cells", min=3).label() == "cells(min=3.0)"
+    assert check("cells", max=2, name="").label() == "cells(max=2.0)"
     assert CheckBase().label() == "?()"
 
 
