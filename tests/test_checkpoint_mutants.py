@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -151,6 +152,55 @@ def test_apply_without_a_stop_reason_or_a_fire_velocity(stopped):
     done = Simulation(fire_blob(), seed=3)
     checkpoint.apply(done, *checkpoint.capture(Simulation(fire_blob(), seed=3)))
     assert done.graph is None
+
+
+def test_apply_takes_born_from_the_state(stopped):
+    _, arrays, meta = stopped
+    for born in (True, False):
+        other = Simulation(fire_blob(), seed=3)
+        checkpoint.apply(other, arrays, {**meta, "born": born})
+        assert other.born is born
+
+
+def test_a_fire_state_is_put_back_only_where_both_runs_settle_by_fire(stopped):
+    _, arrays, meta = stopped
+    dynamics = {**fire_blob(), "numerics": {"settle": "dynamics"}}
+    plain = Simulation(dynamics, seed=3)
+    checkpoint.apply(plain, arrays, meta)  # a fork that settles by dynamics instead
+    assert plain.fire is None and plain.step == 90
+    fire = Simulation(fire_blob(), seed=3)
+    fresh = (fire.fire.step, fire.fire.alpha, fire.fire.iterations)
+    checkpoint.apply(fire, {k: v for k, v in arrays.items() if k != "fire velocity"},
+                     {**meta, "fire": None})
+    assert (fire.fire.step, fire.fire.alpha, fire.fire.iterations) == fresh
+
+
+def test_rkc_keeps_its_spectral_estimate_tied_to_the_restored_links():
+    data = {**json.loads(json.dumps(BLOB)), "numerics": {"method": "rkc"}}
+    sim = Simulation(data, seed=3)
+    sim.run(steps=70, finish=False)
+    arrays, meta = checkpoint.capture(sim)
+    assert meta["integrator"]["scalars"]["_rho_key"] is True  # the estimate is this graph's
+    other = Simulation(data, seed=3)
+    checkpoint.apply(other, arrays, meta)
+    assert other.integrator._rho_key is other.graph
+    assert other.integrator._rho == sim.integrator._rho > 0
+
+
+def test_checkpoints_are_stored_uncompressed(tmp_path, stopped):
+    path = checkpoint.save(stopped[0], tmp_path / "c.npz")
+    with zipfile.ZipFile(path) as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_STORED}
+
+
+def test_a_restore_names_the_file_whose_arrays_are_damaged(tmp_path, stopped):
+    path = tmp_path / "c.npz"
+    checkpoint.save(stopped[0], path)
+    with np.load(path) as data:
+        kept = {k: data[k] for k in data.files if k != "column cell_type"}
+    np.savez(path, **kept)
+    with pytest.raises(CheckpointError, match=rf"^{re.escape(str(path))}: damaged cell state"):
+        checkpoint.restore(Simulation(fire_blob(), seed=3), path)
 
 
 def test_apply_refuses_other_columns_and_damaged_arrays(stopped):
