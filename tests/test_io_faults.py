@@ -294,7 +294,8 @@ def test_an_os_error_that_no_writer_names_is_still_one_line(tmp_path, capsys):
 # --- the Rerun recording -------------------------------------------------------
 
 LIMITED = """
-import resource, signal, sys
+import faulthandler, resource, signal, sys
+faulthandler.dump_traceback_later(120, exit=True)  # a hang fails, with the stack, after 120 s
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # a write past the limit fails with EFBIG
 resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[1]), int(sys.argv[1])))
 from morphogen.cli import main
@@ -303,7 +304,10 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
-@pytest.mark.slow  # rerun-sdk's writer, failing, hung once here past 600 s in a full suite
+# slow: rerun-sdk 0.41's save and disconnect can block for good when its file writer fails
+# (always when the failure is inside save, i.e. a limit below the 34 kB it writes; here, at
+# disconnect, in 2 of 20 runs on a loaded 2-core machine: docs/reliability.md)
+@pytest.mark.slow
 def test_a_recording_whose_writer_fails_leaves_no_rrd(tmp_path):
     pytest.importorskip("rerun")
     out = tmp_path / "out"
@@ -311,7 +315,7 @@ def test_a_recording_whose_writer_fails_leaves_no_rrd(tmp_path):
     limit = 64_000  # the recording of 30 steps is about 150 kB, every other file < 10 kB
     done = subprocess.run([sys.executable, "-c", LIMITED, str(limit), *RUN,
                            "--out", str(out), "--rerun", str(rrd)],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=300)
     assert done.returncode == 1, done.stderr
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"morphogen run: cannot write {rrd}: "), \
