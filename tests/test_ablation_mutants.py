@@ -193,6 +193,14 @@ def test_two_cuts_record_the_recovery_after_the_last():
                           "steps_after": 11, "stop_reason": "max_steps"}
 
 
+def test_two_cuts_at_one_step_run_development_once():
+    sim = Counting(cells=6)
+    _, records = develop_with_cuts(sim, [Cut("body", 5), Cut("body", 5)], steps=8)
+    assert [c[:2] for c in sim.calls] == [(5, False), (8, True)]
+    assert [r["step"] for r in records] == [5, 5]
+    assert [r["cells_removed"] for r in records] == [6, 0]
+
+
 def test_a_cut_at_a_step_already_passed_is_made_now():
     sim = Counting()
     sim.step = 7
@@ -219,8 +227,8 @@ def test_a_cut_at_the_end_gives_development_its_steps_again():
     assert records[0]["step"] == 30 and records[0]["steps_after"] == 0
     assert records[0]["stop_reason"] == "quiescent"
     plain = Counting(max_steps=25)
-    _, records = develop_with_cuts(plain, [Cut("body", None)])
-    assert [c[:2] for c in plain.calls] == [(25, False), (50, True)]
+    _, records = develop_with_cuts(plain, [Cut("body", None)], progress=print)
+    assert plain.calls == [(25, False, print), (50, True, print)]
     assert records[0]["steps_after"] == 25
 
 
