@@ -64,6 +64,10 @@ def test_worst_cells_are_the_largest_first_nan_before_all():
     assert worst_cells(np.array([2.0, 5.0, 2.0, 0.5]), 3) == [1, 0, 2]
     assert worst_cells(np.array([])) == []
     assert worst_cells(np.arange(20.0)) == list(range(19, 9, -1))
+    assert worst_cells(np.array([3.0, 9.0, 1.0, 7.0]), 1) == [1]
+    shuffled = np.random.default_rng(5).permutation(50).astype(np.float64)
+    assert worst_cells(shuffled, 10) == [int(np.flatnonzero(shuffled == k)[0])
+                                         for k in range(49, 39, -1)]
 
 
 def test_gershgorin_bounds_each_row_by_its_cells_mobility():
@@ -110,7 +114,47 @@ def test_power_iteration_finds_the_spectral_radius_from_below():
     assert far == pytest.approx(5.0, rel=0.03)
 
 
-def test_power_iteration_stops_at_non_finite_rates():
+def alternating(a: float, b: float, jacobian: bool) -> System:
+    """dx/dt = K x, K = [[0, a], [b, 0]]: K² = ab I, so |K v| alternates between r and
+    ab / r for a unit v and a power iteration never settles (unless r² = ab)."""
+    k = np.array([[0.0, a], [b, 0.0]])
+    return System(force=lambda x: k @ x, mobility=np.ones(2),
+                  jacobian=(lambda x: sp.csr_matrix(k)) if jacobian else None)
+
+
+def _alternating_norms(a: float, b: float) -> tuple[float, float]:
+    v = integrate._start_vector((2, 1))[:, 0]
+    r1 = float(np.linalg.norm(np.array([[0, a], [b, 0]]) @ (v / np.linalg.norm(v))))
+    return r1, a * b / r1
+
+
+def test_power_iteration_runs_its_iterations_until_two_estimates_agree_within_1_percent():
+    # diag(1, 5) from (1, 1): estimates 3.606, 4.907, 4.996, 4.9998: the 4th is within 1 %
+    system = linear([1.0, 5.0])
+    x = np.zeros((2, 1))
+    start = np.ones((2, 1))
+    rho, _, evals = power_radius(system, x, 50, start=start, f0=system.force(x))
+    assert evals == 4
+    assert rho == pytest.approx(math.sqrt((1 + 5 ** 8) / (1 + 5 ** 6)), rel=1e-6)
+    # a rate whose estimates alternate runs every iteration (20 by default)
+    r1, r2 = _alternating_norms(4.0, 1.0)
+    assert abs(r1 - r2) > 0.1 * r2
+    never = alternating(4.0, 1.0, jacobian=False)
+    rho, _, evals = power_radius(never, np.zeros((2, 1)))
+    assert evals == 21 and rho == pytest.approx(r2, rel=1e-6)
+    assert power_radius(never, np.zeros((2, 1)), 7)[0] == pytest.approx(r1, rel=1e-6)
+    # a zero rate: every estimate is 0 and the iteration never counts as converged
+    still = System(force=lambda x: np.zeros_like(x), mobility=np.ones(2))
+    assert power_radius(still, np.ones((2, 1)), 5)[::2] == (0.0, 6)
+
+
+def test_power_iteration_differences_are_small_steps_of_a_nonlinear_rate():
+    cubic = System(force=lambda x: -(x ** 3), mobility=np.ones(3))
+    x = np.full((3, 1), 2.0)  # the Jacobian is -3 x² = -12 everywhere
+    assert power_radius(cubic, x, 30)[0] == pytest.approx(12.0, rel=1e-4)
+
+
+def test_the_power_iteration_stops_at_non_finite_rates():
     blows = System(force=lambda x: np.where(x == 1.0, 0.0, np.inf), mobility=np.ones(2))
     rho, _, evals = power_radius(blows, np.ones((2, 1)), iterations=10)
     assert rho == 0.0 and evals == 2
@@ -133,6 +177,22 @@ def test_stability_estimates_of_the_explicit_methods():
         "dt_euler_safe": None, "dt_rk23": None}
     still = stability_estimate(linear(np.zeros((2, 2))), np.ones((2, 1)))
     assert still["dt_euler"] is None and still["dt_rk23"] is None
+    none = stability_estimate(linear(stiff), np.ones((2, 1)), iterations=0)
+    assert none["spectral_radius"] == 0.0 and none["dt_euler"] is None
+
+
+def test_stability_estimates_iterate_30_times_on_the_jacobian_or_as_asked():
+    r1, r2 = _alternating_norms(4.0, 1.0)  # J = −K: the same norms
+    jac = System(force=lambda x: x, mobility=np.ones(2),
+                 jacobian=lambda x: sp.csr_matrix(-np.array([[0.0, 4.0], [1.0, 0.0]])))
+    x = np.zeros((2, 1))
+    assert stability_estimate(jac, x)["spectral_radius"] == pytest.approx(r2, rel=1e-9)
+    assert stability_estimate(jac, x, 7)["spectral_radius"] == pytest.approx(r1, rel=1e-9)
+    free = alternating(4.0, 1.0, jacobian=False)
+    assert stability_estimate(free, x, 31)["spectral_radius"] == pytest.approx(r1, rel=1e-6)
+    # estimates below 1 are normalised too
+    small = stability_estimate(linear([0.1, 0.5]), np.ones((2, 1)))
+    assert small["spectral_radius"] == pytest.approx(0.5, rel=1e-6)
 
 
 def test_integrators_read_their_settings_with_the_schemas_defaults():
@@ -336,6 +396,16 @@ def test_rkc_re_estimates_once_after_a_rejection():
     assert rkc.stats.jacobian_evals == 2 and rkc._rho_age == 0
     rkc._rejected(np.ones((1, 1)), system, None)
     assert rkc.stats.jacobian_evals == 2
+    rkc._rho_age = 1  # one step since the estimate
+    rkc._rejected(np.ones((1, 1)), system, None)
+    assert rkc.stats.jacobian_evals == 3
+    # without a Jacobian the re-estimate reuses the step's rate F(x): 20 evaluations
+    free = RungeKuttaChebyshev()
+    never = alternating(4.0, 1.0, jacobian=False)
+    x = np.zeros((2, 1))
+    free._rho_age = 2
+    free._rejected(x, never, never.force(x))
+    assert free.stats.force_evals == 20
 
 
 def test_the_rkc_error_estimate_and_stage_count():
@@ -380,13 +450,30 @@ def test_implicit_euler_without_a_jacobian_steps_explicitly_and_refuses_a_bad_on
     implicit = LinearisedBackwardEuler()
     x = implicit.advance(np.array([[1.0]]), linear([2.0], jacobian=False), 0.25)
     assert x[0, 0] == 0.5
+    twice = LinearisedBackwardEuler(numerics(substeps=2))
+    x = twice.advance(np.array([[1.0]]), linear([2.0], [0.5], jacobian=False), 1.0)
+    assert x[0, 0] == 0.5 * 0.5  # two explicit substeps of h = 0.5 at mobility 0.5
+    assert twice.stats.steps == 1
+    twice.advance(x, linear([2.0], jacobian=False), 1.0)
+    assert twice.stats.steps == 2 and twice.stats.substeps == 4
+    # one non-zero entry is a Jacobian: (γ/h + k) Δx = −k x
+    one = LinearisedBackwardEuler(numerics(cg_rtol=1e-12))
+    assert one.advance(np.array([[1.0]]), linear([2.0]), 1.0)[0, 0] == pytest.approx(1 / 3)
+    # a loose body (mobility 4) and a soft spring: diag(Γ/h + K) = 0.25 + 0.5 < 1 is fine
+    soft = one.advance(np.array([[1.0]]), linear([0.5], [4.0]), 1.0)
+    assert soft[0, 0] == pytest.approx(1 - 0.5 / 0.75)
     empty = System(force=lambda x: -x, mobility=np.ones(1),
                    jacobian=lambda x: sp.csr_matrix((1, 1)))
     assert implicit.advance(np.array([[1.0]]), empty, 0.25)[0, 0] == 0.75
     wrong = linear(np.array([[-5.0, 0.0], [0.0, 1.0]]))  # J positive: not a descent
-    with pytest.raises(IntegrationError, match="positive diagonal") as error:
+    with pytest.raises(IntegrationError, match=r"^implicit: the Jacobian from force_jacobian "
+                       r"has a non-finite or positive diagonal \(it must be symmetric "
+                       r"negative semi-definite\)$") as error:
         implicit.advance(np.ones((2, 1)), wrong, 1.0)
-    assert error.value.cells == [0, 1]
+    assert error.value.cells == [0, 1] and error.value.suggested_dt is None
+    edge = linear(np.array([[-1.0]]))  # Γ/h − J = 1 − 1: zero is not positive
+    with pytest.raises(IntegrationError, match="positive diagonal"):
+        implicit.advance(np.ones((1, 1)), edge, 1.0)
     indefinite = linear(np.array([[1.0, 3.0], [3.0, 1.0]]))
     with pytest.raises(IntegrationError, match="conjugate gradients broke down"):
         LinearisedBackwardEuler(numerics(cg_rtol=1e-12)).advance(
