@@ -358,6 +358,8 @@ def test_rkc_chooses_its_stages_and_caps_the_substep_by_rho():
     assert rkc._stages(0.0) == 2
     assert rkc._limit(1e9) == pytest.approx((199 ** 2 - 1) / 154.0)
     assert rkc._limit(0.5) == 0.5
+    rkc._rho = 0.5
+    assert rkc._limit(1e9) == pytest.approx((199 ** 2 - 1) / 0.77)
     rkc._rho = 0.0
     assert rkc._limit(1e9) == 1e9 and rkc._stages(5.0) == 2
 
@@ -406,6 +408,8 @@ def test_rkc_re_estimates_once_after_a_rejection():
     free._rho_age = 2
     free._rejected(x, never, never.force(x))
     assert free.stats.force_evals == 20
+    free._begin(x, never, never.force(x))  # no key: a new estimate, from the same F(x)
+    assert free.stats.force_evals == 40
 
 
 def test_the_rkc_error_estimate_and_stage_count():
@@ -427,6 +431,19 @@ def test_the_rkc_error_estimate_and_stage_count():
     assert set(rkc._tables) == {s, 3}
 
 
+def test_rkc_computes_the_table_of_a_stage_count_once(monkeypatch):
+    made = []
+    monkeypatch.setattr(integrate, "rkc_table", lambda s: made.append(s) or rkc_table(s))
+    rkc = RungeKuttaChebyshev()
+    system = linear([30.0], key="k")
+    rkc._estimate(np.ones((1, 1)), system, None)
+    rate = rkc._counted(system)
+    x = np.array([[1.0]])
+    for _ in range(3):
+        rkc._try(x, rate(x), 0.5, system, rate)
+    assert made == [rkc._stages(0.5)]
+
+
 def test_implicit_euler_solves_the_linearised_step():
     stiff = np.array([[3.0, 1.0], [1.0, 2.0]])
     mobility = np.array([1.0, 0.5])
@@ -440,10 +457,14 @@ def test_implicit_euler_solves_the_linearised_step():
     s = implicit.stats
     assert (s.steps, s.substeps, s.force_evals, s.jacobian_evals, s.last_substep) == (
         1, 2, 2, 2, 0.5)
-    assert 2 <= s.linear_iterations <= 4 and s.linear_unconverged == 0
-    loose = LinearisedBackwardEuler(numerics(cg_maxiter=1, cg_rtol=1e-12))
+    assert s.linear_iterations == 4 and s.linear_unconverged == 0  # 2 per 2 x 2 solve
+    loose = LinearisedBackwardEuler(numerics(substeps=2, cg_maxiter=1, cg_rtol=1e-12))
     loose.advance(x0.copy(), linear(stiff, mobility), 1.0)
-    assert loose.stats.linear_unconverged == 1 and loose.stats.linear_iterations == 1
+    assert loose.stats.linear_unconverged == 2 and loose.stats.linear_iterations == 2
+    # cells without links between them: the Jacobi preconditioner solves at once
+    apart = LinearisedBackwardEuler(numerics(substeps=3, cg_rtol=1e-12))
+    apart.advance(x0.copy(), linear([1.0, 4.0], mobility), 1.0)
+    assert apart.stats.linear_iterations == 3
 
 
 def test_implicit_euler_without_a_jacobian_steps_explicitly_and_refuses_a_bad_one():
@@ -475,9 +496,12 @@ def test_implicit_euler_without_a_jacobian_steps_explicitly_and_refuses_a_bad_on
     with pytest.raises(IntegrationError, match="positive diagonal"):
         implicit.advance(np.ones((1, 1)), edge, 1.0)
     indefinite = linear(np.array([[1.0, 3.0], [3.0, 1.0]]))
-    with pytest.raises(IntegrationError, match="conjugate gradients broke down"):
+    with pytest.raises(IntegrationError, match=r"^implicit: conjugate gradients broke down "
+                       r"\(Γ/h − J is not positive definite: force_jacobian must be symmetric "
+                       r"negative semi-definite\)$") as error:
         LinearisedBackwardEuler(numerics(cg_rtol=1e-12)).advance(
             np.array([[1.0], [-1.0]]), indefinite, 10.0)
+    assert error.value.cells == [] and error.value.suggested_dt is None
 
 
 def test_conjugate_gradients_edges():
@@ -496,6 +520,11 @@ def test_conjugate_gradients_edges():
     x, iterations, converged = conjugate_gradients(lambda z: full @ z, b, np.ones(3), 1e-12, 10)
     np.testing.assert_allclose(full @ x, b, rtol=1e-10)
     assert converged and iterations == 3
+    x, iterations, converged = conjugate_gradients(lambda z: full @ z, b, np.ones(3), 1e-12, 3)
+    assert converged and iterations == 3
+    one = conjugate_gradients(lambda z: full @ z, b, np.ones(3), 1e-12, 1)[0]
+    np.testing.assert_allclose(one, (b @ b) / (b @ full @ b) * b)  # the first CG step
+    assert conjugate_gradients(lambda z: 0 * z, b, np.ones(3), 1e-3, 5) == (None, 1, False)
     loose = conjugate_gradients(lambda z: full @ z, b, np.ones(3), 0.5, 10)
     assert loose[2] and loose[1] < 3
     assert np.linalg.norm(full @ loose[0] - b) <= 0.5 * np.linalg.norm(b)
