@@ -108,9 +108,10 @@ def run_one(module: str, tests: list[str], commands: list[list[str]]) -> int:
 def survivors(module: str) -> list[str]:
     """The names of ``module``'s mutants that no test killed (mutmut's results)."""
     meta = ROOT / folder(module) / (module + ".meta")
-    if not meta.exists():
+    try:
+        codes = json.loads(meta.read_text(encoding="utf-8"))["exit_code_by_key"]
+    except (OSError, ValueError, KeyError):  # not run, or cut by a run stopped while saving
         return []
-    codes = json.loads(meta.read_text(encoding="utf-8"))["exit_code_by_key"]
     return sorted(name for name, code in codes.items() if code == 0)
 
 
