@@ -17,7 +17,7 @@ import pytest
 import scipy.sparse as sp
 from numpy.polynomial import chebyshev
 
-from morphogen import integrate
+from morphogen import integrate, kernels
 from morphogen.genome import Numerics
 from morphogen.integrate import (
     INTEGRATORS,
@@ -78,6 +78,9 @@ def test_gershgorin_bounds_each_row_by_its_cells_mobility():
     assert gershgorin_radius(jac, np.array([0.5, 1.0])) == 5.0
     assert gershgorin_radius(jac, np.array([0.5, 0.25])) == 2.5
     assert gershgorin_radius(sp.csr_matrix((0, 0)), np.zeros(0)) == 0.0
+    # the largest row sum is on the slow cell: each row is weighed by its own cell's mobility
+    rows = sp.csr_matrix(np.diag([-1.0, -2.0, -3.0, -8.0]))
+    assert gershgorin_radius(rows, np.array([1.0, 0.25])) == 2.0
 
 
 def test_the_power_iteration_starts_from_a_fixed_vector():
@@ -143,6 +146,9 @@ def test_power_iteration_runs_its_iterations_until_two_estimates_agree_within_1_
     rho, _, evals = power_radius(never, np.zeros((2, 1)))
     assert evals == 21 and rho == pytest.approx(r2, rel=1e-6)
     assert power_radius(never, np.zeros((2, 1)), 7)[0] == pytest.approx(r1, rel=1e-6)
+    # the rule is relative: the same system scaled by 0.1 stops at the same iteration
+    small = linear([0.1, 0.5])
+    assert power_radius(small, x, 50, start=start, f0=small.force(x))[2] == 4
     # a zero rate: every estimate is 0 and the iteration never counts as converged
     still = System(force=lambda x: np.zeros_like(x), mobility=np.ones(2))
     assert power_radius(still, np.ones((2, 1)), 5)[::2] == (0.0, 6)
@@ -236,6 +242,24 @@ def test_explicit_euler_takes_equal_substeps():
     np.testing.assert_allclose(x[:, 0], [(1 - 0.25) ** 4, 2 * (1 - 0.25) ** 4])
     s = euler.stats
     assert (s.steps, s.substeps, s.force_evals, s.last_substep) == (1, 4, 4, 0.25)
+    euler.advance(x, linear([1.0, 2.0]), 0.5)
+    assert (s.steps, s.substeps, s.force_evals, s.last_substep) == (2, 8, 8, 0.125)
+
+
+@pytest.mark.skipif(not kernels.exact_available(), reason="numba not installed")
+def test_the_compiled_euler_substep_is_the_numpy_one(monkeypatch):
+    rng = np.random.default_rng(2)
+    x0 = rng.normal(size=(5, 3))
+    mobility = rng.uniform(0.5, 2.0, 5)
+    stiff = np.diag(rng.uniform(0.5, 3.0, 5))
+    plain = ExplicitEuler(numerics(substeps=3)).advance(x0, linear(stiff, mobility), 0.3)
+    monkeypatch.setattr(kernels, "enabled", lambda n: True)
+    compiled = ExplicitEuler(numerics(substeps=3)).advance(x0, linear(stiff, mobility), 0.3)
+    np.testing.assert_array_equal(compiled, plain)
+    want, h = x0.copy(), 0.3 / 3
+    for _ in range(3):
+        want = want + h * mobility[:, None] * -(stiff @ want)
+    np.testing.assert_array_equal(plain, want)
 
 
 def test_bogacki_shampine_is_the_third_order_pair_with_its_embedded_estimate():
@@ -293,7 +317,42 @@ def test_adaptive_steps_meet_the_tolerance_and_count_their_work():
     # the next step starts from the last substep size, not from dt
     before = s.substeps
     rk.advance(x, system, 1.0)
-    assert s.substeps - before <= before + 1
+    assert s.substeps - before <= before + 1 and s.steps == 2
+
+
+def test_the_tolerance_is_rtol_times_the_length_scale():
+    counts = []
+    for length in (0.25, 1.0, 4.0):
+        rk = BogackiShampine(numerics(rtol=1e-4))
+        system = linear([1.0, 4.0])
+        system.length = length
+        rk.advance(np.ones((2, 1)), system, 1.0)
+        counts.append(rk.stats.substeps)
+    assert counts[0] > counts[1] > counts[2]
+
+
+def test_max_substeps_counts_every_try():
+    system = linear([1.0, 4.0])
+    free = BogackiShampine(numerics(rtol=1e-5))
+    free.advance(np.ones((2, 1)), system, 1.0)
+    tries = free.stats.substeps + free.stats.rejected
+    exact = BogackiShampine(numerics(rtol=1e-5, max_substeps=tries))
+    exact.advance(np.ones((2, 1)), system, 1.0)
+    assert exact.stats.substeps == free.stats.substeps
+    with pytest.raises(IntegrationError, match=f"more than {tries - 1} substeps"):
+        BogackiShampine(numerics(rtol=1e-5, max_substeps=tries - 1)).advance(
+            np.ones((2, 1)), system, 1.0)
+    with pytest.raises(IntegrationError, match="more than 0 substeps") as error:
+        BogackiShampine(SimpleNamespace(max_substeps=0)).advance(np.ones((2, 1)), system, 1.0)
+    assert error.value.cells == [0, 1]  # no error measured yet: every cell, in order
+
+
+def test_rkc_estimates_from_the_steps_own_first_rate():
+    never = alternating(4.0, 1.0, jacobian=False)  # F(0) = 0: one substep is exact
+    rkc = RungeKuttaChebyshev()
+    rkc.advance(np.zeros((2, 1)), never, 1e-3)
+    # F(x) once, 20 power iterations reusing it, one 2-stage substep (2 rates)
+    assert (rkc.stats.substeps, rkc.stats.rejected, rkc.stats.force_evals) == (1, 0, 23)
 
 
 def test_an_adaptive_step_ends_exactly_at_dt_without_a_sliver():
@@ -306,6 +365,24 @@ def test_an_adaptive_step_ends_exactly_at_dt_without_a_sliver():
     rk = BogackiShampine(numerics(rtol=0.5))
     rk.advance(np.array([[1.0]]), linear([0.1]), 0.25)
     assert rk.stats.substeps == 1 and rk.stats.last_substep == 0.25
+
+
+def test_a_full_substep_is_remembered_by_the_controller_a_split_one_is_not():
+    rk = BogackiShampine(numerics(rtol=0.5))
+    rk._h = 0.25  # four full substeps of h (the error tiny: its memory floored at 0.1)
+    rk.advance(np.array([[1.0]]), linear([0.1]), 1.0)
+    assert rk._err_old == 0.1
+    split = BogackiShampine(numerics(rtol=0.5))
+    split._h = 0.6  # two halves, each shorter than h: not remembered
+    split.advance(np.array([[1.0]]), linear([0.1]), 1.0)
+    assert split._err_old == 1.0 and split._h >= 0.6
+
+
+def test_an_adaptive_step_of_no_cells():
+    rk = BogackiShampine()
+    empty = System(force=lambda x: x, mobility=np.zeros(0))
+    assert rk.advance(np.zeros((0, 3)), empty, 1.0).shape == (0, 3)
+    assert rk.stats.substeps == 1 and rk._h == 5.0  # no error: the step may grow fivefold
 
 
 def test_too_many_substeps_name_the_other_methods():

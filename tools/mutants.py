@@ -17,10 +17,13 @@ Two things mutmut cannot see by itself, set here:
 - ``morphogen.plugins`` is the folder ``plugins/`` (setuptools' package-dir):
   the editable install maps it to the working tree's ``plugins/``, which would
   run the tests against the unmutated hop counters. A finder placed first on
-  ``sys.meta_path`` maps it (and ``morphogen.genomes``) to mutmut's copy.
-- The compiled loops (numba) would replace the numpy code under test for
-  graphs of 256 cells and more; ``MORPHOGEN_NUMBA=0`` keeps the numpy path,
-  which gives the same bits (tests/test_neighbors.py).
+  ``sys.meta_path`` makes it the copy's top-level package ``plugins``, the name
+  mutmut gives the mutants of ``plugins/gradients.py`` (and maps
+  ``morphogen.genomes`` to the copy's ``genomes/``).
+- The compiled hop counters (numba, morphogen/_numba_hops.py) would replace
+  the numpy reference under test for graphs of 256 cells and more;
+  ``MORPHOGEN_NUMBA=0`` keeps the numpy path for its module (the same bits:
+  tests/test_neighbors.py). The other modules run as in ``make test``.
 
 Tests that run ``morphogen`` in a child process exercise the working tree's
 code, not the mutant: they are left out of the table's selection.
@@ -45,6 +48,8 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 MUTANTS = Path("mutants")
+#: modules whose tests run with the compiled loops off (their numpy code is what is mutated)
+NUMPY_ONLY = {"plugins/gradients.py"}
 #: package-dir entries of pyproject.toml: the package and the folder mutmut copies it from
 MAPPED_PACKAGES = {"morphogen.plugins": "plugins", "morphogen.genomes": "genomes"}
 
@@ -65,26 +70,51 @@ def folder(module: str) -> Path:
     return MUTANTS / dotted(module)
 
 
+class _Alias(importlib.abc.Loader):
+    """Loads a module as the module already imported under another name."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.spec: Any = None
+
+    def create_module(self, spec: Any) -> Any:
+        module = importlib.import_module(self.name)
+        self.spec = module.__spec__
+        return module
+
+    def exec_module(self, module: Any) -> None:
+        module.__spec__ = self.spec  # the import gave it the alias's spec: put its own back
+
+
 class _CopiedPackages(importlib.abc.MetaPathFinder):
-    """Finds the package-dir packages (``morphogen.plugins``) in mutmut's copy."""
+    """Finds the package-dir packages in mutmut's copy: ``morphogen.plugins[.X]`` is the
+    copy's top-level package ``plugins[.X]`` (the names mutmut gives its mutants, which
+    a mutant's trampoline compares with its module's ``__name__``); ``morphogen.genomes``
+    (data only) is the copy's ``genomes/``."""
 
     def __init__(self, base: Path) -> None:
         self.base = base
 
     def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
-        where = MAPPED_PACKAGES.get(fullname)
-        if where is None:
-            return None
-        package = self.base / where
-        return importlib.util.spec_from_file_location(
-            fullname, package / "__init__.py", submodule_search_locations=[str(package)])
+        for package, where in MAPPED_PACKAGES.items():
+            if fullname != package and not fullname.startswith(package + "."):
+                continue
+            if where == "plugins":
+                return importlib.util.spec_from_loader(
+                    fullname, _Alias(where + fullname[len(package):]))
+            if fullname == package:
+                folder = self.base / where
+                return importlib.util.spec_from_file_location(
+                    fullname, folder / "__init__.py", submodule_search_locations=[str(folder)])
+        return None
 
 
 def run_one(module: str, tests: list[str], commands: list[list[str]]) -> int:
     """Run mutmut's ``commands`` (``run``, ``show NAME`` ...) over ``module`` with
     ``tests``, in this process."""
     os.chdir(ROOT)
-    os.environ["MORPHOGEN_NUMBA"] = "0"
+    if module in NUMPY_ONLY:
+        os.environ["MORPHOGEN_NUMBA"] = "0"
     from mutmut import configuration
 
     cfg = configuration.config()  # [tool.mutmut]; loaded once, read by every step below
