@@ -246,20 +246,19 @@ def test_explicit_euler_takes_equal_substeps():
     assert (s.steps, s.substeps, s.force_evals, s.last_substep) == (2, 8, 8, 0.125)
 
 
-@pytest.mark.skipif(not kernels.exact_available(), reason="numba not installed")
-def test_the_compiled_euler_substep_is_the_numpy_one(monkeypatch):
+def test_the_euler_substep_is_x_plus_h_m_f_on_either_path(monkeypatch):
     rng = np.random.default_rng(2)
     x0 = rng.normal(size=(5, 3))
     mobility = rng.uniform(0.5, 2.0, 5)
     stiff = np.diag(rng.uniform(0.5, 3.0, 5))
-    plain = ExplicitEuler(numerics(substeps=3)).advance(x0, linear(stiff, mobility), 0.3)
-    monkeypatch.setattr(kernels, "enabled", lambda n: True)
-    compiled = ExplicitEuler(numerics(substeps=3)).advance(x0, linear(stiff, mobility), 0.3)
-    np.testing.assert_array_equal(compiled, plain)
     want, h = x0.copy(), 0.3 / 3
     for _ in range(3):
         want = want + h * mobility[:, None] * -(stiff @ want)
-    np.testing.assert_array_equal(plain, want)
+    paths = [False, True] if kernels.exact_available() else [False]
+    for compiled in paths:  # numpy, then the compiled loop (when numba is there)
+        monkeypatch.setattr(kernels, "enabled", lambda n, on=compiled: on)
+        got = ExplicitEuler(numerics(substeps=3)).advance(x0, linear(stiff, mobility), 0.3)
+        np.testing.assert_array_equal(got, want, err_msg=f"compiled={compiled}")
 
 
 def test_bogacki_shampine_is_the_third_order_pair_with_its_embedded_estimate():
@@ -463,6 +462,17 @@ def test_rkc_estimates_rho_when_the_links_change_and_every_25_steps():
     free.advance(x, linear([1.0, 4.0], jacobian=False, key=key), 0.1)
     assert free._rho == pytest.approx(1.2 * 4.0, rel=0.03) and free.stats.jacobian_evals == 0
     assert free._vector is not None and free.stats.force_evals > 3
+
+
+def test_rkc_starts_each_estimate_from_its_last_vector():
+    rkc = RungeKuttaChebyshev()
+    system = linear([1.0, 5.0], jacobian=False)
+    x = np.zeros((2, 1))
+    rkc._estimate(x, system, system.force(x))
+    first = rkc.stats.force_evals
+    rkc._estimate(x, system, system.force(x))
+    # from the converged vector the next two estimates agree at once
+    assert first > 2 and rkc.stats.force_evals - first == 2
 
 
 def test_rkc_re_estimates_once_after_a_rejection():
