@@ -397,6 +397,16 @@ def test_too_many_substeps_name_the_other_methods():
         rkc.advance(np.array([[1.0]]), linear([50.0]), 1.0)
 
 
+def test_a_substep_that_is_not_finite_is_rejected_even_with_a_finite_error():
+    class Blows(BogackiShampine):
+        def _try(self, x, f0, h, system, rate):
+            y, f1, err = super()._try(x, f0, h, system, rate)
+            return np.full_like(y, np.inf), f1, err  # the estimate says nothing of it
+
+    with pytest.raises(IntegrationError, match="substep underflow"):
+        Blows().advance(np.ones((2, 1)), linear([1.0, 2.0]), 1.0)
+
+
 def test_a_force_that_is_never_finite_underflows_the_substep():
     bad = System(force=lambda x: np.full_like(x, np.nan), mobility=np.ones(3))
     with pytest.raises(IntegrationError, match=r"^rk23: substep underflow \(h = .*\) in a "
