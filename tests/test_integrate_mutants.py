@@ -407,6 +407,49 @@ def test_a_substep_that_is_not_finite_is_rejected_even_with_a_finite_error():
         Blows().advance(np.ones((2, 1)), linear([1.0, 2.0]), 1.0)
 
 
+class Scripted(BogackiShampine):
+    """A method whose substeps stay put and report the errors of ``errors`` in turn
+    (then 0.95), recording the substeps it is asked to try."""
+
+    def __init__(self, errors, **values):
+        super().__init__(numerics(rtol=1.0, **values))
+        self.errors, self.tried = list(errors), []
+
+    def _try(self, x, f0, h, system, rate):
+        self.tried.append(h)
+        err = self.errors.pop(0) if self.errors else 0.95
+        return x.copy(), f0, np.full_like(x, err)  # one 1-d cell: its error is err
+
+
+def test_a_rejection_shrinks_the_substep_by_i_control():
+    rk = Scripted([4.0, 0.0])
+    rk._h = 0.25
+    rk.advance(np.ones((1, 1)), linear([1.0]), 1.0)
+    assert rk.tried[:2] == [0.25, pytest.approx(0.25 * 0.9 * 4.0 ** (-1 / 3))]
+
+
+def test_after_a_full_substep_the_proposal_is_taken_after_a_split_one_the_larger():
+    shrinking = Scripted([], max_substeps=100)
+    shrinking._h = 0.1  # full substeps at an error of 0.95: each proposes less
+    shrinking.advance(np.ones((1, 1)), linear([1.0]), 1.0)
+    assert shrinking.tried[1] < shrinking.tried[0] == 0.1
+    split = Scripted([])
+    split._h = 0.6  # two halves of 0.5, neither full: h stays 0.6
+    split.advance(np.ones((1, 1)), linear([1.0]), 1.0)
+    assert split.tried == [0.5, 0.5] and split._h == 0.6
+
+
+def test_the_underflow_bound_is_relative_to_the_step():
+    bad = System(force=lambda x: np.full_like(x, np.nan), mobility=np.ones(1))
+    counts = []
+    for dt in (0.01, 1.0, 100.0):
+        rk = BogackiShampine()
+        with pytest.raises(IntegrationError, match="substep underflow"):
+            rk.advance(np.ones((1, 1)), bad, dt)
+        counts.append(rk.stats.rejected)
+    assert counts[0] == counts[1] == counts[2] > 10
+
+
 def test_a_force_that_is_never_finite_underflows_the_substep():
     bad = System(force=lambda x: np.full_like(x, np.nan), mobility=np.ones(3))
     with pytest.raises(IntegrationError, match=r"^rk23: substep underflow \(h = .*\) in a "
