@@ -2,7 +2,7 @@
 
 ``morphogen run GENOME --ablate SELECTOR --at STEP`` (repeatable) removes, at
 the start of step STEP (or, with ``--at end``, once development has stopped,
-after which it resumes for up to ``run.max_steps`` more steps), the cells a
+after which it resumes for up to ``development.limits.max_steps`` more steps), the cells a
 selector names:
 
 - a module name (``long_limb``): every cell of that module;

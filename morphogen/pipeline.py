@@ -49,7 +49,7 @@ class RunRequest:
     Attributes:
         genome: a genome file, or the name of a shipped genome.
         seed: the run's random seed.
-        steps: overrides ``run.max_steps``.
+        steps: overrides ``development.limits.max_steps``.
         out: the run's folder (``embryo.npz``, ``summary.json``, ...); None: no files.
         overrides: ``KEY=VALUE`` assignments of genome fields (``--set``).
         environment: an environment file replacing ``development.behaviours.environment``.

@@ -636,7 +636,7 @@ class Simulation:
         """Develop until a stop condition holds; returns the embryo.
 
         Args:
-            steps: override ``run.max_steps``.
+            steps: override ``development.limits.max_steps``.
             progress: called after every step.
             checkpoint_every: write the whole state to ``checkpoint_path`` every
                 this many steps (0: never); :func:`morphogen.checkpoint.restore`
@@ -736,7 +736,7 @@ def develop(genome: Any, *, seed: int | None = 0, plugins: Sequence[Any] = (),
         seed: seed of the single random generator of the run.
         plugins: extra plugin objects enabled for this run.
         recorder: a recorder plugin, or None.
-        steps: override ``run.max_steps``.
+        steps: override ``development.limits.max_steps``.
 
     Returns:
         The final :class:`Embryo`.

@@ -42,7 +42,8 @@ def sim_of(positions, module=None, cell_type=None, sources=None, module_names=("
         flags[list(cells)] = True
         columns[f"source:{letter}"] = flags
     genome = SimpleNamespace(dimensions=x.shape[1], module_names=list(module_names),
-                             run=SimpleNamespace(max_steps=max_steps))
+                             development=SimpleNamespace(
+                                 limits=SimpleNamespace(max_steps=max_steps)))
     return SimpleNamespace(state=State(x, columns), genome=genome, type_names=list(type_names))
 
 
@@ -126,8 +127,8 @@ def test_cuts_pair_selectors_with_steps_in_order():
     (["x>"], ["1"], r"^--ablate 'x>': a half-space is AXIS<VALUE or AXIS>VALUE, e\.g\. x>0 "
                     r"or z<-1\.5$"),
     (["y<1.2.3"], ["1"], "a half-space is"),
-    (["a"], ["100"], r"^--at '100': expected a step in \[1, 100\) \(run\.max_steps\) or "
-                     r"'end'$"),
+    (["a"], ["100"], r"^--at '100': expected a step in \[1, 100\) "
+                     r"\(development\.limits\.max_steps\) or 'end'$"),
     (["a"], ["0"], r"^--at '0':"),
     (["a"], ["-1"], r"^--at '-1':"),
     (["a"], ["2.5"], r"^--at '2\.5':"),
@@ -149,7 +150,7 @@ class Counting:
     def __init__(self, cells=10, stops_at=None, max_steps=100):
         sim = sim_of(np.zeros((cells, 2)))
         self.state, self.genome, self.type_names = sim.state, sim.genome, sim.type_names
-        self.genome.run.max_steps = max_steps
+        self.genome.development.limits.max_steps = max_steps
         self.stops_at, self.step, self.stop_reason = stops_at, 0, ""
         self.calls: list[tuple[int, bool, object]] = []
         self.removed: list[tuple[str, int]] = []

@@ -21,11 +21,18 @@ ROOT = Path(__file__).resolve().parents[1]
 BLOB = yaml.safe_load((ROOT / "genomes" / "blob.yaml").read_text())
 
 
+def with_numerics(genome: dict, **numerics: str) -> dict:
+    """A copy of ``genome`` whose development numerics are ``numerics`` (the rest default)."""
+    data = json.loads(json.dumps(genome))
+    data["development"]["numerics"] = numerics
+    return data
+
+
 def fire_blob() -> dict:
     """The blob settling by FIRE once it has 12 cells (at step 80 of seed 3)."""
     data = json.loads(json.dumps(BLOB))
-    data.setdefault("numerics", {})["settle"] = "fire"
-    data["run"]["max_cells"] = 12
+    data["development"].setdefault("numerics", {})["settle"] = "fire"
+    data["development"].setdefault("limits", {})["max_cells"] = 12
     return data
 
 
@@ -55,14 +62,17 @@ def sha(data: dict) -> str:
 
 
 def test_the_digest_is_the_canonical_json_without_plugins_that_are_off():
-    with_rerun = {"b": [1, 2], "a": 1.5, "plugins": {"rerun": None, "x": {"k": 1}}}
+    def genome(a, behaviours):
+        return {"a": a, "development": {"m": 1, "behaviours": behaviours}}
+
+    with_rerun = {"b": [1, 2], **genome(1.5, {"rerun": None, "x": {"k": 1}})}
     assert checkpoint.genome_digest(Dumped(with_rerun)) == sha(
-        {"a": 1.5, "b": [1, 2], "plugins": {"x": {"k": 1}}})
-    assert checkpoint.genome_digest(Dumped({"a": 1})) == sha({"a": 1, "plugins": {}})
-    assert checkpoint.genome_digest(Dumped({"a": 1, "plugins": None})) == sha(
-        {"a": 1, "plugins": {}})
-    assert checkpoint.genome_digest(Dumped({"a": 2})) != checkpoint.genome_digest(
-        Dumped({"a": 1}))
+        {"b": [1, 2], **genome(1.5, {"x": {"k": 1}})})
+    assert checkpoint.genome_digest(Dumped({"a": 1, "development": {"m": 1}})) == sha(
+        genome(1, {}))
+    assert checkpoint.genome_digest(Dumped(genome(1, None))) == sha(genome(1, {}))
+    assert checkpoint.genome_digest(Dumped(genome(2, {}))) != checkpoint.genome_digest(
+        Dumped(genome(1, {})))
 
 
 def test_a_capture_holds_every_column_the_links_and_the_run_counters(stopped):
@@ -104,7 +114,7 @@ def test_a_capture_before_any_links_or_fire_velocity():
     assert not any(k.startswith("graph") for k in arrays)
     assert sim.fire.velocity is None and "fire velocity" not in arrays
     assert meta["fire"]["iterations"] == 0
-    plain = Simulation({**BLOB, "numerics": {"settle": "dynamics"}}, seed=1)
+    plain = Simulation(with_numerics(BLOB, settle="dynamics"), seed=1)
     assert plain.fire is None and checkpoint.capture(plain)[1]["fire"] is None
 
 
@@ -164,7 +174,7 @@ def test_apply_takes_born_from_the_state(stopped):
 
 def test_a_fire_state_is_put_back_only_where_both_runs_settle_by_fire(stopped):
     _, arrays, meta = stopped
-    dynamics = {**fire_blob(), "numerics": {"settle": "dynamics"}}
+    dynamics = with_numerics(fire_blob(), settle="dynamics")
     plain = Simulation(dynamics, seed=3)
     checkpoint.apply(plain, arrays, meta)  # a fork that settles by dynamics instead
     assert plain.fire is None and plain.step == 90
@@ -176,7 +186,7 @@ def test_a_fire_state_is_put_back_only_where_both_runs_settle_by_fire(stopped):
 
 
 def test_rkc_keeps_its_spectral_estimate_tied_to_the_restored_links():
-    data = {**json.loads(json.dumps(BLOB)), "numerics": {"method": "rkc"}}
+    data = with_numerics(BLOB, method="rkc")
     sim = Simulation(data, seed=3)
     sim.run(steps=70, finish=False)
     arrays, meta = checkpoint.capture(sim)
@@ -261,7 +271,8 @@ def test_restore_takes_only_the_runs_own_checkpoint(tmp_path, stopped):
                        r"genome file and --seed$"):
         checkpoint.restore(Simulation(fire_blob(), seed=4), path)
     changed = fire_blob()
-    changed["run"]["max_steps"] = changed["run"].get("max_steps", 100) + 1
+    limits = changed["development"].setdefault("limits", {})
+    limits["max_steps"] = limits.get("max_steps", 100) + 1
     with pytest.raises(CheckpointError, match="another genome or seed"):
         checkpoint.restore(Simulation(changed, seed=3), path)
     same = Simulation(fire_blob(), seed=3)

@@ -23,7 +23,6 @@ from morphogen.expect import (
     CheckReport,
     ExpectationKind,
     FractionCheck,
-    ModuleCellsCheck,
     Outcome,
     PiecesCheck,
     SymmetricPiecesCheck,
@@ -101,16 +100,16 @@ def test_range_checks_need_a_bound_in_order():
     assert CellsCheck(kind="cells", min=4, max=4).max == 4
 
 
-def test_cells_and_module_cells_count_the_cells(limbs):
+def test_cells_count_the_cells_of_the_embryo_or_of_a_module(limbs):
     assert run(limbs, "cells", min=13, max=13) == Outcome(13, True, "cells")
     assert not run(limbs, "cells", min=14).passed and not run(limbs, "cells", max=12).passed
-    assert run(limbs, "module_cells", module="limb", min=8, max=8) == Outcome(
+    assert run(limbs, "cells", module="limb", min=8, max=8) == Outcome(
         8, True, "cells of limb")
-    assert not run(limbs, "module_cells", module="arm", min=2).passed
-    assert not run(limbs, "module_cells", module="limb", max=7).passed
+    assert not run(limbs, "cells", module="arm", min=2).passed
+    assert not run(limbs, "cells", module="limb", max=7).passed
     with pytest.raises(ValueError, match=r"module 'tail' is not one of the genome's "
                        r"\(body, limb, arm\)"):
-        run(limbs, "module_cells", module="tail", min=1)
+        run(limbs, "cells", module="tail", min=1)
 
 
 def test_types_counts_the_matching_types_that_have_cells(limbs):
@@ -262,9 +261,9 @@ def test_the_expect_model_takes_each_kind_by_its_name():
     block = model.model_validate({"checks": [{"kind": "types", "pattern": "a"},
                                              {"kind": "cells", "max": 2}]})
     assert [type(c) for c in block.checks] == [TypesCheck, CellsCheck]
-    block = model.model_validate({"checks": [{"kind": "module_cells", "module": "a", "min": 1},
+    block = model.model_validate({"checks": [{"kind": "fraction", "pattern": "a", "min": 0.1},
                                              {"kind": "symmetric_pieces", "modules": ["a"]}]})
-    assert [type(c) for c in block.checks] == [ModuleCellsCheck, SymmetricPiecesCheck]
+    assert [type(c) for c in block.checks] == [FractionCheck, SymmetricPiecesCheck]
     assert model.model_json_schema()["title"] == "Expect"
     # a bad field is reported under its check's kind, once (the kind discriminates)
     for kinds in (EMBRYO_KINDS, EMBRYO_KINDS[:2]):
@@ -276,8 +275,8 @@ def test_the_expect_model_takes_each_kind_by_its_name():
                                                                    "min": "x"}]})
     assert [e["loc"] for e in bad.value.errors()] == [("checks", 0, "min")]
     description = model.model_fields["checks"].description
-    assert description == ("The checks, each with a kind: cells, module_cells, types, "
-                           "fraction, pieces, symmetric_pieces.")
+    assert description == ("The checks, each with a kind: cells, types, fraction, pieces, "
+                           "symmetric_pieces.")
     with pytest.raises(ValidationError):
         model.model_validate({"checks": []})
     only = expect_model(EMBRYO_KINDS[:1])
@@ -290,7 +289,7 @@ def test_the_expect_model_takes_each_kind_by_its_name():
     with pytest.raises(PluginError, match=r"^expectation kind\(s\) declared twice: "
                        r"cells, types$"):
         expect_model(twice)
-    assert {FractionCheck, ModuleCellsCheck, PiecesCheck, SymmetricPiecesCheck} <= {
+    assert {FractionCheck, PiecesCheck, SymmetricPiecesCheck} <= {
         k.params for k in EMBRYO_KINDS}
 
 

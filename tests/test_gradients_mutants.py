@@ -26,7 +26,6 @@ from morphogen.plugins.gradients import (
     quorum_stop,
     region_base,
     relax,
-    spread,
 )
 from pydantic import ValidationError
 
@@ -125,29 +124,15 @@ def test_counters_travel_one_hop_per_step_or_fully(region):
     assert relax(region, start, src, 0)[0, 0] == 0
 
 
-def test_a_stop_spreads_by_hops_or_over_its_piece(region):
-    at_0 = np.array([True, False, False, False, False])
-    np.testing.assert_array_equal(spread(region, at_0, 1), [1, 1, 0, 0, 0])
-    np.testing.assert_array_equal(spread(region, at_0, 2), [1, 1, 1, 0, 0])
-    np.testing.assert_array_equal(spread(region, at_0, "full"), [1, 1, 1, 1, 0])
-    np.testing.assert_array_equal(spread(region, at_0, 0), at_0)
-    at_4 = np.array([False] * 4 + [True])
-    np.testing.assert_array_equal(spread(region, at_4, "full"), at_4)
-    nothing = np.zeros(5, bool)
-    assert not spread(region, nothing, "full").any()
-
-
 def test_quorum_stops_the_cells_whose_counter_reaches_g_max(region):
     g = np.array([[0, U], [1, U], [2, U], [3, 1], [U, U]], dtype=np.int64)
     before = np.array([True, False, False, False, False])
-    once = SimpleNamespace(g_max=2, quorum="once", stop_hops=0)
-    np.testing.assert_array_equal(quorum_stop(region, g, before, once), [1, 0, 1, 1, 0])
-    back = SimpleNamespace(g_max=2, quorum="reversible", stop_hops=0)
-    np.testing.assert_array_equal(quorum_stop(region, g, before, back), [0, 0, 1, 1, 0])
-    three = SimpleNamespace(g_max=3, quorum="reversible", stop_hops=0)
-    np.testing.assert_array_equal(quorum_stop(region, g, before, three), [0, 0, 0, 1, 0])
-    spreading = SimpleNamespace(g_max=3, quorum="reversible", stop_hops=1)
-    np.testing.assert_array_equal(quorum_stop(region, g, before, spreading), [0, 0, 1, 1, 0])
+    once = SimpleNamespace(g_max=2, quorum="once")
+    np.testing.assert_array_equal(quorum_stop(g, before, once), [1, 0, 1, 1, 0])
+    back = SimpleNamespace(g_max=2, quorum="reversible")
+    np.testing.assert_array_equal(quorum_stop(g, before, back), [0, 0, 1, 1, 0])
+    three = SimpleNamespace(g_max=3, quorum="reversible")
+    np.testing.assert_array_equal(quorum_stop(g, before, three), [0, 0, 0, 1, 0])
 
 
 AXES = [Axis(source="A", seek=Seek(far_from=["B"], border=0.5)),

@@ -388,8 +388,8 @@ def test_too_many_substeps_name_the_other_methods():
     rk = BogackiShampine(numerics(max_substeps=2, rtol=1e-9))
     with pytest.raises(IntegrationError, match=r"^rk23 needed more than 2 substeps .* in one "
                        r"step of dt = 1 at rtol = 1e-09: too stiff or too tight for it; use "
-                       r"method rkc or implicit, or raise numerics.max_substeps or "
-                       r"numerics.rtol$") as error:
+                       r"method rkc or implicit, or raise development.numerics.max_substeps or "
+                       r"development.numerics.rtol$") as error:
         rk.advance(np.array([[1.0], [3.0]]), linear([1.0, 50.0]), 1.0)
     assert error.value.cells == [1, 0] and error.value.suggested_dt is None
     rkc = RungeKuttaChebyshev(numerics(max_substeps=1, rtol=1e-9))
