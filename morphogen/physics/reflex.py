@@ -28,8 +28,11 @@ is unloaded, and it never waits longer than ``patience`` s.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
 from morphogen.physics.legs import Legs
 
@@ -51,6 +54,14 @@ def advance_clocks(clock: np.ndarray, load: np.ndarray, legs: Legs, gain: float,
     u = clock / legs.period - legs.stroke_centre
     rate = np.maximum(0.0, 1.0 - gain * load * np.cos(2.0 * np.pi * u))
     return clock + rate * dt
+
+
+def leg_activations(schedules: Sequence[MuscleSchedule], ramp: float, legs: Legs,
+                    clock: np.ndarray, t: float) -> np.ndarray:
+    """(G,) each muscle group's activation, its schedule read on its leg's clock
+    (``clock``, (L,) s), or at the time ``t`` (s) for a group in no leg."""
+    clocks = np.where(legs.group_leg >= 0, clock[legs.group_leg], t).tolist()
+    return np.array([s.activation(c, ramp) for s, c in zip(schedules, clocks, strict=True)])
 
 
 class LoadFeedback:
@@ -89,9 +100,7 @@ class LoadFeedback:
                 load = sensors.leg_load / self.share
                 self.clock = advance_clocks(self.clock, load, legs, self.gain, self.dt)
             self.started = True
-            clocks = np.where(legs.group_leg >= 0, self.clock[legs.group_leg], t).tolist()
-            activation = np.array([s.activation(c, self.ramp)
-                                   for s, c in zip(self.schedules, clocks, strict=True)])
+            activation = leg_activations(self.schedules, self.ramp, legs, self.clock, t)
         else:
             activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
         return Actions(activation=activation)
@@ -156,7 +165,5 @@ class StanceSwing:
             self.clock, self.waited = reflex_step(self.clock, loaded, self.waited, legs,
                                                   self.patience, self.dt)
         self.started = True
-        clocks = np.where(legs.group_leg >= 0, self.clock[legs.group_leg], t).tolist()
-        return Actions(activation=np.array([s.activation(c, self.ramp)
-                                            for s, c in zip(self.schedules, clocks,
-                                                            strict=True)]))
+        return Actions(activation=leg_activations(self.schedules, self.ramp, legs, self.clock,
+                                                  t))
