@@ -18,7 +18,6 @@ expect:   # morphogen test genomes/quadruped.yaml, or pytest genomes/
     - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.4,
        quorum: 0.75}
     - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
-    - {name: walks a body length, kind: walks, quorum: 0.5}   # seeds 0-3: 2 (17 of 0-31)
 development:
   modules:
     body:

@@ -8,6 +8,7 @@ version 2 (fdacf7d) from the version-1 files themselves.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -30,20 +31,35 @@ def test_every_stored_genome_has_its_reference():
     assert len(V1) == 14 and sorted(STORED) == [p.stem for p in V1]
 
 
-@pytest.mark.parametrize("path", V1, ids=[p.stem for p in V1])
-def test_a_migrated_genome_grows_the_embryo_its_version_1_grew(path):
-    data = yaml.safe_load(path.read_text())
-    assert is_v1(data)
-    v2 = migrate(data, where=str(path))
-    assert not is_v1(v2) and v2["schema_version"] == 2
-    genome = load_genome(v2)
-    embryo = morphogen.develop(genome, seed=0)
-    entry = embryo_entry(embryo)
-    stored = STORED[path.stem]["0"]
-    assert {k: entry[k] for k in ("digest", "cells", "types")} == \
-        {k: stored[k] for k in ("digest", "cells", "types")}
-    if "behaviour" in stored:
-        assert behaviour_entry(embryo) == stored["behaviour"]
+def _grown_by(v2: dict) -> str:
+    """What development reads of a migrated genome (two files that agree on it grow one
+    embryo: grown once here, checked against both files' references)."""
+    return json.dumps([v2["dimensions"], v2["development"], v2.get("body")], sort_keys=True)
+
+
+MIGRATED = {p.stem: migrate(yaml.safe_load(p.read_text()), where=str(p)) for p in V1}
+FAMILIES: dict[str, list[str]] = {}
+for _stem, _v2 in MIGRATED.items():
+    FAMILIES.setdefault(_grown_by(_v2), []).append(_stem)
+
+
+@pytest.mark.parametrize("stems", list(FAMILIES.values()),
+                         ids=["+".join(s) for s in FAMILIES.values()])
+def test_a_migrated_genome_grows_the_embryo_its_version_1_grew(stems):
+    embryo = None
+    for stem in stems:
+        v2 = MIGRATED[stem]
+        assert is_v1(yaml.safe_load((HERE / "data" / "v1" / f"{stem}.yaml").read_text()))
+        assert not is_v1(v2) and v2["schema_version"] == 2
+        genome = load_genome(v2)
+        embryo = morphogen.develop(genome, seed=0) if embryo is None else \
+            dataclasses.replace(embryo, genome=genome)
+        entry = embryo_entry(embryo)
+        stored = STORED[stem]["0"]
+        assert {k: entry[k] for k in ("digest", "cells", "types")} == \
+            {k: stored[k] for k in ("digest", "cells", "types")}, stem
+        if "behaviour" in stored:
+            assert behaviour_entry(embryo) == stored["behaviour"], stem
 
 
 def test_the_migrated_text_validates_and_says_where_it_came_from(tmp_path):
