@@ -34,6 +34,7 @@ import numpy as np
 
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
+from morphogen.physics.controller_settings import ReflexLegs
 from morphogen.physics.legs import Legs
 
 
@@ -141,12 +142,12 @@ class StanceSwing:
     """
 
     def __init__(self, context: ControllerContext) -> None:
-        legs = context.controller.legs
+        chosen = context.controller.legs   # named by ``controllers=`` with other legs:
+        legs = chosen if isinstance(chosen, ReflexLegs) else ReflexLegs(kind="reflex")
         self.schedules = context.body.schedules
         self.ramp = context.controller.gait.ramp
         self.dt = context.dt
-        self.threshold = float(getattr(legs, "threshold", 0.5))
-        self.patience = float(getattr(legs, "patience", 0.1))
+        self.threshold, self.patience = legs.threshold, legs.patience
         self.legs = context.legs
         count = self.legs.count
         self.clock = np.zeros(count)
