@@ -172,9 +172,9 @@ def _body(world: ET.Element, plan: Plan, settings: PhysicsSettings, b: int,
     skeletal = len(rb.cells) > 1 or plan.tissue[rb.cells[0]] in (BONE, JOINT)
     for c, local, mu, collides in zip(rb.cells.tolist(), rb.local, cell_friction(plan, settings, b),
                                       colliding_cells(plan, settings, b), strict=True):
-        ET.SubElement(el, "geom", name=f"c{c}", type="sphere", size=_num(plan.radii[c]),
-                      pos=_vec(local), **_contact(settings, mu * floor_friction, skeletal,
-                                                  floor_friction, collides))
+        ET.SubElement(el, "geom", _contact(settings, mu * floor_friction, skeletal,
+                                           floor_friction, collides),
+                      name=f"c{c}", type="sphere", size=_num(plan.radii[c]), pos=_vec(local))
         ET.SubElement(el, "site", name=f"s{c}", pos=_vec(local))
 
 
@@ -227,8 +227,7 @@ def _pairs(root: ET.Element, world: ET.Element) -> None:
         g.set("contype", "0")
         g.set("conaffinity", "0")
         for other in ground:
-            ET.SubElement(contact, "pair", geom1=str(other), geom2=str(g.get("name")),
-                          **attrs)
+            ET.SubElement(contact, "pair", attrs, geom1=str(other), geom2=str(g.get("name")))
 
 
 def _tendons(root: ET.Element, plan: Plan) -> None:
