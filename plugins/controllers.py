@@ -7,9 +7,6 @@ An ordinary physics plugin (the ``controller_kinds`` hook of
   time t (:mod:`morphogen.physics.gait`);
 - ``load_feedback``: each leg's schedules on its own clock, slowed while the
   leg bears weight (``controller.legs``, :mod:`morphogen.physics.reflex`);
-- ``reflex``: each leg's schedules on its own clock, which waits until the
-  leg is unloaded to swing and loaded to push (``controller.legs``,
-  :mod:`morphogen.physics.reflex`);
 - ``ratchet``: hooves that grip sliding backwards and glide ahead
   (``controller.hooves``, :mod:`morphogen.physics.hooves`).
 
@@ -23,7 +20,7 @@ from morphogen.hookspecs import hookimpl
 from morphogen.physics.controller import ControllerKind
 from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
-from morphogen.physics.reflex import LoadFeedback, StanceSwing
+from morphogen.physics.reflex import LoadFeedback
 
 
 @hookimpl
@@ -32,7 +29,5 @@ def controller_kinds() -> list[ControllerKind]:
                            "time t (the open-loop gait)"),
             ControllerKind("load_feedback", LoadFeedback, "each leg's schedules on its own "
                            "clock, slowed while the leg bears weight"),
-            ControllerKind("reflex", StanceSwing, "each leg's schedules on its own clock, "
-                           "which waits while the leg's load forbids its next move"),
             ControllerKind("ratchet", Ratchet, "hooves grip sliding backwards and glide "
                            "ahead")]

@@ -35,9 +35,9 @@ from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
 from morphogen.physics.legs import find_legs
 from morphogen.physics.plan import make_plan
-from morphogen.physics.reflex import LoadFeedback, StanceSwing
+from morphogen.physics.reflex import LoadFeedback
 from morphogen.physics.sensing import BodySensing, controller_context
-from morphogen.physics.testing import materials, quadruped
+from morphogen.physics.testing import quadruped
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOD = PhysicsSettings(horseshoe=2.0, placement="upright")
@@ -277,40 +277,3 @@ def test_the_backend_holds_no_controller_logic():
     decided = {"hoof_grip", "hoof_glide", "ratchet", "load_feedback", "schedules",
                "activation", "grip", "glide", "gain", "ramp", "forward"}
     assert not names & decided, f"bullet.py reads {sorted(names & decided)}"
-
-
-REFLEX = ControllerSettings(legs={"kind": "reflex", "threshold": 0.5, "patience": 0.05})
-
-
-def test_the_reflex_lifts_no_loaded_leg_and_pushes_with_no_unloaded_one():
-    body = quadruped(schedules=tuple(MuscleSchedule(1.0, 0.25, 0.3, 0.5) for _ in range(8)))
-    legs = find_legs(body)
-    context = _context(PhysicsSettings(), body, controller=REFLEX)
-    share = context.weight / legs.count
-    dt = context.dt
-    stance = float(legs.stroke_centre[0] * legs.period[0])   # the power stroke's centre
-    swing = stance + 0.5 * float(legs.period[0])              # half a cycle on
-    cases = {"stance, loaded": (stance, share, True), "stance, unloaded": (stance, 0.0, False),
-             "swing, unloaded": (swing, 0.0, True), "swing, loaded": (swing, share, False)}
-    for name, (start, load, runs) in cases.items():
-        reflex = StanceSwing(context)
-        reflex.clock[:] = start
-        reflex.act(Sensors.given(0.0, leg_load=np.full(4, load)))
-        for k in range(1, 3):   # two frames: within the patience of 0.05 s
-            reflex.act(Sensors.given(k * dt, leg_load=np.full(4, load)))
-        moved = start + 2 * dt if runs else start
-        assert reflex.clock == pytest.approx(np.full(4, moved)), name
-    held = StanceSwing(context)   # a leg never freezes: after its patience it goes on
-    held.clock[:] = swing
-    for k in range(40):
-        held.act(Sensors.given(k * dt, leg_load=np.full(4, share)))
-    assert (held.clock > swing + 10 * dt).all()
-    assert chosen_controllers(REFLEX) == ("reflex",)
-
-
-def test_the_reflex_walks_the_synthetic_body_deterministically_and_its_own_way():
-    body = quadruped()
-    runs = [behave(body, "floor", seconds=1.0, seed=2, settings=materials(),
-                   controller=controller) for controller in (REFLEX, REFLEX, None)]
-    np.testing.assert_array_equal(runs[0].com, runs[1].com)
-    assert not np.array_equal(runs[0].com, runs[2].com)   # the clock's gait is another

@@ -261,10 +261,9 @@ def chosen_controllers(controller: ControllerSettings, muscles: bool = True
                        ) -> tuple[str, ...]:
     """The built-in controllers a genome's controller section asks for.
 
-    ``gait`` (legs of kind clock: the open-loop gait), ``load_feedback``
-    (each leg's clock slowed by its load) or ``reflex`` (each leg's clock
-    waiting for its load to allow the next stroke); then ``ratchet`` for
-    ratchet hooves. ``muscles`` False leaves the muscle controller out (relaxed
+    ``gait`` (legs of kind clock: the open-loop gait) or ``load_feedback``
+    (each leg's clock slowed by its load); then ``ratchet`` for ratchet
+    hooves. ``muscles`` False leaves the muscle controller out (relaxed
     muscles).
     """
     names = []

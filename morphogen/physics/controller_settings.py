@@ -6,10 +6,9 @@ Three parts, each read every frame by the controllers of
 - ``gait``: when each muscle group contracts (its period, phase, amplitude,
   duty and on/off ramp; per-group overrides by name, ``REGION.SIDE``);
 - ``legs``: how a leg reads its gait, a variant told apart by ``kind``:
-  ``clock`` (every group on the shared time, the open-loop gait),
+  ``clock`` (every group on the shared time, the open-loop gait) or
   ``load_feedback`` (each leg on its own clock, slowed while it bears weight:
-  Tegotae-like phase feedback) or ``reflex`` (each leg's clock waits until
-  the leg is unloaded to swing and loaded to push: a stance/swing reflex);
+  Tegotae-like phase feedback);
 - ``hooves``: the contact rule of the hooves, ``plain`` (their friction as
   the physics section sets it) or ``ratchet`` (they grip sliding backwards
   and glide ahead).
@@ -75,19 +74,6 @@ class LoadFeedbackLegs(StrictModel):
                         "slows by σ·(its load share)·cos(phase from its power stroke).")
 
 
-class ReflexLegs(StrictModel):
-    """Each leg on its own clock, which waits: a leg does not lift while it bears
-    weight, nor push while it bears none (:class:`morphogen.physics.reflex.StanceSwing`)."""
-
-    kind: Literal["reflex"] = Field(description="A stance/swing reflex per leg.")
-    threshold: float = Field(default=0.5, gt=0, le=5, description="The load, as a share "
-                             "of the body's weight per leg, above which a leg counts as "
-                             "loaded.")
-    patience: float = Field(default=0.1, ge=0, le=10, description="Longest a leg's clock "
-                            "waits for its load to change, s; then it goes on regardless "
-                            "(a leg never freezes).")
-
-
 class PlainHooves(StrictModel):
     """Hooves with the friction of the physics section (``hoof_friction``)."""
 
@@ -106,7 +92,7 @@ class RatchetHooves(StrictModel):
                          "while the hoof slides ahead or stands.")
 
 
-Legs = Annotated[Clock | LoadFeedbackLegs | ReflexLegs, Field(discriminator="kind")]
+Legs = Annotated[Clock | LoadFeedbackLegs, Field(discriminator="kind")]
 Hooves = Annotated[PlainHooves | RatchetHooves, Field(discriminator="kind")]
 
 
@@ -117,7 +103,7 @@ class ControllerSettings(StrictModel):
                        "contracts.")
     legs: Legs = Field(default_factory=lambda: Clock(kind="clock"),
                        description="How each leg reads its gait (kind: clock, "
-                       "load_feedback, reflex).")
+                       "load_feedback).")
     hooves: Hooves = Field(default_factory=lambda: PlainHooves(kind="plain"),
                            description="The hooves' contact rule (kind: plain, ratchet).")
 

@@ -1,4 +1,4 @@
-"""Local load feedback of the legs: each leg's own clock, slowed or held by its load.
+"""Local load feedback of the legs: each leg's own clock slows while its foot bears weight.
 
 No central controller: every leg keeps its own clock τ (seconds) on which its
 muscle groups' schedules are read (:meth:`MuscleSchedule.activation` at τ
@@ -19,11 +19,6 @@ walking (Owaki et al., "Tegotae" control, 2013), read from local contact only.
 :mod:`morphogen.physics.controller`): it reads each leg's load (the sensor
 ``leg_load``) at the start of every frame, the load the last frame's step
 left, and with ``gain`` 0 or a body without legs it is the open-loop gait.
-
-:class:`StanceSwing` is the controller ``reflex``: a leg's clock runs at 1 or
-waits, by a threshold on its load: in the stance half of its cycle (around
-its power stroke) it runs while the leg is loaded, in the swing half while it
-is unloaded, and it never waits longer than ``patience`` s.
 """
 
 from __future__ import annotations
@@ -34,7 +29,6 @@ import numpy as np
 
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
-from morphogen.physics.controller_settings import ReflexLegs
 from morphogen.physics.legs import Legs
 
 
@@ -105,66 +99,3 @@ class LoadFeedback:
         else:
             activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
         return Actions(activation=activation)
-
-
-def reflex_step(clock: np.ndarray, loaded: np.ndarray, waited: np.ndarray, legs: Legs,
-                patience: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """The legs' clocks and waits after one frame of ``dt`` s.
-
-    A leg is in its stance half while cos 2π(τ/T − c) > 0 (around its power stroke)
-    and in its swing half otherwise. It runs in its stance half while loaded and in
-    its swing half while unloaded; otherwise its clock waits, at most ``patience`` s,
-    and then runs on until the leg's load allows its move again.
-
-    Args:
-        clock: (L,) each leg's clock τ, s. loaded: (L,) bool, the leg bears weight.
-        waited: (L,) how long each leg has waited since its load last allowed it, s.
-        legs: from :func:`morphogen.physics.legs.find_legs`. patience, dt: s.
-
-    Returns:
-        (L,) clocks, s, and (L,) waits, s.
-    """
-    stance = np.cos(2.0 * np.pi * (clock / legs.period - legs.stroke_centre)) > 0.0
-    ready = np.where(stance, loaded, ~loaded)
-    runs = ready | (waited >= patience)
-    return clock + np.where(runs, dt, 0.0), np.where(ready, 0.0, waited + np.where(runs, 0.0, dt))
-
-
-class StanceSwing:
-    """Controller ``reflex``: each leg's schedules on its own clock, which waits while
-    the leg's load forbids its next move: a loaded leg is not lifted, an unloaded
-    one does not push (:func:`reflex_step`; the genome's ``controller.legs``
-    threshold and patience). Local: a leg reads its own load (``leg_load``) only.
-    A group in no leg reads the time t.
-
-    Args:
-        context: the run's :class:`ControllerContext`.
-    """
-
-    def __init__(self, context: ControllerContext) -> None:
-        chosen = context.controller.legs   # named by ``controllers=`` with other legs:
-        legs = chosen if isinstance(chosen, ReflexLegs) else ReflexLegs(kind="reflex")
-        self.schedules = context.body.schedules
-        self.ramp = context.controller.gait.ramp
-        self.dt = context.dt
-        self.threshold, self.patience = legs.threshold, legs.patience
-        self.legs = context.legs
-        count = self.legs.count
-        self.clock = np.zeros(count)
-        self.waited = np.zeros(count)
-        self.share = context.weight / count if count else 1.0
-        self.started = False
-
-    def act(self, sensors: Sensors) -> Actions:
-        t = sensors.time
-        legs = self.legs
-        if legs.count == 0:
-            return Actions(activation=np.array([s.activation(t, self.ramp)
-                                                for s in self.schedules]))
-        if self.started:
-            loaded = sensors.leg_load / self.share >= self.threshold
-            self.clock, self.waited = reflex_step(self.clock, loaded, self.waited, legs,
-                                                  self.patience, self.dt)
-        self.started = True
-        return Actions(activation=leg_activations(self.schedules, self.ramp, legs, self.clock,
-                                                  t))
