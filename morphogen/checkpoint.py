@@ -64,32 +64,34 @@ def save(sim: Simulation, path: str | os.PathLike[str]) -> Path:
 
 def capture(sim: Simulation, *, digest: str | None = None
             ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """The run's whole state in memory: the arrays (copies) and the meta that
-    :func:`save` writes, and :func:`apply` puts into a run. ``digest``: the
-    genome's :func:`genome_digest`, when the caller has it (a capture every step)."""
-    state = sim.state
+    """The run's Data (:class:`morphogen.data.Data`) in memory, its caches left out:
+    the arrays (copies) and the meta that :func:`save` writes, and :func:`apply`
+    puts into a run. ``digest``: the genome's :func:`genome_digest`, when the caller
+    has it (a capture every step)."""
+    data = sim.data
+    state = data.state
     arrays: dict[str, np.ndarray] = {"positions": state.positions.copy()}
     arrays.update({f"column {name}": state.column(name).copy() for name in state.columns})
-    graph = sim.graph
+    graph = data.graph
     if graph is not None:
         arrays["graph links"] = graph.links.copy()
         arrays["graph reference"] = graph.reference.copy()
         built_with = graph.memo("links").get("module")
         if built_with is not None:
             arrays["graph module"] = np.array(built_with)
-    fire = sim.fire
+    fire = data.fire
     if fire is not None and fire.velocity is not None:
         arrays["fire velocity"] = fire.velocity.copy()
     meta = {
-        "format": FORMAT, "genome": digest or genome_digest(sim.genome), "seed": sim.seed,
-        "step": sim.step, "born": sim.born, "last_speed": sim.last_speed,
-        "stop_reason": sim.stop_reason,
+        "format": FORMAT, "genome": digest or genome_digest(sim.model.genome),
+        "seed": data.seed, "step": data.step, "born": data.born,
+        "last_speed": data.last_speed, "stop_reason": data.stop_reason,
         "n": state.n, "next_id": state.next_id,
         "columns": list(state.columns),
-        "rng": sim.rng.bit_generator.state,
+        "rng": data.rng.bit_generator.state,
         "graph": None if graph is None else {"n_cells": graph.n_cells,
                                              "built_step": graph.built_step},
-        "integrator": sim.integrator.memory(graph),
+        "integrator": data.integrator.memory(graph),
         "fire": None if fire is None else {"step": fire.step, "alpha": fire.alpha,
                                            "downhill": fire.downhill,
                                            "iterations": fire.iterations},
@@ -125,7 +127,7 @@ def restore(sim: Simulation, path: str | os.PathLike[str]) -> None:
         CheckpointError: the file is bad, or belongs to another genome or seed.
     """
     arrays, meta = load(path)
-    if meta["genome"] != genome_digest(sim.genome) or meta["seed"] != sim.seed:
+    if meta["genome"] != genome_digest(sim.model.genome) or meta["seed"] != sim.data.seed:
         raise CheckpointError(f"{path}: the checkpoint is of another genome or seed "
                               f"(seed {meta['seed']}); resume with the run's own genome file "
                               "and --seed")
@@ -144,7 +146,8 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
     """
     from morphogen.neighbors import LinkGraph
 
-    state = sim.state
+    data = sim.data
+    state = data.state
     if meta["columns"] != list(state.columns):
         raise CheckpointError(f"{source}: its columns differ from this run's plugins' "
                               "(a plugin was added or removed since)")
@@ -158,25 +161,25 @@ def apply(sim: Simulation, arrays: dict[str, np.ndarray], meta: dict[str, Any], 
             state.column(name)[...] = arrays[f"column {name}"]
     except (KeyError, ValueError) as exc:
         raise CheckpointError(f"{source}: damaged cell state ({exc})") from None
-    sim.step = int(meta["step"])
-    sim.stop_reason = str(meta.get("stop_reason", ""))
-    sim.born = bool(meta["born"])
-    sim.last_speed = float(meta["last_speed"])
-    sim.rng.bit_generator.state = meta["rng"]
-    sim.graph = None
+    data.step = int(meta["step"])
+    data.stop_reason = str(meta.get("stop_reason", ""))
+    data.born = bool(meta["born"])
+    data.last_speed = float(meta["last_speed"])
+    data.rng.bit_generator.state = meta["rng"]
+    data.graph = None
     if meta["graph"] is not None:
-        sim.graph = LinkGraph(links=arrays["graph links"].copy(),
-                              n_cells=int(meta["graph"]["n_cells"]),
-                              reference=arrays["graph reference"].copy(),
-                              built_step=int(meta["graph"]["built_step"]))
+        data.graph = LinkGraph(links=arrays["graph links"].copy(),
+                               n_cells=int(meta["graph"]["n_cells"]),
+                               reference=arrays["graph reference"].copy(),
+                               built_step=int(meta["graph"]["built_step"]))
         if "graph module" in arrays:
-            sim.graph.memo("links")["module"] = arrays["graph module"].copy()
-    sim.integrator.restore_memory(meta["integrator"], sim.graph)
-    if sim.fire is not None and meta["fire"] is not None:
-        fire = sim.fire
+            data.graph.memo("links")["module"] = arrays["graph module"].copy()
+    data.integrator.restore_memory(meta["integrator"], data.graph)
+    if data.fire is not None and meta["fire"] is not None:
+        fire = data.fire
         velocity = arrays.get("fire velocity")
         fire.velocity = None if velocity is None else velocity.copy()
         fire.step, fire.alpha = float(meta["fire"]["step"]), float(meta["fire"]["alpha"])
         fire.downhill, fire.iterations = int(meta["fire"]["downhill"]), int(
             meta["fire"]["iterations"])
-    sim.forget_caches()
+    data.forget_caches()

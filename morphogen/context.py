@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 if TYPE_CHECKING:
     from morphogen.behaviour import Column
+    from morphogen.data import Data
+    from morphogen.model import Model
     from morphogen.neighbors import LinkGraph
-    from morphogen.scheduler import Simulation
 
 
 class StageContext:
@@ -36,9 +38,10 @@ class StageContext:
             stage so far, the current potential energy.
     """
 
-    def __init__(self, sim: Simulation, name: str, params: Any,
+    def __init__(self, model: Model, data: Data, name: str, params: Any,
                  module_params: tuple[Any, ...]) -> None:
-        self._sim = sim
+        self._model = model
+        self._data = data
         self.name = name
         self.params = params
         self.module_params = module_params
@@ -48,119 +51,121 @@ class StageContext:
 
     @property
     def positions(self) -> np.ndarray:
-        sim = self._sim
-        return sim.trial_positions if sim.trial_positions is not None else sim.state.positions
+        data = self._data
+        return data.trial_positions if data.trial_positions is not None else data.state.positions
 
     @property
     def links(self) -> np.ndarray:
-        g = self._sim.graph
+        g = self._data.graph
         return g.links if g is not None else np.empty((0, 2), dtype=np.int64)
 
     @property
     def graph(self) -> LinkGraph | None:
-        return self._sim.graph
+        return self._data.graph
 
     @property
     def genome(self) -> Any:
-        return self._sim.genome
+        return self._model.genome
 
     @property
     def step(self) -> int:
-        return self._sim.step
+        return self._data.step
 
     @property
     def time(self) -> float:
-        return self._sim.step * self._sim.dt
+        return self._data.step * self._model.dt
 
     @property
     def dt(self) -> float:
-        return self._sim.dt
+        return self._model.dt
 
     @property
     def rng(self) -> np.random.Generator:
-        return self._sim.rng
+        return self._data.rng
 
     @property
     def n_cells(self) -> int:
-        return self._sim.state.n
+        return self._data.state.n
 
     @property
     def dim(self) -> int:
-        return self._sim.state.dim
+        return self._data.state.dim
 
     @property
     def module(self) -> np.ndarray:
-        return self._sim.state.column("module")
+        return self._data.state.column("module")
 
     @property
-    def sa(self) -> dict[str, np.ndarray]:
-        return self._sim.sa_table
+    def sa(self) -> Mapping[str, np.ndarray]:
+        return self._model.sa_table
 
     @property
     def born(self) -> bool:
-        return self._sim.born
+        return self._data.born
 
     @property
     def capacity_left(self) -> int:
-        return max(self._sim.genome.development.limits.max_cells - self._sim.state.n, 0)
+        return max(self._model.genome.development.limits.max_cells - self._data.state.n, 0)
 
     @property
-    def type_names(self) -> list[str]:
+    def type_names(self) -> tuple[str, ...]:
         """Names of cell types, indexed by the ``cell_type`` column."""
-        return self._sim.type_names
+        return self._model.type_names
 
     @property
-    def type_index(self) -> dict[str, int]:
+    def type_index(self) -> Mapping[str, int]:
         """Cell type name -> ``cell_type`` value (see ``genome_cell_types``)."""
-        return self._sim.type_index
+        return self._model.type_index
 
     @property
     def module_type(self) -> np.ndarray:
         """(M,) the ``cell_type`` of a module's cells that have no identity yet."""
-        return self._sim.module_type
+        return self._model.module_type
 
     def invalidate_links(self) -> None:
         """Ask for the links to be rebuilt at the next neighbour update.
 
         Call it after changing what the links depend on (e.g. cells' modules).
         """
-        self._sim.born = True
+        self._data.born = True
 
     @property
     def recording(self) -> bool:
         """Whether a plugin that reads every column (a recorder) is enabled in this run."""
-        return self._sim.observed
+        return self._model.observed
 
     def has_column(self, name: str) -> bool:
         """Whether the run has a per-cell column of that name."""
-        return name in self._sim.state.columns
+        return name in self._data.state.columns
 
     def column(self, name: str) -> np.ndarray:
         """(N, ...) view of a per-cell column."""
-        return self._sim.state.column(name)
+        return self._data.state.column(name)
 
     # --- for observers (recorders): read-only facts about the run ----------
 
     @property
     def seed(self) -> int:
         """The run's seed (for naming outputs; draw numbers from ``rng`` only)."""
-        return self._sim.seed
+        return self._data.seed
 
     @property
     def columns(self) -> dict[str, Column]:
         """Declarations of every per-cell column, core and plugin ones, by name."""
-        return self._sim.state.columns
+        return self._data.state.columns
 
     @property
     def timings(self) -> dict[str, float]:
         """Seconds spent so far per stage (cumulative copy of ``Simulation.timings``)."""
-        return dict(self._sim.timings)
+        return dict(self._data.timings)
 
     def energy(self) -> float:
         """Potential energy of the current configuration (k · length²); NaN if no
         plugin implements ``potential_energy``. Costs about one force evaluation."""
-        sim = self._sim
-        return sim.energy() if sim.implemented("potential_energy") else float("nan")
+        from morphogen.mechanics import energy
+
+        model = self._model
+        return energy(model, self._data) if model.implemented("potential_energy") else float("nan")
 
     def enabled_cells(self) -> np.ndarray:
         """(N,) bool: cells whose module enables this plugin."""

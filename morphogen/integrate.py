@@ -264,6 +264,9 @@ class Integrator:
 
     name = ""
     needs_jacobian = False
+    #: The attributes of the method's own state that the next steps depend on (its
+    #: step-size memory), saved by :meth:`memory`.
+    MEMORY: tuple[str, ...] = ()
 
     def __init__(self, numerics: Any = None) -> None:
         from morphogen.genome import Numerics  # the defaults live in one place: the schema
@@ -293,30 +296,33 @@ class Integrator:
     def memory(self, key: Any = None) -> dict[str, Any]:
         """What the next steps depend on besides positions: counters, step-size memory.
 
-        Scalars and arrays of the integrator's own state (attributes named
-        ``_...``), ``stats``, and whether the cached estimate belongs to ``key``
-        (the current link graph). For checkpoints (:mod:`morphogen.checkpoint`).
+        The attributes named in :attr:`MEMORY` (scalars and arrays), ``stats``, and
+        whether the cached estimate belongs to ``key`` (the current link graph). For
+        checkpoints (:mod:`morphogen.checkpoint`).
         """
         scalars: dict[str, Any] = {}
         arrays: dict[str, Any] = {}
-        for name, value in vars(self).items():
+        for name in self.MEMORY:
+            value = getattr(self, name)
             if name == "_rho_key":
                 scalars[name] = value is key
-            elif isinstance(value, bool | int | float) or value is None:
-                scalars[name] = value
             elif isinstance(value, np.ndarray):
                 arrays[name] = value.tolist()
+            else:
+                scalars[name] = value
         return {"scalars": scalars, "arrays": arrays, "stats": asdict(self.stats)}
 
     def restore_memory(self, memory: dict[str, Any], key: Any = None) -> None:
-        """Undo :meth:`memory`: the same state, with the cache tied to ``key`` again."""
+        """Undo :meth:`memory`: the same state, with the cache tied to ``key`` again.
+        Entries of other names (a checkpoint of another method) are left out."""
         for name, value in memory["scalars"].items():
             if name == "_rho_key":
                 setattr(self, name, key if value else object())
-            elif name in vars(self):
+            elif name in self.MEMORY:
                 setattr(self, name, value)
         for name, value in memory["arrays"].items():
-            setattr(self, name, np.array(value, dtype=np.float64))
+            if name in self.MEMORY:
+                setattr(self, name, np.array(value, dtype=np.float64))
         self.stats = Stats(**memory["stats"])
 
     def energy_slack(self, n_cells: int, stiffness: float, length: float) -> float:
@@ -353,6 +359,7 @@ class _Adaptive(Integrator):
     """Shared substep loop: PI control of h inside [0, dt], max-norm over cells."""
 
     error_order = 3  # the local error estimate is O(h^3)
+    MEMORY: tuple[str, ...] = ("_h", "_err_old", "_after_reject")
 
     def __init__(self, numerics: Any = None) -> None:
         super().__init__(numerics)
@@ -517,6 +524,7 @@ class RungeKuttaChebyshev(_Adaptive):
     name = "rkc"
     max_stages = 200
     refresh_every = 25
+    MEMORY = (*_Adaptive.MEMORY, "_rho", "_rho_key", "_rho_age", "_vector")
 
     def __init__(self, numerics: Any = None) -> None:
         super().__init__(numerics)

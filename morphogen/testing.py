@@ -103,7 +103,7 @@ def check_cell_forces(plugin: Any, genome: dict[str, Any] | None = None, seed: i
     behaviour = check_plugin(plugin)
     for dim in ([None] if genome is not None else dimensions):
         sim = _simulation(plugin, genome, dim or 3, seed)
-        impls = [(fn, ctx) for fn, ctx, name in sim._impls["cell_forces"]
+        impls = [(fn, ctx) for fn, ctx, name in sim.data.hooks["cell_forces"]
                  if name == behaviour.name]
         assert impls, f"{behaviour.name}: no cell_forces hook, or it is not enabled"
         fn, ctx = impls[0]
@@ -119,7 +119,7 @@ def check_cell_forces(plugin: Any, genome: dict[str, Any] | None = None, seed: i
             f"{behaviour.name}: cell_forces dtype {first.dtype}, expected float64"
         assert np.isfinite(first).all(), f"{behaviour.name}: cell_forces has non-finite values"
         again = _simulation(plugin, genome, dim or 3, seed)
-        fn2, ctx2 = next((f, c) for f, c, name in again._impls["cell_forces"]
+        fn2, ctx2 = next((f, c) for f, c, name in again.data.hooks["cell_forces"]
                          if name == behaviour.name)
         second = fn2(ctx2)
         assert np.array_equal(first, second), \

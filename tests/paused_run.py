@@ -57,17 +57,17 @@ def _stop_here(marker: Path, where: str) -> None:
 
 
 def _pause_at_step(marker: Path, step: int) -> None:
-    from morphogen.scheduler import Simulation
+    from morphogen import engine
 
-    step_once = Simulation.step_once
+    advance = engine.step
 
-    def stepping(self: Simulation) -> Any:
-        reason = step_once(self)
-        if self.step == step:
+    def stepping(model: Any, data: Any) -> Any:
+        reason = advance(model, data)
+        if data.step == step:
             _stop_here(marker, f"step {step}")
         return reason
 
-    Simulation.step_once = stepping  # type: ignore[method-assign]
+    engine.step = stepping
 
 
 def _pause_at_frame(marker: Path, frame: int) -> None:

@@ -156,7 +156,7 @@ def test_apply_without_a_stop_reason_or_a_fire_velocity(stopped):
     del meta["stop_reason"]
     arrays = {k: v for k, v in arrays.items() if k != "fire velocity"}
     other = Simulation(fire_blob(), seed=3)
-    other.stop_reason = "left over"
+    other.data.stop_reason = "left over"
     checkpoint.apply(other, arrays, meta)
     assert other.stop_reason == "" and other.fire.velocity is None
     done = Simulation(fire_blob(), seed=3)

@@ -27,7 +27,7 @@ def _fixed_swarm(hops=1, source_hops=0, n=64, links="all"):
 
 
 def _bfs(sim, source_cell):
-    ctx = sim._contexts["gradients"]
+    ctx = sim.contexts["gradients"]
     region = region_graph(ctx, 0, contact=ctx.params.links == "contact")
     dist = shortest_path(region.matrix, unweighted=True, indices=[source_cell])[0]
     return np.where(np.isfinite(dist), dist, -1).astype(int)

@@ -171,12 +171,12 @@ def test_links_are_kept_under_drift_and_rebuilt_on_relative_motion():
     sim.start()
     graph = sim.graph
     sim.state.positions = sim.state.positions + np.array([10.0, -4.0, 2.5])  # all of it moves
-    sim._update_links()
+    sim.update_links()
     assert sim.graph is graph
     x = sim.state.positions.copy()
     x[7] += [0.35, 0.0, 0.0]  # one cell moves relative to the others
     sim.state.positions = x
-    sim._update_links()
+    sim.update_links()
     assert sim.graph is not graph
 
 
@@ -253,8 +253,8 @@ def test_compiled_path_keeps_the_physics(dim, monkeypatch):
     sim.start()
     x = sim.state.positions + np.random.default_rng(3).normal(0, 0.15, sim.state.positions.shape)
     sim.state.positions = x
-    sim.graph = None
-    sim._update_links()
+    sim.data.graph = None
+    sim.update_links()
     assert sim.graph.compiled
     f = sim.total_force(x)
     assert np.abs(f).sum() > 1.0
@@ -273,8 +273,8 @@ def test_compiled_path_keeps_the_physics(dim, monkeypatch):
     sim.state.positions = x
     monkeypatch.setattr(kernels, "MIN_CELLS", 10**9)
     monkeypatch.setattr(kernels, "LOADED_MIN_CELLS", 10**9)
-    sim.graph = None
-    sim._update_links()
+    sim.data.graph = None
+    sim.update_links()
     assert not sim.graph.compiled
     f_numpy = sim.total_force(x)
     np.testing.assert_array_equal(f, f_numpy)

@@ -95,7 +95,7 @@ def test_jacobian_is_symmetric_negative_semidefinite_even_when_compressed():
     stiff["development"]["modules"]["tissue"]["sa"]["k"] = 7.0
     sim7 = Simulation(stiff, seed=3)
     sim7.start()
-    sim7.graph = sim.graph
+    sim7.data.graph = sim.graph
     np.testing.assert_allclose((sim7.total_jacobian(x) @ np.ones(x.size)),
                                7.0 * (sim.total_jacobian(x) @ np.ones(x.size)), atol=1e-12)
 

@@ -255,3 +255,39 @@ def test_a_ratchet_hoof_needs_a_leg_to_carry_it():
     for physics in ({"horseshoe": 1.0}, {"backend": "softbody"}):
         with pytest.raises(GenomeError, match="ratchet hooves need a hoof rigid with its leg"):
             load_genome({**data, "physics": physics})
+
+
+def test_a_retry_at_more_substeps_integrates_the_same_springs():
+    """The springs of a light body are softened for the step they are integrated with;
+    a retry (``settings.refine``) passes its first attempt's substeps, so its body is
+    the first attempt's, not a stiffer one."""
+    body = quadruped()
+    light = materials(cell_mass=0.002)  # light cells: some springs are softened at 4 substeps
+    first = make_plan(body, light, dissolve_flesh=False, rng=np.random.default_rng(0))
+    finer = light.model_copy(update={"substeps": 4 * light.substeps})
+    stiffer = make_plan(body, finer, dissolve_flesh=False, rng=np.random.default_rng(0))
+    retry = make_plan(body, finer, dissolve_flesh=False, rng=np.random.default_rng(0),
+                      body_substeps=light.substeps)
+    assert (stiffer.stiffness > first.stiffness).any()  # the scaling is in play
+    np.testing.assert_array_equal(retry.stiffness, first.stiffness)
+
+
+def test_behave_retries_with_the_first_attempts_body(monkeypatch):
+    """``behave`` runs a blown-up attempt again at twice the substeps, with the body
+    made stable for the first attempt's."""
+    from types import SimpleNamespace
+
+    from morphogen.physics import simulate
+
+    calls = []
+
+    def attempt(body, scene, *, settings, body_substeps, **kwargs):
+        calls.append((settings.substeps, body_substeps))
+        blew_up = len(calls) == 1
+        return SimpleNamespace(metrics={"nan_or_explosion": blew_up, "wall_seconds": 0.0,
+                                        "sim_seconds": 0.1, "exploded_cells": []})
+
+    monkeypatch.setattr(simulate, "_attempt", attempt)
+    result = simulate.behave(quadruped(), "floor", seconds=0.1, settings=materials(refine=1))
+    assert calls == [(2, 2), (4, 2)]
+    assert result.metrics["substeps"] == 4 and len(result.metrics["refined"]) == 1

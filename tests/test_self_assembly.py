@@ -53,8 +53,8 @@ def _random_configuration(dim, n=80, seed=3):
     rng = np.random.default_rng(seed)
     x = sim.state.positions + rng.normal(0, 0.15, sim.state.positions.shape)
     sim.state.positions = x
-    sim.graph = None
-    sim._update_links()
+    sim.data.graph = None
+    sim.update_links()
     return sim
 
 

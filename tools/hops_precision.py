@@ -41,7 +41,7 @@ AXES = ("W", "E", "N", "S", "F", "B")
 
 def _error(sim: Simulation) -> float:
     """Mean |g − BFS distance from the current source| over cells and axes."""
-    ctx = sim._contexts["gradients"]
+    ctx = sim.contexts["gradients"]
     region = region_graph(ctx, 0, contact=ctx.params.links == "contact")
     errors = []
     for axis in AXES:

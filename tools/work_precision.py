@@ -286,7 +286,7 @@ def euler_bound(scene: Scene, seed: int = 0) -> float:
     """2/ρ(M K) at the scene's start (power iteration on the assembled Jacobian)."""
     sim = Simulation(scene.genome(1.0, "euler", 0.1), seed=seed, plugins=scene.plugins())
     sim.start()
-    sim._update_links()
+    sim.update_links()
     return float(sim.stability()["dt_euler"])
 
 
@@ -556,7 +556,7 @@ def stale_links(sim: Simulation) -> dict[str, float]:
     from morphogen.neighbors import build_graph
 
     x = sim.state.positions.copy()
-    ctx = next(iter(sim._contexts.values()))
+    ctx = next(iter(sim.contexts.values()))
     fresh = build_graph(x, link_cutoff(ctx), sim.state.column("module"), sim.step)
     r_0 = float(sim.sa_table["r_0"].min())
 
@@ -567,11 +567,11 @@ def stale_links(sim: Simulation) -> dict[str, float]:
 
     kept, new = bearing(sim.graph), bearing(fresh)
     f_kept = sim.total_force(x)
-    old_graph, sim.graph = sim.graph, fresh
+    old_graph, sim.data.graph = sim.graph, fresh
     try:
         f_new = sim.total_force(x)
     finally:
-        sim.graph = old_graph
+        sim.data.graph = old_graph
     return {"bearing_links_differing": len(kept ^ new) / max(len(new), 1),
             "force_error": rms(f_kept, f_new)}
 

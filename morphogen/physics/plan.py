@@ -161,11 +161,11 @@ STABLE_KH2 = 2.0
 
 
 def _stable(stiffness: np.ndarray, springs: np.ndarray, cell_body: np.ndarray,
-            bodies: list[RigidBody], settings: PhysicsSettings) -> np.ndarray:
+            bodies: list[RigidBody], h: float) -> np.ndarray:
     """(S,) spring constants, N/m, scaled down where a light body carries too many.
 
     A body of mass m pulled by springs of total constant K oscillates at
-    omega = sqrt(K / m); the explicit step h = dt / substeps is stable for
+    omega = sqrt(K / m); the explicit step ``h`` (s) = dt / substeps is stable for
     omega * h < 2. Springs on a body whose K * h^2 / m exceeds
     :data:`STABLE_KH2` are scaled down together (e.g. the hip of a leg whose
     skeleton is only two cells): the run stays stable at the cost of a softer
@@ -173,7 +173,6 @@ def _stable(stiffness: np.ndarray, springs: np.ndarray, cell_body: np.ndarray,
     """
     if not len(springs):
         return stiffness
-    h = settings.dt / settings.substeps
     nb = len(bodies)
     mass = np.array([rb.mass for rb in bodies])
     ends = cell_body[springs]
@@ -183,8 +182,14 @@ def _stable(stiffness: np.ndarray, springs: np.ndarray, cell_body: np.ndarray,
 
 
 def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: bool,
-              rng: np.random.Generator) -> Plan:
-    """Lay ``body`` out for the backend named in ``settings``."""
+              rng: np.random.Generator, body_substeps: int | None = None) -> Plan:
+    """Lay ``body`` out for the backend named in ``settings``.
+
+    ``body_substeps``: the substeps whose step the springs are made stable for
+    (default ``settings.substeps``). A run retried at more substeps passes its
+    first attempt's, so that it integrates the same body more finely instead of
+    a stiffer one.
+    """
     body.validate()
     kind = body.link_kind()
     links = body.links
@@ -283,7 +288,8 @@ def make_plan(body: PhysicalBody, settings: PhysicsSettings, *, dissolve_flesh: 
     damping = np.array([damp[int(k)] for k in skind], float)
     lgroup = np.maximum(group[springs[:, 0]], group[springs[:, 1]]) if len(springs) \
         else np.zeros(0, np.int64)
-    stiffness = _stable(stiffness, springs, cell_body, bodies, settings)
+    h = settings.dt / (body_substeps or settings.substeps)
+    stiffness = _stable(stiffness, springs, cell_body, bodies, h)
     spring_group = np.where(skind == MUSCLE, lgroup, -1)
     rest = np.linalg.norm(x[springs[:, 1]] - x[springs[:, 0]], axis=1) if len(springs) \
         else np.zeros(0)

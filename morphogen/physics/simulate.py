@@ -127,8 +127,10 @@ def behave(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int 
         physics_registry(tuple(plugins)).controller(name)
     refused: list[dict[str, Any]] = []
     wall = 0.0
+    body_substeps = settings.substeps  # a retry integrates this body more finely
     while True:
         result = _attempt(body, scene, seconds=seconds, seed=seed, settings=settings,
+                          body_substeps=body_substeps,
                           dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
                           on_frame=on_frame, controllers=names, plugins=plugins,
                           controller=controller)
@@ -167,11 +169,13 @@ def world_class(settings: PhysicsSettings) -> Any:
 
 
 def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: int,
-             settings: PhysicsSettings, dissolve_flesh: bool, muscles: bool, progress: bool,
+             settings: PhysicsSettings, body_substeps: int, dissolve_flesh: bool,
+             muscles: bool, progress: bool,
              on_frame: Callable[[float, np.ndarray], None] | None,
              controllers: Sequence[str], plugins: Sequence[object],
              controller: ControllerSettings) -> BehaviourResult:
-    """One run of :func:`behave` at ``settings.substeps``, blow-up or not."""
+    """One run of :func:`behave` at ``settings.substeps``, blow-up or not, of the body
+    made stable for ``body_substeps``."""
     World = world_class(settings)
 
     progress = progress and sys.stderr.isatty()  # a redrawn line is for terminals, not logs
@@ -179,7 +183,8 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
     if not seconds > 0:
         raise ValueError(f"behave: seconds must be > 0, got {seconds!r}")
     rng = np.random.default_rng(seed)
-    plan = make_plan(body, settings, dissolve_flesh=dissolve_flesh, rng=rng)
+    plan = make_plan(body, settings, dissolve_flesh=dissolve_flesh, rng=rng,
+                     body_substeps=body_substeps)
     frames = round(seconds / settings.dt)
     every = max(1, round(settings.sample_dt / settings.dt))
     fp_every = max(1, round(settings.footprint_dt / settings.dt))
