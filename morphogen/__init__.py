@@ -5,6 +5,8 @@ Public API::
     genome = morphogen.load_genome("genomes/blob.yaml")
     embryo = morphogen.develop(genome, seed=1)
     result = morphogen.behave(embryo, "floor", seconds=10)   # the physical phase
+    trial = morphogen.trial(genome, seed=1, scene="floor", seconds=10)  # both, no files
+    result = morphogen.run(morphogen.RunRequest("blob", out=Path("out/blob")))  # the CLI
     morphogen.show(embryo)                 # in a notebook: Rerun's viewer (extra notebook)
 """
 
@@ -23,6 +25,8 @@ __all__ = [
     "GenomeError",
     "MorphogenError",
     "PluginError",
+    "RunRequest",
+    "RunResult",
     "Simulation",
     "SimulationError",
     "__version__",
@@ -32,7 +36,9 @@ __all__ = [
     "genome_path",
     "hookimpl",
     "load_genome",
+    "run",
     "show",
+    "trial",
 ]
 
 
@@ -47,4 +53,8 @@ __getattr__ = lazy_exports(__name__, {
     "compile_body": "morphogen.physics.compile",
     "Embryo": "morphogen.embryo",
     "show": "morphogen.record.notebook",
+    "run": "morphogen.pipeline",
+    "RunRequest": "morphogen.pipeline",
+    "RunResult": "morphogen.pipeline",
+    "trial": "morphogen.pipeline",
 })

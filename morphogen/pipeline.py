@@ -1,4 +1,4 @@
-"""One run, from a request to its outputs: develop, write, behave, draw.
+"""One run, from a request to its outputs: develop, compile the body, behave, write.
 
 ``morphogen run`` is this module behind an argument parser: :func:`run` takes a
 :class:`RunRequest` (what the flags say) and returns a :class:`RunResult` (what
@@ -12,11 +12,25 @@ genome and :class:`~morphogen.errors.SimulationError` for an unstable run
     result = run(RunRequest("quadruped", out=Path("out/q"), physics="floor", seconds=2))
     result.embryo.n_cells, result.physics["distance"], result.files["summary"]
 
-The stages: the genome (a file or shipped name, ``environment`` and ``overrides``
-applied), the recording, development (cuts, checkpoints, resume), the embryo's
-files, the physical phase (its metrics added to ``summary.json``,
-``physics.npz``, the track and pose pictures) and the picture of the embryo.
-Optional extras that are missing skip their output with a note.
+:func:`run` is made of the stages below, and so is everything else that grows
+and walks a genome (sweeps and evolve, ``morphogen test``, the golden digests,
+the tools): one definition of how a genome and a seed become an embryo, a body
+and behaviour metrics.
+
+* :func:`prepared_genome`: the genome file (or shipped name) with ``environment``
+  and ``overrides`` applied;
+* :func:`simulation` and :func:`grow` (together :func:`develop`): development;
+* :func:`snapshot`: the grown embryo's digest, its compiled body's columns too;
+* :func:`~morphogen.physics.compile.compile_body`: the body, the only path from
+  an embryo to a physical body;
+* :func:`behave`: the physical phase of the body under the embryo's genome, and
+  :func:`physics_summary`: its metrics as ``summary.json`` holds them;
+* :func:`write_embryo`, :func:`write_physics`: the files.
+
+:func:`trial` is the library's short way through them: a genome on a seed in a
+scene for so many seconds, the embryo, body and behaviour, no file written.
+Every permission (outside paths) travels as an argument, never through the
+environment. Optional extras that are missing skip their output with a note.
 """
 
 from __future__ import annotations
@@ -24,6 +38,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,12 +138,11 @@ class RunResult:
 def run(request: RunRequest) -> RunResult:
     """Develop the request's genome and write, behave and draw what it asks for."""
     from morphogen.progress import StepProgress
-    from morphogen.scheduler import Simulation
 
     _check_flags(request)
     notes: list[str] = []
     genome, recorder = _genome_and_recorder(request, notes)
-    sim = Simulation(genome, seed=request.seed, recorder=recorder,
+    sim = simulation(genome, seed=request.seed, recorder=recorder,
                      allow_outside_paths=request.allow_outside_paths)
     scene = _check_run(request, sim)
     checkpoint_path = _checkpoint_path(request, sim)
@@ -151,13 +165,9 @@ def run(request: RunRequest) -> RunResult:
         checkpoint.save(sim, checkpoint_path)  # development done: a resume goes on from here
     embryo.numerics["stability"] = stability = sim.stability()
     result = RunResult(request, embryo, stability, notes=notes)
-    tissues = _tissues(embryo)
     folder = request.folder
     if folder is not None:
-        result.files.update(embryo.save(
-            folder, columns=tissues.columns() if tissues is not None else None,
-            summary={"structure": dict(tissues.report)} if tissues is not None else None))
-        result.files["genome"] = save_genome(embryo.genome, folder)
+        result.files.update(write_embryo(embryo, folder))
     limits = sim.genome.development.limits
     if embryo.stop_reason == "disconnected" and not limits.expect_disconnected:
         result.disconnected = True
@@ -172,11 +182,191 @@ def run(request: RunRequest) -> RunResult:
     elif request.png is not None:
         from morphogen.render import render_png
 
+        tissues = _tissues(embryo)
         result.files["picture"] = render_png(
             embryo, request.png, color_by=request.color_by,
             tissue=tissues.tissue if tissues is not None else None)
     return result
 
+
+# --- the stages -------------------------------------------------------------------------
+
+def simulation(genome: Any, *, seed: int = 0, plugins: Sequence[Any] = (),
+               recorder: Any = None, allow_outside_paths: bool = False) -> Any:
+    """The :class:`~morphogen.scheduler.Simulation` that grows ``genome`` (a file, a
+    mapping or a loaded genome) from one cell with ``seed``, not started.
+
+    Raises:
+        GenomeError: a bad genome (a path outside the genome's folder unless
+        ``allow_outside_paths``). PluginError: a bad plugin.
+    """
+    from morphogen.scheduler import Simulation
+
+    return Simulation(genome, seed=seed, plugins=plugins, recorder=recorder,
+                      allow_outside_paths=allow_outside_paths)
+
+
+def grow(sim: Any, steps: int | None = None, *, cuts: Sequence[Any] = (),
+         progress: Any = None, checkpoint_every: int = 0,
+         checkpoint_path: Path | None = None) -> Any:
+    """Development: run ``sim`` (a :func:`simulation`, possibly restored from a
+    checkpoint) to its end, or to ``steps`` (overriding
+    ``development.limits.max_steps``); the grown :class:`~morphogen.embryo.Embryo`.
+
+    Args:
+        cuts: ablations (:func:`morphogen.ablation.parse_cuts`), made as development
+            reaches their steps; the embryo's ``ablation`` holds what each removed.
+        progress: a progress display (:class:`~morphogen.progress.StepProgress`).
+        checkpoint_every: write ``checkpoint_path`` every this many steps (0: never).
+
+    Raises:
+        SimulationError: numerical blow-up. PluginError: a plugin's bad answer.
+    """
+    if cuts:
+        from morphogen.ablation import develop_with_cuts
+
+        embryo, records = develop_with_cuts(sim, list(cuts), steps, progress=progress)
+        embryo.ablation = records
+        return embryo
+    return sim.run(steps, progress=progress, checkpoint_every=checkpoint_every,
+                   checkpoint_path=checkpoint_path)
+
+
+def develop(genome: Any, *, seed: int = 0, steps: int | None = None,
+            plugins: Sequence[Any] = (), allow_outside_paths: bool = False) -> Any:
+    """The embryo ``genome`` grows with ``seed``: :func:`grow` of its :func:`simulation`
+    (the same bits as :func:`morphogen.develop`)."""
+    return grow(simulation(genome, seed=seed, plugins=plugins,
+                           allow_outside_paths=allow_outside_paths), steps)
+
+
+def snapshot(embryo: Any) -> dict[str, Any]:
+    """The snapshot record of a grown ``embryo`` (:func:`morphogen.snapshot.record`:
+    its digest, cells, types and positions), its compiled body's ``tissue`` and
+    ``muscle_group`` columns counted as ``embryo.npz`` holds them."""
+    from morphogen.physics.compile import body_columns
+    from morphogen.snapshot import record
+
+    return record(embryo, body_columns(embryo))
+
+
+def behave(embryo: Any, scene: Any, *, seconds: float, seed: int = 0, body: Any = None,
+           dissolve_flesh: bool = False, muscles: bool = True, progress: bool = False,
+           on_frame: Callable[[float, np.ndarray], None] | None = None) -> Any:
+    """The physical phase of a grown ``embryo``: its body in ``scene`` for ``seconds``
+    (simulated, s), under its genome's ``physics`` and ``controller`` sections.
+
+    Args:
+        scene: a :class:`~morphogen.physics.scene.Scene`, a preset name, a scene file
+            or a scene mapping.
+        seed: the physical phase's seed.
+        body: the embryo's compiled body (:func:`~morphogen.physics.compile.compile_body`,
+            e.g. with the bone control off); default: compiled here.
+        dissolve_flesh, muscles: the controls (no flesh links at birth; muscles relaxed).
+        progress: a progress line on a terminal.
+        on_frame: called with (time s, (N, 3) cell centres m) at every frame.
+
+    Returns:
+        The :class:`~morphogen.physics.simulate.BehaviourResult` (its ``metrics``,
+        tracks and final positions).
+    """
+    from morphogen.physics.compile import compile_body
+    from morphogen.physics.scene import load_scene
+    from morphogen.physics.simulate import behave as behave_body
+
+    body = compile_body(embryo) if body is None else body
+    return behave_body(body, load_scene(scene), seconds=seconds, seed=seed,
+                       settings=embryo.genome.physics, controller=embryo.genome.controller,
+                       dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
+                       on_frame=on_frame)
+
+
+def physics_summary(behaviour: Any, *, scene: Any, dissolve: str | None = None,
+                    bone: bool = True, muscles: bool = True) -> dict[str, Any]:
+    """The ``physics`` block of ``summary.json``: ``behaviour``'s metrics, the scene
+    as asked for and the controls."""
+    metrics = dict(behaviour.metrics)
+    metrics["scene"] = scene
+    metrics["controls"] = {"dissolve": dissolve, "bone": bone, "muscles": muscles}
+    return metrics
+
+
+def write_embryo(embryo: Any, folder: Path) -> dict[str, Path]:
+    """``embryo.npz`` (with the compiled body's columns), ``summary.json`` (with its
+    ``structure`` block) and ``genome.yaml`` of a grown ``embryo`` in ``folder``;
+    the paths by kind (``npz``, ``summary``, ``genome``)."""
+    tissues = _tissues(embryo)
+    files = embryo.save(
+        folder, columns=tissues.columns() if tissues is not None else None,
+        summary={"structure": dict(tissues.report)} if tissues is not None else None)
+    files["genome"] = save_genome(embryo.genome, folder)
+    return files
+
+
+def write_physics(behaviour: Any, metrics: dict[str, Any], folder: Path) -> dict[str, Path]:
+    """The physical phase's files in ``folder``: ``metrics`` (:func:`physics_summary`)
+    as ``summary.json``'s ``physics`` block, the tracks as ``physics.npz``; the
+    paths by kind (``summary``, ``physics``)."""
+    summary_path = folder / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    summary["physics"] = metrics
+    atomic_write_text(summary_path, json.dumps(summary, indent=2, default=jsonable) + "\n")
+    arrays = {"times": behaviour.times, "com": behaviour.com,
+              "footprints": behaviour.footprints, "final_positions": behaviour.final_positions,
+              "kinetic_energy": behaviour.kinetic_energy}
+    if behaviour.ball_track is not None:
+        arrays["ball_track"] = behaviour.ball_track
+    return {"summary": summary_path,
+            "physics": atomic_savez(folder / "physics.npz", True, **arrays)}
+
+
+@dataclass(frozen=True)
+class Trial:
+    """A genome tried on a seed in a scene (:func:`trial`).
+
+    Attributes:
+        embryo: the grown :class:`~morphogen.embryo.Embryo`.
+        body: its compiled :class:`~morphogen.physics.body.PhysicalBody`.
+        behaviour: the :class:`~morphogen.physics.simulate.BehaviourResult`.
+    """
+
+    embryo: Any
+    body: Any
+    behaviour: Any
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """The behaviour's metrics (those ``summary.json``'s ``physics`` block holds)."""
+        return dict(self.behaviour.metrics)
+
+
+def trial(genome: Any, *, seed: int = 0, scene: Any = "floor", seconds: float = 10.0,
+          steps: int | None = None, behaviour_seed: int | None = None,
+          plugins: Sequence[Any] = (), allow_outside_paths: bool = False) -> Trial:
+    """Grow ``genome`` with ``seed`` and let it behave in ``scene`` for ``seconds``
+    (simulated, s), writing nothing: the stages of :func:`run`, the same bits.
+
+    Args:
+        genome: a genome file, a mapping or a loaded genome.
+        steps: overrides ``development.limits.max_steps``.
+        behaviour_seed: the physical phase's seed (default ``seed``, as a run's).
+        plugins: extra development plugins.
+
+    Raises:
+        GenomeError, PluginError, SimulationError: as :func:`run`; MorphogenError:
+        an embryo without a body.
+    """
+    from morphogen.physics.compile import compile_body
+
+    embryo = develop(genome, seed=seed, steps=steps, plugins=plugins,
+                     allow_outside_paths=allow_outside_paths)
+    body = compile_body(embryo)
+    behaviour = behave(embryo, scene, seconds=seconds, body=body,
+                       seed=seed if behaviour_seed is None else behaviour_seed)
+    return Trial(embryo, body, behaviour)
+
+
+# --- the run's own steps ----------------------------------------------------------------
 
 def _tissues(embryo: Any) -> Any:
     """The born embryo's compiled :class:`~morphogen.physics.compile.Tissues`, or None
@@ -326,18 +516,16 @@ def _develop(request: RunRequest, sim: Any, checkpoint_path: Path | None,
              progress: Any) -> Any:
     """Grow the embryo (with the request's cuts); an unstable run's last good state is
     written to ``last_good.npz`` before its error goes on."""
-    try:
-        if request.ablate or request.at:
-            from morphogen.ablation import develop_with_cuts, parse_cuts
+    cuts: list[Any] = []
+    if request.ablate or request.at:
+        from morphogen.ablation import parse_cuts
 
-            cuts = parse_cuts(list(request.ablate), list(request.at),
-                              request.steps or sim.genome.development.limits.max_steps)
-            embryo, records = develop_with_cuts(sim, cuts, request.steps, progress=progress)
-            embryo.ablation = records
-            return embryo
-        return sim.run(request.steps, progress=progress,
-                       checkpoint_every=request.checkpoint_every,
-                       checkpoint_path=checkpoint_path)
+        cuts = parse_cuts(list(request.ablate), list(request.at),
+                          request.steps or sim.genome.development.limits.max_steps)
+    try:
+        return grow(sim, request.steps, cuts=cuts, progress=progress,
+                    checkpoint_every=request.checkpoint_every,
+                    checkpoint_path=checkpoint_path)
     except (SimulationError, PluginError) as exc:
         exc.saved_to = save_last_good(exc, request.folder)  # type: ignore[union-attr]
         raise
@@ -377,16 +565,13 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
         SimulationError: the body exploded (the files up to then are written).
     """
     from morphogen.physics.compile import compile_body
-    from morphogen.physics.simulate import behave
 
     request, embryo = result.request, result.embryo
     body = compile_body(embryo, bone=request.bone)
     poses = _pose_recorder(request, embryo, body, recording_id)
     try:
-        behaviour = behave(body, scene, seconds=request.seconds, seed=request.seed,
-                           settings=embryo.genome.physics,
-                           controller=embryo.genome.controller,
-                           dissolve_flesh=request.dissolve == "flesh",
+        behaviour = behave(embryo, scene, seconds=request.seconds, seed=request.seed,
+                           body=body, dissolve_flesh=request.dissolve == "flesh",
                            muscles=request.muscles, progress=request.progress,
                            on_frame=poses)
     except BaseException:
@@ -396,20 +581,10 @@ def _physical_phase(result: RunResult, scene: Any, out: Path,
         raise
     if poses is not None:
         poses.close()
-    metrics = dict(behaviour.metrics)
-    metrics["scene"] = request.physics
-    metrics["controls"] = {"dissolve": request.dissolve, "bone": request.bone,
-                           "muscles": request.muscles}
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text())
-    summary["physics"] = metrics
-    atomic_write_text(summary_path, json.dumps(summary, indent=2, default=jsonable) + "\n")
-    arrays = {"times": behaviour.times, "com": behaviour.com,
-              "footprints": behaviour.footprints, "final_positions": behaviour.final_positions,
-              "kinetic_energy": behaviour.kinetic_energy}
-    if behaviour.ball_track is not None:
-        arrays["ball_track"] = behaviour.ball_track
-    result.files["physics"] = atomic_savez(out / "physics.npz", True, **arrays)
+    metrics = physics_summary(behaviour, scene=request.physics, dissolve=request.dissolve,
+                              bone=request.bone, muscles=request.muscles)
+    result.files.update(write_physics(behaviour, metrics, out))
+    summary_path = result.files["summary"]
     result.physics = metrics
     if poses is not None:
         result.files["poses"], result.poses = poses.path, poses.poses
