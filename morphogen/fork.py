@@ -120,16 +120,23 @@ def shared_prefix(genomes: Sequence[Any], *, seed: int = 0) -> Prefix | None:
     return None
 
 
+def start_from(prefix: Prefix | None, sim: Any) -> Any:
+    """Put a family's :func:`shared_prefix` into ``sim`` (a fresh
+    :class:`~morphogen.scheduler.Simulation` of a genome of the family; nothing when
+    ``prefix`` is None); ``sim``, to run on from there."""
+    from morphogen import checkpoint
+
+    if prefix is not None:
+        checkpoint.apply(sim, *prefix, source="the family's shared prefix")
+    return sim
+
+
 def develop_from(prefix: Prefix | None, genome: Any, *, seed: int = 0) -> Embryo:
     """Grow ``genome`` from a family's :func:`shared_prefix` (from one cell if None):
     the embryo :func:`morphogen.develop` grows, bit for bit."""
-    from morphogen import checkpoint
     from morphogen.scheduler import Simulation
 
-    sim = Simulation(genome, seed=seed)
-    if prefix is not None:
-        checkpoint.apply(sim, *prefix, source="the family's shared prefix")
-    return sim.run()
+    return start_from(prefix, Simulation(genome, seed=seed)).run()
 
 
 def develop_family(genomes: Sequence[Any], *, seed: int = 0) -> Iterator[Embryo]:

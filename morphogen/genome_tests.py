@@ -6,7 +6,10 @@ processes), evaluates every check on each embryo and returns a
 writes :func:`write_junit`, the pytest plugin turns each check into a test
 item; :func:`check_embryo` runs a block's checks on one embryo already grown
 (a notebook's). With a snapshot folder, each seed's embryo is also digested
-(:mod:`morphogen.snapshot`) so that a later run can say what changed.
+(:mod:`morphogen.snapshot`) so that a later run can say what changed. The
+embryos grow through the stages of ``morphogen run``
+(:func:`morphogen.pipeline.develop`, :func:`morphogen.pipeline.snapshot`): a
+digest here is that of the run's ``embryo.npz``.
 """
 
 from __future__ import annotations
@@ -63,7 +66,7 @@ def _grow_and_check(source: Any, seed: int, snapshot: bool, plugins: Sequence[An
                     ) -> tuple[dict[str, Outcome | str], dict[str, Any] | None]:
     """Grow ``source`` with ``seed``; every check's outcome (or the error it
     raised, as text) by label, and the embryo's snapshot record if asked."""
-    import morphogen
+    from morphogen import pipeline
     from morphogen.errors import MorphogenError
     from morphogen.genome import load_genome
     from morphogen.registry import PluginRegistry
@@ -72,17 +75,11 @@ def _grow_and_check(source: Any, seed: int, snapshot: bool, plugins: Sequence[An
     genome = load_genome(source, registry=registry)
     labels = unique_labels(genome.expect.checks)
     try:
-        embryo = morphogen.develop(genome, seed=seed, plugins=plugins)
+        embryo = pipeline.develop(genome, seed=seed, plugins=plugins)
     except MorphogenError as exc:
         return {label: f"development failed: {exc}" for label in labels}, None
     out = _checks(embryo, genome.expect.checks, registry)
-    record = None
-    if snapshot:
-        from morphogen.physics.compile import body_columns
-        from morphogen.snapshot import record as snapshot_record
-
-        record = snapshot_record(embryo, body_columns(embryo))
-    return out, record
+    return out, pipeline.snapshot(embryo) if snapshot else None
 
 
 def _checks(embryo: Any, checks: Sequence[Any], registry: Any) -> dict[str, Outcome | str]:

@@ -7,7 +7,8 @@ every array, in a fixed order), its cell count and its cell types;
 for the same seeds. ``tests/test_golden.py`` grows them again and compares; a change
 that alters an embryo or a walk fails there, and the commit that makes it updates the
 files (``tools/golden.py --update``) and says why. ``tools/same_embryos.py`` compares two
-revisions.
+revisions. Both grow and walk through the stages of ``morphogen run``
+(:mod:`morphogen.pipeline`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from morphogen.atomic import atomic_write_text
-from morphogen.pipeline import jsonable
+from morphogen.pipeline import behave, develop, jsonable, snapshot
 
 #: The development seeds of every golden entry.
 SEEDS = (0, 1)
@@ -37,18 +38,13 @@ BEHAVIOUR_FILE = "behaviour.json"
 def embryo_entry(embryo: Any) -> dict[str, Any]:
     """``digest`` (sha256 of every array, the compiled body's tissue columns too),
     ``cells`` and ``types`` (name -> count)."""
-    from morphogen.physics.compile import body_columns
-    from morphogen.snapshot import record
-
-    rec = record(embryo, body_columns(embryo))
+    rec = snapshot(embryo)
     return {"digest": rec["digest"], "cells": rec["cells"], "types": rec["types"]}
 
 
 def behaviour_entry(embryo: Any) -> dict[str, Any]:
     """The embryo's metrics after :data:`BEHAVIOUR_SECONDS` on the floor, behaviour
     seed 0 (every metric of ``behave`` but :data:`NOT_KEPT`), as JSON values."""
-    from morphogen.physics.embryo_run import behave
-
     metrics = behave(embryo, "floor", seconds=BEHAVIOUR_SECONDS, seed=0).metrics
     kept = {k: v for k, v in metrics.items() if k not in NOT_KEPT}
     return json.loads(json.dumps(kept, default=jsonable))
@@ -56,9 +52,7 @@ def behaviour_entry(embryo: Any) -> dict[str, Any]:
 
 def grow(genome: str | os.PathLike[str], seed: int) -> Any:
     """The embryo of ``genome`` (a file) and ``seed``, grown to its end."""
-    import morphogen
-
-    return morphogen.develop(genome, seed=seed)
+    return develop(genome, seed=seed)
 
 
 def read(folder: str | os.PathLike[str], name: str) -> dict[str, Any]:

@@ -251,7 +251,8 @@ def snapshot(embryo: Any) -> dict[str, Any]:
 
 
 def behave(embryo: Any, scene: Any, *, seconds: float, seed: int = 0, body: Any = None,
-           dissolve_flesh: bool = False, muscles: bool = True, progress: bool = False,
+           settings: Any = None, dissolve_flesh: bool = False, muscles: bool = True,
+           progress: bool = False,
            on_frame: Callable[[float, np.ndarray], None] | None = None) -> Any:
     """The physical phase of a grown ``embryo``: its body in ``scene`` for ``seconds``
     (simulated, s), under its genome's ``physics`` and ``controller`` sections.
@@ -262,6 +263,8 @@ def behave(embryo: Any, scene: Any, *, seconds: float, seed: int = 0, body: Any 
         seed: the physical phase's seed.
         body: the embryo's compiled body (:func:`~morphogen.physics.compile.compile_body`,
             e.g. with the bone control off); default: compiled here.
+        settings: the :class:`~morphogen.physics.settings.PhysicsSettings` to run
+            under instead of the genome's ``physics`` section (a study of them).
         dissolve_flesh, muscles: the controls (no flesh links at birth; muscles relaxed).
         progress: a progress line on a terminal.
         on_frame: called with (time s, (N, 3) cell centres m) at every frame.
@@ -276,7 +279,8 @@ def behave(embryo: Any, scene: Any, *, seconds: float, seed: int = 0, body: Any 
 
     body = compile_body(embryo) if body is None else body
     return behave_body(body, load_scene(scene), seconds=seconds, seed=seed,
-                       settings=embryo.genome.physics, controller=embryo.genome.controller,
+                       settings=embryo.genome.physics if settings is None else settings,
+                       controller=embryo.genome.controller,
                        dissolve_flesh=dissolve_flesh, muscles=muscles, progress=progress,
                        on_frame=on_frame)
 

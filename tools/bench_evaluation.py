@@ -1,9 +1,11 @@
 """What one evaluation costs: grow the quadruped, walk it 10 s on the floor; against a revision.
 
 One evaluation is what a sweep or an evolution pays per candidate and seed:
-``develop`` then ``behave``. Each run is a fresh interpreter that first grows
-and walks a warm-up body (seed 1; imports, numba's compiled loops and
-pybullet loaded, as in a long-lived worker), then times the evaluation of
+``develop`` then ``behave`` (the stages of :mod:`morphogen.pipeline`; a revision
+before them runs its ``morphogen.develop`` and ``morphogen.behave``). Each run is
+a fresh interpreter that first grows and walks a warm-up body (seed 1; imports,
+numba's compiled loops and pybullet loaded, as in a long-lived worker), then
+times the evaluation of
 ``--seed`` (default 0), split into growth and behaviour. Runs alternate
 between the revision and the working tree (``--repeats`` pairs) so that both
 see the same machine load; prints the medians and their ratio, and writes
@@ -31,15 +33,19 @@ from morphogen.shipped import resolve  # noqa: E402
 
 #: Run in a fresh interpreter: a warm-up evaluation (seed 1), then the timed one.
 EVALUATION = r"""
-import json, sys, time, yaml, morphogen
-from morphogen.physics.embryo_run import behave
+import json, sys, time, yaml
+try:  # the stages of morphogen run, sweeps and evolve
+    from morphogen.pipeline import behave, develop
+except ImportError:  # a revision before them: its public develop and behave
+    from morphogen import develop
+    from morphogen.physics.embryo_run import behave
 with open(sys.argv[1]) as f:
     genome = yaml.safe_load(f)
 genome.pop("expect", None)
 seconds, seed = float(sys.argv[2]), int(sys.argv[3])
-behave(morphogen.develop(genome, seed=1), "floor", seconds=min(seconds, 1.0), seed=0)
+behave(develop(genome, seed=1), "floor", seconds=min(seconds, 1.0), seed=0)
 t0 = time.perf_counter()
-embryo = morphogen.develop(genome, seed=seed)
+embryo = develop(genome, seed=seed)
 t1 = time.perf_counter()
 behave(embryo, "floor", seconds=seconds, seed=0)
 t2 = time.perf_counter()

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-import morphogen
-from morphogen.physics import behave, load_scene
+from morphogen.physics import compile_body, load_scene
+from morphogen.pipeline import behave, develop
 
 ROWS = {
     "constraints, free cells parked (the genome's settings)": {},
@@ -48,20 +48,20 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    body = morphogen.develop(Path(__file__).resolve().parents[1] / "genomes" /
-                             "quadruped.yaml", seed=args.seed)
+    embryo = develop(Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml",
+                     seed=args.seed)
     rows = []
-    base = body.genome.physics
-    reference = behave(body, "floor", seconds=args.walk,
+    base = embryo.genome.physics
+    reference = behave(embryo, "floor", seconds=args.walk,
                        settings=base.model_copy(update={"exact_reads": True}))
-    nudged = behave(body, "floor", seconds=args.walk, settings=base.model_copy(
+    nudged = behave(embryo, "floor", seconds=args.walk, settings=base.model_copy(
         update={"exact_reads": True, "jitter": base.jitter * (1 + 1e-9)}))
     chaos = float(np.abs(nudged.com - reference.com).max())
     for index, (name, over) in enumerate(ROWS.items()):
         print(f"[{index + 1}/{len(ROWS)}] {name}", file=sys.stderr, flush=True)
         s = base.model_copy(update=over)
-        rest = behave(body, "floor", seconds=2.0, muscles=False, settings=s).metrics
-        run = behave(body, "floor", seconds=args.walk, settings=s)
+        rest = behave(embryo, "floor", seconds=2.0, muscles=False, settings=s).metrics
+        run = behave(embryo, "floor", seconds=args.walk, settings=s)
         walk = run.metrics
         same = len(run.com) == len(reference.com)
         deviation = float(np.abs(run.com - reference.com).max()) if same else float("nan")
@@ -79,11 +79,11 @@ def main() -> None:
             "walk_com_deviation_from_exact_m": deviation,
         })
         if index == 0 and args.long > 0:
-            long = behave(body, "floor", seconds=args.long, settings=s).metrics
+            long = behave(embryo, "floor", seconds=args.long, settings=s).metrics
             rows[-1]["long_run_s"] = long["sim_seconds"]
             rows[-1]["long_run_nan_or_explosion"] = long["nan_or_explosion"]
-    checks = acceptance(body, rows[0])
-    walks = [behave(body, "floor", seconds=10.0, seed=k).metrics for k in range(args.seeds)]
+    checks = acceptance(embryo, rows[0])
+    walks = [behave(embryo, "floor", seconds=10.0, seed=k).metrics for k in range(args.seeds)]
     robust = [{"behave_seed": k, "distance_m": m["distance"], "body_length_m": m["body_length"],
                "height_kept": m["com_final_height"] / m["com_start"][2],
                "holds": m["distance"] >= m["body_length"]
@@ -130,14 +130,15 @@ def main() -> None:
     fig.savefig(out / "bench_physics.png")
 
 
-def acceptance(body, first_row: dict) -> list[dict]:
-    """The physical phase's acceptance checks, measured on the grown body."""
-    stand = behave(body, "floor", seconds=2.0, muscles=False).metrics
-    skeleton = behave(body, "floor", seconds=2.0, dissolve_flesh=True, muscles=False).metrics
-    starfish = behave(body, "floor", seconds=2.0, bone=False, muscles=False).metrics
-    walk = behave(body, "floor", seconds=10.0).metrics
-    again = behave(body, "floor", seconds=10.0).metrics
-    ball = behave(body, "ball", seconds=10.0).metrics
+def acceptance(embryo, first_row: dict) -> list[dict]:
+    """The physical phase's acceptance checks, measured on the grown embryo's body."""
+    stand = behave(embryo, "floor", seconds=2.0, muscles=False).metrics
+    skeleton = behave(embryo, "floor", seconds=2.0, dissolve_flesh=True, muscles=False).metrics
+    starfish = behave(embryo, "floor", seconds=2.0, body=compile_body(embryo, bone=False),
+                      muscles=False).metrics
+    walk = behave(embryo, "floor", seconds=10.0).metrics
+    again = behave(embryo, "floor", seconds=10.0).metrics
+    ball = behave(embryo, "ball", seconds=10.0).metrics
     kept = skeleton["com_final_height"] / skeleton["com_start"][2]
     low = starfish["com_final_height"] / stand["com_final_height"]
     spread = starfish["footprint_area"] / max(stand["footprint_area"], 1e-12)

@@ -41,16 +41,21 @@ DEFAULT_SCENES = ["floor", "stairs", "ball"]
 
 #: Run in a fresh interpreter: grow each case, behave in each scene, hash the tracks.
 BEHAVE = r"""
-import hashlib, json, sys, numpy as np, yaml, morphogen
+import hashlib, json, sys, numpy as np, yaml
+try:  # the stages of morphogen run, sweeps and evolve
+    from morphogen.pipeline import behave, develop
+except ImportError:  # a revision before them: its public develop and behave
+    from morphogen import develop
+    from morphogen.physics.embryo_run import behave
 cases, scenes, seconds = json.loads(sys.argv[1]), json.loads(sys.argv[2]), float(sys.argv[3])
 rows = []
 for genome, seed in cases:
     with open(genome) as f:
         data = yaml.safe_load(f)
     data.pop("expect", None)
-    embryo = morphogen.develop(data, seed=seed)
+    embryo = develop(data, seed=seed)
     for scene in scenes:
-        r = morphogen.behave(embryo, scene, seconds=seconds, seed=0)
+        r = behave(embryo, scene, seconds=seconds, seed=0)
         tracks = [r.com, r.final_positions, r.footprints]
         if r.ball_track is not None:
             tracks.append(r.ball_track)

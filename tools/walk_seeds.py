@@ -69,10 +69,10 @@ def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
 
 
 def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
-    import morphogen
+    from morphogen import pipeline
 
     t0 = time.perf_counter()
-    embryo = morphogen.develop(genome, seed=seed)
+    embryo = pipeline.develop(genome, seed=seed)
     grow_s = time.perf_counter() - t0
     return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
             **stand_and_walk(embryo, behave_seed)}
@@ -82,7 +82,8 @@ def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None) -> dict[
     """The born embryo (or its compiled body) 2 s on the floor with relaxed muscles
     (does it stand?), then 10 s of its gait (does it walk?): the criteria of the module
     docstring, which are the ``stands`` (on hooves) and ``walks`` expectation kinds with
-    their defaults. ``settings``: the physics settings (default: the embryo genome's)."""
+    their defaults. ``settings``: the physics settings (default: the embryo genome's).
+    An embryo behaves as ``morphogen run`` lets it (:func:`morphogen.pipeline.behave`)."""
     from morphogen.plugins.physics_settings import (
         StandsCheck,
         WalksCheck,
@@ -90,8 +91,11 @@ def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None) -> dict[
         walk_verdict,
     )
 
-    from morphogen.physics import behave
+    from morphogen import pipeline
+    from morphogen.physics import PhysicalBody
+    from morphogen.physics import behave as behave_body
 
+    behave = behave_body if isinstance(embryo, PhysicalBody) else pipeline.behave
     stands, walks = StandsCheck(kind="stands", resting_on="hoof"), WalksCheck(kind="walks")
     stand = behave(embryo, "floor", seconds=stands.seconds, seed=behave_seed,
                    settings=settings, muscles=False).metrics

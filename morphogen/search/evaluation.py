@@ -1,8 +1,12 @@
 """One evaluation: develop a genome, let it behave in a task's scene, score it.
 
 :func:`evaluate` is the whole unit of work of sweeps and searches, usable
-without Dask. Its inputs travel as plain data (:class:`EvalSpec`: the genome
-file's mapping, overrides, seed, scene mapping, fitness name) because the
+without Dask. It grows and walks through the stages of ``morphogen run``
+(:mod:`morphogen.pipeline`: :func:`~morphogen.pipeline.develop`,
+:func:`~morphogen.pipeline.behave`), so that a row's metrics are those a run of
+the same genome, seed and scene writes to ``summary.json``, bit for bit. Its
+inputs travel as plain data (:class:`EvalSpec`: the genome file's mapping,
+overrides, seed, scene mapping, fitness name) because the
 genome model is built dynamically and cannot be pickled; the worker
 validates the genome itself. A genome that fails to validate, develop or
 behave gives a recorded failure (``status`` ``failed`` or ``unstable`` and the
@@ -139,11 +143,11 @@ def _born(key: str, genome: Any, seed: int) -> Any:
     process has grown one with the same :func:`development_key` ``key``, that one
     with this genome's gaits and physics (a copy: the kept embryo is never handed
     out)."""
-    import morphogen
+    from morphogen import pipeline
 
     kept = _BORN.get(key)
     if kept is None:
-        kept = _BORN[key] = morphogen.develop(genome, seed=seed)
+        kept = _BORN[key] = pipeline.develop(genome, seed=seed)
         while len(_BORN) > BORN_CACHE:
             _BORN.popitem(last=False)
     else:
@@ -169,14 +173,14 @@ def _behave_and_score(spec: EvalSpec, embryo: Any, row: dict[str, Any]) -> None:
     Raises:
         whatever the physical phase or the fitness raises (the caller records it).
     """
-    import morphogen
+    from morphogen import pipeline
     from morphogen.search.tasks import registry
 
     fitness = registry().get_fitness(spec.fitness)
     row["n_cells"] = int(embryo.n_cells)
     t0 = time.perf_counter()
     scene: Any = dict(spec.scene) if isinstance(spec.scene, Mapping) else spec.scene
-    result = morphogen.behave(embryo, scene, seconds=spec.seconds, seed=spec.seed)
+    result = pipeline.behave(embryo, scene, seconds=spec.seconds, seed=spec.seed)
     row["behave_s"] = time.perf_counter() - t0
     metrics = result.metrics
     for m in METRICS:
@@ -232,7 +236,7 @@ def evaluate_family(specs: Sequence[EvalSpec]) -> list[dict[str, Any]]:
     A spec whose genome does not validate is a failed row; when the genomes
     may not share a prefix, each is grown from one cell.
     """
-    from morphogen import fork
+    from morphogen import fork, pipeline
     from morphogen.errors import GenomeError
 
     seeds = sorted({spec.seed for spec in specs})
@@ -262,7 +266,8 @@ def evaluate_family(specs: Sequence[EvalSpec]) -> list[dict[str, Any]]:
         spec, row, stage = specs[i], rows[i], "develop"
         try:
             t0 = time.perf_counter()
-            embryo = fork.develop_from(prefix, genome, seed=spec.seed)
+            sim = fork.start_from(prefix, pipeline.simulation(genome, seed=spec.seed))
+            embryo = pipeline.grow(sim)
             row["develop_s"] = time.perf_counter() - t0 + t_prefix
             t_prefix = 0.0
             stage = "behave"
