@@ -2,9 +2,8 @@
 
 The leading tip of :func:`plugins.meristem.leading_tip` in one call: the
 same link vectors, lengths and dot products, the squares and products added
-as numpy adds them (``np.add.reduce`` in order; ``np.einsum`` in the order
-probed by :func:`morphogen.kernels.einsum_middle_last`), then the tip and its
-widening in integers, so the cells are the numpy path's (see
+in column order (as :mod:`morphogen.ordered` adds them for the numpy path),
+then the tip and its widening in integers, so the cells are the numpy path's (see
 ``tests/test_limbs.py``). No ``fastmath``; ``cache=True`` as in
 :mod:`morphogen._numba_kernels`.
 """
@@ -16,25 +15,22 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def _dot(a0, a1, a2, b0, b1, b2, dim, middle_last):  # pragma: no cover - compiled
-    """a · b as ``np.einsum("ij,ij->i")`` adds the products of 2- or 3-vectors."""
+def _dot(a0, a1, a2, b0, b1, b2, dim):  # pragma: no cover - compiled
+    """a · b of 2- or 3-vectors, the products added in column order."""
     if dim == 2:
         return a0 * b0 + a1 * b1
-    if middle_last:
-        return (a0 * b0 + a2 * b2) + a1 * b1
     return (a0 * b0 + a1 * b1) + a2 * b2
 
 
 @njit(cache=True, nogil=True)
-def leading_tip(x, links, region, polarity, counter, width, radius, piece, ahead_cos,
-                middle_last):  # pragma: no cover - compiled
+def leading_tip(x, links, region, polarity, counter, width, radius, piece,
+                ahead_cos):  # pragma: no cover - compiled
     """(N,) bool: ``plugins.meristem.leading_tip``'s cells, bit for bit.
 
     Args:
         x: (N, dim) positions, dim 2 or 3. links: (E, 2) int64. region: (N,) bool.
         polarity: (N, dim). counter: (N,) int. width, radius: the tip's.
         piece: (N,) int64 piece labels. ahead_cos: cos of the cone ahead.
-        middle_last: einsum's order of three products (see ``_dot``).
     """
     n, dim = x.shape
     blocked = np.zeros(n, dtype=np.bool_)
@@ -53,11 +49,10 @@ def leading_tip(x, links, region, polarity, counter, width, radius, piece, ahead
             squares = squares + d2 * d2
         ahead = ahead_cos * (np.sqrt(squares) + 1e-12)
         p2 = polarity[i, 2] if dim == 3 else 0.0
-        if _dot(d0, d1, d2, polarity[i, 0], polarity[i, 1], p2, dim, middle_last) > ahead:
+        if _dot(d0, d1, d2, polarity[i, 0], polarity[i, 1], p2, dim) > ahead:
             blocked[i] = True
         q2 = polarity[j, 2] if dim == 3 else 0.0
-        if _dot(-d0, -d1, -d2, polarity[j, 0], polarity[j, 1], q2, dim,
-                middle_last) > ahead:
+        if _dot(-d0, -d1, -d2, polarity[j, 0], polarity[j, 1], q2, dim) > ahead:
             blocked[j] = True
     face = np.zeros(n, dtype=np.bool_)
     for c in range(n):

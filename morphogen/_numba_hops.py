@@ -372,9 +372,9 @@ def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, s
 
 
 @njit(cache=True, nogil=True)
-def contacts(x, links, limit2, middle_last):  # pragma: no cover - compiled
+def contacts(x, links, limit2):  # pragma: no cover - compiled
     """(E,) bool: |x[j] − x[i]|² <= ``limit2`` per link ((E,) or (1,): one for all),
-    the squares added as numpy's einsum adds them (see ``squares3``)."""
+    the squares added in column order (see ``squares3``)."""
     n_links = links.shape[0]
     dim = x.shape[1]
     step = 1 if limit2.shape[0] > 1 else 0
@@ -383,8 +383,7 @@ def contacts(x, links, limit2, middle_last):  # pragma: no cover - compiled
         i = links[e, 0]
         j = links[e, 1]
         if dim == 3:
-            s = squares3(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2],
-                          middle_last)
+            s = squares3(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
         else:
             s = 0.0
             for a in range(dim):

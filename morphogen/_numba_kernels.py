@@ -1,10 +1,10 @@
 """numba-compiled per-link loops (imported by :mod:`morphogen.kernels` only, on demand).
 
 Each loop does the operations of the numpy expression it replaces in the
-same order: squares added as numpy's einsum adds them on this machine
-(probed by :func:`morphogen.kernels.einsum_middle_last`), each cell's forces
-summed in link order like the sparse product, so results are the numpy
-path's bit for bit (see ``tests/test_neighbors.py``).
+same order: a vector's squares added in column order and sums over links
+in link order (the orders :mod:`morphogen.ordered` fixes for the numpy
+path), each cell's forces summed in link order like the sparse product, so
+results are the numpy path's bit for bit (see ``tests/test_neighbors.py``).
 No ``fastmath``: runs stay bit-reproducible.
 ``cache=True`` keeps the machine code in ``__pycache__`` after the first
 compilation (a few seconds, once per installation and numba version).
@@ -20,16 +20,14 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def squares3(u, v, w, middle_last):  # pragma: no cover - compiled
-    """u² + v² + w² in the order numpy's einsum adds a 3-vector's squares
-    (``middle_last``: (u² + w²) + v²; else in order)."""
-    return (u * u + w * w) + v * v if middle_last else (u * u + v * v) + w * w
+def squares3(u, v, w):  # pragma: no cover - compiled
+    """(u² + v²) + w², as :func:`morphogen.ordered.squared_norms` adds them."""
+    return (u * u + v * v) + w * w
 
 
 @njit(cache=True, nogil=True)
-def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
-    """(E, dim) x[j] − x[i] and (E,) their lengths, the squares added as numpy's
-    einsum adds them (``middle_last``: (x² + z²) + y² in 3D; else in order)."""
+def link_vectors(x, links):  # pragma: no cover - compiled
+    """(E, dim) x[j] − x[i] and (E,) their lengths, the squares added in column order."""
     n_links = links.shape[0]
     dim = x.shape[1]
     vec = np.empty((n_links, dim))
@@ -44,7 +42,7 @@ def link_vectors(x, links, middle_last):  # pragma: no cover - compiled
             vec[e, 0] = u
             vec[e, 1] = v
             vec[e, 2] = w
-            s = squares3(u, v, w, middle_last)
+            s = squares3(u, v, w)
             r[e] = np.sqrt(s)
             continue
         s = 0.0
@@ -134,7 +132,7 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  # pragma: no cover
+def core_projection(x, links, rc, max_sweeps, sweeps, per_pass):  # pragma: no cover
     """The passes of :func:`plugins.adhesion.project_solid_core`, bit for bit, moving
     ``x`` (N, dim) in place from ``sweeps`` sweeps done until none is violated or
     ``max_sweeps`` are spent.
@@ -157,7 +155,7 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
     tick = 0
     while sweeps < max_sweeps:
         margin = -1.0
-        length = link_vectors(x, links, middle_last)[1]
+        length = link_vectors(x, links)[1]
         for e in range(n_links):
             if length[e] < rc[e] and rc[e] - length[e] > margin:
                 margin = rc[e] - length[e]
@@ -171,7 +169,7 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
         used = budget
         for done in range(1, budget + 1):
             violated = 0
-            vec, length = link_vectors(x, ends, middle_last)
+            vec, length = link_vectors(x, ends)
             for c in range(n_cand):
                 if length[c] < core[c]:
                     violated += 1
@@ -202,107 +200,43 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass, middle_last):  #
 
 
 @njit(cache=True, nogil=True)
-def _block_sum(a, lo, n):  # pragma: no cover - compiled
-    """Σ a[lo:lo + n], n ≤ 128, as numpy's pairwise sum adds a block: from 0 below 8
-    values, else eight running sums, combined pairwise, then the rest in order."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    while i < n - (n % 8):
-        r0 += a[lo + i]
-        r1 += a[lo + i + 1]
-        r2 += a[lo + i + 2]
-        r3 += a[lo + i + 3]
-        r4 += a[lo + i + 4]
-        r5 += a[lo + i + 5]
-        r6 += a[lo + i + 6]
-        r7 += a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
-@njit(cache=True, nogil=True)
-def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
-    """Σ a[lo:lo + n] as ``np.sum`` adds a float64 array: blocks of at most 128
-    (:func:`_block_sum`), larger spans split in halves at a multiple of 8 and the
-    halves' sums added. numpy's recursion, run on an explicit stack (numba cannot
-    cache a recursive function)."""
-    if n <= 128:
-        return _block_sum(a, lo, n)
-    start = np.empty(64, dtype=np.int64)
-    size = np.empty(64, dtype=np.int64)
-    half = np.empty(64, dtype=np.int64)
-    stage = np.zeros(64, dtype=np.int64)   # 0 new, 1 left half running, 2 right half
-    left = np.empty(64)
-    top = 0
-    start[0], size[0] = lo, n
-    while True:
-        m = size[top]
-        if m > 128:
-            h = m // 2
-            h -= h % 8
-            half[top], stage[top] = h, 1
-            top += 1
-            start[top], size[top], stage[top] = start[top - 1], h, 0
-            continue
-        value = _block_sum(a, start[top], m)
-        top -= 1
-        while top >= 0 and stage[top] == 2:
-            value = left[top] + value
-            top -= 1
-        if top < 0:
-            return value
-        left[top], stage[top] = value, 2
-        top += 1
-        start[top] = start[top - 1] + half[top - 1]
-        size[top] = size[top - 1] - half[top - 1]
-        stage[top] = 0
-
-
-@njit(cache=True, nogil=True)
 def spring_energy(r, half_k, r_e, r_0, floor):  # pragma: no cover - compiled
-    """Σ half_k ((min(r, r_0) − r_e)² − floor) over the links, summed as ``np.sum``."""
+    """Σ half_k ((min(r, r_0) − r_e)² − floor) over the links, summed in link order."""
     n_links = r.shape[0]
     sk = 1 if half_k.shape[0] > 1 else 0
     se = 1 if r_e.shape[0] > 1 else 0
     s0 = 1 if r_0.shape[0] > 1 else 0
     sf = 1 if floor.shape[0] > 1 else 0
-    v = np.empty(n_links)
+    total = 0.0
     for e in range(n_links):
         d = min(r[e], r_0[e * s0]) - r_e[e * se]
-        v[e] = half_k[e * sk] * (d * d - floor[e * sf])
-    return _pairwise_sum(v, 0, n_links)
+        total += half_k[e * sk] * (d * d - floor[e * sf])
+    return total
 
 
 @njit(cache=True, nogil=True)
-def relative_max_move(x, reference, middle_last):  # pragma: no cover - compiled
-    """max_i |d_i − mean(d)|², d = x − reference, as numpy computes it: the column sums
-    of d pairwise (``np.sum`` of each column), the squares in einsum's order; NaN if
-    any square is NaN (as ``np.max``)."""
+def relative_max_move(x, reference):  # pragma: no cover - compiled
+    """max_i |d_i − mean(d)|², d = x − reference, as the numpy path computes it: each
+    column of d summed in cell order, the squares in column order; NaN if any square
+    is NaN (as ``np.max``)."""
     n, dim = x.shape
     d = np.empty((n, dim))
     for i in range(n):
         for a in range(dim):
             d[i, a] = x[i, a] - reference[i, a]
-    mean = np.empty(dim)
+    mean = np.zeros(dim)
+    for i in range(n):
+        for a in range(dim):
+            mean[a] += d[i, a]
     for a in range(dim):
-        mean[a] = _pairwise_sum(d[:, a], 0, n) / n
+        mean[a] /= n
     best = 0.0
     for i in range(n):
         if dim == 3:
             u = d[i, 0] - mean[0]
             v = d[i, 1] - mean[1]
             w = d[i, 2] - mean[2]
-            s = squares3(u, v, w, middle_last)
+            s = squares3(u, v, w)
         else:
             s = 0.0
             for a in range(dim):

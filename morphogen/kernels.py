@@ -8,12 +8,13 @@ region's links and its contacts (``morphogen._numba_hops``) and the limbs'
 leading tip (``morphogen._numba_fields``) are the inner loops of
 development. With numba installed they run as compiled loops; they do the
 numpy expressions' operations in the same order, without ``fastmath``, so
-the results are the numpy path's bit for bit (numpy's einsum adds three
-squares in an order of its own, probed once by :func:`einsum_middle_last`;
-see ``tests/test_neighbors.py``, ``tests/test_gradients.py`` and
-``tests/test_limbs.py``). Without numba, where the probe finds an order the
-loops cannot follow, or with the environment variable ``MORPHOGEN_NUMBA=0``,
-the numpy path is used: the same embryos, slower.
+the results are the numpy path's bit for bit. Where numpy would choose an
+order itself (the squares of a vector in ``einsum``, the pairwise ``np.sum``),
+the numpy path adds in the order :mod:`morphogen.ordered` fixes, and the loops
+add in that order too: nothing depends on numpy's internals (see
+``tests/test_neighbors.py``, ``tests/test_gradients.py`` and
+``tests/test_limbs.py``). Without numba, or with the environment variable
+``MORPHOGEN_NUMBA=0``, the numpy path is used: the same embryos, slower.
 
 numba is loaded by the first graph of :data:`MIN_CELLS` cells, or when a run
 that may grow that large and lasts :data:`PRELOAD_STEPS` steps starts
@@ -115,8 +116,7 @@ def link_vectors(x: np.ndarray, links: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """
     mod = _load()
     return mod.link_vectors(np.ascontiguousarray(x, dtype=np.float64),
-                            np.ascontiguousarray(links, dtype=np.int64),
-                            bool(einsum_middle_last()))
+                            np.ascontiguousarray(links, dtype=np.int64))
 
 
 def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: int, k: Any,
@@ -146,36 +146,9 @@ def nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndar
                                        float(tolerance)))
 
 
-_einsum_order: list[bool | None] = []  # empty: not probed yet
-
-
-def einsum_middle_last() -> bool | None:
-    """How numpy's ``einsum("ij,ij->i")`` adds the squares of 3-vectors on this machine.
-
-    True: (x² + z²) + y² (its SIMD loop); False: in order; None: neither, or
-    2-vectors not in order (no compiled loop gives its bits, so the numpy
-    path is kept). Probed once, on random vectors of four magnitudes.
-    """
-    if not _einsum_order:
-        scale = 10.0 ** np.arange(-2, 2)[np.arange(4096) % 4, None]
-        v = np.random.default_rng(12345).standard_normal((4096, 3)) * scale
-        got = np.einsum("ij,ij->i", v, v)
-        flat = np.einsum("ij,ij->i", v[:, :2], v[:, :2])
-        sq = v * v
-        order: bool | None = None
-        if np.array_equal(flat, sq[:, 0] + sq[:, 1]):
-            if np.array_equal(got, (sq[:, 0] + sq[:, 2]) + sq[:, 1]):
-                order = True
-            elif np.array_equal(got, (sq[:, 0] + sq[:, 1]) + sq[:, 2]):
-                order = False
-        _einsum_order.append(order)
-    return _einsum_order[0]
-
-
 def exact_available() -> bool:
-    """Whether the compiled loops can give the numpy path's bits here (numba
-    importable, not disabled, and :func:`einsum_middle_last` known)."""
-    return _load() is not None and einsum_middle_last() is not None
+    """Whether the compiled loops can run here (numba importable and not disabled)."""
+    return _load() is not None
 
 
 def core_projection(x: np.ndarray, links: np.ndarray, rc: np.ndarray, max_sweeps: int,
@@ -198,13 +171,14 @@ def core_projection(x: np.ndarray, links: np.ndarray, rc: np.ndarray, max_sweeps
     status, done, cand, left = mod.core_projection(
         x, np.ascontiguousarray(links, dtype=np.int64),
         np.ascontiguousarray(rc, dtype=np.float64), int(max_sweeps), int(sweeps),
-        int(sweeps_per_pass), bool(einsum_middle_last()))
+        int(sweeps_per_pass))
     return int(status), int(done), cand, int(left)
 
 
 def spring_energy(r: np.ndarray, half_k: Any, r_e: Any, r_0: Any, floor: Any) -> float:
     """Σ half_k ((min(r, r_0) − r_e)² − floor) over the (E,) link lengths ``r``, compiled,
-    summed as ``np.sum`` sums (pairwise): the numpy expression's value, bit for bit.
+    summed in link order (:func:`morphogen.ordered.sequential_sum`): the numpy path's
+    value, bit for bit.
 
     Args:
         r: (E,) link lengths. half_k, r_e, r_0, floor: floats or (E,) per-link values.
@@ -220,8 +194,7 @@ def relative_max_move(x: np.ndarray, reference: np.ndarray) -> float:
     ``relative=True``, bit for bit."""
     mod = _load()
     worst = mod.relative_max_move(np.ascontiguousarray(x, dtype=np.float64),
-                                  np.ascontiguousarray(reference, dtype=np.float64),
-                                  bool(einsum_middle_last()))
+                                  np.ascontiguousarray(reference, dtype=np.float64))
     return float(np.sqrt(worst))
 
 
@@ -323,48 +296,20 @@ def step_columns(cells: np.ndarray, region: tuple[np.ndarray, ...],
 
 def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:
     """(E,) bool: links no longer than their limit, |x[j] − x[i]|² <= ``limit2`` (a float
-    or (E,) per link), compiled: ``np.einsum("ij,ij->i", v, v) <= limit2`` bit for bit.
+    or (E,) per link), compiled: ``ordered.squared_norms(v) <= limit2`` bit for bit.
 
     Args:
         x: (N, dim) positions. links: (E, 2) int64 pairs.
     """
     _load()
     return _hops.contacts(np.ascontiguousarray(x, dtype=np.float64),
-                          np.ascontiguousarray(links, dtype=np.int64), _params(limit2),
-                          bool(einsum_middle_last()))
-
-
-_products_order: list[bool] = []  # empty: not probed yet
-
-
-def products_in_einsum_order() -> bool:
-    """Whether numpy adds the products of two different vectors (``einsum("ij,ij->i",
-    a, b)``) in the order it adds a vector's squares (:func:`einsum_middle_last`), and
-    ``np.add.reduce(axis=1)`` over 2 or 3 columns in order: what the compiled leading
-    tip needs to give numpy's bits. Probed once, on random vectors."""
-    if not _products_order:
-        rng = np.random.default_rng(54321)
-        a = rng.standard_normal((4096, 3)) * 10.0 ** rng.integers(-3, 3, (4096, 3))
-        b = rng.standard_normal((4096, 3))
-        p = a * b
-        middle_last = einsum_middle_last()
-        want = (p[:, 0] + p[:, 2]) + p[:, 1] if middle_last else (p[:, 0] + p[:, 1]) + p[:, 2]
-        ok = (middle_last is not None and np.array_equal(np.einsum("ij,ij->i", a, b), want)
-              and np.array_equal(np.einsum("ij,ij->i", a[:, :2], b[:, :2]),
-                                 p[:, 0] + p[:, 1])
-              and np.array_equal(np.add.reduce(a * a, axis=1),
-                                 (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]) + a[:, 2] * a[:, 2])
-              and np.array_equal(np.add.reduce(a[:, :2] * a[:, :2], axis=1),
-                                 a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1]))
-        _products_order.append(bool(ok))
-    return _products_order[0]
+                          np.ascontiguousarray(links, dtype=np.int64), _params(limit2))
 
 
 def leading_tip(x: np.ndarray, links: np.ndarray, region: np.ndarray, polarity: np.ndarray,
                 counter: np.ndarray, width: int, radius: int, piece: np.ndarray,
                 ahead_cos: float) -> np.ndarray:
     """(N,) bool: :func:`plugins.meristem.leading_tip`'s cells, compiled, bit for bit
-    (where :func:`products_in_einsum_order` holds).
 
     Args:
         x: (N, dim) positions. links: (E, 2) int64, any links (those inside
@@ -377,5 +322,4 @@ def leading_tip(x: np.ndarray, links: np.ndarray, region: np.ndarray, polarity: 
                                np.ascontiguousarray(region), np.ascontiguousarray(
                                    polarity, dtype=np.float64),
                                np.ascontiguousarray(counter), int(width), int(radius),
-                               np.ascontiguousarray(piece, dtype=np.int64), float(ahead_cos),
-                               bool(einsum_middle_last()))
+                               np.ascontiguousarray(piece, dtype=np.int64), float(ahead_cos))

@@ -20,6 +20,7 @@ import scipy.sparse as sp
 
 from morphogen import kernels
 from morphogen.delaunay import delaunay_edges
+from morphogen.ordered import sequential_sum, squared_norms
 
 __all__ = ["LinkGraph", "build_graph", "delaunay_edges", "link_gradient", "mean_table",
            "pair_values", "within_cutoff"]
@@ -133,7 +134,7 @@ class LinkGraph:
             vec, r = kernels.link_vectors(x, self.links)
         else:
             vec = self._differences(x)
-            r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+            r = np.sqrt(squared_norms(vec))
         vec.flags.writeable = False
         r.flags.writeable = False
         self._measured = (x.copy(), vec, r)
@@ -165,9 +166,9 @@ class LinkGraph:
             d = d[cells]
         if len(d) == 0:
             return 0.0
-        if relative:  # column sums: faster than d.mean(axis=0) on (N, dim)
-            d -= np.array([d[:, a].sum() for a in range(d.shape[1])]) / len(d)
-        return float(np.sqrt(np.max(np.einsum("ij,ij->i", d, d))))
+        if relative:  # the mean displacement, each column summed in cell order
+            d -= np.array([sequential_sum(d[:, a]) for a in range(d.shape[1])]) / len(d)
+        return float(np.sqrt(np.max(squared_norms(d))))
 
 
 def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.ndarray,
@@ -202,7 +203,7 @@ def within_cutoff(positions: np.ndarray, edges: np.ndarray, cutoff: np.ndarray |
         length = kernels.link_vectors(positions, edges)[1]
     else:
         vec = positions[edges[:, 1]] - positions[edges[:, 0]]
-        length = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+        length = np.sqrt(squared_norms(vec))
     if np.ndim(cutoff) == 0:
         limit = float(cutoff)
     else:

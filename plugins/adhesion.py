@@ -24,6 +24,7 @@ from pydantic import ConfigDict, Field, model_validator
 from morphogen import Behaviour, hookimpl, kernels
 from morphogen.genome import radius_problems
 from morphogen.neighbors import mean_table, pair_values
+from morphogen.ordered import sequential_sum, squared_norms
 from morphogen.strict import StrictModel
 
 PARAMETERS = ("k", "r_e", "r_0", "r_c")
@@ -163,7 +164,7 @@ def potential_energy(ctx) -> float | None:
     if graph.compiled:
         return kernels.spring_energy(r, half_k, r_e, r_0, floor)
     v = half_k * ((np.minimum(r, r_0) - r_e) ** 2 - floor)
-    return float(np.sum(v))
+    return sequential_sum(v)
 
 
 @hookimpl
@@ -322,7 +323,7 @@ def _core_sweeps(x: np.ndarray, pairs: np.ndarray, rc: np.ndarray, sweeps: int,
     at_j, at_i = (j[:, None] * dim + axis).ravel(), (i[:, None] * dim + axis).ravel()
     for done in range(1, sweeps + 1):
         v = x.take(j, axis=0) - x.take(i, axis=0)
-        rr = np.sqrt(np.einsum("ij,ij->i", v, v))
+        rr = np.sqrt(squared_norms(v))
         violated = rr < rc
         if not violated.any():
             return done

@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components, shortest_path
 
 from morphogen import Behaviour, Column, hookimpl, kernels
 from morphogen.neighbors import mean_table, pair_values
+from morphogen.ordered import squared_norms
 from morphogen.rows import any_nonzero
 from morphogen.strict import StrictModel
 
@@ -337,7 +338,7 @@ def _contacts(ctx) -> np.ndarray:
         else:
             v = graph.measure(ctx.positions)[0]  # the same vectors, memoised per positions
             r_0 = pair_values(graph, ctx.module, mean_table(ctx.sa["r_0"]), "r_0")
-            touching = np.einsum("ij,ij->i", v, v) <= np.square(r_0)
+            touching = squared_norms(v) <= np.square(r_0)
         found = memo["contacts"] = (ctx.step, touching)
     return found[1]
 

@@ -15,6 +15,7 @@ from morphogen.plugins.division_fields import TipDivision
 from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, hookimpl, kernels
+from morphogen.ordered import row_dots, squared_norms
 from morphogen.rows import any_nonzero
 
 
@@ -42,7 +43,7 @@ def compute_fields(ctx) -> None:
         pieces, inner = _region_links(ctx, index, region)
         polarity = field.polarity
         leading = polarity is not None and polarity.leading
-        if leading and ctx.graph.compiled and kernels.products_in_einsum_order():
+        if leading and ctx.graph.compiled:
             tip = kernels.leading_tip(ctx.positions, inner, region, ctx.column("polarity"),
                                       ctx.column(field.column), field.width, polarity.radius,
                                       pieces, AHEAD_COS)
@@ -135,10 +136,9 @@ def leading_tip(positions: np.ndarray, links: np.ndarray, region: np.ndarray,
     inside = region[i] & region[j]
     i, j = i[inside], j[inside]
     d = positions.take(j, axis=0) - positions.take(i, axis=0)
-    # |d| + 1e-12 as np.linalg.norm(d, axis=1) computes it, without its overhead
-    ahead = AHEAD_COS * (np.sqrt(np.add.reduce(d * d, axis=1)) + 1e-12)
+    ahead = AHEAD_COS * (np.sqrt(squared_norms(d)) + 1e-12)
     blocked = np.zeros(len(region), dtype=bool)
-    blocked[i[np.einsum("ij,ij->i", d, polarity.take(i, axis=0)) > ahead]] = True
-    blocked[j[np.einsum("ij,ij->i", -d, polarity.take(j, axis=0)) > ahead]] = True
+    blocked[i[row_dots(d, polarity.take(i, axis=0)) > ahead]] = True
+    blocked[j[row_dots(-d, polarity.take(j, axis=0)) > ahead]] = True
     face = region & any_nonzero(polarity) & ~blocked
     return widen(tip_cells(counter, face, width, piece), np.stack([i, j], axis=1), face, radius)

@@ -7,6 +7,7 @@ import pytest
 
 import morphogen
 from morphogen import kernels
+from morphogen.ordered import sequential_sum
 
 SA = {"d": 1.4, "r_c": 0.6, "r_e": 1.0, "r_0": 1.15, "p": 0.0, "delta": 0.5}
 
@@ -91,11 +92,12 @@ def test_compiled_core_projection_is_the_numpy_one(dim, monkeypatch):
 @pytest.mark.skipif(not kernels.exact_available(), reason="numba not installed")
 @pytest.mark.parametrize("n_links", [0, 5, 8, 100, 128, 129, 1000, 65_537])
 def test_compiled_spring_energy_is_numpys_sum(n_links):
-    """The energy guard's sum: the compiled loop adds as np.sum does (pairwise)."""
+    """The energy guard's sum: the compiled loop adds as the numpy path does, in link
+    order."""
     rng = np.random.default_rng(n_links)
     r = rng.uniform(0.5, 1.3, n_links)
     for half_k, r_e, r_0, floor in [(0.5, 1.0, 1.15, 0.0225),
                                     (rng.uniform(0.2, 1, n_links), rng.uniform(0.9, 1.1, n_links),
                                      1.15, rng.uniform(0, 0.05, n_links))]:
-        numpy_sum = float(np.sum(half_k * ((np.minimum(r, r_0) - r_e) ** 2 - floor)))
+        numpy_sum = sequential_sum(half_k * ((np.minimum(r, r_0) - r_e) ** 2 - floor))
         assert kernels.spring_energy(r, half_k, r_e, r_0, floor) == numpy_sum

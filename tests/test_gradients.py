@@ -12,6 +12,7 @@ from scipy.spatial.distance import pdist
 import morphogen
 from morphogen import kernels
 from morphogen.neighbors import build_graph
+from morphogen.ordered import squared_norms
 from morphogen.scheduler import Simulation
 from morphogen.testing import small_genome
 
@@ -279,13 +280,13 @@ def test_compiled_counters_equal_the_numpy_step(case):
 @needs_numba
 @pytest.mark.parametrize("dim", [2, 3])
 def test_compiled_contacts_equal_the_numpy_test(dim):
-    """kernels.contacts: einsum's squared lengths against r_0², bit for bit, also for
-    links within one rounding of their r_0."""
+    """kernels.contacts: the squared lengths (in column order) against r_0², bit for bit,
+    also for links within one rounding of their r_0."""
     rng = np.random.default_rng(dim)
     x = rng.uniform(0, 4, (150, dim))
     graph = build_graph(x, 1.6, np.zeros(150, np.int16), 0)
     v = x[graph.links[:, 1]] - x[graph.links[:, 0]]
-    squares = np.einsum("ij,ij->i", v, v)
+    squares = squared_norms(v)
     for limit2 in (np.sort(squares)[len(squares) // 2], squares.copy(),
                    np.nextafter(squares, 0), rng.uniform(0.5, 2.5, len(squares))):
         want = squares <= limit2

@@ -321,8 +321,8 @@ def test_legs_headed_from_the_body_axes_start_at_one_tilt():
     assert spread["axes"] < 10.0 < 15.0 < spread["gradient"], spread
 
 
-@pytest.mark.skipif(not kernels.exact_available() or not kernels.products_in_einsum_order(),
-                    reason="numba not installed, or numpy's order of sums not followed")
+@pytest.mark.skipif(not kernels.exact_available(),
+                    reason="numba not installed")
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("seed", range(3))
 def test_the_compiled_leading_tip_is_the_numpy_one(dim, seed):

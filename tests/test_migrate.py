@@ -1,9 +1,14 @@
 """Version-1 genomes migrate to version 2 and grow, and behave, as they did.
 
 ``tests/data/v1`` holds every shipped genome of commits a47c1cc and a7c946b, as
-they were; ``tests/golden/v1_genomes.json`` their embryo digests (seed 0) and, for
-the quadrupeds, their 2 s floor walks, computed by the code of the commit before
-version 2 (fdacf7d) from the version-1 files themselves.
+they were; ``tests/golden/v1_genomes.json`` their embryos' cell counts, types and
+digests (seed 0) and, for the quadrupeds, their 2 s floor walks, computed by the
+code of the commit before version 2 (fdacf7d) from the version-1 files themselves.
+
+The commit that fixed the order of the kernels' sums (morphogen/ordered.py)
+moved the cells by roundings: every migrated genome still grows fdacf7d's cell
+counts and types, checked here; its digest and walk since then are each entry's
+``now`` (``tools/golden.py --v1 --update``).
 """
 
 from __future__ import annotations
@@ -56,10 +61,11 @@ def test_a_migrated_genome_grows_the_embryo_its_version_1_grew(stems):
             dataclasses.replace(embryo, genome=genome)
         entry = embryo_entry(embryo)
         stored = STORED[stem]["0"]
-        assert {k: entry[k] for k in ("digest", "cells", "types")} == \
-            {k: stored[k] for k in ("digest", "cells", "types")}, stem
+        assert {k: entry[k] for k in ("cells", "types")} == \
+            {k: stored[k] for k in ("cells", "types")}, stem
+        assert entry["digest"] == stored["now"]["digest"], stem
         if "behaviour" in stored:
-            assert behaviour_entry(embryo) == stored["behaviour"], stem
+            assert behaviour_entry(embryo) == stored["now"]["behaviour"], stem
 
 
 def test_the_migrated_text_validates_and_says_where_it_came_from(tmp_path):

@@ -15,6 +15,7 @@ from scipy.spatial import Delaunay
 
 from morphogen import kernels
 from morphogen.neighbors import build_graph, delaunay_edges
+from morphogen.ordered import sequential_sum, squared_norms
 from morphogen.scheduler import Simulation
 from morphogen.testing import small_genome
 
@@ -148,7 +149,7 @@ def test_measure_is_memoised_by_value_and_never_stale():
         vec2, r2 = graph.measure(positions)
         np.testing.assert_array_equal(vec2, positions[graph.links[:, 1]] -
                                       positions[graph.links[:, 0]])
-        np.testing.assert_array_equal(r2, np.sqrt(np.einsum("ij,ij->i", vec2, vec2)))
+        np.testing.assert_array_equal(r2, np.sqrt(squared_norms(vec2)))
     y[5, 0] += 1.0
     assert not np.array_equal(graph.measure(y)[1], r2)
     np.testing.assert_array_equal(graph.measure(x)[1], r)
@@ -201,10 +202,10 @@ def test_compiled_kernels_agree_with_numpy(dim, per_link):
     else:
         k, r_e, r_0 = 1.0, 1.0, 1.15
     vec = np.asarray(graph.gather @ x)
-    r = np.sqrt(np.einsum("ij,ij->i", vec, vec))
+    r = np.sqrt(squared_norms(vec))
     vec_c, r_c = kernels.link_vectors(x, graph.links)
     np.testing.assert_array_equal(vec_c, vec)
-    np.testing.assert_array_equal(r_c, r)  # einsum's order of the squares, probed
+    np.testing.assert_array_equal(r_c, r)  # the squares added in column order
     f = _numpy_forces(graph, vec, r, k, r_e, r_0)
     f_c = kernels.spring_forces(vec_c, r_c, graph.links, graph.n_cells, k, r_e, r_0)
     np.testing.assert_array_equal(f_c, f)
@@ -212,8 +213,8 @@ def test_compiled_kernels_agree_with_numpy(dim, per_link):
 
 def _numpy_relative_move(x: np.ndarray, reference: np.ndarray) -> float:
     d = x - reference
-    d -= np.array([d[:, a].sum() for a in range(d.shape[1])]) / len(d)
-    return float(np.sqrt(np.max(np.einsum("ij,ij->i", d, d))))
+    d -= np.array([sequential_sum(d[:, a]) for a in range(d.shape[1])]) / len(d)
+    return float(np.sqrt(np.max(squared_norms(d))))
 
 
 @needs_numba

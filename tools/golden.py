@@ -2,9 +2,14 @@
 
     .venv/bin/python tools/golden.py            # check: exit 1 and what changed, if anything
     .venv/bin/python tools/golden.py --update   # grow everything again and store it
+    .venv/bin/python tools/golden.py --v1 --update   # the migrated version-1 genomes' "now"
 
 A commit that changes an embryo or the quadruped's walk runs ``--update`` and
-says in its message why the digests changed.
+says in its message why the digests changed. ``--v1`` grows the version-1
+genomes of ``tests/data/v1``, migrated, and stores their digest (and the
+quadrupeds' 2 s walks) under ``now`` in ``tests/golden/v1_genomes.json``, beside
+the reference fdacf7d's code grew from the version-1 files (whose cell counts
+and types tests/test_migrate.py still checks).
 """
 
 from __future__ import annotations
@@ -31,11 +36,50 @@ def one(job: tuple[str, Path, int]) -> tuple[str, int, dict[str, Any], dict[str,
     return name, seed, golden.embryo_entry(embryo), walk
 
 
+V1_FILE = "v1_genomes.json"
+
+
+def one_v1(job: tuple[Path, bool]) -> tuple[str, dict[str, Any]]:
+    """A version-1 genome file migrated and grown at seed 0: its digest (and, with
+    ``job[1]``, its walk)."""
+    import yaml
+
+    from morphogen.migrate import migrate
+
+    path, walks = job
+    embryo = golden.grow(migrate(yaml.safe_load(path.read_text()), where=str(path)), 0)
+    now: dict[str, Any] = {"digest": golden.embryo_entry(embryo)["digest"]}
+    if walks:
+        now["behaviour"] = golden.behaviour_entry(embryo)
+    return path.stem, now
+
+
+def v1_main(update: bool, jobs: int) -> int:
+    """``--v1``: check (or with ``update`` store) the migrated version-1 genomes' "now"."""
+    stored = golden.read(FOLDER, V1_FILE)
+    paths = sorted((ROOT / "tests" / "data" / "v1").glob("*.yaml"))
+    with ProcessPoolExecutor(jobs) as pool:
+        grown = dict(pool.map(one_v1, [(p, "behaviour" in stored[p.stem]["0"]) for p in paths]))
+    if update:
+        for stem, now in grown.items():
+            stored[stem]["0"]["now"] = now
+        print(f"wrote {golden.write(FOLDER, V1_FILE, stored)}")
+        return 0
+    changed = [stem for stem, now in grown.items() if stored[stem]["0"].get("now") != now]
+    print("\n".join(f"{stem}: changed" for stem in changed) if changed
+          else f"unchanged: {len(grown)} version-1 genomes")
+    return 1 if changed else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--update", action="store_true", help="store what grows now")
+    parser.add_argument("--v1", action="store_true",
+                        help="the migrated version-1 genomes of tests/data/v1 instead")
     parser.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
     args = parser.parse_args(argv)
+    if args.v1:
+        return v1_main(args.update, args.jobs)
     jobs = [(g.name, g.path, s) for g in shipped_genomes() for s in golden.SEEDS]
     embryos: dict[str, dict[str, Any]] = {}
     walks: dict[str, Any] = {}
