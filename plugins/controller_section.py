@@ -1,7 +1,9 @@
 """The genome's ``controller`` section (see :mod:`morphogen.physics.controller_settings`).
 
 Like ``physics``, a section of the genome with no hooks of development: it is
-read by the controllers of the physical phase. Its one check ties it to the
+read by the controllers of the physical phase. Its ``legs`` and ``hooves`` take
+the built-in kinds and those the installed physics plugins register
+(``ControllerKind.part``, the ``controller_kinds`` hook). Its one check ties it to the
 other sections: ratchet hooves need a hoof rigid with its leg.
 """
 
@@ -10,12 +12,15 @@ from __future__ import annotations
 from typing import Any
 
 from morphogen import Behaviour, hookimpl
-from morphogen.physics.controller_settings import ControllerSettings
+from morphogen.physics.controller_settings import controller_settings_model
 
 
 @hookimpl
 def declare_behaviour() -> Behaviour:
-    return Behaviour(name="controller", params=ControllerSettings, scope="section",
+    from morphogen.physics.registry import physics_registry
+
+    params = controller_settings_model(physics_registry().genome_variants())
+    return Behaviour(name="controller", params=params, scope="section",
                      default=True, description="What decides the muscles and contacts from "
                      "time and sensors, every frame: the gait, how the legs read it, the "
                      "hooves' contact rule.")

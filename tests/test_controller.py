@@ -10,14 +10,20 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import json
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
+import yaml
+from pydantic import Field
 
 pytest.importorskip("pybullet")
 
 import morphogen
+from morphogen.errors import GenomeError, PluginError
+from morphogen.genome import genome_schema, load_genome
 from morphogen.physics import PhysicsSettings, behave
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.controller import (
@@ -30,7 +36,7 @@ from morphogen.physics.controller import (
     build_controllers,
     chosen_controllers,
 )
-from morphogen.physics.controller_settings import ControllerSettings
+from morphogen.physics.controller_settings import Clock, ControllerSettings
 from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
 from morphogen.physics.legs import find_legs
@@ -38,6 +44,8 @@ from morphogen.physics.plan import make_plan
 from morphogen.physics.reflex import LoadFeedback
 from morphogen.physics.sensing import BodySensing, controller_context
 from morphogen.physics.testing import quadruped
+from morphogen.pipeline import with_overrides
+from morphogen.strict import StrictModel
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOD = PhysicsSettings(horseshoe=2.0, placement="upright")
@@ -277,3 +285,92 @@ def test_the_backend_holds_no_controller_logic():
     decided = {"hoof_grip", "hoof_glide", "ratchet", "load_feedback", "schedules",
                "activation", "grip", "glide", "gain", "ramp", "forward"}
     assert not names & decided, f"bullet.py reads {sorted(names & decided)}"
+
+
+# --- a controller that is a genome variant ----------------------------------------------
+
+class SteadyLegs(StrictModel):
+    """The parameters of the ``steady`` legs: every muscle group held at ``level``."""
+
+    kind: Literal["steady"]
+    level: float = Field(default=0.5, ge=0, le=1)
+
+
+class SteadyPlugin:
+    """An installed physics plugin whose ``steady`` legs are a variant of the genome's
+    ``controller.legs``; ``built`` records the parameters each run's controller got."""
+
+    def __init__(self) -> None:
+        self.built: list[float] = []
+
+    @morphogen.hookimpl
+    def controller_kinds(self):
+        def build(context):
+            level = context.controller.legs.level
+            self.built.append(level)
+            return Fixed(np.full(context.groups, level))
+
+        return [ControllerKind("steady", build, "every group held at one level",
+                               part="legs", params=SteadyLegs)]
+
+
+@pytest.fixture
+def installed(monkeypatch):
+    """SteadyPlugin installed (as if by the entry point group morphogen.physics)."""
+    from morphogen.physics import registry
+
+    plugin = SteadyPlugin()
+    real = registry.load_entry_points
+    monkeypatch.setattr(registry, "load_entry_points", lambda group: [
+        *real(group), *([(plugin, "entry point test")] if group == "morphogen.physics"
+                        else [])])
+    registry.physics_registry.cache_clear()
+    yield plugin
+    registry.physics_registry.cache_clear()
+
+
+def _with_legs(legs: dict) -> dict:
+    genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    genome.setdefault("controller", {})["legs"] = legs
+    return genome
+
+
+def test_an_installed_controller_is_a_genome_variant_that_sweeps_can_vary(installed):
+    data = _with_legs({"kind": "steady", "level": 0.3})
+    genome = load_genome(data)
+    assert genome.controller.legs.level == 0.3
+    assert chosen_controllers(genome.controller) == ("steady",)
+    varied = load_genome(with_overrides(data, ["controller.legs.level=0.7"]))
+    assert varied.controller.legs.level == 0.7
+    with pytest.raises(GenomeError, match=r"controller\.legs"):
+        load_genome(_with_legs({"kind": "steady", "level": 2.0}))
+    schema = json.dumps(genome_schema())
+    assert '"steady"' in schema
+    result = behave(quadruped(), "floor", seconds=0.3, seed=2, controller=varied.controller)
+    assert installed.built == [0.7]
+    held = behave(quadruped(), "floor", seconds=0.3, seed=2, controllers=["steady"],
+                  controller=varied.controller)
+    np.testing.assert_array_equal(result.com, held.com)
+
+
+def test_without_the_plugin_the_kind_is_unknown():
+    with pytest.raises(GenomeError, match="steady"):
+        load_genome(_with_legs({"kind": "steady"}))
+
+
+@pytest.mark.parametrize("kind, message", [
+    (ControllerKind("loose", lambda c: None, part="legs"), "needs part 'legs' or 'hooves'"),
+    (ControllerKind("odd", lambda c: None, part="legs", params=SteadyLegs),
+     r"kind: Literal\['odd'\]"),
+    (ControllerKind("clock", lambda c: None, part="legs", params=Clock), "built-in kind"),
+])
+def test_a_variant_that_does_not_fit_is_refused(kind, message):
+    from morphogen.physics.registry import PhysicsRegistry
+
+    class Offers:
+        @morphogen.hookimpl
+        def controller_kinds(self):
+            return [kind]
+
+    with pytest.raises(PluginError, match=message):
+        PhysicsRegistry([Offers()])

@@ -27,9 +27,10 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
+from pydantic import BaseModel
 
 from morphogen.physics.body import PhysicalBody
 from morphogen.physics.controller_settings import ControllerSettings
@@ -204,11 +205,19 @@ class ControllerKind:
         name: how ``behave(..., controllers=[...])`` names it.
         build: ``build(context) -> Controller``, once per behaviour run.
         description: one line.
+        part: ``"legs"`` or ``"hooves"``: the controller is a variant of that part of
+            the genome's controller section, chosen by ``kind: <name>`` there, its
+            parameters ``params``; None: it runs only when named.
+        params: the variant's parameters, a pydantic model with a field
+            ``kind: Literal["<name>"]`` (the genome's values reach ``build`` as
+            ``context.controller.legs`` or ``.hooves``); with ``part`` only.
     """
 
     name: str
     build: Callable[[ControllerContext], Controller]
     description: str = ""
+    part: Literal["legs", "hooves"] | None = None
+    params: type[BaseModel] | None = None
 
 
 class ControllerStack:
@@ -261,16 +270,17 @@ def chosen_controllers(controller: ControllerSettings, muscles: bool = True
                        ) -> tuple[str, ...]:
     """The built-in controllers a genome's controller section asks for.
 
-    ``gait`` (legs of kind clock: the open-loop gait) or ``load_feedback``
-    (each leg's clock slowed by its load); then ``ratchet`` for ratchet
-    hooves. ``muscles`` False leaves the muscle controller out (relaxed
-    muscles).
+    ``gait`` (legs of kind clock: the open-loop gait), ``load_feedback``
+    (each leg's clock slowed by its load) or the controller a plugin registers
+    under the legs' kind; then the hooves' kind's (``ratchet``, or a plugin's)
+    unless they are plain. ``muscles`` False leaves the legs' controller out
+    (relaxed muscles).
     """
     names = []
     if muscles:
         names.append({"clock": "gait"}.get(controller.legs.kind, controller.legs.kind))
-    if controller.ratchet is not None:
-        names.append("ratchet")
+    if controller.hooves.kind != "plain":
+        names.append(controller.hooves.kind)
     return tuple(names)
 
 

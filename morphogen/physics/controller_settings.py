@@ -16,9 +16,12 @@ Three parts, each read every frame by the controllers of
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import functools
+import operator
+import typing
+from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import BaseModel, Field, create_model
 
 from morphogen.strict import StrictModel
 
@@ -111,3 +114,42 @@ class ControllerSettings(StrictModel):
     def ratchet(self) -> RatchetHooves | None:
         """The ratchet hooves' parameters, None for plain hooves."""
         return self.hooves if isinstance(self.hooves, RatchetHooves) else None
+
+
+#: The built-in variants of each part of the section (the first its default), and what
+#: each part is.
+BUILT_IN_VARIANTS: dict[str, tuple[tuple[type[StrictModel], ...], str]] = {
+    "legs": ((Clock, LoadFeedbackLegs), "How each leg reads its gait"),
+    "hooves": ((PlainHooves, RatchetHooves), "The hooves' contact rule")}
+
+
+def _default(model: type[StrictModel]) -> Any:
+    return lambda: model.model_validate({"kind": variant_kind(model)})
+
+
+def variant_kind(model: type[BaseModel]) -> str:
+    """The ``kind`` literal of a variant's model (``Clock`` -> ``"clock"``)."""
+    return str(typing.get_args(model.model_fields["kind"].annotation)[0])
+
+
+@functools.cache
+def controller_settings_model(variants: tuple[tuple[str, type[BaseModel]], ...] = ()
+                              ) -> type[ControllerSettings]:
+    """The controller section whose ``legs`` and ``hooves`` also take the plugins'
+    variants: ``variants`` are (part, params) pairs, part ``"legs"`` or ``"hooves"``
+    and params a model with a ``kind`` literal (``ControllerKind.params``). Without
+    any, :class:`ControllerSettings` itself."""
+    if not variants:
+        return ControllerSettings
+    fields: dict[str, Any] = {}
+    for part, (models, what) in BUILT_IN_VARIANTS.items():
+        extra = tuple(params for where, params in variants if where == part)
+        if not extra:
+            continue
+        every: tuple[type[BaseModel], ...] = (*models, *extra)
+        union: Any = functools.reduce(operator.or_, every)
+        kinds = ", ".join(variant_kind(m) for m in every)
+        fields[part] = (Annotated[union, Field(discriminator="kind")],
+                        Field(default_factory=_default(models[0]),
+                              description=f"{what} (kind: {kinds})."))
+    return create_model("ControllerSettings", __base__=ControllerSettings, **fields)

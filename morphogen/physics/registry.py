@@ -9,6 +9,7 @@ script's own controller).
 from __future__ import annotations
 
 import functools
+import typing
 from collections.abc import Sequence
 from typing import Any
 
@@ -59,7 +60,14 @@ class PhysicsRegistry:
                 if kind.name in self.controllers:
                     raise PluginError(f"two physics plugins declare the controller "
                                       f"{kind.name!r}")
+                _check_variant(kind)
                 self.controllers[kind.name] = kind
+
+    def genome_variants(self) -> tuple[tuple[str, Any], ...]:
+        """(part, params) of every controller that is a genome variant, in registration
+        order (see :class:`ControllerKind`)."""
+        return tuple((k.part, k.params) for k in self.controllers.values()
+                     if k.part is not None)
 
     def tissues(self, embryo: Any, genome: Any) -> Any:
         """The first plugin's :class:`~morphogen.physics.compile.Tissues` of ``embryo``
@@ -77,6 +85,27 @@ class PhysicsRegistry:
         except KeyError:
             raise ValueError(f"controller {name!r}: not a controller (known: "
                              f"{', '.join(sorted(self.controllers))})") from None
+
+
+#: The kinds of the built-in variants of the controller section, which no plugin may take.
+BUILT_IN_KINDS = {"legs": ("clock", "load_feedback"), "hooves": ("plain", "ratchet")}
+
+
+def _check_variant(kind: ControllerKind) -> None:
+    """Refuse a genome variant whose part, params or kind literal do not fit."""
+    if kind.part is None and kind.params is None:
+        return
+    where = f"controller {kind.name!r}"
+    if kind.part not in BUILT_IN_KINDS or kind.params is None:
+        raise PluginError(f"{where}: a genome variant needs part 'legs' or 'hooves' and "
+                          f"params (got part {kind.part!r}, params {kind.params!r})")
+    field = getattr(kind.params, "model_fields", {}).get("kind")
+    if field is None or typing.get_args(field.annotation) != (kind.name,):
+        raise PluginError(f"{where}: its params model needs a field kind: "
+                          f"Literal[{kind.name!r}]")
+    if kind.name in BUILT_IN_KINDS[kind.part]:
+        raise PluginError(f"{where}: {kind.name!r} is a built-in kind of "
+                          f"controller.{kind.part}")
 
 
 @functools.cache
