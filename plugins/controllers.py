@@ -17,7 +17,6 @@ A genome's controller section chooses among them
 from __future__ import annotations
 
 from morphogen.hookspecs import hookimpl
-from morphogen.physics.adaptation import JuvenileAdaptation
 from morphogen.physics.controller import ControllerKind
 from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
@@ -30,7 +29,5 @@ def controller_kinds() -> list[ControllerKind]:
                            "time t (the open-loop gait)"),
             ControllerKind("load_feedback", LoadFeedback, "each leg's schedules on its own "
                            "clock, slowed while the leg bears weight"),
-            ControllerKind("adaptive", JuvenileAdaptation, "each leg tunes its own phase "
-                           "in the walk's first periods, from its own push"),
             ControllerKind("ratchet", Ratchet, "hooves grip sliding backwards and glide "
                            "ahead")]

@@ -25,7 +25,6 @@ import morphogen
 from morphogen.errors import GenomeError, PluginError
 from morphogen.genome import genome_schema, load_genome
 from morphogen.physics import PhysicsSettings, behave
-from morphogen.physics.adaptation import JuvenileAdaptation
 from morphogen.physics.body import MuscleSchedule
 from morphogen.physics.controller import (
     SENSORS,
@@ -42,7 +41,7 @@ from morphogen.physics.gait import GaitClock
 from morphogen.physics.hooves import Ratchet
 from morphogen.physics.legs import find_legs
 from morphogen.physics.plan import make_plan
-from morphogen.physics.reflex import LoadFeedback, leg_activations
+from morphogen.physics.reflex import LoadFeedback
 from morphogen.physics.sensing import BodySensing, controller_context
 from morphogen.physics.testing import quadruped
 from morphogen.pipeline import with_overrides
@@ -117,40 +116,6 @@ def test_without_gain_load_feedback_is_the_open_loop_gait():
     for t in (0.0, 0.7, 1.9):
         sensors = Sensors.given(t)   # no load read: none given
         assert plain.act(sensors).activation.tolist() == gait.act(sensors).activation.tolist()
-
-
-def test_juvenile_adaptation_keeps_each_leg_s_best_pushing_offset():
-    """Each leg tries offsets 0, −δ, +δ for two periods each and keeps the one under
-    which its own load times its backward swing was largest; a leg whose angle is not
-    measured keeps 0; then the schedules are read at t + offset · period."""
-    schedules = tuple(MuscleSchedule(1.0, 0.25, 0.3, 0.5) for _ in range(8))
-    body = quadruped(schedules=schedules)
-    legs = find_legs(body)
-    settings = PhysicsSettings()
-    adaptive = ControllerSettings.model_validate(
-        {"legs": {"kind": "adaptive", "step": 0.1, "trial_periods": 2, "rounds": 1}})
-    context = _context(settings, body, controller=adaptive)
-    controller = JuvenileAdaptation(context)
-    share = context.weight / legs.count
-    # per leg, its angle's change per frame in the trials of offsets 0, −δ, +δ
-    swing = np.array([[-1.0, -3.0, -2.0], [-1.0, -2.0, -3.0], [-3.0, -1.0, -2.0],
-                      [-1.0, -1.0, -1.0]]) * 1e-3
-    angle = np.zeros(4)
-    frames = controller.trials * controller.trial_frames
-    assert frames == 3 * 2 * round(1.0 / settings.dt)
-    for f in range(frames):
-        angle = angle + swing[:, f // controller.trial_frames]
-        seen = np.where(np.arange(4) == 3, np.nan, angle)
-        controller.act(Sensors.given(f * settings.dt, leg_load=np.full(4, share),
-                                     joint_angle=seen))
-    assert not controller.adapting
-    assert controller.offset == pytest.approx([-0.1, 0.1, 0.0, 0.0])
-    t = 7.3
-    got = controller.act(Sensors.given(t)).activation
-    want = leg_activations(schedules, adaptive.gait.ramp, legs,
-                           t + controller.offset * legs.period, t)
-    assert got.tolist() == want.tolist()
-    assert chosen_controllers(adaptive) == ("adaptive",)
 
 
 def test_the_genome_s_controller_section_chooses_the_built_in_controllers():

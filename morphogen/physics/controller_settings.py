@@ -77,20 +77,6 @@ class LoadFeedbackLegs(StrictModel):
                         "slows by σ·(its load share)·cos(phase from its power stroke).")
 
 
-class AdaptiveLegs(StrictModel):
-    """Juvenile adaptation (:mod:`morphogen.physics.adaptation`): in the walk's first
-    3 · ``trial_periods`` · ``rounds`` periods each leg tries phase offsets of its
-    groups and keeps the one under which it pushed best, from its own load and joint
-    angle."""
-
-    kind: Literal["adaptive"] = Field(description="Legs that tune their own phase.")
-    step: float = Field(default=0.1, gt=0, le=0.5, description="Offset δ tried either "
-                        "side of a leg's current one, fraction of the period.")
-    trial_periods: int = Field(default=2, ge=2, le=8, description="Periods per trial; "
-                               "the last one is scored.")
-    rounds: int = Field(default=2, ge=1, le=8, description="Rounds of three trials.")
-
-
 class PlainHooves(StrictModel):
     """Hooves with the friction of the physics section (``hoof_friction``)."""
 
@@ -109,7 +95,7 @@ class RatchetHooves(StrictModel):
                          "while the hoof slides ahead or stands.")
 
 
-Legs = Annotated[Clock | LoadFeedbackLegs | AdaptiveLegs, Field(discriminator="kind")]
+Legs = Annotated[Clock | LoadFeedbackLegs, Field(discriminator="kind")]
 Hooves = Annotated[PlainHooves | RatchetHooves, Field(discriminator="kind")]
 
 
@@ -120,7 +106,7 @@ class ControllerSettings(StrictModel):
                        "contracts.")
     legs: Legs = Field(default_factory=lambda: Clock(kind="clock"),
                        description="How each leg reads its gait (kind: clock, "
-                       "load_feedback, adaptive).")
+                       "load_feedback).")
     hooves: Hooves = Field(default_factory=lambda: PlainHooves(kind="plain"),
                            description="The hooves' contact rule (kind: plain, ratchet).")
 
@@ -133,7 +119,7 @@ class ControllerSettings(StrictModel):
 #: The built-in variants of each part of the section (the first its default), and what
 #: each part is.
 BUILT_IN_VARIANTS: dict[str, tuple[tuple[type[StrictModel], ...], str]] = {
-    "legs": ((Clock, LoadFeedbackLegs, AdaptiveLegs), "How each leg reads its gait"),
+    "legs": ((Clock, LoadFeedbackLegs), "How each leg reads its gait"),
     "hooves": ((PlainHooves, RatchetHooves), "The hooves' contact rule")}
 
 
