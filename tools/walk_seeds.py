@@ -78,12 +78,14 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, A
             **stand_and_walk(embryo, behave_seed)}
 
 
-def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None) -> dict[str, Any]:
+def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None,
+                   results: dict[str, Any] | None = None) -> dict[str, Any]:
     """The born embryo (or its compiled body) 2 s on the floor with relaxed muscles
     (does it stand?), then 10 s of its gait (does it walk?): the criteria of the module
     docstring, which are the ``stands`` (on hooves) and ``walks`` expectation kinds with
     their defaults. ``settings``: the physics settings (default: the embryo genome's).
-    An embryo behaves as ``morphogen run`` lets it (:func:`morphogen.pipeline.behave`)."""
+    An embryo behaves as ``morphogen run`` lets it (:func:`morphogen.pipeline.behave`).
+    ``results``: a dict that receives the two runs' BehaviourResults (``stand``, ``walk``)."""
     from morphogen.plugins.physics_settings import (
         StandsCheck,
         WalksCheck,
@@ -97,10 +99,13 @@ def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None) -> dict[
 
     behave = behave_body if isinstance(embryo, PhysicalBody) else pipeline.behave
     stands, walks = StandsCheck(kind="stands", resting_on="hoof"), WalksCheck(kind="walks")
-    stand = behave(embryo, "floor", seconds=stands.seconds, seed=behave_seed,
-                   settings=settings, muscles=False).metrics
-    walk = behave(embryo, walks.scene, seconds=walks.seconds, seed=behave_seed,
-                  settings=settings).metrics
+    runs = {"stand": behave(embryo, "floor", seconds=stands.seconds, seed=behave_seed,
+                            settings=settings, muscles=False),
+            "walk": behave(embryo, walks.scene, seconds=walks.seconds, seed=behave_seed,
+                           settings=settings)}
+    if results is not None:
+        results.update(runs)
+    stand, walk = runs["stand"].metrics, runs["walk"].metrics
     stood, walked = stand_verdict(stand, stands), walk_verdict(walk, walks)
     return {
         "stand_height": stood.value, "rests_on": stand["placement"].get("face_tissues", []),
