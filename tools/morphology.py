@@ -29,7 +29,6 @@ walk's distance. ``--seeds``, ``--split``, ``--set``, ``--behave-seed`` and
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
@@ -37,17 +36,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from walk_seeds import apply_override, seed_list, stand_and_walk
+from walk_seeds import seed_parser, seeds_and_genome, stand_and_walk
 
-from morphogen.errors import UsageError
 from morphogen.physics.body import BONE, HOOF, JOINT, MUSCLE, PhysicalBody
 from morphogen.physics.legs import Legs, find_legs
-from morphogen.protocol import split_seeds
 
 #: A cell touches the floor when its lowest point is within this fraction of its
 #: radius of the floor.
@@ -303,28 +299,9 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--genome", default="genomes/quadruped.yaml")
-    which = parser.add_mutually_exclusive_group()
-    which.add_argument("--seeds", default=None, help="e.g. 0-15 or 0,3,5 (default 0-15)")
-    which.add_argument("--split", default=None, metavar="NAME",
-                       help="the seeds of a split of the protocol: train, validate, or "
-                       "joined by + (train+validate)")
-    parser.add_argument("--behave-seed", type=int, default=0)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--out", type=Path, default=Path("out/morphology"))
-    parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
+    parser = seed_parser(__doc__.splitlines()[0], "out/morphology")
     args = parser.parse_args(argv)
-    try:
-        seeds = split_seeds(args.split) if args.split else seed_list(args.seeds or "0-15")
-        with open(args.genome) as f:
-            genome = yaml.safe_load(f)
-        for assignment in args.set:
-            genome = apply_override(genome, assignment)
-    except (ValueError, OSError, UsageError, yaml.YAMLError) as exc:
-        parser.error(str(exc))
-    if args.jobs < 1:
-        parser.error(f"--jobs {args.jobs}: expected at least 1")
+    seeds, genome = seeds_and_genome(parser, args)
     from concurrent.futures import ProcessPoolExecutor
 
     rows = []

@@ -116,8 +116,10 @@ def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None,
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def seed_parser(description: str, out: str) -> argparse.ArgumentParser:
+    """The arguments of a tool that grows a genome over development seeds: --genome,
+    --seeds or --split, --behave-seed, --set, --out (default ``out``), --jobs."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--genome", default="genomes/quadruped.yaml")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--seeds", default=None, help="e.g. 0-15 or 0,3,5 (default 0-15)")
@@ -126,20 +128,33 @@ def main(argv: list[str] | None = None) -> int:
                        "or joined by + (train+validate)")
     parser.add_argument("--behave-seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--out", type=Path, default=Path("out/walk_seeds"))
+    parser.add_argument("--out", type=Path, default=Path(out))
     parser.add_argument("--jobs", type=int, default=1, help="seeds run at once (processes)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def seeds_and_genome(parser: argparse.ArgumentParser, args: argparse.Namespace
+                     ) -> tuple[list[int], dict[str, Any]]:
+    """The seeds and the genome (its file with each --set applied) that ``args`` name;
+    a bad one exits 2 through ``parser``."""
     try:
         seeds = split_seeds(args.split) if args.split else seed_list(args.seeds or "0-15")
         with open(args.genome) as f:
             genome = yaml.safe_load(f)
         for assignment in args.set:
             genome = apply_override(genome, assignment)
-    except (ValueError, OSError, UsageError) as exc:
+    except (ValueError, OSError, UsageError, yaml.YAMLError) as exc:
         parser.error(str(exc))
-    rows = []
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: expected at least 1")
+    return seeds, genome
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = seed_parser(__doc__.splitlines()[0], "out/walk_seeds")
+    args = parser.parse_args(argv)
+    seeds, genome = seeds_and_genome(parser, args)
+    rows = []
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(args.jobs) as pool:
