@@ -8,6 +8,12 @@ Public API::
     trial = morphogen.trial(genome, seed=1, scene="floor", seconds=10)  # both, no files
     result = morphogen.run(morphogen.RunRequest("blob", out=Path("out/blob")))  # the CLI
     morphogen.show(embryo)                 # in a notebook: Rerun's viewer (extra notebook)
+
+    from morphogen import engine           # a run as a Model and a Data
+    model = morphogen.compile_model(genome)
+    data = morphogen.new_data(model, seed=1)
+    engine.start(model, data)
+    reason = engine.step(model, data)      # one step; '' while development goes on
 """
 
 from morphogen.behaviour import Behaviour, Column, DivisionPlan
@@ -20,9 +26,11 @@ __version__ = "0.1.0"
 __all__ = [
     "Behaviour",
     "Column",
+    "Data",
     "DivisionPlan",
     "Embryo",
     "GenomeError",
+    "Model",
     "MorphogenError",
     "PluginError",
     "RunRequest",
@@ -32,10 +40,12 @@ __all__ = [
     "__version__",
     "behave",
     "compile_body",
+    "compile_model",
     "develop",
     "genome_path",
     "hookimpl",
     "load_genome",
+    "new_data",
     "run",
     "show",
     "trial",
@@ -57,4 +67,8 @@ __getattr__ = lazy_exports(__name__, {
     "RunRequest": "morphogen.pipeline",
     "RunResult": "morphogen.pipeline",
     "trial": "morphogen.pipeline",
+    "Model": "morphogen.model",
+    "compile_model": "morphogen.model",
+    "Data": "morphogen.data",
+    "new_data": "morphogen.data",
 })
