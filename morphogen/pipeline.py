@@ -374,7 +374,7 @@ def trial(genome: Any, *, seed: int = 0, scene: Any = "floor", seconds: float = 
 
 def _tissues(embryo: Any) -> Any:
     """The born embryo's compiled :class:`~morphogen.physics.compile.Tissues`, or None
-    when no plugin gives it tissues (no module enables the structure plugin)."""
+    when no plugin gives it tissues (the genome's body section names no module)."""
     from morphogen.physics.compile import compile_tissues
 
     return compile_tissues(embryo)
@@ -477,9 +477,9 @@ def _genome_and_recorder(request: RunRequest, notes: list[str]) -> tuple[Any, An
 
 def _check_run(request: RunRequest, sim: Any) -> Any:
     """Refuse what the loaded genome cannot do (before it grows); the scene, or None."""
-    if request.color_by == "tissue" and "structure" not in sim.enabled_plugins:
-        raise UsageError("--color-by tissue: no module of the genome enables the structure "
-                         "plugin")
+    if request.color_by == "tissue" and not getattr(sim.genome, "body", None):
+        raise UsageError("--color-by tissue: the genome's body section names no module "
+                         "(nothing becomes bone, muscle or hoof)")
     if request.png is not None and request.color_by not in ("type", "module", "tissue"):
         from morphogen.render import gradient_key
 

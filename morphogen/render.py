@@ -91,8 +91,8 @@ def render_png(embryo: Any, path: str | Path, *, color_by: str = "type",
         label = f"{len(np.unique(codes))} {color_by}s"
     elif color_by == "tissue":
         if tissue is None:
-            raise MorphogenError("--color-by tissue: the embryo has no tissues (no module "
-                                 "enables the structure plugin)")
+            raise MorphogenError("--color-by tissue: the embryo has no tissues (the "
+                                 "genome's body section names no module)")
         colors = np.array(TISSUE_COLORS)[tissue]
         counts = np.bincount(tissue, minlength=len(TISSUE_COLORS))
         label = ", ".join(f"{n} {name}" for name, n in zip(TISSUE_NAMES, counts, strict=True)

@@ -135,3 +135,17 @@ def test_no_permission_reaches_a_stage_through_the_environment():
                   if names - CONFIGURATION}
     assert not unexpected, f"environment variables beyond configuration: {unexpected}"
     assert set().union(*read.values()) >= {"MORPHOGEN_NUMBA", "MORPHOGEN_DELAUNAY"}
+
+
+def test_a_picture_by_tissue_needs_a_body_section(genome_file, tmp_path, capsys):
+    """``--color-by tissue`` draws the compiled tissues of a genome with a body section;
+    a genome without one is refused before it grows, naming the section."""
+    from morphogen.cli import main
+
+    picture = tmp_path / "tissues.png"
+    assert main(["run", str(genome_file), "--steps", "20", "--png", str(picture),
+                 "--color-by", "tissue", "--quiet"]) == 0
+    assert picture.stat().st_size > 0
+    assert main(["run", "blob", "--steps", "5", "--png", str(tmp_path / "b.png"),
+                 "--color-by", "tissue", "--quiet"]) == 2
+    assert "body section names no module" in capsys.readouterr().err
