@@ -825,6 +825,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MorphogenError as exc:  # OutputError included: "cannot write FILE: CAUSE"
         print(f"morphogen {args.command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except BrokenPipeError:  # the reader went away (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:  # a file that no writer names (those raise OutputError)
         where = f"{exc.filename}: " if exc.filename is not None else ""
         print(f"morphogen {args.command}: {where}{exc.strerror or exc}", file=sys.stderr)
@@ -832,9 +835,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("morphogen: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader went away (| head): stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
 
 
 if __name__ == "__main__":

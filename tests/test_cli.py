@@ -117,3 +117,15 @@ def test_the_physical_phase_is_skipped_without_physics(tmp_path):
     counts = np.bincount(tissue, minlength=5).tolist()
     assert counts == list(summary["structure"]["tissues"].values())
     assert group.max() + 1 == len(summary["structure"]["muscle_groups"])
+
+
+def test_a_reader_that_goes_away_stops_the_listing_quietly():
+    """``morphogen schema | head -c 10``: the schema (about 100 kB, more than a pipe
+    holds) is not read past its first bytes; the command ends without a word on stderr."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(f"{sys.executable} -m morphogen.cli schema | head -c 10",
+                          shell=True, capture_output=True, text=True, check=False)
+    assert len(done.stdout) == 10
+    assert done.stderr == ""
