@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -119,13 +120,18 @@ def test_the_physical_phase_is_skipped_without_physics(tmp_path):
     assert group.max() + 1 == len(summary["structure"]["muscle_groups"])
 
 
-def test_a_reader_that_goes_away_stops_the_listing_quietly():
-    """``morphogen schema | head -c 10``: the schema (about 100 kB, more than a pipe
-    holds) is not read past its first bytes; the command ends without a word on stderr."""
-    import subprocess
-    import sys
+def test_a_reader_that_goes_away_stops_the_listing_quietly(monkeypatch, capsys):
+    """``morphogen plugins | head``: once the reader has gone, writing to the pipe fails
+    (EPIPE); the command ends there without a word on stderr and exits 0."""
+    import io
 
-    done = subprocess.run(f"{sys.executable} -m morphogen.cli schema | head -c 10",
-                          shell=True, capture_output=True, text=True, check=False)
-    assert len(done.stdout) == 10
-    assert done.stderr == ""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader went away
+    pipe = io.TextIOWrapper(io.FileIO(write_end, "w"), write_through=True)
+    monkeypatch.setattr(sys, "stdout", pipe)
+    try:
+        assert main(["plugins"]) == 0
+    finally:
+        monkeypatch.undo()
+        pipe.close()
+    assert capsys.readouterr().err == ""
