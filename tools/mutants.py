@@ -20,10 +20,12 @@ Two things mutmut cannot see by itself, set here:
   ``sys.meta_path`` makes it the copy's top-level package ``plugins``, the name
   mutmut gives the mutants of ``plugins/gradients.py`` (and maps
   ``morphogen.genomes`` to the copy's ``genomes/``).
-- The compiled hop counters (numba, morphogen/_numba_hops.py) would replace
-  the numpy reference under test for graphs of 256 cells and more;
-  ``MORPHOGEN_NUMBA=0`` keeps the numpy path for its module (the same bits:
-  tests/test_neighbors.py). The other modules run as in ``make test``.
+- Every module runs as in ``make test``, the compiled loops (numba) on: the
+  compiled hop counters (morphogen/_numba_hops.py) are not mutated, but the
+  glue in plugins/gradients.py that calls them is, and only the compiled path
+  runs it. Once numba is loaded every graph takes that path, so the tests of
+  the numpy path's glue force it (tests/test_gradients_mutants.py runs a
+  small development on either path).
 
 Tests that run ``morphogen`` in a child process exercise the working tree's
 code, not the mutant: they are left out of the table's selection.
@@ -48,8 +50,6 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 MUTANTS = Path("mutants")
-#: modules whose tests run with the compiled loops off (their numpy code is what is mutated)
-NUMPY_ONLY = {"plugins/gradients.py"}
 #: package-dir entries of pyproject.toml: the package and the folder mutmut copies it from
 MAPPED_PACKAGES = {"morphogen.plugins": "plugins", "morphogen.genomes": "genomes"}
 
@@ -113,8 +113,6 @@ def run_one(module: str, tests: list[str], commands: list[list[str]]) -> int:
     """Run mutmut's ``commands`` (``run``, ``show NAME`` ...) over ``module`` with
     ``tests``, in this process."""
     os.chdir(ROOT)
-    if module in NUMPY_ONLY:
-        os.environ["MORPHOGEN_NUMBA"] = "0"
     from mutmut import configuration
 
     cfg = configuration.config()  # [tool.mutmut]; loaded once, read by every step below
