@@ -12,7 +12,7 @@ import pytest
 
 import morphogen
 from morphogen import genome
-from morphogen.genome import _data_loc, _model_at, _strip, _unknown_key, is_block_path
+from morphogen.genome import is_block_path
 from morphogen.strict import StrictModel
 
 
@@ -31,51 +31,52 @@ def test_a_block_path_names_a_block_whose_fields_all_have_defaults(keys, block):
 
 
 def test_strip_removes_annotated_and_optional_only():
-    assert _strip(Annotated[Optional[int], "x"]) is int  # noqa: UP045 (the typing spelling)
-    assert _strip(int | None) is int and _strip(Optional[Annotated[int, 1]]) is int  # noqa: UP045
-    assert _strip(int | str | None) == int | str | None
-    assert _strip(list[int]) == list[int]
+    assert genome._strip(Annotated[Optional[int], "x"]) is int  # noqa: UP045 (the typing spelling)
+    assert genome._strip(int | None) is int and genome._strip(Optional[Annotated[int, 1]]) is int  # noqa: UP045
+    assert genome._strip(int | str | None) == int | str | None
+    assert genome._strip(list[int]) == list[int]
 
 
 def test_pydantic_locations_lose_the_discriminator_tags_of_the_file():
     data = {"division": {"kind": "fixed", "vector": [1, 2]}, "a": [{"kind": "b"}]}
-    assert _data_loc(data, ("division", "fixed", "vector", 0)) == ("division", "vector", 0)
-    assert _data_loc(data, ("a", 0, "b", "c")) == ("a", 0, "c")
-    assert _data_loc(data, ("a", 5, "b")) == ("a", 5, "b")  # past the list: no data below
-    assert _data_loc(data, ("a", 1, "b")) == ("a", 1, "b")  # just past it
-    assert _data_loc(data, ("kind",)) == ("kind",)
-    assert _data_loc({"fixed": 1, "kind": "fixed"}, ("fixed",)) == ("fixed",)  # a real key
+    assert genome._data_loc(data, ("division", "fixed", "vector", 0)) == ("division", "vector", 0)
+    assert genome._data_loc(data, ("a", 0, "b", "c")) == ("a", 0, "c")
+    assert genome._data_loc(data, ("a", 5, "b")) == ("a", 5, "b")  # past the list: no data below
+    assert genome._data_loc(data, ("a", 1, "b")) == ("a", 1, "b")  # just past it
+    assert genome._data_loc(data, ("kind",)) == ("kind",)
+    assert genome._data_loc({"fixed": 1, "kind": "fixed"}, ("fixed",)) == ("fixed",)  # a real key
 
 
 def test_the_block_at_a_location_is_found_through_mappings_and_tags():
     model = genome.genome_model()
-    assert _model_at(model, ("development", "modules", "body", "division", "fixed")
+    assert genome._model_at(model, ("development", "modules", "body", "division", "fixed")
                      ).__name__ == "FixedDivision"
-    assert _model_at(model, ("development", "modules", "body", "behaviours")
+    assert genome._model_at(model, ("development", "modules", "body", "behaviours")
                      ).__name__ == "ModuleBehaviours"
-    assert _model_at(model, ("development", "modules", "body", "division", "nope")) is None
-    assert _model_at(model, ("development", "limits", "max_steps")) is None  # a value
-    assert _model_at(model, ("development", "nope")) is None
-    assert _model_at(model, ("development", "start", "positions", 0)) is None  # a list
-    assert _model_at(model, ()) is model
+    assert genome._model_at(model, ("development", "modules", "body", "division", "nope")) is None
+    assert genome._model_at(model, ("development", "limits", "max_steps")) is None  # a value
+    assert genome._model_at(model, ("development", "nope")) is None
+    assert genome._model_at(model, ("development", "start", "positions", 0)) is None  # a list
+    assert genome._model_at(model, ()) is model
 
 
 def test_an_unknown_key_is_told_with_its_block_fields_or_plugins():
     model = genome.genome_model()
-    assert _unknown_key(model, ("development", "modules", "body", "behaviours", "gradiens")) \
-        == ("not a known plugin, did you mean 'gradients'? (plugins here: adhesion, "
-            "division, gradients, grn; `morphogen plugins` lists them)")
-    assert _unknown_key(model, ("development", "limitz")) == (
+    plugins = ("development", "modules", "body", "behaviours", "gradiens")
+    assert genome._unknown_key(model, plugins) == (
+        "not a known plugin, did you mean 'gradients'? (plugins here: adhesion, "
+        "division, gradients, grn; `morphogen plugins` lists them)")
+    assert genome._unknown_key(model, ("development", "limitz")) == (
         "unknown key, did you mean 'limits'? (fields here: start, limits, numerics, "
         "modules, behaviours)")
-    assert _unknown_key(model, ("development", "zzzz")).startswith("unknown key (fields")
-    assert _unknown_key(model, ("development", "modules", "body", "x", "y")) == (
+    assert genome._unknown_key(model, ("development", "zzzz")).startswith("unknown key (fields")
+    assert genome._unknown_key(model, ("development", "modules", "body", "x", "y")) == (
         "unknown key (not a field of this block, nor a known plugin)")
     from pydantic import create_model
 
     empty = create_model("Empty", __base__=genome.BehaviourBlock)
     outer = create_model("Outer", plugins=(empty, ...))
-    assert _unknown_key(outer, ("plugins", "zz")) == (
+    assert genome._unknown_key(outer, ("plugins", "zz")) == (
         "not a known plugin (plugins here: none; `morphogen plugins` lists them)")
 
 
@@ -156,16 +157,16 @@ def test_problems_are_counted_one_a_line_with_what_was_given():
 def test_a_block_error_without_its_model_or_a_location_is_still_named():
     from pydantic import ValidationError
 
-    from morphogen.genome import SelfAssembly, _format
+    from morphogen.genome import SelfAssembly
 
     with pytest.raises(ValidationError) as caught:
         SelfAssembly.model_validate({"zz": 1})
-    assert str(_format(caught.value, "f.yaml", None)) == (
+    assert str(genome._format(caught.value, "f.yaml", None)) == (
         "f.yaml: 1 problem in genome\n  f.yaml: zz: unknown key (not a field of this block, "
         "nor a known plugin) (got 1)")
     with pytest.raises(ValidationError) as caught:
         SelfAssembly.model_validate(5)
-    assert str(_format(caught.value, "f.yaml", None)) == (
+    assert str(genome._format(caught.value, "f.yaml", None)) == (
         "f.yaml: 1 problem in genome\n  f.yaml: (top level): Input should be a valid "
         "dictionary or instance of SelfAssembly (got 5)")
 
@@ -207,9 +208,8 @@ def test_the_division_field_is_one_kind_or_a_union_told_apart_by_kind():
 
 
 def test_only_model_classes_are_models():
-    from morphogen.genome import _is_model
-
-    assert _is_model(genome.SelfAssembly) and not _is_model(int) and not _is_model(5)
+    assert genome._is_model(genome.SelfAssembly)
+    assert not genome._is_model(int) and not genome._is_model(5)
 
 
 def test_the_registries_behind_the_cached_models_are_bounded(monkeypatch):
