@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
+import functools
 import importlib.util
+import inspect
 import re
 import shlex
+import sys
 from pathlib import Path
+from typing import Any, NoReturn
 
 import pytest
 
@@ -65,34 +70,98 @@ def test_every_relative_link_and_picture_exists(path):
         assert (path.parent / target.split("#")[0]).exists(), f"{path.name}: {target}"
 
 
+class _Parsed(Exception):
+    """Raised in place of a tool's argument parsing, carrying its parser."""
+
+
+@functools.cache
+def _tool_module(script: Path) -> Any:
+    """The tool ``script`` imported as a module (its ``main`` not called)."""
+    spec = importlib.util.spec_from_file_location(f"shown_{script.stem}", script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _tool_parse(script: Path, args: list[str], *, parse: bool) -> argparse.ArgumentParser:
+    """Call the tool's ``main`` with ``args`` up to its argument parsing, and return the
+    parser it parses with; with ``parse``, the arguments are parsed first (a bad one
+    exits 2). The tool itself does not run."""
+    original = argparse.ArgumentParser.parse_args
+
+    def stop(parser: argparse.ArgumentParser, given: Any = None, *rest: Any) -> NoReturn:
+        if parse:
+            original(parser, given, *rest)
+        raise _Parsed(parser)
+
+    main = _tool_module(script).main
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(argparse.ArgumentParser, "parse_args", stop)
+        patch.setattr(sys, "argv", [str(script), *args])
+        try:
+            main(args) if inspect.signature(main).parameters else main()
+        except _Parsed as parsed:
+            return parsed.args[0]
+    raise AssertionError(f"{script.name}: main() parses no arguments")
+
+
+def _flags(parser: argparse.ArgumentParser) -> set[str]:
+    return {s for action in parser._actions for s in action.option_strings}
+
+
+#: A shell variable in a shown command: ``$AXES`` (flags set on the lines before) or
+#: ``$G`` inside a value.
+_VARIABLE = re.compile(r"\$\{?\w+\}?")
+
+
 @pytest.mark.parametrize("path, line, command", COMMANDS,
                          ids=[f"{p.name}:{n}" for p, n, _ in COMMANDS])
 def test_every_shown_command_is_valid(path, line, command):
+    """Each shown command's arguments parse with the real parser of the command or tool;
+    one with an elision (``...``) or a shell variable standing for flags has each of its
+    flags checked against that parser instead."""
     where = f"{path.name}:{line}: {command}"
-    if "$" in command or "..." in command:  # a template (shell variables, elisions)
-        return
-    words = shlex.split(command.split(" > ")[0].split(" | ")[0])
-    while words and "=" in words[0] and not words[0].startswith("-"):
-        words.pop(0)  # VAR=value prefixes
-    if not words:
-        return
-    program = words[0]
+    words = shlex.split(command.split(" > ")[0].split(" | ")[0].strip("()"))
+    while words and (("=" in words[0] and not words[0].startswith("-"))
+                     or words[0] in ("cd", "&&") or words[0].startswith("/tmp")):
+        words.pop(0)  # VAR=value prefixes, a (cd DIR && ...) subshell's cd
+    if not words or command.strip() == "...":
+        return  # a variable assigned flags (their paths: the next test) or an elision alone
+    program = _VARIABLE.sub("", words[0])
+    partial = "..." in words or any(_VARIABLE.fullmatch(w) for w in words[1:])
+    args = [_VARIABLE.sub("X", w) for w in words[1:] if w != "..." and not _VARIABLE.fullmatch(w)]
     if program.endswith("morphogen"):
+        parser = build_parser()
+        if partial:
+            sub = parser._subparsers._group_actions[0].choices[args[0]]  # type: ignore[union-attr]
+            unknown = [a.split("=")[0] for a in args if a.startswith("--")
+                       and a.split("=")[0] not in _flags(sub)]
+            assert not unknown, f"{where}: no flag {unknown}"
+            return
         try:
-            build_parser().parse_args(words[1:])
+            parser.parse_args(args)
         except SystemExit as exc:
             raise AssertionError(f"{where}: bad arguments") from exc
-    elif program.endswith("python") and words[1:2] == ["-m"]:
-        assert importlib.util.find_spec(words[2]) is not None, where
+    elif program.endswith("python") and args[:1] == ["-m"]:
+        assert importlib.util.find_spec(args[1]) is not None, where
     elif program.endswith("python"):
-        script = ROOT / words[1]
+        script = ROOT / args[0]
         assert script.exists(), where
-        source = script.read_text()
-        for flag in (w.split("=")[0] for w in words[2:] if w.startswith("--")):
-            assert flag in source, f"{where}: {script.name} has no flag {flag}"
-    elif program in ("make",):
+        if partial:
+            flags = _flags(_tool_parse(script, [], parse=False))
+            unknown = [a.split("=")[0] for a in args[1:] if a.startswith("--")
+                       and a.split("=")[0] not in flags]
+            assert not unknown, f"{where}: {script.name} has no flag {unknown}"
+            return
+        try:
+            _tool_parse(script, args[1:], parse=True)
+        except SystemExit as exc:
+            raise AssertionError(f"{where}: bad arguments for {script.name}") from exc
+    elif program == "make":
         targets = re.findall(r"^([\w-]+):", (ROOT / "Makefile").read_text(), re.M)
-        assert all(t in targets for t in words[1:]), where
+        assert all(t in targets for t in args), where
 
 
 #: ``--set PATH=...``, ``--vary PATH+PATH=...``, ``--param PATTERN=...`` in a shown line
