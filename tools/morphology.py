@@ -40,7 +40,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from walk_seeds import seed_parser, seeds_and_genome, stand_and_walk
+from walk_seeds import seed_parser, seed_rows, seeds_and_genome, stand_and_walk
 
 from morphogen.physics.body import BONE, HOOF, JOINT, MUSCLE, PhysicalBody
 from morphogen.physics.legs import Legs, find_legs
@@ -302,16 +302,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = seed_parser(__doc__.splitlines()[0], "out/morphology")
     args = parser.parse_args(argv)
     seeds, genome = seeds_and_genome(parser, args)
-    from concurrent.futures import ProcessPoolExecutor
-
     rows = []
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for row in pool.map(one_seed, [genome] * len(seeds), seeds,
-                            [args.behave_seed] * len(seeds)):
-            rows.append(row)
-            if sys.stderr.isatty():
-                sys.stderr.write(f"\rseed {row['seed']}: {len(rows)}/{len(seeds)}")
-                sys.stderr.flush()
+    for row in seed_rows(one_seed, genome, seeds, args):
+        rows.append(row)
+        if sys.stderr.isatty():
+            sys.stderr.write(f"\rseed {row['seed']}: {len(rows)}/{len(seeds)}")
+            sys.stderr.flush()
     if sys.stderr.isatty():
         sys.stderr.write("\n")
     summary = summarize(rows)

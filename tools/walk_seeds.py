@@ -31,6 +31,7 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -150,18 +151,26 @@ def seeds_and_genome(parser: argparse.ArgumentParser, args: argparse.Namespace
     return seeds, genome
 
 
+def seed_rows(one: Callable[[dict[str, Any], int, int], dict[str, Any]],
+              genome: dict[str, Any], seeds: list[int], args: argparse.Namespace
+              ) -> Iterator[dict[str, Any]]:
+    """``one(genome, seed, args.behave_seed)`` for every seed, on ``args.jobs``
+    processes, each row as it comes, in seed order."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(args.jobs) as pool:
+        yield from pool.map(one, [genome] * len(seeds), seeds,
+                            [args.behave_seed] * len(seeds))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = seed_parser(__doc__.splitlines()[0], "out/walk_seeds")
     args = parser.parse_args(argv)
     seeds, genome = seeds_and_genome(parser, args)
     rows = []
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for row in pool.map(one_seed, [genome] * len(seeds), seeds,
-                            [args.behave_seed] * len(seeds)):
-            rows.append(row)
-            print(json.dumps(row), file=sys.stderr, flush=True)
+    for row in seed_rows(one_seed, genome, seeds, args):
+        rows.append(row)
+        print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {"genome": args.genome, "set": args.set, "behave_seed": args.behave_seed,
                "split": args.split, "blocks": block_counts(rows),
