@@ -29,8 +29,10 @@ chromium:
 	else echo "make chromium: $(CHROMIUM) missing; run as root to install it"; exit 1; fi
 
 # The suite runs on every core (pytest-xdist); each test is deterministic on its own.
+# bytecode caches on (an environment may turn them off): both workers and the suite's
+# command-line subprocesses import the package, and pytest rewrites every test module
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow" -p no:randomly
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow" -p no:randomly
 
 # The suite in three shuffled orders (pytest-randomly): each test passes for its own reason,
 # whatever ran before it in its process. About three times `make test`.

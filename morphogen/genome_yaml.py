@@ -44,6 +44,25 @@ def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool =
 StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
 
 
+class _LibyamlStrictLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """:class:`StrictSafeLoader` on libyaml's parser (in PyYAML's wheels): the same nodes,
+    marks and data, four times faster; its error messages are worded differently."""
+
+
+_LibyamlStrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                                     _no_duplicates)
+
+
+def _parsed(text: str, loader_class: type) -> tuple[Any, yaml.Node | None]:
+    """(data, node tree) of one YAML document, composed once."""
+    loader = loader_class(text)
+    try:
+        root = loader.get_single_node()
+        return (loader.construct_document(root) if root is not None else None), root
+    finally:
+        loader.dispose()
+
+
 def line_of(root: yaml.Node | None, path: tuple) -> int | None:
     """1-based line of the YAML node at ``path`` (or of its deepest existing parent)."""
     node, line = root, None
@@ -84,8 +103,10 @@ def read_yaml(path: Path) -> tuple[Any, yaml.Node | None]:
     except (OSError, UnicodeDecodeError) as exc:
         raise GenomeError(f"{where}: cannot be read as UTF-8 text: {exc}") from None
     try:
-        data = yaml.load(text, Loader=StrictSafeLoader)
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        try:
+            data, root = _parsed(text, _LibyamlStrictLoader)
+        except yaml.YAMLError:  # said again by the Python parser, whose words name the fault
+            data, root = _parsed(text, StrictSafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata
+import os
+import sys
 import typing
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -36,14 +38,24 @@ def new_manager() -> pluggy.PluginManager:
     return pm
 
 
-def declared_behaviour(plugin: Any, fallback_name: str) -> Behaviour:
-    """Call a plugin's ``declare_behaviour`` alone and check what it returned."""
+#: The probing plugin manager of each built-in or installed plugin, by the plugin object
+#: (kept alive here, so its id is not reused): registered and checked once per process,
+#: its ``declare_behaviour`` called each time (a declaration may read what is installed).
+_PROBES: dict[int, tuple[Any, pluggy.PluginManager]] = {}
+
+
+def _probe(plugin: Any, fallback_name: str) -> pluggy.PluginManager:
+    """A plugin manager holding ``plugin`` alone, its hooks checked against the specs."""
     pm = new_manager()
     try:
         pm.register(plugin, name=f"probe:{fallback_name}")
         pm.check_pending()
     except pluggy.PluginValidationError as exc:
         raise PluginError(f"plugin {fallback_name!r}: {exc}") from exc
+    return pm
+
+
+def _declared(pm: pluggy.PluginManager, fallback_name: str) -> Behaviour:
     results = pm.hook.declare_behaviour()
     if not results:
         return Behaviour(name=fallback_name, scope="genome")
@@ -55,8 +67,40 @@ def declared_behaviour(plugin: Any, fallback_name: str) -> Behaviour:
     return behaviour
 
 
+def declared_behaviour(plugin: Any, fallback_name: str) -> Behaviour:
+    """Call a plugin's ``declare_behaviour`` alone and check what it returned."""
+    return _declared(_probe(plugin, fallback_name), fallback_name)
+
+
+def installed_behaviour(plugin: Any, fallback_name: str) -> Behaviour:
+    """:func:`declared_behaviour` of a built-in or installed plugin, its hooks checked once
+    per process."""
+    found = _PROBES.get(id(plugin))
+    if found is None or found[0] is not plugin:
+        found = _PROBES[id(plugin)] = (plugin, _probe(plugin, fallback_name))
+    return _declared(found[1], fallback_name)
+
+
 def plugin_name(plugin: Any) -> str:
     return str(getattr(plugin, "__name__", None) or type(plugin).__name__)
+
+
+def _path_key() -> tuple[tuple[str, int], ...]:
+    """``sys.path`` with each folder's modification time: what an entry-point scan reads
+    (installing a distribution into a folder changes the folder's time)."""
+    key = []
+    for folder in sys.path:
+        try:
+            key.append((folder, os.stat(folder or ".").st_mtime_ns))
+        except OSError:
+            key.append((folder, -1))
+    return tuple(key)
+
+
+@functools.lru_cache(maxsize=32)
+def _scan(group: str, path_key: tuple[tuple[str, int], ...]) -> tuple[Any, ...]:
+    """The installed entry points of ``group`` as the folders of ``path_key`` hold them."""
+    return tuple(sorted(importlib.metadata.entry_points(group=group), key=lambda e: e.name))
 
 
 def load_entry_points(group: str) -> list[tuple[Any, str]]:
@@ -74,7 +118,7 @@ def load_entry_points(group: str) -> list[tuple[Any, str]]:
         PluginError: an entry point that fails to import, naming it and its target.
     """
     found = []
-    for ep in sorted(importlib.metadata.entry_points(group=group), key=lambda e: e.name):
+    for ep in _scan(group, _path_key()):
         try:
             obj = ep.load()
         except Exception as exc:  # a broken installed plugin must name itself
@@ -114,7 +158,8 @@ class PluginRegistry:
         for plugin, origin in sources:
             if any(e.plugin is plugin for e in self.entries.values()):
                 continue  # the same object twice (a built-in passed again) is one plugin
-            behaviour = declared_behaviour(plugin, plugin_name(plugin))
+            probe = declared_behaviour if origin == "passed to develop" else installed_behaviour
+            behaviour = probe(plugin, plugin_name(plugin))
             if behaviour.name in self.entries:
                 other = self.entries[behaviour.name]
                 raise PluginError(

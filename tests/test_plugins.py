@@ -368,3 +368,45 @@ def test_a_division_kind_without_a_kind_name_is_refused():
 
     with pytest.raises(morphogen.PluginError, match=r"division_kinds returned.*Nameless"):
         morphogen.load_genome(small_genome(3), plugins=[Bad()])
+
+
+def test_a_plugin_installed_into_a_folder_already_on_the_path_is_found(tmp_path, monkeypatch):
+    """The entry-point scan is kept per process, keyed on the path's folders and their
+    times: a distribution added to a folder that was scanned before is seen."""
+    from morphogen.registry import load_entry_points
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = [origin for _, origin in load_entry_points("morphogen.plugins")]
+    assert not any("late-plugin" in origin for origin in before)
+    (tmp_path / "late_plugin.py").write_text("import morphogen\n")
+    dist = tmp_path / "late_plugin-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: late-plugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[morphogen.plugins]\nlate = late_plugin\n")
+    try:
+        after = [origin for _, origin in load_entry_points("morphogen.plugins")]
+    finally:
+        sys.modules.pop("late_plugin", None)
+    assert "entry point late (late-plugin)" in after
+    assert len(after) == len(before) + 1
+
+
+def test_an_installed_plugin_is_declared_afresh_by_each_registry():
+    """The built-ins' hooks are checked once per process, but their declarations are read
+    by every registry: a declaration may depend on what is installed."""
+    from morphogen import registry
+
+    calls = []
+
+    class Counting:
+        __name__ = "counting"
+
+        @morphogen.hookimpl
+        def declare_behaviour(self):
+            calls.append(1)
+            return morphogen.Behaviour(name="counting", scope="genome")
+
+    plugin = Counting()
+    first = registry.installed_behaviour(plugin, "counting")
+    assert registry.installed_behaviour(plugin, "counting") == first
+    assert len(calls) == 2
