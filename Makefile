@@ -11,6 +11,11 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@# numba compiles the loops once per installation (about 20 s; cached beside the
+	@# sources): here, rather than in each of the suite's workers or in a first run
+	@d=$$(mktemp -d) && $(BIN)/morphogen run quadruped --quiet --out $$d/q --physics floor \
+	  --seconds 1 >/dev/null && for g in blob disc2d_regions; do \
+	  $(BIN)/morphogen run $$g --quiet --out $$d/$$g >/dev/null || exit 1; done; rm -rf $$d
 	touch $(STAMP)
 
 demo: $(STAMP)
