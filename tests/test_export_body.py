@@ -7,6 +7,8 @@ import pytest
 
 import morphogen
 from morphogen.cli import main
+from morphogen.embryo import Embryo
+from morphogen.pipeline import snapshot
 from morphogen.snapshot import record
 
 mujoco = pytest.importorskip("mujoco", reason="needs mujoco (pip install 'morphogen[mujoco]')")
@@ -21,8 +23,7 @@ def run_dir(tmp_path_factory):
 
 def test_a_run_keeps_the_genome_it_grew_and_it_grows_the_same_embryo(run_dir):
     again = morphogen.develop(run_dir / "genome.yaml", seed=0)
-    first = morphogen.develop(morphogen.genome_path("quadruped"), seed=0)
-    assert record(again)["digest"] == record(first)["digest"]
+    assert snapshot(again)["digest"] == record(Embryo.load(run_dir))["digest"]
 
 
 def test_the_mjcf_of_a_run_loads_in_mujoco_with_its_bodies_and_muscles(run_dir, capsys):

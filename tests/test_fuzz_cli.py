@@ -98,10 +98,11 @@ def test_a_truncated_recording_exits_2_naming_it(tmp_path, capsys):
         assert f"{out}: a damaged or truncated Rerun recording" in capsys.readouterr().err
 
 
-def test_a_truncated_or_garbled_sweep_table_is_resumed_or_refused_naming_it(tmp_path, capsys):
+def test_a_truncated_or_garbled_sweep_table_is_resumed_or_refused_naming_it(tmp_path, capsys,
+                                                                            client):
     out = tmp_path / "sweep"
     argv = ["sweep", QUADRUPED, "--task", "walk", "--seconds", "0.2", "--repeats", "1",
-            "--workers", "1", "--quiet", "--no-plots", "--out", str(out),
+            "--scheduler", client.scheduler.address, "--quiet", "--no-plots", "--out", str(out),
             "--vary", "development.modules.body.behaviours.gradients.g_max=2,3"]
     assert main(argv) == 0
     table = out / "results.csv"

@@ -199,12 +199,15 @@ def test_run_exits_2(bad, capsys, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-SUBPROCESS_CASES = ["dimensions-string", "r_c-equals-r_e", "empty-file", "unbalanced-brackets",
-                    "python-tag", "python-tag-alone"]
+#: (case, command) run as real subprocesses: every case runs through ``main`` in-process
+#: above; these show the console's exit status and stderr, and that no tag is executed
+SUBPROCESS_CASES = [("python-tag", "validate"), ("python-tag-alone", "run"),
+                    ("unbalanced-brackets", "run"), ("empty-file", "validate"),
+                    ("r_c-equals-r_e", "run"), ("dimensions-string", "validate")]
 
 
-@pytest.mark.parametrize("command", ["validate", "run"])
-@pytest.mark.parametrize("case_id", SUBPROCESS_CASES)
+@pytest.mark.parametrize(("case_id", "command"), SUBPROCESS_CASES,
+                         ids=[f"{case}-{command}" for case, command in SUBPROCESS_CASES])
 def test_command_line_exits_2_without_traceback(case_id, command, tmp_path):
     _, content, field, fragment = next(c for c in CASES if c[0] == case_id)
     path = write_case(tmp_path, case_id, content)

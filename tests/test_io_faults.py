@@ -231,9 +231,8 @@ def test_a_full_disk_at_the_first_write_of_a_search_is_one_line(tmp_path, monkey
 
 
 def test_a_sweep_whose_disk_fills_mid_way_resumes_when_it_is_freed(tmp_path, monkeypatch,
-                                                                   capsys):
+                                                                   capsys, client):
     pytest.importorskip("pybullet")
-    pytest.importorskip("distributed")
     genome = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
     body = genome["development"]["modules"]["body"]
     body["behaviours"]["gradients"]["g_max"] = 2  # a few dozen cells
@@ -241,7 +240,8 @@ def test_a_sweep_whose_disk_fills_mid_way_resumes_when_it_is_freed(tmp_path, mon
     small.write_text(yaml.safe_dump(genome, sort_keys=False))
     out = tmp_path / "out"
     args = ["sweep", str(small), "--vary", "development.modules.body.behaviours.gradients.g_max=2",
-            "--repeats", "2", "--task", "floor", "--seconds", "0.3", "--workers", "1",
+            "--repeats", "2", "--task", "floor", "--seconds", "0.3",
+            "--scheduler", client.scheduler.address,
             "--quiet", "--no-plots", "--out", str(out)]
     disk = FullDisk(tmp_path, monkeypatch)
     disk.fill_at(3)  # sweep.json, the two tables' headers, then the first result row
