@@ -53,6 +53,21 @@ def client():
         yield runner.client
 
 
+# --- the longest modules first ---------------------------------------------------------
+
+#: Modules whose tests take longest (a browser, a notebook kernel, kill -9 and resume,
+#: a package installed): collected first, whole (their module fixtures stay shared), so
+#: that xdist starts them early instead of leaving one of them to run alone at the end.
+LONGEST_FIRST = ("test_viewer_browser.py", "test_tutorial.py", "test_checkpoint.py",
+                 "test_scaffold.py", "test_fuzz_genomes.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    order = {id(item): rank.get(item.path.name, len(rank)) for item in items}
+    items.sort(key=lambda item: order[id(item)])  # stable: the rest keep their order
+
+
 # --- the fuzz count (tests/test_fuzz_genomes.py), summed over xdist workers -----------
 
 _FUZZED: dict[str, int] = {}
