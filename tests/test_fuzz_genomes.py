@@ -10,8 +10,10 @@ mappings), a key deleted, an unknown key added. Then either
 - it is valid, and a few steps of growth end normally or with a
   MorphogenError (never another exception), with finite positions.
 
-Hypothesis runs derandomized, so every CI run tries the same genomes; the
-number tried is reported at the end of the test run (``fuzzed genomes``).
+Hypothesis runs derandomized and without the constants it gathers from the project's
+modules loaded so far (which depend on the tests run before in the process), so every
+run tries the same genomes, in any order of the suite; the number tried is reported
+at the end of the test run (``fuzzed genomes``).
 """
 
 from __future__ import annotations
@@ -112,6 +114,19 @@ def _check(genome: dict, touched: list[tuple], record) -> None:
     else:  # no plugin defines one: NaN says "none" (Embryo.energy)
         assert math.isnan(embryo.energy), embryo.energy
     record("grown")
+
+
+@pytest.fixture(autouse=True)
+def no_constants_from_loaded_modules(monkeypatch):
+    """Hypothesis (6.13x) also draws numbers and strings found in the loaded modules of
+    the project: which those are depends on what ran earlier in the worker. Off here
+    (a private hook: an upgrade that moves it fails this fixture, not silently)."""
+    from hypothesis.internal.conjecture import providers
+
+    monkeypatch.setattr(providers, "_get_local_constants", providers.Constants)
+    providers.CONSTANTS_CACHE.cache.clear()  # pools computed with them before
+    yield
+    providers.CONSTANTS_CACHE.cache.clear()
 
 
 @pytest.fixture
