@@ -206,6 +206,8 @@ class World:
         self._compound_ids = [self.ids[b] for b in self._compound_body]
         self._sphere_ids = np.array([self.ids[b] for b in sphere_bodies], np.int64)
         self._sphere_inv_mass = 1.0 / np.array([plan.bodies[b].mass for b in sphere_bodies])
+        self._sphere_dynamics = [(plan.bodies[b].mass, plan.bodies[b].inertia.tolist())
+                                 for b in sphere_bodies]
         self._damp = (1.0 - s.linear_damping) ** self.h
         self._gravity = np.array([0.0, 0.0, -self.scene.gravity])
         self._com = np.array([plan.bodies[b].com for b in self._compound_body]).reshape(-1, 3)
@@ -368,6 +370,8 @@ class World:
         back = np.flatnonzero(need & ~self._in_world)
         for i in back.tolist():
             bid, c = int(ids[i]), int(sc[i])
+            mass, inertia = self._sphere_dynamics[i]
+            dynamics(bid, -1, mass=mass, localInertiaDiagonal=inertia, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, x[c].tolist(), [0, 0, 0, 1], cid)
             p.resetBaseVelocity(bid, v[c].tolist(), [0, 0, 0], cid)
             mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
@@ -382,6 +386,7 @@ class World:
             p.resetBasePositionAndOrientation(bid, self._parking[i].tolist(), [0, 0, 0, 1],
                                               cid)
             p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
+            dynamics(bid, -1, mass=0.0, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
         self._in_world = need.copy()
 
