@@ -48,11 +48,14 @@ p = import_pybullet()
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 
-def matrix_to_quat(r: np.ndarray) -> list[float]:
-    """(3, 3) rotation matrix to a quaternion [x, y, z, w]."""
+def matrices_to_quats(r: np.ndarray) -> list[list[float]]:
+    """(B, 3, 3) rotation matrices to B quaternions [x, y, z, w] (one scipy call; each
+    the same as the matrix's own)."""
     from scipy.spatial.transform import Rotation
 
-    return [float(v) for v in Rotation.from_matrix(r).as_quat()]
+    if not len(r):
+        return []
+    return Rotation.from_matrix(r).as_quat().reshape(-1, 4).tolist()
 
 
 class World:
@@ -127,23 +130,8 @@ class World:
 
     def _cells(self) -> None:
         cid, s, plan = self.cid, self.settings, self.plan
-        shapes: dict[float, int] = {}
-        self.ids: list[int] = []
-        for rb in plan.bodies:
-            if len(rb.cells) == 1:
-                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
-                if r not in shapes:
-                    shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
-                                                       physicsClientId=cid)
-                shape = shapes[r]
-            else:
-                hit = collision_cells(rb.local)
-                shape = p.createCollisionShapeArray(
-                    [p.GEOM_SPHERE] * len(hit), radii=self._radii(rb.cells[hit]),
-                    collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
-            bid = p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
-                                    baseOrientation=matrix_to_quat(rb.rotation),
-                                    useMaximalCoordinates=1, physicsClientId=cid)
+        self.ids = self._create_bodies()
+        for rb, bid in zip(plan.bodies, self.ids, strict=True):
             hoof = bool(np.any(plan.tissue[rb.cells] == HOOF))
             # mass must come with the inertia: alone, localInertiaDiagonal sets the
             # inverse mass of a maximal-coordinates body to inf (NaN at once)
@@ -155,7 +143,6 @@ class World:
                 p.changeDynamics(bid, -1, rollingFriction=s.bone_rolling_friction,
                                  spinningFriction=s.bone_rolling_friction, physicsClientId=cid)
             p.setCollisionFilterGroupMask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
-            self.ids.append(bid)
         for a, b in plan.fixed:  # softbody backend: bone links (spheres start unrotated)
             ba, bb = plan.cell_body[a], plan.cell_body[b]
             p.createConstraint(self.ids[ba], -1, self.ids[bb], -1, p.JOINT_FIXED, [0, 0, 0],
@@ -168,6 +155,58 @@ class World:
                                        [0, 0, 0], pa, pb, physicsClientId=cid)
                 p.changeConstraint(c, maxForce=s.hinge_max_force, physicsClientId=cid)
         self._stepping()
+
+    def _create_bodies(self) -> list[int]:
+        """Create the plan's rigid bodies, in plan order; returns their PyBullet ids.
+
+        A run of consecutive spheres of one radius, mass and orientation is created
+        by one call (PyBullet's batch of bodies, the same bodies as one call each).
+        """
+        cid, plan = self.cid, self.plan
+        turns = matrices_to_quats(np.array([rb.rotation for rb in plan.bodies]).reshape(-1, 3, 3))
+        shapes: dict[float, int] = {}
+        ids: list[int] = []
+        run: list[list[float]] = []
+        run_key: tuple[Any, ...] | None = None
+
+        def flush() -> None:
+            if not run:
+                return
+            assert run_key is not None
+            shape, mass, turn = run_key
+            if len(run) == 1:
+                ids.append(p.createMultiBody(mass, shape, basePosition=run[0],
+                                             baseOrientation=list(turn),
+                                             useMaximalCoordinates=1, physicsClientId=cid))
+            else:
+                ids.extend(p.createMultiBody(mass, shape, baseOrientation=list(turn),
+                                             batchPositions=run, useMaximalCoordinates=1,
+                                             physicsClientId=cid))
+            run.clear()
+
+        for rb, turn in zip(plan.bodies, turns, strict=True):
+            if len(rb.cells) == 1:
+                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+                if r not in shapes:
+                    shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
+                                                       physicsClientId=cid)
+                key = (shapes[r], rb.mass, tuple(turn))
+                if key != run_key:
+                    flush()
+                    run_key = key
+                run.append(rb.com.tolist())
+                continue
+            flush()
+            run_key = None
+            hit = collision_cells(rb.local)
+            shape = p.createCollisionShapeArray(
+                [p.GEOM_SPHERE] * len(hit), radii=self._radii(rb.cells[hit]),
+                collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
+            ids.append(p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
+                                         baseOrientation=list(turn),
+                                         useMaximalCoordinates=1, physicsClientId=cid))
+        flush()
+        return ids
 
     def _radii(self, cells: np.ndarray) -> list[float]:
         """Collision radii of ``cells`` (active-cell indices), m."""
@@ -225,6 +264,8 @@ class World:
         widest = float(plan.radii.max()) if len(plan.radii) else plan.radius
         self._reach = 1.5 * widest + s.contact_threshold
         self._in_world = np.ones(n, bool)
+        self._need = np.zeros(n, bool)
+        self._in_world_lists()
         # parked cells: far above the scene, apart (no broadphase pairs), colliding
         # with nothing; they fall freely there until they are put back
         self._parking = np.stack([1e4 + 2.0 * np.arange(n), np.full(n, 1e4),
@@ -314,25 +355,27 @@ class World:
         force = spring_forces(x, v, plan.springs, rest, plan.stiffness, plan.damping,
                               self.force)
         new, vel = x.copy(), v.copy()
-        sc = self._sphere_cell
         lo, hi = self._world_boxes()
-        near = self._near
-        free_flight(x, v, force, sc, self._sphere_inv_mass, self._damp, self._gravity, h,
-                    self._reach, lo, hi, new, vel, near)
-        need = near | self._near_before | self._always
-        self._near_before = near.copy()
+        near, need = self._near, self._need
+        free_flight(x, v, force, self._sphere_cell, self._sphere_inv_mass, self._damp,
+                    self._gravity, h, self._reach, lo, hi, new, vel, near)
+        np.logical_or(near, self._near_before, out=need)
+        np.logical_or(need, self._always, out=need)
+        self._near, self._near_before = self._near_before, near  # the next step's buffer
         self._swap(need, x, v)
 
         apply, frame = p.applyExternalForce, p.WORLD_FRAME
-        on = self._loaded_sphere & need
-        for bid, fc, xc in zip(self._sphere_ids[on].tolist(), force[sc[on]].tolist(),
-                               x[sc[on]].tolist(), strict=True):
-            apply(bid, -1, fc, xc, frame, cid)
-        if len(self._compound_ids):
+        pushed = self._pushed_cells
+        if len(pushed):
+            for bid, fc, xc in zip(self._pushed_ids, force[pushed].tolist(),
+                                   x[pushed].tolist(), strict=True):
+                apply(bid, -1, fc, xc, frame, cid)
+        compound = self._compound_ids
+        if compound:
             body_wrench(x, force, self._compound_all, self._compound_owner, self._com,
                         self._wrench_f, self._wrench_t)
             torque = p.applyExternalTorque
-            for bid, fc, tc, xc in zip(self._compound_ids, self._wrench_f.tolist(),
+            for bid, fc, tc, xc in zip(compound, self._wrench_f.tolist(),
                                        self._wrench_t.tolist(), self._com.tolist(),
                                        strict=True):
                 apply(bid, -1, fc, xc, frame, cid)
@@ -340,17 +383,16 @@ class World:
         p.stepSimulation(physicsClientId=cid)
 
         get = p.getBasePositionAndOrientation
-        cells = sc[need]
-        for cell, bid in zip(cells.tolist(), self._sphere_ids[need].tolist(), strict=True):
-            new[cell] = get(bid, cid)[0]
-        vel[cells] = (new[cells] - x[cells]) / h
-        if len(self._compound_ids):
+        cells = self._world_cells
+        if len(cells):
+            new[cells] = [get(bid, cid)[0] for bid in self._world_ids]
+            vel[cells] = (new[cells] - x[cells]) / h
+        if compound:
             states = self._states
-            states[:, :7] = [pos + orn for pos, orn in (get(bid, cid)
-                                                        for bid in self._compound_ids)]
+            states[:, :7] = [pos + orn for pos, orn in (get(bid, cid) for bid in compound)]
             rigid_poses(states, plan.local, self._compound_all, self._compound_owner, x, h,
                         new, vel)
-            self._com = states[:, :3].copy()
+            self._com[:] = states[:, :3]
         self.v = vel
         self.x = new
 
@@ -389,6 +431,17 @@ class World:
             dynamics(bid, -1, mass=0.0, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
         self._in_world = need.copy()
+        self._in_world_lists()
+
+    def _in_world_lists(self) -> None:
+        """The sphere cells in PyBullet now (those :meth:`advance` reads back), and those
+        of them a spring pulls (those it pushes), with their body ids."""
+        inside = np.flatnonzero(self._in_world)
+        pushed = inside[self._loaded_sphere[inside]]
+        self._world_cells = self._sphere_cell[inside]
+        self._world_ids = self._sphere_ids[inside].tolist()
+        self._pushed_cells = self._sphere_cell[pushed]
+        self._pushed_ids = self._sphere_ids[pushed].tolist()
 
     def ground_forces(self) -> np.ndarray:
         """(B,) normal force the ground (floor, stairs, boxes; not the ball) exerts on
