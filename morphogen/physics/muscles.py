@@ -31,12 +31,14 @@ class Muscles:
         self.rest0 = plan.rest
         #: whether the plan has a muscle spring
         self.present = bool(self.muscle.any())
+        self._springs = np.flatnonzero(self.muscle)  # the muscle springs' indices
+        self._rest0 = self.rest0[self._springs]
+        self._amplitude = self.amplitude[self.group]  # each muscle spring's group's
 
     def contract(self, actions: Actions, rest: np.ndarray) -> None:
         """Write the muscle springs' rest lengths for ``actions`` into ``rest`` (S,), m
         (nothing without an activation)."""
         if actions.activation is None or not self.present:
             return
-        g, act = self.group, actions.activation
-        rest[self.muscle] = self.rest0[self.muscle] * (
-            1.0 - actions.strength * self.amplitude[g] * act[g])
+        rest[self._springs] = self._rest0 * (
+            1.0 - actions.strength * self._amplitude * actions.activation[self.group])
