@@ -72,7 +72,8 @@ def test_free_flight_is_pybullets_own_step():
 def test_no_cell_near_the_world_is_parked():
     """The synthetic quadruped walking on the ball scene: at every step every
     cell within two radii of the floor or of the ball's box is in PyBullet, and
-    most cells of the body (those up in the air) are parked."""
+    most cells of the body (those up in the air) are out of it (removed from
+    PyBullet, or parked there)."""
     body = quadruped()
     settings = materials()
     plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
@@ -81,6 +82,7 @@ def test_no_cell_near_the_world_is_parked():
     with World(plan, scene, settings) as world:
         rest = plan.rest.copy()
         sc = world._sphere_cell
+        made = world._sphere_ids.copy()  # each sphere's body at the start
         for step in range(400):
             world.advance(rest)
             lo, hi = world._world_boxes()
@@ -90,9 +92,17 @@ def test_no_cell_near_the_world_is_parked():
                 close |= np.all((xs > a - 2 * plan.radius) & (xs < b + 2 * plan.radius), axis=1)
             assert not np.any(close & ~world._in_world), f"step {step}"
             parked_share.append(1.0 - world._in_world.mean())
-            if step == 399:  # a parked cell sleeps where it was put
-                parked = np.flatnonzero(~world._in_world)
-                for i in parked[:5].tolist():
+            if step == 399:  # a cell out of PyBullet has no body there, or one asleep
+                out = np.flatnonzero(~world._in_world)  # where it was parked
+                removed = world._removed[out]
+                assert removed.any() and np.all(world._sphere_ids[out[removed]] == -1)
+                for i in out[removed][:5].tolist():
+                    if int(made[i]) in world._body_index:
+                        continue  # PyBullet gave its id to a cell made again since
+                    with pytest.raises(pybullet.error):
+                        pybullet.getBasePositionAndOrientation(int(made[i]),
+                                                               physicsClientId=world.cid)
+                for i in out[~removed][:5].tolist():
                     bid = int(world._sphere_ids[i])
                     where = pybullet.getBasePositionAndOrientation(
                         bid, physicsClientId=world.cid)[0]

@@ -23,10 +23,10 @@ FIXED constraints.
 
 A cell that cannot touch a world body during the next step (nothing but
 gravity and its springs act on it) is advanced with PyBullet's own update,
-bit for bit (:func:`morphogen.physics.springs.free_flight`), and parked in
-PyBullet, far away, asleep and colliding with nothing, until it comes near the
-world again (:meth:`World.advance`): PyBullet steps only the bone bodies and
-the cells at the world. The rigid bodies' cells are placed from their poses
+bit for bit (:func:`morphogen.physics.springs.free_flight`), and taken out of
+PyBullet (removed, or parked far away, weightless and asleep: :meth:`World._swap`)
+until it comes near the world again (:meth:`World.advance`): PyBullet steps only
+the bone bodies and the cells at the world. The rigid bodies' cells are placed from their poses
 by a compiled loop (:func:`morphogen.physics.springs.rigid_poses`).
 """
 
@@ -63,6 +63,10 @@ class World:
 
     Use as a context manager (or call :meth:`close`): the client is always
     disconnected.
+
+    Attributes:
+        ids: PyBullet's body id of each of the plan's rigid bodies; −1 for a free
+            sphere removed from PyBullet (see :meth:`_swap`).
     """
 
     def __init__(self, plan: Plan, scene: Scene, settings: PhysicsSettings) -> None:
@@ -132,17 +136,7 @@ class World:
         cid, s, plan = self.cid, self.settings, self.plan
         self.ids = self._create_bodies()
         for rb, bid in zip(plan.bodies, self.ids, strict=True):
-            hoof = bool(np.any(plan.tissue[rb.cells] == HOOF))
-            # mass must come with the inertia: alone, localInertiaDiagonal sets the
-            # inverse mass of a maximal-coordinates body to inf (NaN at once)
-            p.changeDynamics(bid, -1, mass=rb.mass, localInertiaDiagonal=rb.inertia.tolist(),
-                             lateralFriction=s.hoof_friction if hoof else s.cell_friction,
-                             restitution=0.0, frictionAnchor=1, linearDamping=s.linear_damping,
-                             angularDamping=s.angular_damping, physicsClientId=cid)
-            if np.any((plan.tissue[rb.cells] == BONE) | (plan.tissue[rb.cells] == JOINT)):
-                p.changeDynamics(bid, -1, rollingFriction=s.bone_rolling_friction,
-                                 spinningFriction=s.bone_rolling_friction, physicsClientId=cid)
-            p.setCollisionFilterGroupMask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
+            self._dress(bid, rb)
         for a, b in plan.fixed:  # softbody backend: bone links (spheres start unrotated)
             ba, bb = plan.cell_body[a], plan.cell_body[b]
             p.createConstraint(self.ids[ba], -1, self.ids[bb], -1, p.JOINT_FIXED, [0, 0, 0],
@@ -156,11 +150,29 @@ class World:
                 p.changeConstraint(c, maxForce=s.hinge_max_force, physicsClientId=cid)
         self._stepping()
 
+    def _dress(self, bid: int, rb: Any) -> None:
+        """Give PyBullet's body ``bid`` the mass, inertia, friction, damping and
+        collision group of the plan's rigid body ``rb``."""
+        cid, s, plan = self.cid, self.settings, self.plan
+        hoof = bool(np.any(plan.tissue[rb.cells] == HOOF))
+        # mass must come with the inertia: alone, localInertiaDiagonal sets the
+        # inverse mass of a maximal-coordinates body to inf (NaN at once)
+        p.changeDynamics(bid, -1, mass=rb.mass, localInertiaDiagonal=rb.inertia.tolist(),
+                         lateralFriction=s.hoof_friction if hoof else s.cell_friction,
+                         restitution=0.0, frictionAnchor=1, linearDamping=s.linear_damping,
+                         angularDamping=s.angular_damping, physicsClientId=cid)
+        if np.any((plan.tissue[rb.cells] == BONE) | (plan.tissue[rb.cells] == JOINT)):
+            p.changeDynamics(bid, -1, rollingFriction=s.bone_rolling_friction,
+                             spinningFriction=s.bone_rolling_friction, physicsClientId=cid)
+        p.setCollisionFilterGroupMask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
+
     def _create_bodies(self) -> list[int]:
         """Create the plan's rigid bodies, in plan order; returns their PyBullet ids.
 
         A run of consecutive spheres of one radius, mass and orientation is created
-        by one call (PyBullet's batch of bodies, the same bodies as one call each).
+        by one call (PyBullet's batch of bodies: the same bodies as one call each,
+        though PyBullet's client then lists only the first of them in
+        ``getNumBodies``).
         """
         cid, plan = self.cid, self.plan
         turns = matrices_to_quats(np.array([rb.rotation for rb in plan.bodies]).reshape(-1, 3, 3))
@@ -206,6 +218,7 @@ class World:
                                          baseOrientation=list(turn),
                                          useMaximalCoordinates=1, physicsClientId=cid))
         flush()
+        self._shapes = shapes
         return ids
 
     def _radii(self, cells: np.ndarray) -> list[float]:
@@ -245,6 +258,7 @@ class World:
         self._compound_ids = [self.ids[b] for b in self._compound_body]
         self._sphere_ids = np.array([self.ids[b] for b in sphere_bodies], np.int64)
         self._sphere_inv_mass = 1.0 / np.array([plan.bodies[b].mass for b in sphere_bodies])
+        self._sphere_bodies = sphere_bodies
         self._sphere_dynamics = [(plan.bodies[b].mass, plan.bodies[b].inertia.tolist())
                                  for b in sphere_bodies]
         self._damp = (1.0 - s.linear_damping) ** self.h
@@ -265,12 +279,15 @@ class World:
         self._reach = 1.5 * widest + s.contact_threshold
         self._in_world = np.ones(n, bool)
         self._need = np.zeros(n, bool)
+        self._body_index = {bid: i for i, bid in enumerate(self.ids)}
         self._in_world_lists()
+        self._removed = np.zeros(n, bool)  # taken out of PyBullet (see _swap)
+        self._returned = np.zeros(n, bool)  # came back to PyBullet once
         # parked cells: far above the scene, apart (no broadphase pairs), colliding
-        # with nothing; they fall freely there until they are put back
+        # with nothing
         self._parking = np.stack([1e4 + 2.0 * np.arange(n), np.full(n, 1e4),
                                   np.full(n, 1e5)], axis=1)
-        for bid in self.ids:  # a parked body must not fall asleep
+        for bid in self.ids:  # a body in PyBullet must not fall asleep
             p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                              physicsClientId=self.cid)
         self.x = plan.x0.copy()
@@ -345,9 +362,9 @@ class World:
         that could touch a world body during the step. The other cells are in free
         flight under gravity and the spring force: they are advanced here with
         PyBullet's own integrator, bit for bit (the velocity is damped, then the
-        accelerations added; symplectic Euler), and parked in PyBullet, out of every
-        collision, until they come near the world again; then they are put back at
-        their state. A free cell costs no PyBullet call and no broadphase work.
+        accelerations added; symplectic Euler), and taken out of PyBullet
+        (:meth:`_swap`) until they come near the world again; then they are put back
+        at their state. A free cell costs no PyBullet call and no broadphase work.
         ``settings.exact_reads`` keeps every cell in PyBullet instead (the reference).
         """
         plan, cid, h = self.plan, self.cid, self.h
@@ -398,12 +415,16 @@ class World:
 
     def _swap(self, need: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
         """Put the sphere cells that ``need`` (n,) PyBullet back at their state
-        ``x``, ``v`` ((M, 3), m and m/s) and park the others.
+        ``x``, ``v`` ((M, 3), m and m/s) and take the others out of it.
 
-        A parked body sleeps (PyBullet neither moves it nor updates it), so a
-        world of mostly parked cells steps at the cost of the few in it. PyBullet
-        gives a world gravity to the bodies awake only, so it is set again
-        when a body wakes (it may have slept through the settling ramp).
+        A cell leaving PyBullet for the first time is removed from it (made again,
+        as at the start, if it comes back), so a world of mostly free cells steps
+        at the cost of the few in it. A cell that has come back once is likely to
+        come back again, and making a body costs PyBullet more than thousands of
+        steps of a parked one: it is parked instead, far away, weightless (PyBullet
+        steps a body of mass 0 as a static one), asleep and colliding with nothing.
+        The world's gravity is set again when a body comes back (PyBullet gives it
+        to the bodies awake only, and a parked one slept through the ramp).
         """
         if not (need ^ self._in_world).any():  # no cell comes or goes (most steps)
             return
@@ -411,7 +432,11 @@ class World:
         mask, dynamics = p.setCollisionFilterGroupMask, p.changeDynamics
         back = np.flatnonzero(need & ~self._in_world)
         for i in back.tolist():
-            bid, c = int(ids[i]), int(sc[i])
+            c = int(sc[i])
+            if self._removed[i]:
+                self._make_sphere(i, x[c].tolist(), v[c].tolist())
+                continue
+            bid = int(ids[i])
             mass, inertia = self._sphere_dynamics[i]
             dynamics(bid, -1, mass=mass, localInertiaDiagonal=inertia, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, x[c].tolist(), [0, 0, 0, 1], cid)
@@ -419,11 +444,18 @@ class World:
             mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                      physicsClientId=cid)
-        if len(back):  # PyBullet sets a world gravity on the bodies awake only
+        if len(back):
             p.setGravity(*self._gravity.tolist(), physicsClientId=cid)
+            self._returned[back] = True
         away = np.flatnonzero(~need & self._in_world)
         for i in away.tolist():
             bid = int(ids[i])
+            if not self._returned[i]:
+                p.removeBody(bid, physicsClientId=cid)
+                self._removed[i] = True
+                ids[i] = -1  # PyBullet may give the id to a body made later
+                self.ids[int(self._sphere_bodies[i])] = -1
+                continue
             mask(bid, -1, 0, 0, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, self._parking[i].tolist(), [0, 0, 0, 1],
                                               cid)
@@ -432,6 +464,26 @@ class World:
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
         self._in_world = need.copy()
         self._in_world_lists()
+        self._body_index = {bid: i for i, bid in enumerate(self.ids) if bid >= 0}
+
+    def _make_sphere(self, i: int, x: list[float], v: list[float]) -> None:
+        """Make the removed sphere ``i`` (of the sphere cells) again, at position ``x``
+        (m) with velocity ``v`` (m/s), unrotated, as it was made at the start."""
+        cid, plan = self.cid, self.plan
+        b = int(self._sphere_bodies[i])
+        rb = plan.bodies[b]
+        r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+        bid = p.createMultiBody(rb.mass, self._shapes[r], basePosition=x,
+                                baseOrientation=[0, 0, 0, 1], useMaximalCoordinates=1,
+                                physicsClientId=cid)
+        self._dress(bid, rb)
+        p.resetBaseVelocity(bid, v, [0, 0, 0], cid)
+        p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         physicsClientId=cid)
+        self._sphere_ids[i] = bid
+        self.ids[b] = bid
+        self._friction.pop(bid, None)  # an id PyBullet gave before is a new body now
+        self._removed[i] = False
 
     def _in_world_lists(self) -> None:
         """The sphere cells in PyBullet now (those :meth:`advance` reads back), and those
@@ -446,8 +498,6 @@ class World:
     def ground_forces(self) -> np.ndarray:
         """(B,) normal force the ground (floor, stairs, boxes; not the ball) exerts on
         each of the plan's rigid bodies in the last PyBullet step, N."""
-        if not hasattr(self, "_body_index"):
-            self._body_index = {bid: i for i, bid in enumerate(self.ids)}
         out = np.zeros(len(self.ids))
         index = self._body_index
         for wb in self.world_bodies:
@@ -462,7 +512,7 @@ class World:
     def floor_contacts(self) -> np.ndarray:
         """(K, 3) points where cells touch the floor plane now, m."""
         pts = p.getContactPoints(bodyA=self.floor, physicsClientId=self.cid)
-        cells = set(self.ids)
+        cells = self._body_index
         out = [c[5] for c in pts if c[2] in cells]
         return np.array(out, float).reshape(-1, 3)
 
