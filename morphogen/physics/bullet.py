@@ -42,7 +42,13 @@ from morphogen.physics.plan import Plan
 from morphogen.physics.quiet import import_pybullet
 from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
-from morphogen.physics.springs import body_wrench, free_flight, rigid_poses, spring_forces
+from morphogen.physics.springs import (
+    body_wrench,
+    free_flight,
+    rigid_poses,
+    sphere_needs,
+    spring_forces,
+)
 
 p = import_pybullet()
 
@@ -376,10 +382,10 @@ class World:
         near, need = self._near, self._need
         free_flight(x, v, force, self._sphere_cell, self._sphere_inv_mass, self._damp,
                     self._gravity, h, self._reach, lo, hi, new, vel, near)
-        np.logical_or(near, self._near_before, out=need)
-        np.logical_or(need, self._always, out=need)
+        changed = sphere_needs(near, self._near_before, self._always, self._in_world, need)
         self._near, self._near_before = self._near_before, near  # the next step's buffer
-        self._swap(need, x, v)
+        if changed:
+            self._swap(need, x, v)
 
         apply, frame = p.applyExternalForce, p.WORLD_FRAME
         pushed = self._pushed_cells
@@ -415,7 +421,8 @@ class World:
 
     def _swap(self, need: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
         """Put the sphere cells that ``need`` (n,) PyBullet back at their state
-        ``x``, ``v`` ((M, 3), m and m/s) and take the others out of it.
+        ``x``, ``v`` ((M, 3), m and m/s) and take the others out of it (called
+        when a cell comes or goes: a few steps of a walk).
 
         A cell leaving PyBullet for the first time is removed from it (made again,
         as at the start, if it comes back), so a world of mostly free cells steps
@@ -426,8 +433,6 @@ class World:
         The world's gravity is set again when a body comes back (PyBullet gives it
         to the bodies awake only, and a parked one slept through the ramp).
         """
-        if not (need ^ self._in_world).any():  # no cell comes or goes (most steps)
-            return
         cid, sc, ids = self.cid, self._sphere_cell, self._sphere_ids
         mask, dynamics = p.setCollisionFilterGroupMask, p.changeDynamics
         back = np.flatnonzero(need & ~self._in_world)

@@ -111,6 +111,23 @@ def _poses_loop(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner:
             vel[c, k] = (new[c, k] - x[c, k]) / h
 
 
+def _needs_loop(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                in_world: np.ndarray, need: np.ndarray) -> bool:  # pragma: no cover - compiled
+    changed = False
+    for i in range(need.shape[0]):
+        need[i] = near[i] or near_before[i] or always[i]
+        if need[i] != in_world[i]:
+            changed = True
+    return changed
+
+
+def _needs_numpy(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                 in_world: np.ndarray, need: np.ndarray) -> bool:
+    np.logical_or(near, near_before, out=need)
+    np.logical_or(need, always, out=need)
+    return bool((need ^ in_world).any())
+
+
 def _poses_numpy(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
                  x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
     q = states[:, 3:7]
@@ -175,7 +192,8 @@ _chosen: tuple[Callable[..., None], ...] | None = None
 def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
-        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy)
+        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy,
+                       _needs_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -184,7 +202,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
                                for fn in (_forces_loop, _wrench_loop, _predict_loop,
-                                          _poses_loop))
+                                          _poses_loop, _needs_loop))
         _chosen = chosen
     return _chosen
 
@@ -204,6 +222,8 @@ def load() -> None:
                    np.zeros(1, bool))
         kernels[3](np.zeros((1, 16)), x, np.zeros(1, np.int64), np.zeros(1, np.int64), x,
                    1.0, np.zeros((2, 3)), np.zeros((2, 3)))
+        flags = np.zeros(1, bool)
+        kernels[4](flags, flags, flags, flags, np.zeros(1, bool))
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -272,3 +292,20 @@ def rigid_poses(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner:
             velocities (new − x)/h, m/s.
     """
     _kernels()[3](states, local, cells, owner, x, h, new, vel)
+
+
+def sphere_needs(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                 in_world: np.ndarray, need: np.ndarray) -> bool:
+    """Which spheres PyBullet must step now, and whether that changed.
+
+    Args:
+        near, near_before: (n,) bool, the spheres that could touch a world body
+            in this step and in the last one (:func:`free_flight`'s ``near``).
+        always: (n,) bool, the spheres PyBullet always steps.
+        in_world: (n,) bool, those in PyBullet now.
+        need: (n,) bool output: ``near | near_before | always``.
+
+    Returns:
+        Whether ``need`` differs from ``in_world`` anywhere.
+    """
+    return bool(_kernels()[4](near, near_before, always, in_world, need))
