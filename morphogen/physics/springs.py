@@ -20,24 +20,42 @@ from morphogen import kernels
 def _forces_loop(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
                  stiffness: np.ndarray, damping: np.ndarray,
                  out: np.ndarray) -> None:  # pragma: no cover - compiled
-    out[:] = 0.0
-    for e in range(springs.shape[0]):
+    # three passes: the ends' differences gathered into columns, the arithmetic on
+    # the columns (which the compiler vectorises: the same operations, the same
+    # bits), then each spring's force added to its ends in spring order
+    n = springs.shape[0]
+    work = np.empty((6, n))
+    dx, dy, dz, wx, wy, wz = work[0], work[1], work[2], work[3], work[4], work[5]
+    for e in range(n):
         a = springs[e, 0]
         b = springs[e, 1]
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        dx[e] = x[b, 0] - x[a, 0]
+        dy[e] = x[b, 1] - x[a, 1]
+        dz[e] = x[b, 2] - x[a, 2]
+        wx[e] = v[b, 0] - v[a, 0]
+        wy[e] = v[b, 1] - v[a, 1]
+        wz[e] = v[b, 2] - v[a, 2]
+    for e in range(n):
+        length = np.sqrt(dx[e] * dx[e] + dy[e] * dy[e] + dz[e] * dz[e])
         inv = 1.0 / max(length, 1e-12)
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        vrel = (v[b, 0] - v[a, 0]) * ux + (v[b, 1] - v[a, 1]) * uy + (v[b, 2] - v[a, 2]) * uz
+        ux = dx[e] * inv
+        uy = dy[e] * inv
+        uz = dz[e] * inv
+        vrel = wx[e] * ux + wy[e] * uy + wz[e] * uz
         f = stiffness[e] * (length - rest[e]) + damping[e] * vrel
-        out[a, 0] += f * ux
-        out[a, 1] += f * uy
-        out[a, 2] += f * uz
-        out[b, 0] -= f * ux
-        out[b, 1] -= f * uy
-        out[b, 2] -= f * uz
+        dx[e] = f * ux
+        dy[e] = f * uy
+        dz[e] = f * uz
+    out[:] = 0.0
+    for e in range(n):
+        a = springs[e, 0]
+        b = springs[e, 1]
+        out[a, 0] += dx[e]
+        out[a, 1] += dy[e]
+        out[a, 2] += dz[e]
+        out[b, 0] -= dx[e]
+        out[b, 1] -= dy[e]
+        out[b, 2] -= dz[e]
 
 
 def _wrench_loop(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
