@@ -91,11 +91,13 @@ def test_no_cell_near_the_world_is_parked():
             for a, b in zip(lo, hi, strict=True):
                 close |= np.all((xs > a - 2 * plan.radius) & (xs < b + 2 * plan.radius), axis=1)
             assert not np.any(close & ~world._in_world), f"step {step}"
+            assert np.all(world._sphere_ids[world._in_world] >= 0)  # a cell there has a body
             parked_share.append(1.0 - world._in_world.mean())
             if step == 399:  # a cell out of PyBullet has no body there, or one asleep
                 out = np.flatnonzero(~world._in_world)  # where it was parked
                 removed = world._removed[out]
-                assert removed.any() and np.all(world._sphere_ids[out[removed]] == -1)
+                assert removed.any() and not removed.all()  # both: cells came back too
+                assert np.all(world._sphere_ids[out[removed]] == -1)
                 for i in out[removed][:5].tolist():
                     if int(made[i]) in world._body_index:
                         continue  # PyBullet gave its id to a cell made again since
