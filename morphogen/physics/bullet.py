@@ -23,10 +23,10 @@ FIXED constraints.
 
 A cell that cannot touch a world body during the next step (nothing but
 gravity and its springs act on it) is advanced with PyBullet's own update,
-bit for bit (:func:`morphogen.physics.springs.free_flight`), and parked in
-PyBullet, far away, asleep and colliding with nothing, until it comes near the
-world again (:meth:`World.advance`): PyBullet steps only the bone bodies and
-the cells at the world. The rigid bodies' cells are placed from their poses
+bit for bit (:func:`morphogen.physics.springs.free_flight`), and taken out of
+PyBullet (removed, or parked far away, weightless and asleep: :meth:`World._swap`)
+until it comes near the world again (:meth:`World.advance`): PyBullet steps only
+the bone bodies and the cells at the world. The rigid bodies' cells are placed from their poses
 by a compiled loop (:func:`morphogen.physics.springs.rigid_poses`).
 """
 
@@ -42,17 +42,26 @@ from morphogen.physics.plan import Plan
 from morphogen.physics.quiet import import_pybullet
 from morphogen.physics.scene import Scene, stairs_start
 from morphogen.physics.settings import PhysicsSettings
-from morphogen.physics.springs import body_wrench, free_flight, rigid_poses, spring_forces
+from morphogen.physics.springs import (
+    body_wrench,
+    free_flight,
+    rigid_poses,
+    sphere_needs,
+    spring_forces,
+)
 
 p = import_pybullet()
 
 WORLD_GROUP, CELL_GROUP = 1, 2
 
-def matrix_to_quat(r: np.ndarray) -> list[float]:
-    """(3, 3) rotation matrix to a quaternion [x, y, z, w]."""
+def matrices_to_quats(r: np.ndarray) -> list[list[float]]:
+    """(B, 3, 3) rotation matrices to B quaternions [x, y, z, w] (one scipy call; each
+    the same as the matrix's own)."""
     from scipy.spatial.transform import Rotation
 
-    return [float(v) for v in Rotation.from_matrix(r).as_quat()]
+    if not len(r):
+        return []
+    return Rotation.from_matrix(r).as_quat().reshape(-1, 4).tolist()
 
 
 class World:
@@ -60,6 +69,10 @@ class World:
 
     Use as a context manager (or call :meth:`close`): the client is always
     disconnected.
+
+    Attributes:
+        ids: PyBullet's body id of each of the plan's rigid bodies; −1 for a free
+            sphere removed from PyBullet (see :meth:`_swap`).
     """
 
     def __init__(self, plan: Plan, scene: Scene, settings: PhysicsSettings) -> None:
@@ -127,35 +140,9 @@ class World:
 
     def _cells(self) -> None:
         cid, s, plan = self.cid, self.settings, self.plan
-        shapes: dict[float, int] = {}
-        self.ids: list[int] = []
-        for rb in plan.bodies:
-            if len(rb.cells) == 1:
-                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
-                if r not in shapes:
-                    shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
-                                                       physicsClientId=cid)
-                shape = shapes[r]
-            else:
-                hit = collision_cells(rb.local)
-                shape = p.createCollisionShapeArray(
-                    [p.GEOM_SPHERE] * len(hit), radii=self._radii(rb.cells[hit]),
-                    collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
-            bid = p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
-                                    baseOrientation=matrix_to_quat(rb.rotation),
-                                    useMaximalCoordinates=1, physicsClientId=cid)
-            hoof = bool(np.any(plan.tissue[rb.cells] == HOOF))
-            # mass must come with the inertia: alone, localInertiaDiagonal sets the
-            # inverse mass of a maximal-coordinates body to inf (NaN at once)
-            p.changeDynamics(bid, -1, mass=rb.mass, localInertiaDiagonal=rb.inertia.tolist(),
-                             lateralFriction=s.hoof_friction if hoof else s.cell_friction,
-                             restitution=0.0, frictionAnchor=1, linearDamping=s.linear_damping,
-                             angularDamping=s.angular_damping, physicsClientId=cid)
-            if np.any((plan.tissue[rb.cells] == BONE) | (plan.tissue[rb.cells] == JOINT)):
-                p.changeDynamics(bid, -1, rollingFriction=s.bone_rolling_friction,
-                                 spinningFriction=s.bone_rolling_friction, physicsClientId=cid)
-            p.setCollisionFilterGroupMask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
-            self.ids.append(bid)
+        self.ids = self._create_bodies()
+        for rb, bid in zip(plan.bodies, self.ids, strict=True):
+            self._dress(bid, rb)
         for a, b in plan.fixed:  # softbody backend: bone links (spheres start unrotated)
             ba, bb = plan.cell_body[a], plan.cell_body[b]
             p.createConstraint(self.ids[ba], -1, self.ids[bb], -1, p.JOINT_FIXED, [0, 0, 0],
@@ -168,6 +155,77 @@ class World:
                                        [0, 0, 0], pa, pb, physicsClientId=cid)
                 p.changeConstraint(c, maxForce=s.hinge_max_force, physicsClientId=cid)
         self._stepping()
+
+    def _dress(self, bid: int, rb: Any) -> None:
+        """Give PyBullet's body ``bid`` the mass, inertia, friction, damping and
+        collision group of the plan's rigid body ``rb``."""
+        cid, s, plan = self.cid, self.settings, self.plan
+        hoof = bool(np.any(plan.tissue[rb.cells] == HOOF))
+        # mass must come with the inertia: alone, localInertiaDiagonal sets the
+        # inverse mass of a maximal-coordinates body to inf (NaN at once)
+        p.changeDynamics(bid, -1, mass=rb.mass, localInertiaDiagonal=rb.inertia.tolist(),
+                         lateralFriction=s.hoof_friction if hoof else s.cell_friction,
+                         restitution=0.0, frictionAnchor=1, linearDamping=s.linear_damping,
+                         angularDamping=s.angular_damping, physicsClientId=cid)
+        if np.any((plan.tissue[rb.cells] == BONE) | (plan.tissue[rb.cells] == JOINT)):
+            p.changeDynamics(bid, -1, rollingFriction=s.bone_rolling_friction,
+                             spinningFriction=s.bone_rolling_friction, physicsClientId=cid)
+        p.setCollisionFilterGroupMask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
+
+    def _create_bodies(self) -> list[int]:
+        """Create the plan's rigid bodies, in plan order; returns their PyBullet ids.
+
+        A run of consecutive spheres of one radius, mass and orientation is created
+        by one call (PyBullet's batch of bodies: the same bodies as one call each,
+        though PyBullet's client then lists only the first of them in
+        ``getNumBodies``).
+        """
+        cid, plan = self.cid, self.plan
+        turns = matrices_to_quats(np.array([rb.rotation for rb in plan.bodies]).reshape(-1, 3, 3))
+        shapes: dict[float, int] = {}
+        ids: list[int] = []
+        run: list[list[float]] = []
+        run_key: tuple[Any, ...] | None = None
+
+        def flush() -> None:
+            if not run:
+                return
+            assert run_key is not None
+            shape, mass, turn = run_key
+            if len(run) == 1:
+                ids.append(p.createMultiBody(mass, shape, basePosition=run[0],
+                                             baseOrientation=list(turn),
+                                             useMaximalCoordinates=1, physicsClientId=cid))
+            else:
+                ids.extend(p.createMultiBody(mass, shape, baseOrientation=list(turn),
+                                             batchPositions=run, useMaximalCoordinates=1,
+                                             physicsClientId=cid))
+            run.clear()
+
+        for rb, turn in zip(plan.bodies, turns, strict=True):
+            if len(rb.cells) == 1:
+                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+                if r not in shapes:
+                    shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
+                                                       physicsClientId=cid)
+                key = (shapes[r], rb.mass, tuple(turn))
+                if key != run_key:
+                    flush()
+                    run_key = key
+                run.append(rb.com.tolist())
+                continue
+            flush()
+            run_key = None
+            hit = collision_cells(rb.local)
+            shape = p.createCollisionShapeArray(
+                [p.GEOM_SPHERE] * len(hit), radii=self._radii(rb.cells[hit]),
+                collisionFramePositions=rb.local[hit].tolist(), physicsClientId=cid)
+            ids.append(p.createMultiBody(rb.mass, shape, basePosition=rb.com.tolist(),
+                                         baseOrientation=list(turn),
+                                         useMaximalCoordinates=1, physicsClientId=cid))
+        flush()
+        self._shapes = shapes
+        return ids
 
     def _radii(self, cells: np.ndarray) -> list[float]:
         """Collision radii of ``cells`` (active-cell indices), m."""
@@ -206,6 +264,9 @@ class World:
         self._compound_ids = [self.ids[b] for b in self._compound_body]
         self._sphere_ids = np.array([self.ids[b] for b in sphere_bodies], np.int64)
         self._sphere_inv_mass = 1.0 / np.array([plan.bodies[b].mass for b in sphere_bodies])
+        self._sphere_bodies = sphere_bodies
+        self._sphere_dynamics = [(plan.bodies[b].mass, plan.bodies[b].inertia.tolist())
+                                 for b in sphere_bodies]
         self._damp = (1.0 - s.linear_damping) ** self.h
         self._gravity = np.array([0.0, 0.0, -self.scene.gravity])
         self._com = np.array([plan.bodies[b].com for b in self._compound_body]).reshape(-1, 3)
@@ -223,11 +284,16 @@ class World:
         widest = float(plan.radii.max()) if len(plan.radii) else plan.radius
         self._reach = 1.5 * widest + s.contact_threshold
         self._in_world = np.ones(n, bool)
+        self._need = np.zeros(n, bool)
+        self._body_index = {bid: i for i, bid in enumerate(self.ids)}
+        self._in_world_lists()
+        self._removed = np.zeros(n, bool)  # taken out of PyBullet (see _swap)
+        self._returned = np.zeros(n, bool)  # came back to PyBullet once
         # parked cells: far above the scene, apart (no broadphase pairs), colliding
-        # with nothing; they fall freely there until they are put back
+        # with nothing
         self._parking = np.stack([1e4 + 2.0 * np.arange(n), np.full(n, 1e4),
                                   np.full(n, 1e5)], axis=1)
-        for bid in self.ids:  # a parked body must not fall asleep
+        for bid in self.ids:  # a body in PyBullet must not fall asleep
             p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                              physicsClientId=self.cid)
         self.x = plan.x0.copy()
@@ -302,9 +368,9 @@ class World:
         that could touch a world body during the step. The other cells are in free
         flight under gravity and the spring force: they are advanced here with
         PyBullet's own integrator, bit for bit (the velocity is damped, then the
-        accelerations added; symplectic Euler), and parked in PyBullet, out of every
-        collision, until they come near the world again; then they are put back at
-        their state. A free cell costs no PyBullet call and no broadphase work.
+        accelerations added; symplectic Euler), and taken out of PyBullet
+        (:meth:`_swap`) until they come near the world again; then they are put back
+        at their state. A free cell costs no PyBullet call and no broadphase work.
         ``settings.exact_reads`` keeps every cell in PyBullet instead (the reference).
         """
         plan, cid, h = self.plan, self.cid, self.h
@@ -312,25 +378,27 @@ class World:
         force = spring_forces(x, v, plan.springs, rest, plan.stiffness, plan.damping,
                               self.force)
         new, vel = x.copy(), v.copy()
-        sc = self._sphere_cell
         lo, hi = self._world_boxes()
-        near = self._near
-        free_flight(x, v, force, sc, self._sphere_inv_mass, self._damp, self._gravity, h,
-                    self._reach, lo, hi, new, vel, near)
-        need = near | self._near_before | self._always
-        self._near_before = near.copy()
-        self._swap(need, x, v)
+        near, need = self._near, self._need
+        free_flight(x, v, force, self._sphere_cell, self._sphere_inv_mass, self._damp,
+                    self._gravity, h, self._reach, lo, hi, new, vel, near)
+        changed = sphere_needs(near, self._near_before, self._always, self._in_world, need)
+        self._near, self._near_before = self._near_before, near  # the next step's buffer
+        if changed:
+            self._swap(need, x, v)
 
         apply, frame = p.applyExternalForce, p.WORLD_FRAME
-        on = self._loaded_sphere & need
-        for bid, fc, xc in zip(self._sphere_ids[on].tolist(), force[sc[on]].tolist(),
-                               x[sc[on]].tolist(), strict=True):
-            apply(bid, -1, fc, xc, frame, cid)
-        if len(self._compound_ids):
+        pushed = self._pushed_cells
+        if len(pushed):
+            for bid, fc, xc in zip(self._pushed_ids, force[pushed].tolist(),
+                                   x[pushed].tolist(), strict=True):
+                apply(bid, -1, fc, xc, frame, cid)
+        compound = self._compound_ids
+        if compound:
             body_wrench(x, force, self._compound_all, self._compound_owner, self._com,
                         self._wrench_f, self._wrench_t)
             torque = p.applyExternalTorque
-            for bid, fc, tc, xc in zip(self._compound_ids, self._wrench_f.tolist(),
+            for bid, fc, tc, xc in zip(compound, self._wrench_f.tolist(),
                                        self._wrench_t.tolist(), self._com.tolist(),
                                        strict=True):
                 apply(bid, -1, fc, xc, frame, cid)
@@ -338,58 +406,103 @@ class World:
         p.stepSimulation(physicsClientId=cid)
 
         get = p.getBasePositionAndOrientation
-        cells = sc[need]
-        for cell, bid in zip(cells.tolist(), self._sphere_ids[need].tolist(), strict=True):
-            new[cell] = get(bid, cid)[0]
-        vel[cells] = (new[cells] - x[cells]) / h
-        if len(self._compound_ids):
+        cells = self._world_cells
+        if len(cells):
+            new[cells] = [get(bid, cid)[0] for bid in self._world_ids]
+            vel[cells] = (new[cells] - x[cells]) / h
+        if compound:
             states = self._states
-            states[:, :7] = [pos + orn for pos, orn in (get(bid, cid)
-                                                        for bid in self._compound_ids)]
+            states[:, :7] = [pos + orn for pos, orn in (get(bid, cid) for bid in compound)]
             rigid_poses(states, plan.local, self._compound_all, self._compound_owner, x, h,
                         new, vel)
-            self._com = states[:, :3].copy()
+            self._com[:] = states[:, :3]
         self.v = vel
         self.x = new
 
     def _swap(self, need: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
         """Put the sphere cells that ``need`` (n,) PyBullet back at their state
-        ``x``, ``v`` ((M, 3), m and m/s) and park the others.
+        ``x``, ``v`` ((M, 3), m and m/s) and take the others out of it (called
+        when a cell comes or goes: a few steps of a walk).
 
-        A parked body sleeps (PyBullet neither moves it nor updates it), so a
-        world of mostly parked cells steps at the cost of the few in it. PyBullet
-        gives a world gravity to the bodies awake only, so it is set again
-        when a body wakes (it may have slept through the settling ramp).
+        A cell leaving PyBullet for the first time is removed from it (made again,
+        as at the start, if it comes back), so a world of mostly free cells steps
+        at the cost of the few in it. A cell that has come back once is likely to
+        come back again, and making a body costs PyBullet more than thousands of
+        steps of a parked one: it is parked instead, far away, weightless (PyBullet
+        steps a body of mass 0 as a static one), asleep and colliding with nothing.
+        The world's gravity is set again when a body comes back (PyBullet gives it
+        to the bodies awake only, and a parked one slept through the ramp).
         """
-        if not (need ^ self._in_world).any():  # no cell comes or goes (most steps)
-            return
         cid, sc, ids = self.cid, self._sphere_cell, self._sphere_ids
         mask, dynamics = p.setCollisionFilterGroupMask, p.changeDynamics
         back = np.flatnonzero(need & ~self._in_world)
         for i in back.tolist():
-            bid, c = int(ids[i]), int(sc[i])
+            c = int(sc[i])
+            if self._removed[i]:
+                self._make_sphere(i, x[c].tolist(), v[c].tolist())
+                continue
+            bid = int(ids[i])
+            mass, inertia = self._sphere_dynamics[i]
+            dynamics(bid, -1, mass=mass, localInertiaDiagonal=inertia, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, x[c].tolist(), [0, 0, 0, 1], cid)
             p.resetBaseVelocity(bid, v[c].tolist(), [0, 0, 0], cid)
             mask(bid, -1, CELL_GROUP, WORLD_GROUP, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                      physicsClientId=cid)
-        if len(back):  # PyBullet sets a world gravity on the bodies awake only
+        if len(back):
             p.setGravity(*self._gravity.tolist(), physicsClientId=cid)
+            self._returned[back] = True
         away = np.flatnonzero(~need & self._in_world)
         for i in away.tolist():
             bid = int(ids[i])
+            if not self._returned[i]:
+                p.removeBody(bid, physicsClientId=cid)
+                self._removed[i] = True
+                ids[i] = -1  # PyBullet may give the id to a body made later
+                self.ids[int(self._sphere_bodies[i])] = -1
+                continue
             mask(bid, -1, 0, 0, physicsClientId=cid)
             p.resetBasePositionAndOrientation(bid, self._parking[i].tolist(), [0, 0, 0, 1],
                                               cid)
             p.resetBaseVelocity(bid, [0, 0, 0], [0, 0, 0], cid)
+            dynamics(bid, -1, mass=0.0, physicsClientId=cid)
             dynamics(bid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=cid)
         self._in_world = need.copy()
+        self._in_world_lists()
+        self._body_index = {bid: i for i, bid in enumerate(self.ids) if bid >= 0}
+
+    def _make_sphere(self, i: int, x: list[float], v: list[float]) -> None:
+        """Make the removed sphere ``i`` (of the sphere cells) again, at position ``x``
+        (m) with velocity ``v`` (m/s), unrotated, as it was made at the start."""
+        cid, plan = self.cid, self.plan
+        b = int(self._sphere_bodies[i])
+        rb = plan.bodies[b]
+        r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+        bid = p.createMultiBody(rb.mass, self._shapes[r], basePosition=x,
+                                baseOrientation=[0, 0, 0, 1], useMaximalCoordinates=1,
+                                physicsClientId=cid)
+        self._dress(bid, rb)
+        p.resetBaseVelocity(bid, v, [0, 0, 0], cid)
+        p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         physicsClientId=cid)
+        self._sphere_ids[i] = bid
+        self.ids[b] = bid
+        self._friction.pop(bid, None)  # an id PyBullet gave before is a new body now
+        self._removed[i] = False
+
+    def _in_world_lists(self) -> None:
+        """The sphere cells in PyBullet now (those :meth:`advance` reads back), and those
+        of them a spring pulls (those it pushes), with their body ids."""
+        inside = np.flatnonzero(self._in_world)
+        pushed = inside[self._loaded_sphere[inside]]
+        self._world_cells = self._sphere_cell[inside]
+        self._world_ids = self._sphere_ids[inside].tolist()
+        self._pushed_cells = self._sphere_cell[pushed]
+        self._pushed_ids = self._sphere_ids[pushed].tolist()
 
     def ground_forces(self) -> np.ndarray:
         """(B,) normal force the ground (floor, stairs, boxes; not the ball) exerts on
         each of the plan's rigid bodies in the last PyBullet step, N."""
-        if not hasattr(self, "_body_index"):
-            self._body_index = {bid: i for i, bid in enumerate(self.ids)}
         out = np.zeros(len(self.ids))
         index = self._body_index
         for wb in self.world_bodies:
@@ -404,7 +517,7 @@ class World:
     def floor_contacts(self) -> np.ndarray:
         """(K, 3) points where cells touch the floor plane now, m."""
         pts = p.getContactPoints(bodyA=self.floor, physicsClientId=self.cid)
-        cells = set(self.ids)
+        cells = self._body_index
         out = [c[5] for c in pts if c[2] in cells]
         return np.array(out, float).reshape(-1, 3)
 

@@ -20,24 +20,42 @@ from morphogen import kernels
 def _forces_loop(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
                  stiffness: np.ndarray, damping: np.ndarray,
                  out: np.ndarray) -> None:  # pragma: no cover - compiled
-    out[:] = 0.0
-    for e in range(springs.shape[0]):
+    # three passes: the ends' differences gathered into columns, the arithmetic on
+    # the columns (which the compiler vectorises: the same operations, the same
+    # bits), then each spring's force added to its ends in spring order
+    n = springs.shape[0]
+    work = np.empty((6, n))
+    dx, dy, dz, wx, wy, wz = work[0], work[1], work[2], work[3], work[4], work[5]
+    for e in range(n):
         a = springs[e, 0]
         b = springs[e, 1]
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        dx[e] = x[b, 0] - x[a, 0]
+        dy[e] = x[b, 1] - x[a, 1]
+        dz[e] = x[b, 2] - x[a, 2]
+        wx[e] = v[b, 0] - v[a, 0]
+        wy[e] = v[b, 1] - v[a, 1]
+        wz[e] = v[b, 2] - v[a, 2]
+    for e in range(n):
+        length = np.sqrt(dx[e] * dx[e] + dy[e] * dy[e] + dz[e] * dz[e])
         inv = 1.0 / max(length, 1e-12)
-        ux, uy, uz = dx * inv, dy * inv, dz * inv
-        vrel = (v[b, 0] - v[a, 0]) * ux + (v[b, 1] - v[a, 1]) * uy + (v[b, 2] - v[a, 2]) * uz
+        ux = dx[e] * inv
+        uy = dy[e] * inv
+        uz = dz[e] * inv
+        vrel = wx[e] * ux + wy[e] * uy + wz[e] * uz
         f = stiffness[e] * (length - rest[e]) + damping[e] * vrel
-        out[a, 0] += f * ux
-        out[a, 1] += f * uy
-        out[a, 2] += f * uz
-        out[b, 0] -= f * ux
-        out[b, 1] -= f * uy
-        out[b, 2] -= f * uz
+        dx[e] = f * ux
+        dy[e] = f * uy
+        dz[e] = f * uz
+    out[:] = 0.0
+    for e in range(n):
+        a = springs[e, 0]
+        b = springs[e, 1]
+        out[a, 0] += dx[e]
+        out[a, 1] += dy[e]
+        out[a, 2] += dz[e]
+        out[b, 0] -= dx[e]
+        out[b, 1] -= dy[e]
+        out[b, 2] -= dz[e]
 
 
 def _wrench_loop(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
@@ -111,6 +129,23 @@ def _poses_loop(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner:
             vel[c, k] = (new[c, k] - x[c, k]) / h
 
 
+def _needs_loop(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                in_world: np.ndarray, need: np.ndarray) -> bool:  # pragma: no cover - compiled
+    changed = False
+    for i in range(need.shape[0]):
+        need[i] = near[i] or near_before[i] or always[i]
+        if need[i] != in_world[i]:
+            changed = True
+    return changed
+
+
+def _needs_numpy(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                 in_world: np.ndarray, need: np.ndarray) -> bool:
+    np.logical_or(near, near_before, out=need)
+    np.logical_or(need, always, out=need)
+    return bool((need ^ in_world).any())
+
+
 def _poses_numpy(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
                  x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
     q = states[:, 3:7]
@@ -175,7 +210,8 @@ _chosen: tuple[Callable[..., None], ...] | None = None
 def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
-        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy)
+        chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy,
+                       _needs_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -184,7 +220,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
                                for fn in (_forces_loop, _wrench_loop, _predict_loop,
-                                          _poses_loop))
+                                          _poses_loop, _needs_loop))
         _chosen = chosen
     return _chosen
 
@@ -204,6 +240,8 @@ def load() -> None:
                    np.zeros(1, bool))
         kernels[3](np.zeros((1, 16)), x, np.zeros(1, np.int64), np.zeros(1, np.int64), x,
                    1.0, np.zeros((2, 3)), np.zeros((2, 3)))
+        flags = np.zeros(1, bool)
+        kernels[4](flags, flags, flags, flags, np.zeros(1, bool))
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -272,3 +310,20 @@ def rigid_poses(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner:
             velocities (new − x)/h, m/s.
     """
     _kernels()[3](states, local, cells, owner, x, h, new, vel)
+
+
+def sphere_needs(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
+                 in_world: np.ndarray, need: np.ndarray) -> bool:
+    """Which spheres PyBullet must step now, and whether that changed.
+
+    Args:
+        near, near_before: (n,) bool, the spheres that could touch a world body
+            in this step and in the last one (:func:`free_flight`'s ``near``).
+        always: (n,) bool, the spheres PyBullet always steps.
+        in_world: (n,) bool, those in PyBullet now.
+        need: (n,) bool output: ``near | near_before | always``.
+
+    Returns:
+        Whether ``need`` differs from ``in_world`` anywhere.
+    """
+    return bool(_kernels()[4](near, near_before, always, in_world, need))
