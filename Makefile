@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all test-random lint bench clean chromium mutants
+.PHONY: demo test test-all test-random test-browser lint bench clean chromium mutants
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11+ is needed, found " + sys.version.split()[0]'
@@ -24,9 +24,10 @@ demo: $(STAMP)
 	$(BIN)/morphogen run genomes/quadruped.yaml --seed 0 --out out/quadruped \
 	  --png out/quadruped/quadruped.png --color-by tissue --physics floor --seconds 10
 
-# The browser test (tests/test_viewer_browser.py) drives Debian's chromium. `make test`
-# installs nothing outside the repository: without chromium that one test is skipped
-# with a note; `make chromium` (as root) installs it, and .ci/run does.
+# The browser test (tests/test_viewer_browser.py, marked `browser`) drives Debian's
+# chromium, a minute of a software WebGL rasterizer: `make test-browser` runs it (after
+# `make chromium`, as root, installs chromium; .ci/run does both). `make test` installs
+# nothing outside the repository and leaves it out.
 CHROMIUM ?= /usr/bin/chromium
 chromium:
 	@test -x $(CHROMIUM) || if [ "$$(id -u)" = 0 ]; then \
@@ -37,7 +38,11 @@ chromium:
 # bytecode caches on (an environment may turn them off): both workers and the suite's
 # command-line subprocesses import the package, and pytest rewrites every test module
 test: $(STAMP)
-	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow" -p no:randomly
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q -n auto --dist worksteal \
+	  -m "not slow and not browser" -p no:randomly
+
+test-browser: $(STAMP)
+	$(BIN)/python -m pytest -q -m browser -p no:randomly tests/test_viewer_browser.py
 
 # The suite in three shuffled orders (pytest-randomly): each test passes for its own reason,
 # whatever ran before it in its process. About three times `make test`.
@@ -45,7 +50,7 @@ RANDOM_SEEDS ?= 1 2 3
 test-random: $(STAMP)
 	@for seed in $(RANDOM_SEEDS); do \
 	  echo "make test-random: order $$seed"; \
-	  $(BIN)/python -m pytest -q -n auto --dist load -m "not slow" \
+	  $(BIN)/python -m pytest -q -n auto --dist load -m "not slow and not browser" \
 	    --randomly-seed=$$seed || exit 1; \
 	done
 

@@ -55,11 +55,11 @@ def client():
 
 # --- the longest modules first ---------------------------------------------------------
 
-#: Modules whose tests take longest (a browser, a notebook kernel, kill -9 and resume,
-#: a package installed): collected first, whole (their module fixtures stay shared), so
+#: Modules whose tests take longest (a notebook kernel, kill -9 and resume, a package
+#: installed, fuzzing): collected first, whole (their module fixtures stay shared), so
 #: that xdist starts them early instead of leaving one of them to run alone at the end.
-LONGEST_FIRST = ("test_viewer_browser.py", "test_tutorial.py", "test_checkpoint.py",
-                 "test_scaffold.py", "test_fuzz_genomes.py")
+LONGEST_FIRST = ("test_tutorial.py", "test_checkpoint.py", "test_scaffold.py",
+                 "test_fuzz_genomes.py")
 
 
 def pytest_collection_modifyitems(items):

@@ -7,8 +7,9 @@ and screenshots the first frame; the embryo view must be coloured by cells.
 The control, a recording with the same layout and no cells, must not be: the
 pixel count tells a drawn embryo from an empty view.
 
-Skipped where Chromium or playwright is missing, except under CI (``CI`` set),
-where that is a failure.
+Marked ``browser``: ``make test-browser`` runs it, ``make test`` leaves it out. Skipped
+where Chromium or playwright is missing, except under CI (``CI`` set), where that is a
+failure.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ def _empty_recording(path: Path) -> Path:
     return path
 
 
+@pytest.mark.browser
 def test_the_web_viewer_shows_the_cells_of_blob_and_none_of_an_empty_recording(
         browser_ready, blob_recording, tmp_path):
     t0 = time.monotonic()
