@@ -41,16 +41,13 @@ def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool =
     return loader.construct_mapping(node, deep=deep)
 
 
-StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
-
-
 class _LibyamlStrictLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
     """:class:`StrictSafeLoader` on libyaml's parser (in PyYAML's wheels): the same nodes,
     marks and data, four times faster; its error messages are worded differently."""
 
 
-_LibyamlStrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-                                     _no_duplicates)
+for _loader in (StrictSafeLoader, _LibyamlStrictLoader):
+    _loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
 
 
 def _parsed(text: str, loader_class: type) -> tuple[Any, yaml.Node | None]:

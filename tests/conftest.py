@@ -64,8 +64,7 @@ LONGEST_FIRST = ("test_tutorial.py", "test_checkpoint.py", "test_scaffold.py",
 
 def pytest_collection_modifyitems(items):
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    order = {id(item): rank.get(item.path.name, len(rank)) for item in items}
-    items.sort(key=lambda item: order[id(item)])  # stable: the rest keep their order
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable
 
 
 # --- the fuzz count (tests/test_fuzz_genomes.py), summed over xdist workers -----------

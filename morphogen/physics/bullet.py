@@ -204,7 +204,7 @@ class World:
 
         for rb, turn in zip(plan.bodies, turns, strict=True):
             if len(rb.cells) == 1:
-                r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
+                r = self._radii(rb.cells[:1])[0]
                 if r not in shapes:
                     shapes[r] = p.createCollisionShape(p.GEOM_SPHERE, radius=r,
                                                        physicsClientId=cid)
@@ -477,10 +477,9 @@ class World:
         cid, plan = self.cid, self.plan
         b = int(self._sphere_bodies[i])
         rb = plan.bodies[b]
-        r = float(plan.radii[rb.cells[0]]) if len(plan.radii) else plan.radius
-        bid = p.createMultiBody(rb.mass, self._shapes[r], basePosition=x,
-                                baseOrientation=[0, 0, 0, 1], useMaximalCoordinates=1,
-                                physicsClientId=cid)
+        bid = p.createMultiBody(rb.mass, self._shapes[self._radii(rb.cells[:1])[0]],
+                                basePosition=x, baseOrientation=[0, 0, 0, 1],
+                                useMaximalCoordinates=1, physicsClientId=cid)
         self._dress(bid, rb)
         p.resetBaseVelocity(bid, v, [0, 0, 0], cid)
         p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
