@@ -4,8 +4,9 @@ Measuring every link (x[j] − x[i] and its length), scattering spring forces
 back to cells, pushing cells out of each other's solid core, the Delaunay
 tie check, the skin check's largest relative move and the explicit Euler
 substep (``morphogen._numba_kernels``), a module's hop-counter step, its
-region's links and its contacts (``morphogen._numba_hops``) and the limbs'
-leading tip (``morphogen._numba_fields``) are the inner loops of
+region's links and its contacts (``morphogen._numba_hops``), the limbs'
+leading tip (``morphogen._numba_fields``) and the gene network's layer sums
+(``morphogen._numba_grn``) are the inner loops of
 development. With numba installed they run as compiled loops; they do the
 numpy expressions' operations in the same order, without ``fastmath``, so
 the results are the numpy path's bit for bit. Where numpy would choose an
@@ -46,6 +47,7 @@ LOADED_MIN_CELLS = 1
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 _hops: Any = None  # morphogen._numba_hops, loaded with it
 _fields: Any = None  # morphogen._numba_fields, loaded with it
+_grn: Any = None  # morphogen._numba_grn, loaded with it
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
 load_seconds: float | None = None
 
@@ -56,18 +58,19 @@ def disabled_by_env() -> bool:
 
 
 def _load() -> Any:
-    global _compiled, _hops, _fields, load_seconds
+    global _compiled, _hops, _fields, _grn, load_seconds
     if _compiled is None:
         t0 = time.perf_counter()
         if disabled_by_env():
             _compiled = False
         else:
             try:
-                from morphogen import _numba_fields, _numba_hops, _numba_kernels
+                from morphogen import _numba_fields, _numba_grn, _numba_hops, _numba_kernels
             except Exception:  # not installed, or an installation numba refuses
                 _compiled = False
             else:
                 _compiled, _hops, _fields = _numba_kernels, _numba_hops, _numba_fields
+                _grn = _numba_grn
         load_seconds = time.perf_counter() - t0
     return _compiled or None
 
@@ -323,3 +326,13 @@ def leading_tip(x: np.ndarray, links: np.ndarray, region: np.ndarray, polarity: 
                                    polarity, dtype=np.float64),
                                np.ascontiguousarray(counter), int(width), int(radius),
                                np.ascontiguousarray(piece, dtype=np.int64), float(ahead_cos))
+
+
+def row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np.ndarray:
+    """(n, m) s · (x @ wᵀ − θ) of (n, k) ``x``, (m, k) ``w``, (m,) ``theta``: one gene
+    layer's logits, compiled; each entry's products added in column order, as
+    ``s * (ordered.row_products(x, w) - theta)`` adds them, bit for bit."""
+    _load()
+    return _grn.row_logits(np.ascontiguousarray(x, dtype=np.float64),
+                           np.ascontiguousarray(w, dtype=np.float64),
+                           np.ascontiguousarray(theta, dtype=np.float64), float(s))

@@ -32,6 +32,16 @@ def row_dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def row_products(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(n, m) x @ wᵀ of (n, k) ``x`` and (m, k) ``w``, each entry's k products added
+    from the first column to the last; a row of the result depends only on that row
+    of ``x`` (a matrix product's blocking may not keep that)."""
+    out = np.zeros((x.shape[0], w.shape[0]))
+    for c in range(x.shape[1]):
+        out += x[:, c:c + 1] * w[:, c]
+    return out
+
+
 def sequential_sum(v: np.ndarray) -> float:
     """Σ v over the (E,) array ``v``, added from the first entry to the last (0 if empty)."""
     if not len(v):

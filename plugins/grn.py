@@ -25,6 +25,7 @@ and GRN take over.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -32,7 +33,8 @@ from morphogen.plugins.environment import signal_columns
 from morphogen.plugins.gradients import axes_of, axis_name, concentration
 from pydantic import Field, PrivateAttr, model_validator
 
-from morphogen import Behaviour, Column, hookimpl
+from morphogen import Behaviour, Column, hookimpl, kernels
+from morphogen.ordered import row_products
 from morphogen.strict import StrictModel
 
 
@@ -201,25 +203,53 @@ def weight_matrices(params: GRNParams, letters: list[str]):
 
 
 def evaluate(params: GRNParams, inputs: np.ndarray, reached: np.ndarray,
-             matrices) -> tuple[np.ndarray, np.ndarray]:
-    """Run the three layers on n cells.
+             matrices, compiled: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Run the three layers on n cells, each cell on its own: a row of the results
+    depends on that cell's row of the inputs only (the weighted sums are added input by
+    input, :func:`morphogen.ordered.row_products`), so any subset of cells gets the bits
+    of the whole.
 
     Args:
         params: the module's GRN.
         inputs: (n, A) input values per gradient axis.
         reached: (n, A) bool, False where the counter is −1.
         matrices: :func:`weight_matrices` of ``params``.
+        compiled: the layers' sums as compiled loops (:func:`morphogen.kernels.row_logits`,
+            the same bits).
 
     Returns:
         (n, n_B) segmentation and (n, n_I) identity expression levels in [0, 1].
     """
     w, theta_b, v, theta_i = matrices
-    s = params.steepness
-    seg = _logistic(s * (np.where(reached, inputs, 0.0) @ w.T - theta_b))
+    logits = kernels.row_logits if compiled else _row_logits
+    seg = _logistic(logits(np.where(reached, inputs, 0.0), w, theta_b, params.steepness))
     # a gene that reads an axis the cell has not been reached by stays off
-    seg[(~reached).astype(np.float64) @ (w != 0).T > 0] = 0.0
-    ident = _logistic(s * (seg @ v.T - theta_i))
+    off = np.zeros(seg.shape, dtype=bool)
+    for a in range(w.shape[1]):
+        off |= ~reached[:, a:a + 1] & (w[:, a] != 0)
+    seg[off] = 0.0
+    ident = _logistic(logits(seg, v, theta_i, params.steepness))
     return seg, ident
+
+
+def _row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np.ndarray:
+    """(n, m) s · (x @ wᵀ − θ), the products added in column order."""
+    return s * (row_products(x, w) - theta)
+
+
+@dataclass
+class _Expressed:
+    """What module m's network gave at the last evaluation, per cell of that step.
+
+    ``module`` (N,) and ``g_all`` (A, N) are the inputs it saw; ``expression``
+    (N, n_B + n_I), ``types`` (N,) and ``identity`` (N,) its outputs, valid for the
+    cells of module m."""
+
+    module: np.ndarray
+    g_all: np.ndarray
+    expression: np.ndarray
+    types: np.ndarray
+    identity: np.ndarray
 
 
 @hookimpl
@@ -233,24 +263,53 @@ def express_genes(ctx) -> None:
             continue
         letters, columns = _inputs_of(ctx, m)
         g_all = np.array([ctx.column(c) for c in columns])  # (A, N) every cell's counters
-        # the network is a pure function of the counters: the same modules and
-        # counters as last step (common once a module stops growing) give the
-        # same outputs
+        cells = np.flatnonzero(module == m)
+        if not len(cells):
+            continue
+        # the network is a pure function of each cell's counters: only the cells whose
+        # module or counters changed since the last evaluation are evaluated and
+        # written again (the others' columns hold their outputs already)
         memo = ctx.memo.get(("grn", m))
-        if memo is not None and np.array_equal(memo[0], module) and np.array_equal(
-                memo[1], g_all):
-            cells, expression, types, identity = memo[2:]
-        else:
-            cells = np.flatnonzero(module == m)
-            if not len(cells):
-                continue
-            g = np.ascontiguousarray(g_all[:, cells].T)
-            expression, types, identity = _express(ctx, m, params, letters, g)
-            ctx.memo[("grn", m)] = (module.copy(), g_all, cells, expression, types, identity)
-        ctx.column(expression_column(name))[cells] = expression
-        cell_type[cells] = types
+        stale = cells[_stale(memo, m, module, g_all)[cells]]
+        if len(stale):
+            memo = ctx.memo[("grn", m)] = _evaluated(ctx, m, params, letters, memo, module,
+                                                     g_all, stale)
+            ctx.column(expression_column(name))[stale] = memo.expression[stale]
+            cell_type[stale] = memo.types[stale]
+        assert memo is not None
         if params.triggers:
-            _trigger(ctx, m, cells, params, identity)
+            _trigger(ctx, m, cells, params, memo.identity[cells])
+
+
+def _stale(memo: _Expressed | None, m: int, module: np.ndarray, g_all: np.ndarray
+           ) -> np.ndarray:
+    """(N,) bool: the cells whose outputs ``memo`` does not hold (all without one)."""
+    n = len(module)
+    if memo is None or len(memo.module) > n:
+        return np.ones(n, dtype=bool)
+    seen = len(memo.module)
+    stale = np.ones(n, dtype=bool)
+    stale[:seen] = (memo.module != m) | (g_all[:, :seen] != memo.g_all).any(axis=0)
+    return stale
+
+
+def _evaluated(ctx, m: int, params: GRNParams, letters: list[str], memo: _Expressed | None,
+               module: np.ndarray, g_all: np.ndarray, rows: np.ndarray) -> _Expressed:
+    """``memo``'s outputs grown to the N cells of ``module``, with ``rows`` (indices)
+    evaluated afresh."""
+    n = len(module)
+    n_genes = len(params.segmentation) + len(params.identity)
+    expression = np.zeros((n, n_genes))
+    types = np.zeros(n, dtype=np.int64)
+    identity = np.full(n, -1, dtype=np.int64)
+    if memo is not None and len(memo.module) <= n:
+        seen = len(memo.module)
+        expression[:seen], types[:seen], identity[:seen] = (
+            memo.expression, memo.types, memo.identity)
+    if len(rows):
+        g = np.ascontiguousarray(g_all[:, rows].T)
+        expression[rows], types[rows], identity[rows] = _express(ctx, m, params, letters, g)
+    return _Expressed(module.copy(), g_all, expression, types, identity)
 
 
 def _inputs_of(ctx, m: int) -> tuple[list[str], list[str]]:
@@ -288,10 +347,11 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
               else g.astype(np.float64))
     if signal.any():
         inputs[:, signal] = g[:, signal]
-    seg, ident = evaluate(params, inputs, reached, params.matrices(letters))
+    seg, ident = evaluate(params, inputs, reached, params.matrices(letters),
+                          compiled=ctx.graph is not None and ctx.graph.compiled)
     expression = np.concatenate([seg, ident], axis=1)
     top = np.argmax(ident, axis=1)
-    on = np.take_along_axis(ident, top[:, None], axis=1)[:, 0] >= params.min_expression
+    on = ident.max(axis=1) >= params.min_expression  # the top gene's level
     types = np.where(on, codes[top], ctx.module_type[m])
     identity = np.where(on, top, -1)
     return expression, types, identity

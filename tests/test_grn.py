@@ -147,3 +147,52 @@ def test_a_missing_corner_founds_its_limb_on_the_cell_most_like_it():
             piece = region_pieces(embryo.links, limb, embryo.n_cells)
             legs[mode] += int((np.bincount(piece[limb]) >= 5).sum())
     assert legs["skip"] == 2 and legs["nearest"] >= 4, legs
+
+
+def _random_net(rng, letters, n_seg=6, n_ident=12):
+    seg = [{"name": f"s{i}", "threshold": float(rng.normal()),
+            "weights": {a: float(rng.normal()) for a in letters if rng.random() < 0.7}
+            or {letters[0]: 1.0}} for i in range(n_seg)]
+    ident = [{"name": f"i{k}", "all_of": [("!" if rng.random() < 0.5 else "") + f"s{i}"
+                                          for i in rng.choice(n_seg, 3, replace=False)]}
+             for k in range(n_ident)]
+    return GRNParams(segmentation=seg, identity=ident, steepness=3.0)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_each_cell_is_evaluated_on_its_own_any_subset_gets_the_bits_of_the_whole(compiled):
+    rng = np.random.default_rng(5)
+    letters = ["W", "E", "N", "S", "F"]
+    net = _random_net(rng, letters)
+    g = rng.integers(-1, 12, size=(301, len(letters))).astype(float)
+    reached = g >= 0
+    matrices = weight_matrices(net, letters)
+    seg, ident = evaluate(net, g, reached, matrices, compiled=compiled)
+    numpy_seg, numpy_ident = evaluate(net, g, reached, matrices)
+    assert np.array_equal(seg, numpy_seg) and np.array_equal(ident, numpy_ident)
+    for rows in (np.array([7]), rng.choice(301, 40, replace=False), np.arange(0, 301, 3)):
+        sub_seg, sub_ident = evaluate(net, g[rows], reached[rows], matrices, compiled=compiled)
+        assert np.array_equal(sub_seg, seg[rows]) and np.array_equal(sub_ident, ident[rows])
+    # a gene reading an unreached axis is off; where every input is reached, none is
+    reads = matrices[0] != 0
+    assert np.all(seg[(~reached).astype(int) @ reads.T.astype(int) > 0] == 0.0)
+
+
+def test_evaluating_only_the_cells_whose_counters_changed_grows_the_full_evaluations_embryo(
+        monkeypatch):
+    import morphogen.plugins.grn as grn
+
+    def grown():
+        e = morphogen.develop("genomes/regions.yaml", seed=1)
+        return e.positions, e.cell_type, e.columns["expression:body"]
+
+    evaluated = []
+    stale = grn._stale
+    monkeypatch.setattr(grn, "_stale", lambda *a: evaluated.append(stale(*a).mean())
+                        or stale(*a))
+    incremental = grown()
+    monkeypatch.setattr(grn, "_stale", lambda memo, m, module, g_all:
+                        np.ones(len(module), dtype=bool))
+    full = grown()
+    assert all(np.array_equal(a, b) for a, b in zip(incremental, full, strict=True))
+    assert np.mean(evaluated) < 0.5, "most steps evaluate only a few cells again"
