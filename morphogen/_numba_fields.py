@@ -88,3 +88,65 @@ def leading_tip(x, links, region, polarity, counter, width, radius, piece,
                     grown[i] = True
         out = grown
     return out
+
+
+@njit(cache=True, nogil=True)
+def region_pieces(links, region, n):  # pragma: no cover - compiled
+    """(N,) int32 connected-piece label of every cell over the links with both ends in
+    ``region``, numbered by each piece's lowest cell (scipy's ``connected_components``
+    labels: a cell outside the region, or without such a link, is a piece of its own)."""
+    parent = np.arange(n)
+    for e in range(links.shape[0]):
+        i = links[e, 0]
+        j = links[e, 1]
+        if region[i] and region[j]:
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            while parent[j] != j:
+                parent[j] = parent[parent[j]]
+                j = parent[j]
+            if i < j:
+                parent[j] = i
+            elif j < i:
+                parent[i] = j
+    label = np.full(n, -1, dtype=np.int32)
+    count = 0
+    for c in range(n):
+        root = c
+        while parent[root] != root:
+            root = parent[root]
+        if label[root] < 0:
+            label[root] = count
+            count += 1
+        label[c] = label[root]
+    return label
+
+
+@njit(cache=True, nogil=True)
+def link_moments(vec, links, values, cells):  # pragma: no cover - compiled
+    """(K, dim, dim) Σ Δx Δxᵀ and (K, dim) Σ Δc Δx over the links of each of ``cells``
+    (K,), each row's links added in link order from zero, as the sparse incidence
+    product of ``neighbors.link_gradient`` adds them; Δc = c_j − c_i."""
+    n_links, dim = vec.shape
+    k = cells.shape[0]
+    row = np.full(values.shape[0], -1, dtype=np.int64)
+    for r in range(k):
+        row[cells[r]] = r
+    moment = np.zeros((k, dim, dim))
+    rhs = np.zeros((k, dim))
+    for e in range(n_links):
+        i = links[e, 0]
+        j = links[e, 1]
+        if row[i] < 0 and row[j] < 0:
+            continue
+        dc = -values[i] + values[j]
+        for end in range(2):
+            r = row[i] if end == 0 else row[j]
+            if r < 0:
+                continue
+            for a in range(dim):
+                rhs[r, a] += vec[e, a] * dc
+                for b in range(dim):
+                    moment[r, a, b] += vec[e, a] * vec[e, b]
+    return moment, rhs

@@ -336,3 +336,26 @@ def row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np.
     return _grn.row_logits(np.ascontiguousarray(x, dtype=np.float64),
                            np.ascontiguousarray(w, dtype=np.float64),
                            np.ascontiguousarray(theta, dtype=np.float64), float(s))
+
+
+def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
+    """(N,) connected-piece labels over the links inside ``region`` (N,) bool, compiled:
+    ``plugins.meristem.region_pieces``'s labels (scipy's ``connected_components``)."""
+    _load()
+    return _fields.region_pieces(np.ascontiguousarray(links, dtype=np.int64),
+                                 np.ascontiguousarray(region, dtype=np.bool_), int(n))
+
+
+def link_moments(vec: np.ndarray, links: np.ndarray, values: np.ndarray, cells: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(K, dim, dim) Σ Δx Δxᵀ and (K, dim) Σ Δc Δx over the links of ``cells`` (K,),
+    compiled: ``neighbors.link_gradient``'s sparse sums, bit for bit.
+
+    Args:
+        vec: (E, dim) link vectors. links: (E, 2) pairs. values: (N,) per-cell values.
+    """
+    _load()
+    return _fields.link_moments(np.ascontiguousarray(vec, dtype=np.float64),
+                                np.ascontiguousarray(links, dtype=np.int64),
+                                np.ascontiguousarray(values, dtype=np.float64),
+                                np.ascontiguousarray(cells, dtype=np.int64))

@@ -232,13 +232,17 @@ def link_gradient(graph: LinkGraph, positions: np.ndarray, values: np.ndarray,
     """
     n, dim = positions.shape
     vec = graph.measure(positions)[0]
-    dc = np.asarray(graph.gather @ np.asarray(values, dtype=np.float64))
-    inc = graph.incidence()
-    outer = (vec[:, :, None] * vec[:, None, :]).reshape(len(vec), dim * dim)
-    moment = np.asarray(inc @ outer).reshape(n, dim, dim)
-    rhs = np.asarray(inc @ (vec * dc[:, None]))
-    if cells is not None:
-        moment, rhs = moment[cells], rhs[cells]
+    values = np.asarray(values, dtype=np.float64)
+    if cells is not None and graph.compiled:  # the same sums, the wanted rows only
+        moment, rhs = kernels.link_moments(vec, graph.links, values, np.asarray(cells))
+    else:
+        dc = np.asarray(graph.gather @ values)
+        inc = graph.incidence()
+        outer = (vec[:, :, None] * vec[:, None, :]).reshape(len(vec), dim * dim)
+        moment = np.asarray(inc @ outer).reshape(n, dim, dim)
+        rhs = np.asarray(inc @ (vec * dc[:, None]))
+        if cells is not None:
+            moment, rhs = moment[cells], rhs[cells]
     return np.einsum("nij,nj->ni", np.linalg.pinv(moment, hermitian=True), rhs)
 
 

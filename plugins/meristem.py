@@ -69,7 +69,10 @@ def _region_links(ctx, index: int, region: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def region_pieces(links: np.ndarray, region: np.ndarray, n: int) -> np.ndarray:
-    """(N,) connected-piece label of every cell over the links inside ``region``."""
+    """(N,) connected-piece label of every cell over the links inside ``region``, numbered
+    by each piece's lowest cell (compiled where the loops run: the same labels)."""
+    if kernels.enabled(n):
+        return kernels.region_pieces(links, region, n)
     i, j = links[:, 0], links[:, 1]
     inside = region[i] & region[j]
     adjacency = sp.csr_matrix((np.ones(int(inside.sum())), (i[inside], j[inside])),

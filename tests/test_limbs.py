@@ -350,3 +350,34 @@ def test_the_compiled_leading_tip_is_the_numpy_one(dim, seed):
         assert np.array_equal(got, want), (width, radius)
         found += int(want.sum())
     assert found > 0
+
+
+def test_compiled_region_pieces_are_scipys_labels():
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    from morphogen import kernels
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n = int(rng.integers(1, 120))
+        links = np.sort(rng.integers(0, n, size=(int(rng.integers(0, 3 * n)), 2)), axis=1)
+        region = rng.random(n) < rng.random()
+        inside = region[links[:, 0]] & region[links[:, 1]]
+        i, j = links[inside, 0], links[inside, 1]
+        adjacency = sp.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+        expected = connected_components(adjacency, directed=False)[1]
+        assert np.array_equal(kernels.region_pieces(links, region, n), expected)
+
+
+def test_a_division_gradient_over_some_cells_is_the_whole_fields_rows_bit_for_bit():
+    from morphogen.neighbors import build_graph, link_gradient
+
+    rng = np.random.default_rng(1)
+    x = rng.random((400, 3)) * 7
+    graph = build_graph(x, 1.6, np.zeros(400, dtype=np.int64), 0)
+    assert graph.compiled
+    values = rng.integers(0, 9, 400).astype(float)
+    cells = rng.choice(400, 25, replace=False)
+    assert np.array_equal(link_gradient(graph, x, values, cells),
+                          link_gradient(graph, x, values)[cells])
