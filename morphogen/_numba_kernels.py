@@ -91,8 +91,8 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
     """Whether some face-neighbour's opposite vertex nearly lies on a tetrahedron's sphere.
 
     ``points`` scaled into the unit ball; the lifted distance test.
-    The loop of :func:`morphogen.delaunay._nearly_cospherical`: the same test,
-    not the same rounding (a tolerance test, so the answer agrees).
+    The loop of :func:`morphogen.delaunay._nearly_cospherical`: the same operations
+    in the same order, so the same lifted distances and the same answer.
     """
     for t in range(tets.shape[0]):
         ax, ay, az = points[tets[t, 0], 0], points[tets[t, 0], 1], points[tets[t, 0], 2]

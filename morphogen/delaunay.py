@@ -26,8 +26,8 @@ stay Qhull's in every case:
   every pair of tetrahedra sharing a face, the opposite vertex's distance
   from the first one's circumsphere in the lifted space where the Delaunay
   test is a plane test (Qhull's), with the points scaled into the unit ball,
-  is at most :data:`COSPHERICAL` (a compiled loop from ``kernels.MIN_CELLS``
-  points on, numpy below: the same operations in the same order). Rounding
+  is at most :data:`COSPHERICAL` (a compiled loop where the loops run, numpy
+  elsewhere: the same operations in the same order). Rounding
   in Qhull's own tests is ~10^-15 there; nearly flat tetrahedra on the
   hull, with huge circumspheres, are not mistaken for ties as a test
   relative to the radius would.
@@ -192,9 +192,7 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
         return None  # coincident points: some point is no vertex
     neighbours = np.asarray(out.neighbors(), dtype=np.int64)
     unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
-    # from MIN_CELLS points only, whether or not numba is loaded: the compiled test
-    # agrees with numpy's up to rounding, not bit for bit, so smaller sets keep numpy's
-    if n >= kernels.MIN_CELLS and kernels.enabled(n):
+    if kernels.enabled(n):  # the same operations in the same order: the same answer
         cospherical = kernels.nearly_cospherical(unit, tets, neighbours, COSPHERICAL)
     else:
         cospherical = _nearly_cospherical(unit, tets, neighbours)
@@ -206,7 +204,8 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
     return _from_keys(np.sort(lo * np.int64(n) + hi), n)
 
 
-def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray) -> bool:
+def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
+                        tolerance: float = COSPHERICAL) -> bool:
     """Whether some tetrahedron's neighbour across a face nearly lies on its circumsphere.
 
     The lifted distance of a point from the sphere of centre c and radius R is
@@ -236,7 +235,7 @@ def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.nda
     gap = xyz[:, opposite] - centre[:, tet]
     excess = (gap * gap).sum(axis=0) - radius2[tet]
     lift = np.sqrt(1.0 + 4.0 * (centre * centre).sum(axis=0))[tet]
-    return bool(np.any(np.abs(excess) <= COSPHERICAL * lift))
+    return bool(np.any(np.abs(excess) <= tolerance * lift))
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -123,3 +123,40 @@ def test_both_backends_grow_the_same_embryo():
              for backend in ("qhull", "tetgen")}
     np.testing.assert_array_equal(grown["qhull"].positions, grown["tetgen"].positions)
     np.testing.assert_array_equal(grown["qhull"].links, grown["tetgen"].links)
+
+
+@needs_tetgen
+def test_the_compiled_tie_check_answers_as_numpys_at_its_threshold():
+    """The tie check's two paths make the same operations in the same order: at a
+    tolerance exactly at (and a rounding either side of) a set's nearest tie, both
+    answer alike."""
+    import tetgenpy
+
+    from morphogen import kernels
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        points = rng.random((int(rng.integers(30, 300)), 3))
+        io = tetgenpy.TetgenIO()
+        io.setup_points(points)
+        out = tetgenpy.tetrahedralize("QzenN", io)
+        tets = np.asarray(out.tetrahedra(), dtype=np.int64)
+        neighbours = np.asarray(out.neighbors(), dtype=np.int64)
+        centred = points - points.mean(axis=0)
+        unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
+        nearest = _nearest_tie(unit, tets, neighbours)
+        for tolerance in (nearest, np.nextafter(nearest, 0), np.nextafter(nearest, 1)):
+            assert (kernels.nearly_cospherical(unit, tets, neighbours, tolerance)
+                    == delaunay._nearly_cospherical(unit, tets, neighbours, tolerance))
+
+
+def _nearest_tie(unit, tets, neighbours):
+    """The least tolerance at which numpy's check finds a tie, found by bisection."""
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if delaunay._nearly_cospherical(unit, tets, neighbours, mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
