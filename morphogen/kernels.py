@@ -107,6 +107,9 @@ def enabled(n_cells: int) -> bool:
 
 
 def _params(value: Any) -> np.ndarray:
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1
+            and value.flags.c_contiguous):
+        return value  # a link table already as the loops take it
     return np.ascontiguousarray(np.atleast_1d(np.asarray(value, dtype=np.float64)))
 
 

@@ -34,8 +34,10 @@ MAX_STEP_MOVE = 1.0
 
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of the float array ``a`` is finite: ``np.isfinite(a).all()``,
-    in one sum when it is finite (a NaN or an infinity makes the sum non-finite; only
-    an overflow of finite values needs the entrywise test)."""
+    for a large array in one sum when it is finite (a NaN or an infinity makes the sum
+    non-finite; only an overflow of finite values needs the entrywise test)."""
+    if a.size < 4096:  # the entrywise test is cheaper than the error state's switch
+        return bool(np.isfinite(a).all())
     with np.errstate(over="ignore", invalid="ignore"):
         total = a.sum()
     return bool(np.isfinite(total) or np.isfinite(a).all())

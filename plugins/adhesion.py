@@ -235,8 +235,11 @@ def constrain_positions(ctx) -> np.ndarray | None:
     if graph is None or graph.n_links == 0:
         return None
     graph, _, r = _link_state(ctx)
-    (r_c,) = _params(ctx, graph, "r_c")
-    r_c = np.broadcast_to(np.asarray(r_c, dtype=np.float64), r.shape)
+    values = link_parameters(ctx, graph)
+    r_c = values.get("r_c per link")
+    if r_c is None:  # (E,) r_c of every link, kept with the graph's parameters
+        r_c = values["r_c per link"] = np.broadcast_to(
+            np.asarray(values["r_c"], dtype=np.float64), r.shape)
     if not (r < r_c).any():
         return None
     return project_solid_core(ctx.positions, graph, r_c,

@@ -106,11 +106,13 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     p = ctx.sa["p"][module]
     draw = ctx.rng.random(n)
     allowed = ctx.column("can_divide") & ctx.enabled_cells()
-    ours = np.array([isinstance(m.division, DIVISION_KINDS)
-                     for m in ctx.genome.modules.values()])
+    fields = [m.division for m in ctx.genome.modules.values()]
+    ours = ctx.memo.get("ours")
+    if ours is None:  # a function of the genome: once per run
+        ours = ctx.memo["ours"] = np.array([isinstance(f, DIVISION_KINDS) for f in fields])
     if not ours.all():  # a module of another plugin's kind: that plugin divides its cells
         allowed &= ours[module]
-    for index, field in enumerate(m.division for m in ctx.genome.modules.values()):
+    for index, field in enumerate(fields):
         if isinstance(field, TipDivision) and field.polarity is not None:
             _initial_heading(ctx, index, field.polarity)
     mothers = np.flatnonzero(allowed & (draw < p))
@@ -121,7 +123,6 @@ def plan_divisions(ctx) -> DivisionPlan | None:
         return None
     noise = ctx.rng.standard_normal((len(mothers), dim))
     directions = noise.copy()
-    fields = [m.division for m in ctx.genome.modules.values()]
     mod = module[mothers]
     for index, field in enumerate(fields):
         sel = mod == index

@@ -785,8 +785,11 @@ def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
     bias = _parent_bias(ctx, m, cells, axes) if m and any(
         a.seek.parent for a in axes) else None
     stopped = ctx.column("stopped") if params.g_max is not None else None
-    kernels.step_columns(cells, region_arrays(region), g_cols, src_cols, stopped, bias,
-                         module_rule(params, axes, letters, move_sources=not frozen))
+    rule = ctx.memo.get(("hop rule", m, frozen))
+    if rule is None:  # a function of the module's parameters: once per run
+        rule = ctx.memo[("hop rule", m, frozen)] = module_rule(params, axes, letters,
+                                                             move_sources=not frozen)
+    kernels.step_columns(cells, region_arrays(region), g_cols, src_cols, stopped, bias, rule)
 
 
 def region_arrays(region: RegionGraph) -> tuple[np.ndarray, ...]:
