@@ -26,3 +26,44 @@ def row_logits(x, w, theta, s):  # pragma: no cover - compiled
                 acc += x[i, c] * w[j, c]
             out[i, j] = s * (acc - theta[j])
     return out
+
+
+@njit(cache=True, nogil=True)
+def segmentation_logits(inputs, reached, w, theta, s):  # pragma: no cover - compiled
+    """(n, m) logits of the segmentation genes, inputs an unreached axis as 0, and
+    (n, m) bool: the genes reading an axis the cell is not reached by."""
+    n, k = inputs.shape
+    m = w.shape[0]
+    out = np.empty((n, m))
+    off = np.zeros((n, m), dtype=np.bool_)
+    for i in range(n):
+        for j in range(m):
+            acc = 0.0
+            for c in range(k):
+                x = inputs[i, c] if reached[i, c] else 0.0
+                acc += x * w[j, c]
+                if not reached[i, c] and w[j, c] != 0.0:
+                    off[i, j] = True
+            out[i, j] = s * (acc - theta[j])
+    return out, off
+
+
+@njit(cache=True, nogil=True)
+def identities(ident, min_expression, codes, fallback):  # pragma: no cover - compiled
+    """(n,) cell types and (n,) identity gene (−1: none) of (n, n_I) identity levels:
+    the first most expressed gene if it reaches ``min_expression``."""
+    n, m = ident.shape
+    types = np.empty(n, dtype=np.int64)
+    identity = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        top = 0
+        for j in range(1, m):
+            if ident[i, j] > ident[i, top]:
+                top = j
+        if ident[i, top] >= min_expression:
+            types[i] = codes[top]
+            identity[i] = top
+        else:
+            types[i] = fallback
+            identity[i] = -1
+    return types, identity

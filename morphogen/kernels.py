@@ -362,3 +362,26 @@ def link_moments(vec: np.ndarray, links: np.ndarray, values: np.ndarray, cells: 
                                 np.ascontiguousarray(links, dtype=np.int64),
                                 np.ascontiguousarray(values, dtype=np.float64),
                                 np.ascontiguousarray(cells, dtype=np.int64))
+
+
+def segmentation_logits(inputs: np.ndarray, reached: np.ndarray, w: np.ndarray,
+                        theta: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(n, m) the segmentation genes' logits s · (x @ wᵀ − θ), x the (n, k) ``inputs``
+    where ``reached`` (n, k) and 0 elsewhere, and (n, m) bool: the genes that read an
+    unreached axis; compiled, the numpy path's bits (``plugins.grn.evaluate``)."""
+    _load()
+    return _grn.segmentation_logits(np.ascontiguousarray(inputs, dtype=np.float64),
+                                    np.ascontiguousarray(reached, dtype=np.bool_),
+                                    np.ascontiguousarray(w, dtype=np.float64),
+                                    np.ascontiguousarray(theta, dtype=np.float64), float(s))
+
+
+def identities(ident: np.ndarray, min_expression: float, codes: np.ndarray, fallback: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) cell types and (n,) identity gene index (−1: none) of (n, n_I) identity
+    levels, compiled: the first most expressed gene where it reaches
+    ``min_expression``, else ``fallback`` and −1."""
+    _load()
+    return _grn.identities(np.ascontiguousarray(ident, dtype=np.float64),
+                           float(min_expression),
+                           np.ascontiguousarray(codes, dtype=np.int64), int(fallback))

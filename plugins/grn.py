@@ -221,15 +221,19 @@ def evaluate(params: GRNParams, inputs: np.ndarray, reached: np.ndarray,
         (n, n_B) segmentation and (n, n_I) identity expression levels in [0, 1].
     """
     w, theta_b, v, theta_i = matrices
-    logits = kernels.row_logits if compiled else _row_logits
-    seg = _logistic(logits(np.where(reached, inputs, 0.0), w, theta_b, params.steepness))
+    s = params.steepness
+    if compiled:
+        logit, off = kernels.segmentation_logits(inputs, reached, w, theta_b, s)
+        seg = _logistic(logit)
+        seg[off] = 0.0
+        return seg, _logistic(kernels.row_logits(seg, v, theta_i, s))
+    seg = _logistic(_row_logits(np.where(reached, inputs, 0.0), w, theta_b, s))
     # a gene that reads an axis the cell has not been reached by stays off
     off = np.zeros(seg.shape, dtype=bool)
     for a in range(w.shape[1]):
         off |= ~reached[:, a:a + 1] & (w[:, a] != 0)
     seg[off] = 0.0
-    ident = _logistic(logits(seg, v, theta_i, params.steepness))
-    return seg, ident
+    return seg, _logistic(_row_logits(seg, v, theta_i, s))
 
 
 def _row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np.ndarray:
@@ -347,9 +351,13 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
               else g.astype(np.float64))
     if signal.any():
         inputs[:, signal] = g[:, signal]
-    seg, ident = evaluate(params, inputs, reached, params.matrices(letters),
-                          compiled=ctx.graph is not None and ctx.graph.compiled)
+    compiled = ctx.graph is not None and ctx.graph.compiled
+    seg, ident = evaluate(params, inputs, reached, params.matrices(letters), compiled=compiled)
     expression = np.concatenate([seg, ident], axis=1)
+    if compiled:
+        types, identity = kernels.identities(ident, params.min_expression, codes,
+                                             ctx.module_type[m])
+        return expression, types, identity
     top = np.argmax(ident, axis=1)
     on = ident.max(axis=1) >= params.min_expression  # the top gene's level
     types = np.where(on, codes[top], ctx.module_type[m])

@@ -196,3 +196,16 @@ def test_evaluating_only_the_cells_whose_counters_changed_grows_the_full_evaluat
     full = grown()
     assert all(np.array_equal(a, b) for a, b in zip(incremental, full, strict=True))
     assert np.mean(evaluated) < 0.5, "most steps evaluate only a few cells again"
+
+
+def test_compiled_identities_take_the_first_most_expressed_gene_as_numpy_does():
+    from morphogen import kernels
+
+    rng = np.random.default_rng(2)
+    ident = np.round(rng.random((200, 7)), 1)  # ties among the levels
+    codes = np.arange(10, 17)
+    types, identity = kernels.identities(ident, 0.5, codes, 3)
+    top = np.argmax(ident, axis=1)
+    on = ident.max(axis=1) >= 0.5
+    assert np.array_equal(identity, np.where(on, top, -1))
+    assert np.array_equal(types, np.where(on, codes[top], 3))
