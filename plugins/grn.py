@@ -245,12 +245,13 @@ def _row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np
 class _Expressed:
     """What module m's network gave at the last evaluation, per cell of that step.
 
-    ``module`` (N,) and ``g_all`` (A, N) are the inputs it saw; ``expression``
-    (N, n_B + n_I), ``types`` (N,) and ``identity`` (N,) its outputs, valid for the
-    cells of module m."""
+    ``module`` (N,) and ``g_all`` (A, N) are the inputs it saw, ``cells`` the indices
+    of module m's cells among them; ``expression`` (N, n_B + n_I), ``types`` (N,) and
+    ``identity`` (N,) its outputs, valid for the cells of module m."""
 
     module: np.ndarray
     g_all: np.ndarray
+    cells: np.ndarray
     expression: np.ndarray
     types: np.ndarray
     identity: np.ndarray
@@ -267,22 +268,30 @@ def express_genes(ctx) -> None:
             continue
         letters, columns = _inputs_of(ctx, m)
         g_all = np.array([ctx.column(c) for c in columns])  # (A, N) every cell's counters
-        cells = np.flatnonzero(module == m)
-        if not len(cells):
-            continue
         # the network is a pure function of each cell's counters: only the cells whose
         # module or counters changed since the last evaluation are evaluated and
         # written again (the others' columns hold their outputs already)
         memo = ctx.memo.get(("grn", m))
-        stale = cells[_stale(memo, m, module, g_all)[cells]]
-        if len(stale):
-            memo = ctx.memo[("grn", m)] = _evaluated(ctx, m, params, letters, memo, module,
-                                                     g_all, stale)
-            ctx.column(expression_column(name))[stale] = memo.expression[stale]
-            cell_type[stale] = memo.types[stale]
-        assert memo is not None
+        if not _unchanged(memo, module, g_all):
+            cells = np.flatnonzero(module == m)
+            if not len(cells):
+                continue
+            stale = cells[_stale(memo, m, module, g_all)[cells]]
+            if memo is None or len(stale) or len(memo.module) != len(module):
+                memo = ctx.memo[("grn", m)] = _evaluated(ctx, m, params, letters, memo,
+                                                         module, g_all, cells, stale)
+                ctx.column(expression_column(name))[stale] = memo.expression[stale]
+                cell_type[stale] = memo.types[stale]
+            else:  # every cell of m has its inputs and outputs of the last evaluation
+                memo.module, memo.g_all, memo.cells = module.copy(), g_all, cells
         if params.triggers:
-            _trigger(ctx, m, cells, params, memo.identity[cells])
+            _trigger(ctx, m, memo.cells, params, memo.identity[memo.cells])
+
+
+def _unchanged(memo: _Expressed | None, module: np.ndarray, g_all: np.ndarray) -> bool:
+    """Whether every cell's module and counters are those ``memo`` last saw."""
+    return (memo is not None and len(memo.module) == len(module)
+            and np.array_equal(memo.module, module) and np.array_equal(memo.g_all, g_all))
 
 
 def _stale(memo: _Expressed | None, m: int, module: np.ndarray, g_all: np.ndarray
@@ -298,9 +307,10 @@ def _stale(memo: _Expressed | None, m: int, module: np.ndarray, g_all: np.ndarra
 
 
 def _evaluated(ctx, m: int, params: GRNParams, letters: list[str], memo: _Expressed | None,
-               module: np.ndarray, g_all: np.ndarray, rows: np.ndarray) -> _Expressed:
-    """``memo``'s outputs grown to the N cells of ``module``, with ``rows`` (indices)
-    evaluated afresh."""
+               module: np.ndarray, g_all: np.ndarray, cells: np.ndarray, rows: np.ndarray
+               ) -> _Expressed:
+    """``memo``'s outputs grown to the N cells of ``module``, with ``rows`` (indices
+    among module m's ``cells``) evaluated afresh."""
     n = len(module)
     n_genes = len(params.segmentation) + len(params.identity)
     expression = np.zeros((n, n_genes))
@@ -313,7 +323,7 @@ def _evaluated(ctx, m: int, params: GRNParams, letters: list[str], memo: _Expres
     if len(rows):
         g = np.ascontiguousarray(g_all[:, rows].T)
         expression[rows], types[rows], identity[rows] = _express(ctx, m, params, letters, g)
-    return _Expressed(module.copy(), g_all, expression, types, identity)
+    return _Expressed(module.copy(), g_all, cells, expression, types, identity)
 
 
 def _inputs_of(ctx, m: int) -> tuple[list[str], list[str]]:

@@ -191,6 +191,7 @@ def test_evaluating_only_the_cells_whose_counters_changed_grows_the_full_evaluat
     monkeypatch.setattr(grn, "_stale", lambda *a: evaluated.append(stale(*a).mean())
                         or stale(*a))
     incremental = grown()
+    monkeypatch.setattr(grn, "_unchanged", lambda memo, module, g_all: False)
     monkeypatch.setattr(grn, "_stale", lambda memo, m, module, g_all:
                         np.ones(len(module), dtype=bool))
     full = grown()
