@@ -35,6 +35,7 @@ class CellState:
 
     def __init__(self, dim: int, columns: Iterable[Column] = (), capacity: int = 64) -> None:
         self.dim = dim
+        self._views: dict[str, np.ndarray] = {}  # the live views, while n and the arrays hold
         self.n = 0
         self.next_id = 0
         self._capacity = max(int(capacity), 1)
@@ -60,12 +61,30 @@ class CellState:
     def positions(self, value: np.ndarray) -> None:
         self._pos[: self.n] = value
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the views out (a copy's views are of its own arrays)."""
+        return {**self.__dict__, "_views": {}}
+
+    @property
+    def n(self) -> int:
+        """The number of live cells."""
+        return self._n
+
+    @n.setter
+    def n(self, value: int) -> None:
+        self._n = value
+        self._views.clear()
+
     def column(self, name: str) -> np.ndarray:
-        """(n, *shape) view of one column."""
-        try:
-            return self._data[name][: self.n]
-        except KeyError:
-            raise KeyError(f"no cell column {name!r}; columns: {', '.join(self._data)}") from None
+        """(n, *shape) view of one column (the same view until the cells change)."""
+        view = self._views.get(name)
+        if view is None:
+            try:
+                view = self._views[name] = self._data[name][: self._n]
+            except KeyError:
+                raise KeyError(f"no cell column {name!r}; columns: "
+                               f"{', '.join(self._data)}") from None
+        return view
 
     def reserve(self, n_total: int) -> None:
         """Room for ``n_total`` cells in every array (capacity grows by 1.5x and more)."""
@@ -79,6 +98,7 @@ class CellState:
             arr = np.full((new_cap, *col.shape), col.fill, dtype=col.dtype)
             arr[: self.n] = self._data[name][: self.n]
             self._data[name] = arr
+        self._views.clear()
         self._capacity = new_cap
 
     def add_cells(self, positions: np.ndarray, *, mothers: np.ndarray | None = None,

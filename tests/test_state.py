@@ -37,3 +37,23 @@ def test_remove_keeps_order_and_views_are_live():
     state.positions[0] = [-1.0, -1.0]
     assert state.snapshot()["positions"][0].tolist() == [-1.0, -1.0]
     assert state.column("id").tolist() == [0, 2, 4]
+
+
+def test_a_column_view_follows_births_removals_and_copies():
+    import copy
+
+    state = CellState(3, capacity=2)
+    state.add_cells(np.zeros((2, 3)))
+    before = state.column("cell_type")
+    assert state.column("cell_type") is before  # kept while the cells are the same
+    state.add_cells(np.ones((3, 3)), mothers=np.array([0, 1, 1]))  # grows the arrays
+    after = state.column("cell_type")
+    assert len(after) == 5 and after is not before
+    after[:] = [1, 2, 3, 4, 5]
+    state.remove(np.array([False, True, False, False, False]))
+    assert state.column("cell_type").tolist() == [1, 3, 4, 5]
+    twin = copy.deepcopy(state)
+    twin.column("cell_type")[0] = 9
+    assert state.column("cell_type")[0] == 1 and twin.column("cell_type").tolist()[0] == 9
+    state.n = 2  # set from outside (a checkpoint's restore)
+    assert len(state.column("cell_type")) == 2
