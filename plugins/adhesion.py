@@ -237,7 +237,7 @@ def constrain_positions(ctx) -> np.ndarray | None:
     graph, _, r = _link_state(ctx)
     values = link_parameters(ctx, graph)
     r_c = values.get("r_c per link")
-    if r_c is None:  # (E,) r_c of every link, kept with the graph's parameters
+    if not isinstance(r_c, np.ndarray):  # (E,) r_c of every link, kept with the graph's
         r_c = values["r_c per link"] = np.broadcast_to(
             np.asarray(values["r_c"], dtype=np.float64), r.shape)
     if not (r < r_c).any():
