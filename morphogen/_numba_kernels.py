@@ -259,3 +259,30 @@ def euler_update(x, h, mobility, force):  # pragma: no cover - compiled
         for a in range(dim):
             out[i, a] = x[i, a] + hm * force[i, a]
     return out
+
+
+@njit(cache=True, nogil=True)
+def tet_edges(tets, n):  # pragma: no cover - compiled
+    """(E, 2) int64 edges i < j of the (T, 4) tetrahedra of ``n`` points, each once,
+    sorted by (i, j): an (n, n) table of the pairs seen, read row by row."""
+    seen = np.zeros((n, n), dtype=np.bool_)
+    m = 0
+    for r in range(tets.shape[0]):
+        for a in range(3):
+            for b in range(a + 1, 4):
+                i = tets[r, a]
+                j = tets[r, b]
+                if i > j:
+                    i, j = j, i
+                if not seen[i, j]:
+                    seen[i, j] = True
+                    m += 1
+    out = np.empty((m, 2), dtype=np.int64)
+    k = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            if seen[i, j]:
+                out[k, 0] = i
+                out[k, 1] = j
+                k += 1
+    return out

@@ -182,9 +182,12 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
         return None  # flat: TetGen refuses it
     io = tetgenpy.TetgenIO()
     io.setup_points(points)
+    # the edges read from the tetrahedra by a compiled loop where it is cheaper than
+    # TetGen's edge output: the same edges
+    read_edges = kernels.enabled(n) and n <= kernels.TET_EDGES_MAX_POINTS
     try:
         # Q quiet, z indices from 0, e edges, n tetrahedron neighbours, N no node output
-        out = tetgenpy.tetrahedralize("QzenN", io)
+        out = tetgenpy.tetrahedralize("QznN" if read_edges else "QzenN", io)
     except RuntimeError:
         return None
     tets = np.asarray(out.tetrahedra(), dtype=np.int64)
@@ -198,6 +201,8 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
         cospherical = _nearly_cospherical(unit, tets, neighbours)
     if cospherical:
         return None
+    if read_edges:
+        return kernels.tet_edges(tets, n)
     edges = np.asarray(out.edges(), dtype=np.int64).reshape(-1, 2)
     lo = np.minimum(edges[:, 0], edges[:, 1])
     hi = np.maximum(edges[:, 0], edges[:, 1])

@@ -385,3 +385,16 @@ def identities(ident: np.ndarray, min_expression: float, codes: np.ndarray, fall
     return _grn.identities(np.ascontiguousarray(ident, dtype=np.float64),
                            float(min_expression),
                            np.ascontiguousarray(codes, dtype=np.int64), int(fallback))
+
+
+#: Most points whose Delaunay edges are read from the tetrahedra by a compiled loop
+#: (:func:`tet_edges`, an (n, n) table: 4 MB at this size) instead of TetGen's own edge
+#: output, which costs more than the loop up to here (0.35 ms of 1.9 at 440 points).
+TET_EDGES_MAX_POINTS = 2048
+
+
+def tet_edges(tets: np.ndarray, n: int) -> np.ndarray:
+    """(E, 2) int64 sorted edges i < j of the (T, 4) tetrahedra ``tets`` of ``n``
+    points, compiled (at most :data:`TET_EDGES_MAX_POINTS`)."""
+    mod = _load()
+    return mod.tet_edges(np.ascontiguousarray(tets, dtype=np.int64), int(n))

@@ -160,3 +160,19 @@ def _nearest_tie(unit, tets, neighbours):
         else:
             lo = mid
     return hi
+
+
+@needs_tetgen
+def test_edges_read_from_the_tetrahedra_are_tetgens_own(monkeypatch):
+    from morphogen import kernels
+
+    assert kernels.available()
+    rng = np.random.default_rng(4)
+    for n in (6, 40, 300, 700):
+        points = rng.random((n, 3)) * n ** (1 / 3)
+        read = delaunay.tetgen_edges(points)
+        with monkeypatch.context() as m:
+            m.setattr(kernels, "TET_EDGES_MAX_POINTS", 0)  # TetGen's edge output
+            own = delaunay.tetgen_edges(points)
+        assert read is not None and np.array_equal(read, own)
+        np.testing.assert_array_equal(read, qhull_edges(points))
