@@ -5,7 +5,7 @@ git revision, each in fresh processes, from the same genome files (the
 working tree's), and compares every array of the embryos: positions, links,
 cell types, modules, every column (the compiled body's tissue columns too) and
 gradient, the step count, stop reason and energy. With ``--time N`` it also
-times the quadruped (seed 0) N times per version, alternating the two so that
+times the quadruped (seed 0, or ``--time-seed``) N times per version, alternating the two so that
 both see the same machine load, and prints the medians with the per-stage
 times; ``--warm`` times each growth after a whole growth in the same process
 (numba's loops loaded, as in a sweep's worker) instead of after a 50-step
@@ -68,17 +68,19 @@ for genome, seed in cases:
     np.savez(f"{out}/{name}_{seed}.npz", **arrays)
 """
 
-#: Run in a fresh interpreter: one timed growth after a warm-up of 50 steps (the
-#: imports), or with ``warm`` of a whole growth (also numba's compiled loops, which
-#: load at 256 cells, or when a long run starts), at seed 1.
+#: Run in a fresh interpreter: one timed growth at the seed given after a warm-up of
+#: 50 steps (the imports), or with ``warm`` of a whole growth (also numba's compiled
+#: loops, which load at 256 cells, or when a long run starts), at another seed.
 TIME = r"""
 import json, sys, time, yaml, morphogen
 with open(sys.argv[1]) as f:
     genome = yaml.safe_load(f)
 genome.pop("expect", None)  # what the genome is for: not read by development
-morphogen.develop(genome, seed=1, steps=None if sys.argv[2:] == ["warm"] else 50)
+seed = int(sys.argv[2])
+morphogen.develop(genome, seed=1 if seed == 0 else 0,
+                  steps=None if sys.argv[3:] == ["warm"] else 50)
 t0 = time.perf_counter()
-e = morphogen.develop(genome, seed=0)
+e = morphogen.develop(genome, seed=seed)
 print(json.dumps({"wall": time.perf_counter() - t0, **e.timings}))
 """
 
@@ -264,14 +266,16 @@ def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
 
 
 def timing(genome: str, repeats: int, old: Path, work: Path,
-           new_genome: str | None = None, warm: bool = False) -> dict[str, dict[str, float]]:
-    """Median wall and stage seconds per version, runs alternating between the two.
+           new_genome: str | None = None, warm: bool = False, seed: int = 0
+           ) -> dict[str, dict[str, float]]:
+    """Median wall and stage seconds per version of growing ``genome`` at ``seed``, runs
+    alternating between the two.
 
     ``new_genome``: as in :func:`alternating`. ``warm``: each timed growth follows
     a whole growth in its process (a long-lived worker's case).
     """
     return alternating(TIME, genome, repeats, old, work, new_genome,
-                       ("warm",) if warm else ())
+                       (str(seed), "warm") if warm else (str(seed),))
 
 
 def add_comparison_args(parser: argparse.ArgumentParser, cases: list[str], cases_help: str,
@@ -299,10 +303,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_comparison_args(parser, DEFAULT_CASES,
                         "genomes (names in genomes/ or YAML paths) and seeds to grow",
-                        "also time genomes/quadruped.yaml, seed 0, N times per version")
+                        "also time genomes/quadruped.yaml (seed 0, or --time-seed) N times "
+                        "per version")
     parser.add_argument("--time-genome", default=None, metavar="FILE[:NEW_FILE]",
                         help="time this genome instead of the quadruped; with :NEW_FILE the "
                         "working tree grows NEW_FILE (a variant with a new setting)")
+    parser.add_argument("--time-seed", type=int, default=0, metavar="SEED",
+                        help="the seed of the timed growth (default 0)")
     parser.add_argument("--warm", action="store_true",
                         help="time each growth after a whole growth in the same process "
                         "(numba loaded), not after a 50-step warm-up")
@@ -319,13 +326,14 @@ def main(argv: list[str] | None = None) -> int:
         try:
             rows = compare(cases, old, work)
             times = (timing(str(Path(timed).resolve()), args.time, old, work,
-                            str(Path(timed_new).resolve()) if timed_new else None, args.warm)
+                            str(Path(timed_new).resolve()) if timed_new else None, args.warm,
+                            args.time_seed)
                      if args.time else {})
         except RuntimeError as exc:
             print(f"same_embryos: a version failed to grow an embryo:\n{exc}", file=sys.stderr)
             return 1
     report = {"against": args.against, "cases": rows, "timing": times, "repeats": args.time,
-              "warm": args.warm,
+              "warm": args.warm, "seed": args.time_seed,
               "timed": [timed, timed_new or timed]}
     (args.out / "same_embryos.json").write_text(json.dumps(report, indent=1) + "\n")
     print(f"Embryos of the working tree against {args.against}\n")
@@ -337,7 +345,8 @@ def main(argv: list[str] | None = None) -> int:
         label = Path(timed).stem + (f" (working tree: {Path(timed_new).stem})" if timed_new
                                     else "")
         warm = " after a whole growth (warm)" if args.warm else ""
-        print(f"\n{label}, seed 0: medians of {args.time} alternating runs{warm}, s\n")
+        print(f"\n{label}, seed {args.time_seed}: medians of {args.time} alternating "
+              f"runs{warm}, s\n")
         print(f"| | {args.against} | working tree |\n|---|---:|---:|")
         for key in times["revision"]:
             print(f"| {key} | {times['revision'][key]:.3f} | {times['working tree'][key]:.3f} |")
