@@ -600,7 +600,7 @@ def _junction(triggered=None, freeze="triggered", g_max=None):
         columns["triggered"] = np.array([*triggered, False, False])
     ctx = SimpleNamespace(graph=LinkGraph(links, 7, np.zeros((7, 3))), module=module,
                           links=links, n_cells=7, column=columns.__getitem__,
-                          has_column=columns.__contains__,
+                          has_column=columns.__contains__, memo={},
                           genome=SimpleNamespace(module_names=("body", "limb")))
     axes = [Axis(source="A", seek=Seek(far_from=["B"], parent={"N": -2.0})),
             Axis(source="B")]
