@@ -18,7 +18,7 @@ expect:   # morphogen test genomes/quadruped.yaml, or pytest genomes/
     - {name: paired long legs, kind: symmetric_pieces, modules: [long_limb], max_ratio: 1.4,
        quorum: 0.75}
     - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
-    - {name: walks a body length in 10 s, kind: walks, scene: floor, seconds: 10, quorum: 0.75}
+    - {name: walks a body length in 10 s, kind: walks, quorum: 0.75}   # on the floor
 development:
   modules:
     body:
