@@ -34,18 +34,17 @@ def segmentation_logits(inputs, reached, w, theta, s):  # pragma: no cover - com
     (n, m) bool: the genes reading an axis the cell is not reached by."""
     n, k = inputs.shape
     m = w.shape[0]
-    out = np.empty((n, m))
+    x = np.zeros((n, k))
     off = np.zeros((n, m), dtype=np.bool_)
     for i in range(n):
-        for j in range(m):
-            acc = 0.0
-            for c in range(k):
-                x = inputs[i, c] if reached[i, c] else 0.0
-                acc += x * w[j, c]
-                if not reached[i, c] and w[j, c] != 0.0:
-                    off[i, j] = True
-            out[i, j] = s * (acc - theta[j])
-    return out, off
+        for c in range(k):
+            if reached[i, c]:
+                x[i, c] = inputs[i, c]
+            else:
+                for j in range(m):
+                    if w[j, c] != 0.0:
+                        off[i, j] = True
+    return row_logits(x, w, theta, s), off
 
 
 @njit(cache=True, nogil=True)

@@ -184,7 +184,8 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
     io.setup_points(points)
     # the edges read from the tetrahedra by a compiled loop where it is cheaper than
     # TetGen's edge output: the same edges
-    read_edges = kernels.enabled(n) and n <= kernels.TET_EDGES_MAX_POINTS
+    compiled = kernels.enabled(n)
+    read_edges = compiled and n <= kernels.TET_EDGES_MAX_POINTS
     try:
         # Q quiet, z indices from 0, e edges, n tetrahedron neighbours, N no node output
         out = tetgenpy.tetrahedralize("QznN" if read_edges else "QzenN", io)
@@ -195,7 +196,7 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
         return None  # coincident points: some point is no vertex
     neighbours = np.asarray(out.neighbors(), dtype=np.int64)
     unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
-    if kernels.enabled(n):  # the same operations in the same order: the same answer
+    if compiled:  # the same operations in the same order: the same answer
         cospherical = kernels.nearly_cospherical(unit, tets, neighbours, COSPHERICAL)
     else:
         cospherical = _nearly_cospherical(unit, tets, neighbours)

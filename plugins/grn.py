@@ -224,16 +224,15 @@ def evaluate(params: GRNParams, inputs: np.ndarray, reached: np.ndarray,
     s = params.steepness
     if compiled:
         logit, off = kernels.segmentation_logits(inputs, reached, w, theta_b, s)
-        seg = _logistic(logit)
-        seg[off] = 0.0
-        return seg, _logistic(kernels.row_logits(seg, v, theta_i, s))
-    seg = _logistic(_row_logits(np.where(reached, inputs, 0.0), w, theta_b, s))
-    # a gene that reads an axis the cell has not been reached by stays off
-    off = np.zeros(seg.shape, dtype=bool)
-    for a in range(w.shape[1]):
-        off |= ~reached[:, a:a + 1] & (w[:, a] != 0)
-    seg[off] = 0.0
-    return seg, _logistic(_row_logits(seg, v, theta_i, s))
+    else:
+        logit = _row_logits(np.where(reached, inputs, 0.0), w, theta_b, s)
+        off = np.zeros(logit.shape, dtype=bool)
+        for a in range(w.shape[1]):
+            off |= ~reached[:, a:a + 1] & (w[:, a] != 0)
+    seg = _logistic(logit)
+    seg[off] = 0.0  # a gene that reads an axis the cell has not been reached by stays off
+    logits = kernels.row_logits if compiled else _row_logits
+    return seg, _logistic(logits(seg, v, theta_i, s))
 
 
 def _row_logits(x: np.ndarray, w: np.ndarray, theta: np.ndarray, s: float) -> np.ndarray:

@@ -188,8 +188,13 @@ def test_evaluating_only_the_cells_whose_counters_changed_grows_the_full_evaluat
 
     evaluated = []
     stale = grn._stale
-    monkeypatch.setattr(grn, "_stale", lambda *a: evaluated.append(stale(*a).mean())
-                        or stale(*a))
+
+    def counted(*args):
+        rows = stale(*args)
+        evaluated.append(rows.mean())
+        return rows
+
+    monkeypatch.setattr(grn, "_stale", counted)
     incremental = grown()
     monkeypatch.setattr(grn, "_unchanged", lambda memo, module, g_all: False)
     monkeypatch.setattr(grn, "_stale", lambda memo, m, module, g_all:
