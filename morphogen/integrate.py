@@ -686,11 +686,16 @@ INTEGRATORS: dict[str, type[Integrator]] = {
 }
 
 
-def make_integrator(numerics: Any) -> Integrator:
-    """The integrator named by ``numerics.method``, configured from ``numerics``."""
+def integrator_class(numerics: Any) -> type[Integrator]:
+    """The class of the integrator named by ``numerics.method`` (default euler)."""
     method = getattr(numerics, "method", "euler")
     try:
-        return INTEGRATORS[method](numerics)
+        return INTEGRATORS[method]
     except KeyError:
         raise ValueError(f"unknown integration method {method!r}; "
                          f"methods: {', '.join(INTEGRATORS)}") from None
+
+
+def make_integrator(numerics: Any) -> Integrator:
+    """The integrator named by ``numerics.method``, configured from ``numerics``."""
+    return integrator_class(numerics)(numerics)

@@ -26,7 +26,7 @@ from morphogen.behaviour import Column
 from morphogen.errors import PluginError
 from morphogen.genome import SelfAssembly, load_genome
 from morphogen.hookspecs import ALL_HOOKS
-from morphogen.integrate import make_integrator
+from morphogen.integrate import integrator_class
 from morphogen.registry import PluginEntry, PluginRegistry, new_manager
 
 #: Hooks called with a run's ``ctx`` (the others take the genome, at set-up).
@@ -230,7 +230,7 @@ def _check_jacobians(genome: Any, hooks: Mapping[str, tuple[HookImpl, ...]]
     with_jac = {name for _, name in hooks["force_jacobian"]}
     conservative = forces <= {name for _, name in hooks["potential_energy"]}
     missing = sorted(forces - with_jac)
-    method = make_integrator(genome.development.numerics)
+    method = integrator_class(genome.development.numerics)
     if method.needs_jacobian and missing:
         raise PluginError(
             f"development.numerics.method {method.name!r} needs the force Jacobian, but "

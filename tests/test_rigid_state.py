@@ -59,13 +59,6 @@ def test_the_compiled_and_the_numpy_loops_agree():
     plain = _read(rigid_state._motion_numpy, args, ncell, nbody)
     for a, b in zip(compiled, plain, strict=True):
         assert np.allclose(a, b, rtol=0, atol=1e-13)
-    x, _, com, turn = plain
-    force = rng.normal(size=(ncell, 3))
-    owner, dof = args[6], args[7]
-    got = [np.zeros(6 * nbody), np.zeros(6 * nbody)]
-    njit(rigid_state._wrench_loop)(x, force, owner, com, turn, dof, got[0])
-    rigid_state._wrench_numpy(x, force, owner, com, turn, dof, got[1])
-    assert np.allclose(got[0], got[1], rtol=0, atol=1e-12)
 
 
 def test_the_forces_on_a_body_are_its_cells_net_force_and_torque_in_its_frame():
@@ -76,7 +69,7 @@ def test_the_forces_on_a_body_are_its_cells_net_force_and_torque_in_its_frame():
     owner, dof = args[6], args[7]
     force = rng.normal(size=(ncell, 3))
     qfrc = np.full(6 * nbody, np.nan)
-    rigid_state.apply_forces(x, force, owner, com, turn, dof, qfrc)
+    rigid_state.apply_forces(x, force, np.arange(ncell), owner, com, turn, dof, qfrc)
     for b in range(nbody):
         mine = owner == b
         net = force[mine].sum(axis=0)

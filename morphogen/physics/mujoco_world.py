@@ -78,6 +78,7 @@ class MujocoWorld:
         m, plan = self.model, self.plan
         self._dof = m.body_dofadr[self._body_id].astype(np.int64)
         self._owner = plan.cell_body.astype(np.int64)
+        self._cells = np.arange(len(self._owner), dtype=np.int64)
         self._force = np.zeros_like(plan.x0)
         self._x = np.zeros_like(plan.x0)
         self._v = np.zeros_like(plan.x0)
@@ -167,7 +168,7 @@ class MujocoWorld:
         self._read_state()
         force = spring_forces(self._x, self._v, plan.springs, rest, plan.stiffness,
                               plan.damping, self._force)
-        apply_forces(self._x, force, self._owner, self._com, self._turn, self._dof,
+        apply_forces(self._x, force, self._cells, self._owner, self._com, self._turn, self._dof,
                      d.qfrc_applied)
         mujoco.mj_step2(m, d)
         self._fresh = False

@@ -4,9 +4,11 @@ The MuJoCo world (:mod:`morphogen.physics.mujoco_world`) holds every rigid body 
 free joint: three translational degrees of freedom (the body's origin, its centre of
 mass, in the world frame) and three rotational ones (its angular velocity in its own
 frame). Each step it asks for the cells' positions and velocities, and gives each
-body the net force and the torque of its cells' spring forces. These are those two
-loops, compiled with numba when it is importable (as :mod:`morphogen.physics.springs`),
-else numpy expressions; a process takes one path for all its runs.
+body the net force and the torque of its cells' spring forces. The first is a loop
+compiled with numba when it is importable (as :mod:`morphogen.physics.springs`), else
+a numpy expression; the sums of the second are the spring module's
+(:func:`~morphogen.physics.springs.body_wrench`). A process takes one path for all its
+runs.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from morphogen import kernels
+from morphogen.physics.springs import body_wrench
 
 
 def _motion_loop(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
@@ -59,51 +62,13 @@ def _motion_numpy(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
     v_out[:] = lin[owner] + np.cross(spin[owner], x_out - com_out[owner])
 
 
-def _wrench_loop(x: np.ndarray, force: np.ndarray, owner: np.ndarray, com: np.ndarray,
-                 turn: np.ndarray, dof: np.ndarray,
-                 qfrc: np.ndarray) -> None:  # pragma: no cover - compiled
-    nb = com.shape[0]
-    f = np.zeros((nb, 3))
-    t = np.zeros((nb, 3))
-    for c in range(x.shape[0]):
-        b = owner[c]
-        rx = x[c, 0] - com[b, 0]
-        ry = x[c, 1] - com[b, 1]
-        rz = x[c, 2] - com[b, 2]
-        fx, fy, fz = force[c, 0], force[c, 1], force[c, 2]
-        f[b, 0] += fx
-        f[b, 1] += fy
-        f[b, 2] += fz
-        t[b, 0] += ry * fz - rz * fy
-        t[b, 1] += rz * fx - rx * fz
-        t[b, 2] += rx * fy - ry * fx
-    for b in range(nb):
-        a = dof[b]
-        qfrc[a] = f[b, 0]
-        qfrc[a + 1] = f[b, 1]
-        qfrc[a + 2] = f[b, 2]
-        for k in range(3):  # the torque in the body's frame: turnᵀ · t
-            qfrc[a + 3 + k] = (turn[b, k] * t[b, 0] + turn[b, 3 + k] * t[b, 1]
-                               + turn[b, 6 + k] * t[b, 2])
-
-
-def _wrench_numpy(x: np.ndarray, force: np.ndarray, owner: np.ndarray, com: np.ndarray,
-                  turn: np.ndarray, dof: np.ndarray, qfrc: np.ndarray) -> None:
-    nb = len(com)
-    torque = np.cross(x - com[owner], force)
-    f = np.stack([np.bincount(owner, force[:, k], nb) for k in range(3)], axis=1)
-    t = np.stack([np.bincount(owner, torque[:, k], nb) for k in range(3)], axis=1)
-    qfrc[dof[:, None] + np.arange(3)] = f
-    qfrc[dof[:, None] + np.arange(3, 6)] = np.einsum("bji,bj->bi", turn.reshape(-1, 3, 3), t)
-
-
 _chosen: tuple[Callable[..., None], ...] | None = None
 
 
 def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
-        chosen: Any = (_motion_numpy, _wrench_numpy)
+        chosen: Any = (_motion_numpy,)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -111,7 +76,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
                 pass
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
-                               for fn in (_motion_loop, _wrench_loop))
+                               for fn in (_motion_loop,))
         _chosen = chosen
     return _chosen
 
@@ -137,10 +102,18 @@ def read_cells(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
                   com_out, turn_out)
 
 
-def apply_forces(x: np.ndarray, force: np.ndarray, owner: np.ndarray, com: np.ndarray,
-                 turn: np.ndarray, dof: np.ndarray, qfrc: np.ndarray) -> None:
+def apply_forces(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.ndarray,
+                 com: np.ndarray, turn: np.ndarray, dof: np.ndarray, qfrc: np.ndarray) -> None:
     """Set ``qfrc`` (nv,) at each body's free joint to the net force (N, world frame)
     and torque about its centre of mass (N·m, the body's frame) of the cell forces
-    ``force`` (M, 3) at ``x`` (M, 3); ``com`` (B, 3), ``turn`` (B, 9), ``owner`` and
-    ``dof`` as :func:`read_cells` gives and takes them."""
-    _kernels()[1](x, force, owner, com, turn, dof, qfrc)
+    ``force`` (M, 3) at ``x`` (M, 3); ``cells`` (M,) int64 is ``arange(M)``; ``com``
+    (B, 3), ``turn`` (B, 9), ``owner`` and ``dof`` as :func:`read_cells` gives and
+    takes them. The sums are :func:`morphogen.physics.springs.body_wrench`'s."""
+    net = np.empty_like(com)
+    torque = np.empty_like(com)
+    body_wrench(x, force, cells, owner, com, net, torque)
+    qfrc[dof[:, None] + np.arange(3)] = net
+    rows = turn.reshape(-1, 3, 3)  # the torque in the body's frame: turnᵀ · torque
+    qfrc[dof[:, None] + np.arange(3, 6)] = ((rows[:, 0] * torque[:, :1]
+                                             + rows[:, 1] * torque[:, 1:2])
+                                            + rows[:, 2] * torque[:, 2:])
