@@ -75,6 +75,16 @@ def test_the_ratchet_grips_a_hoof_sliding_backwards_and_glides_one_moving_ahead(
         ratchet.act(Sensors.given(0.5, leg_load=np.zeros(4)))
 
 
+def test_a_ratchet_with_a_glide_speed_grips_a_hoof_at_rest_or_creeping_ahead():
+    hooves = {"kind": "ratchet", "grip": 2.0, "glide": 0.25, "glide_above": 0.02}
+    ratchet = Ratchet(_context(controller=ControllerSettings(hooves=hooves)))
+    mu = SHOD.hoof_friction
+    speed = np.array([-0.2, 0.0, 0.019, 0.02, 0.3])
+    out = ratchet.act(Sensors.given(0.5, hoof_forward_speed=speed))
+    assert out.hoof_friction.tolist() == pytest.approx([2.0 * mu, 2.0 * mu, 2.0 * mu,
+                                                        0.25 * mu, 0.25 * mu])
+
+
 def test_the_gait_clock_reads_every_schedule_at_the_time():
     context = _context(controller=ControllerSettings(gait={"ramp": 0.3}))
     gait = GaitClock(context)

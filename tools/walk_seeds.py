@@ -10,7 +10,8 @@ For each development seed: grows the genome, then
   ≥ 70% of its start height.
 
 Prints a markdown table (cells, growth steps and seconds, distance in body
-lengths, COM start → end, what it rests on) and the counts, and writes
+lengths, the COM's path and straightness, COM start → end, what it rests on)
+and the counts, and writes
 DIR/walk_seeds.json. ``--set KEY=VALUE`` overrides a genome field (dotted
 path, YAML value) for every seed, e.g. ``--set development.numerics.settle=fire``.
 ``--split train|validate|test`` (or ``train+validate``) takes the seeds of the
@@ -112,6 +113,7 @@ def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None,
         "stand_height": stood.value, "rests_on": stand["placement"].get("face_tissues", []),
         "stands": bool(stood.passed),
         "distance_m": walk["distance"], "body_lengths": walked.value, "sway_m": walk["sway"],
+        "path_m": walk["path_length"], "straightness": walk["straightness"],
         "com_start": walk["com_start"][2], "com_end": walk["com_final_height"],
         "com_min": walk["com_min_height"], "walks": bool(walked.passed),
     }
@@ -178,21 +180,25 @@ def main(argv: list[str] | None = None) -> int:
                "walk": sum(r["walks"] for r in rows), "seeds": len(rows),
                "median_distance_m": statistics.median(r["distance_m"] for r in rows),
                "median_sway_m": statistics.median(r["sway_m"] for r in rows),
+               "median_path_m": statistics.median(r["path_m"] for r in rows),
+               "median_straightness": statistics.median(r["straightness"] for r in rows),
                "median_grow_s": statistics.median(r["grow_s"] for r in rows)}
     (args.out / "walk_seeds.json").write_text(json.dumps(summary, indent=2))
     print("| seed | cells | steps | grow s | stands (height kept) | distance m (body lengths) "
-          "| sway m | COM start → end (min) | rests on | walks |")
-    print("|---:|---:|---:|---:|---|---:|---:|---|---|---|")
+          "| path m (straightness) | sway m | COM start → end (min) | rests on | walks |")
+    print("|---:|---:|---:|---:|---|---:|---:|---:|---|---|---|")
     for r in rows:
         print(f"| {r['seed']} | {r['cells']} | {r['steps']} | {r['grow_s']:.1f} | "
               f"{'yes' if r['stands'] else 'no'} ({r['stand_height']:.0%}) | "
-              f"{r['distance_m']:.2f} ({r['body_lengths']:.2f}) | {r['sway_m']:.3f} | "
+              f"{r['distance_m']:.2f} ({r['body_lengths']:.2f}) | "
+              f"{r['path_m']:.2f} ({r['straightness']:.2f}) | {r['sway_m']:.3f} | "
               f"{r['com_start']:.2f} → "
               f"{r['com_end']:.2f} ({r['com_min']:.2f}) | {', '.join(r['rests_on'])} | "
               f"{'yes' if r['walks'] else 'no'} |")
     print(f"\nstand {summary['stand']}/{len(rows)}, walk {summary['walk']}/{len(rows)}, "
           f"median distance {summary['median_distance_m']:.2f} m, median sway "
-          f"{summary['median_sway_m']:.3f} m, median growth "
+          f"{summary['median_sway_m']:.3f} m, median path {summary['median_path_m']:.2f} m "
+          f"(straightness {summary['median_straightness']:.2f}), median growth "
           f"{summary['median_grow_s']:.1f} s")
     if len(summary["blocks"]) > 1:
         print("by block of 16: " + "; ".join(

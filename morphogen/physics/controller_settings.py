@@ -92,7 +92,10 @@ class RatchetHooves(StrictModel):
                         "while the hoof slides backwards, against the forward direction "
                         "its own leg carries it.")
     glide: float = Field(default=1.0, ge=0, le=10, description="Factor on hoof_friction "
-                         "while the hoof slides ahead or stands.")
+                         "while the hoof moves ahead at glide_above or faster.")
+    glide_above: float = Field(default=0.0, ge=0, le=1, description="Forward speed, m/s, "
+                               "from which a hoof glides; slower, it grips (0: a hoof "
+                               "at rest glides).")
 
 
 Legs = Annotated[Clock | LoadFeedbackLegs, Field(discriminator="kind")]
