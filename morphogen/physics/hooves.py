@@ -5,7 +5,8 @@ frame is ``glide`` × ``hoof_friction`` while the hoof moves ahead at
 ``glide_above`` m/s or faster (its velocity along the forward direction its own
 leg carries now, on the floor's plane: the sensor ``hoof_forward_speed``) and
 ``grip`` × it otherwise: sliding backwards and, with ``glide_above`` > 0, at
-rest or creeping ahead, so that a standing hoof holds. Local: each hoof reads only its own motion and its own leg's pose.
+rest or creeping ahead, so that a standing hoof holds. Local: each hoof reads
+only its own motion and its own leg's pose.
 The controller ``ratchet`` (see :mod:`morphogen.physics.controller`); the
 genome asks for it with ``controller.hooves: {kind: ratchet}``, which needs
 hooves rigid with their legs (``physics.horseshoe`` > 1).
