@@ -7,8 +7,8 @@ description: >
   little shorter, on ratchet hooves that grip backwards and glide ahead
   (docs/search.md, "Selected on 32 bodies").
 dimensions: 3
-# the shipped quadruped's body, standing on its ratchet hooves (which glide almost
-# freely at rest); over seeds 0-15 it stands in 15 (not 15) and walks in 12
+# the shipped quadruped's body on its ratchet hooves (which grip at rest); over seeds
+# 0-47 (train and validate) it stands in 45 and walks in 30
 expect:
   seeds: 2
   checks:
@@ -109,7 +109,9 @@ controller:
       ESB.B: {phase: 0.5}
       WSB.F: {phase: 0.5}
       ESF.F: {phase: 0.5}
-  # evolved: ratchet hooves (2.3 times the friction sliding backwards, almost none ahead
-  # or at rest) and a leg load feedback that is nearly off
-  hooves: {kind: ratchet, grip: 2.292225376636329, glide: 0.020266458536246413}
+  # evolved: ratchet hooves (2.3 times the friction sliding backwards, almost none
+  # moving ahead) and a leg load feedback that is nearly off; chosen over seeds 0-47:
+  # a hoof slower than 2 cm/s ahead grips (glide_above), so that the body stands
+  hooves: {kind: ratchet, grip: 2.292225376636329, glide: 0.020266458536246413,
+           glide_above: 0.02}
   legs: {kind: load_feedback, gain: 0.008645316544020197}

@@ -21,12 +21,20 @@ def _v1(name: str):
 
 
 @pytest.mark.parametrize("name", ["blob", "disc2d", "gradients", "regions", "quadruped",
-                                  "quadruped_evolved", "phototropic"])
+                                  "phototropic"])
 def test_the_version_1_files_of_a7c946b_are_the_shipped_genomes(name):
     # they differ in words, in the v1 physics defaults of a genome with no body, and
     # in gaits written per group rather than once: none of which grows or walks
     assert same_embryos.same_genome(_v1(f"{name}_a7c946b"),
                                     load_genome(ROOT / "genomes" / f"{name}.yaml"))
+
+
+def test_the_evolved_quadruped_of_a7c946b_differs_only_by_its_hooves_gripping_at_rest():
+    shipped = yaml.safe_load((ROOT / "genomes" / "quadruped_evolved.yaml").read_text())
+    old = _v1("quadruped_evolved_a7c946b")
+    assert not same_embryos.same_genome(old, load_genome(shipped))
+    assert shipped["controller"]["hooves"].pop("glide_above") == 0.02
+    assert same_embryos.same_genome(old, load_genome(shipped))
 
 
 def test_an_older_quadruped_or_a_changed_gait_is_another_genome():
