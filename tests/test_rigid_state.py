@@ -59,6 +59,12 @@ def test_the_compiled_and_the_numpy_loops_agree():
     plain = _read(rigid_state._motion_numpy, args, ncell, nbody)
     for a, b in zip(compiled, plain, strict=True):
         assert np.allclose(a, b, rtol=0, atol=1e-13)
+    turn, dof = plain[3], args[7]
+    net, torque = rng.normal(size=(nbody, 3)), rng.normal(size=(nbody, 3))
+    got = [np.full(6 * nbody, np.nan), np.full(6 * nbody, np.nan)]
+    njit(rigid_state._free_joint_loop)(net, torque, turn, dof, got[0])
+    rigid_state._free_joint_numpy(net, torque, turn, dof, got[1])
+    assert np.array_equal(got[0], got[1])
 
 
 def test_the_forces_on_a_body_are_its_cells_net_force_and_torque_in_its_frame():

@@ -4,11 +4,11 @@ The MuJoCo world (:mod:`morphogen.physics.mujoco_world`) holds every rigid body 
 free joint: three translational degrees of freedom (the body's origin, its centre of
 mass, in the world frame) and three rotational ones (its angular velocity in its own
 frame). Each step it asks for the cells' positions and velocities, and gives each
-body the net force and the torque of its cells' spring forces. The first is a loop
-compiled with numba when it is importable (as :mod:`morphogen.physics.springs`), else
-a numpy expression; the sums of the second are the spring module's
-(:func:`~morphogen.physics.springs.body_wrench`). A process takes one path for all its
-runs.
+body the net force and the torque of its cells' spring forces (the sums of
+:func:`~morphogen.physics.springs.body_wrench`), the torque turned into the body's
+frame. The loops are compiled with numba when it is importable (as
+:mod:`morphogen.physics.springs`), else numpy expressions; a process takes one path
+for all its runs.
 """
 
 from __future__ import annotations
@@ -62,13 +62,33 @@ def _motion_numpy(site_xpos: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
     v_out[:] = lin[owner] + np.cross(spin[owner], x_out - com_out[owner])
 
 
+def _free_joint_loop(net: np.ndarray, torque: np.ndarray, turn: np.ndarray, dof: np.ndarray,
+                     qfrc: np.ndarray) -> None:  # pragma: no cover - compiled
+    for b in range(net.shape[0]):
+        a = dof[b]
+        for k in range(3):
+            qfrc[a + k] = net[b, k]
+        for k in range(3):  # the torque in the body's frame: turnᵀ · torque
+            qfrc[a + 3 + k] = ((turn[b, k] * torque[b, 0] + turn[b, 3 + k] * torque[b, 1])
+                               + turn[b, 6 + k] * torque[b, 2])
+
+
+def _free_joint_numpy(net: np.ndarray, torque: np.ndarray, turn: np.ndarray, dof: np.ndarray,
+                      qfrc: np.ndarray) -> None:
+    qfrc[dof[:, None] + np.arange(3)] = net
+    rows = turn.reshape(-1, 3, 3)
+    qfrc[dof[:, None] + np.arange(3, 6)] = ((rows[:, 0] * torque[:, :1]
+                                             + rows[:, 1] * torque[:, 1:2])
+                                            + rows[:, 2] * torque[:, 2:])
+
+
 _chosen: tuple[Callable[..., None], ...] | None = None
 
 
 def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
-        chosen: Any = (_motion_numpy,)
+        chosen: Any = (_motion_numpy, _free_joint_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -76,7 +96,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
                 pass
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
-                               for fn in (_motion_loop,))
+                               for fn in (_motion_loop, _free_joint_loop))
         _chosen = chosen
     return _chosen
 
@@ -112,8 +132,4 @@ def apply_forces(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np.
     net = np.empty_like(com)
     torque = np.empty_like(com)
     body_wrench(x, force, cells, owner, com, net, torque)
-    qfrc[dof[:, None] + np.arange(3)] = net
-    rows = turn.reshape(-1, 3, 3)  # the torque in the body's frame: turnᵀ · torque
-    qfrc[dof[:, None] + np.arange(3, 6)] = ((rows[:, 0] * torque[:, :1]
-                                             + rows[:, 1] * torque[:, 1:2])
-                                            + rows[:, 2] * torque[:, 2:])
+    _kernels()[1](net, torque, turn, dof, qfrc)
