@@ -286,3 +286,13 @@ def tet_edges(tets, n):  # pragma: no cover - compiled
                 out[k, 1] = j
                 k += 1
     return out
+
+
+@njit(cache=True, nogil=True)
+def all_finite(values):  # pragma: no cover - compiled
+    """Whether every entry of the 1-D float array ``values`` is finite."""
+    for k in range(values.shape[0]):
+        v = values[k]
+        if v - v != 0.0:   # NaN or ±inf: v − v is NaN
+            return False
+    return True

@@ -97,6 +97,12 @@ def loaded() -> bool:
     return bool(_compiled)
 
 
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every entry of the float array ``values`` is finite (``np.isfinite(values)
+    .all()``), compiled: one pass that stops at the first NaN or infinity."""
+    return bool(_load().all_finite(np.ascontiguousarray(values, dtype=np.float64).reshape(-1)))
+
+
 def enabled(n_cells: int) -> bool:
     """Whether a graph of ``n_cells`` cells uses the compiled loops: at any size once
     they are loaded (they are faster than numpy's calls on a few cells too), else

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from morphogen import kernels
+from morphogen.bits import same_bits
 from morphogen.calls import call, call_each
 from morphogen.data import Data
 from morphogen.errors import PluginError, SimulationError
@@ -34,8 +36,11 @@ MAX_STEP_MOVE = 1.0
 
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of the float array ``a`` is finite: ``np.isfinite(a).all()``,
-    for a large array in one sum when it is finite (a NaN or an infinity makes the sum
-    non-finite; only an overflow of finite values needs the entrywise test)."""
+    compiled once the loops are loaded, else for a large array in one sum when it is
+    finite (a NaN or an infinity makes the sum non-finite; only an overflow of finite
+    values needs the entrywise test)."""
+    if kernels.loaded():
+        return kernels.all_finite(a)
     if a.size < 4096:  # the entrywise test is cheaper than the error state's switch
         return bool(np.isfinite(a).all())
     with np.errstate(over="ignore", invalid="ignore"):
@@ -111,7 +116,7 @@ def energy_at(model: Model, data: Data, x: np.ndarray) -> float:
 def _energy_before(model: Model, data: Data, x: np.ndarray) -> float:
     """Energy at the step's start: last step's end value when nothing changed since."""
     memo = data.energy_memo
-    if memo is not None and memo[0] is data.graph and np.array_equal(memo[2], x):
+    if memo is not None and memo[0] is data.graph and same_bits(memo[2], x):
         return float(memo[1])
     return energy_at(model, data, x)
 

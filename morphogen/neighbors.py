@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from morphogen import kernels
+from morphogen.bits import same_bits
 from morphogen.delaunay import delaunay_edges
 from morphogen.ordered import sequential_sum, squared_norms
 
@@ -120,15 +121,15 @@ class LinkGraph:
         """(E, dim) link vectors x[j] − x[i] and (E,) their lengths, memoised.
 
         The last result is kept with a copy of the positions it was computed
-        at, and returned again only for positions equal to those value by
-        value (``np.array_equal``), never for a different array that happens
-        to be the same object. A step measures its links once at its new
+        at, and returned again only for positions with the same bits
+        (:func:`morphogen.bits.same_bits`), never for a different array that
+        happens to be the same object. A step measures its links once at its new
         positions (core check, energy) and reuses that for the next step's
         forces. The arrays are read-only: copy them to modify.
         """
         x = np.asarray(positions)
         memo = self._measured
-        if memo is not None and memo[0].shape == x.shape and np.array_equal(memo[0], x):
+        if memo is not None and same_bits(memo[0], x):
             return memo[1], memo[2]
         if self.compiled:
             vec, r = kernels.link_vectors(x, self.links)

@@ -34,6 +34,7 @@ from morphogen.plugins.gradients import axes_of, axis_name, concentration
 from pydantic import Field, PrivateAttr, model_validator
 
 from morphogen import Behaviour, Column, hookimpl, kernels
+from morphogen.bits import same_bits
 from morphogen.ordered import row_products
 from morphogen.strict import StrictModel
 
@@ -290,7 +291,7 @@ def express_genes(ctx) -> None:
 def _unchanged(memo: _Expressed | None, module: np.ndarray, g_all: np.ndarray) -> bool:
     """Whether every cell's module and counters are those ``memo`` last saw."""
     return (memo is not None and len(memo.module) == len(module)
-            and np.array_equal(memo.module, module) and np.array_equal(memo.g_all, g_all))
+            and same_bits(memo.module, module) and same_bits(memo.g_all, g_all))
 
 
 def _stale(memo: _Expressed | None, m: int, module: np.ndarray, g_all: np.ndarray

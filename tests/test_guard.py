@@ -275,10 +275,21 @@ def test_the_cli_saves_the_last_good_state_when_a_plugin_raises(tmp_path, capsys
         assert int(saved["step"]) == 3 and saved["positions"].shape == (20, 3)
 
 
-def test_all_finite_is_the_entrywise_test():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_all_finite_is_the_entrywise_test(compiled, monkeypatch):
+    from morphogen import kernels
     from morphogen.scheduler import all_finite
 
+    if compiled and not kernels.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(kernels, "loaded", lambda: compiled)
+    big = np.zeros((5000, 3))
     for a in ([], [1.0, 2.0], [1.0, np.nan], [np.inf, 1.0], [-np.inf], [np.inf, -np.inf],
-              [1e308, 1e308, -1e308], [np.nan, 1e308, 1e308]):
+              [1e308, 1e308, -1e308], [np.nan, 1e308, 1e308], [-0.0, 5e-324]):
         x = np.array(a, dtype=np.float64)
         assert all_finite(x) == bool(np.isfinite(x).all()), a
+    for where, value in ((0, np.nan), (7777, np.inf), (14999, -np.inf), (3, 1e308)):
+        x = big.copy()
+        x.reshape(-1)[where] = value
+        assert all_finite(x) == bool(np.isfinite(x).all()), (where, value)
+        assert all_finite(x[::2]) == bool(np.isfinite(x[::2]).all())  # a strided view
