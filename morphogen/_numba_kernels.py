@@ -296,3 +296,24 @@ def all_finite(values):  # pragma: no cover - compiled
         if v - v != 0.0:   # NaN or ±inf: v − v is NaN
             return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def fresh_cells(module, index, polarity):  # pragma: no cover - compiled
+    """(N,) bool: the cells of module ``index`` whose (N, dim) polarity row is all zero
+    (``(module == index) & ~any_nonzero(polarity)``), and how many there are."""
+    n = module.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    count = 0
+    for i in range(n):
+        if module[i] != index:
+            continue
+        zero = True
+        for a in range(polarity.shape[1]):
+            if polarity[i, a] != 0.0:
+                zero = False
+                break
+        if zero:
+            out[i] = True
+            count += 1
+    return out, count

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from morphogen.rows import all_true
+
 if TYPE_CHECKING:
     from morphogen.behaviour import Column
     from morphogen.data import Data
@@ -173,6 +175,6 @@ class StageContext:
         if on is None:
             on = self._enabled_modules = np.array([p is not None for p in self.module_params],
                                                   dtype=bool)
-        if not len(on) or on.all():
+        if not len(on) or all_true(on):
             return np.ones(self.n_cells, dtype=bool)
         return on[self.module]

@@ -103,6 +103,13 @@ def all_finite(values: np.ndarray) -> bool:
     return bool(_load().all_finite(np.ascontiguousarray(values, dtype=np.float64).reshape(-1)))
 
 
+def fresh_cells(module: np.ndarray, index: int, polarity: np.ndarray) -> np.ndarray | None:
+    """(N,) bool: the cells of module ``index`` (``module`` (N,)) with an all-zero row of
+    the (N, dim) ``polarity``, compiled; None when there is none."""
+    fresh, count = _load().fresh_cells(module, int(index), polarity)
+    return fresh if count else None
+
+
 def enabled(n_cells: int) -> bool:
     """Whether a graph of ``n_cells`` cells uses the compiled loops: at any size once
     they are loaded (they are faster than numpy's calls on a few cells too), else

@@ -28,6 +28,7 @@ from morphogen.integrate import (
     worst_cells,
 )
 from morphogen.model import Model
+from morphogen.rows import any_true
 
 #: The guard's bound: the largest move of a cell in one mechanics step, in units of the
 #: smallest r_e.
@@ -165,7 +166,7 @@ def unstable(model: Model, data: Data, what: str, cells: list[int],
 def may_divide(model: Model, data: Data) -> bool:
     """Whether some cell may still divide (else the embryo only settles)."""
     return (data.state.n < model.genome.development.limits.max_cells
-            and bool(data.state.column("can_divide").any())
+            and any_true(data.state.column("can_divide"))
             and model.implemented("plan_divisions"))
 
 

@@ -264,11 +264,18 @@ def pair_values(graph: LinkGraph, module: np.ndarray, table: np.ndarray,
     table = np.asarray(table, dtype=np.float64)
     if table.shape == (1, 1):
         return float(table[0, 0])
-    key = (name, hash(module.tobytes()), hash(table.tobytes()))
+    modules = hash(module.tobytes())
+    key = (name, modules, hash(table.tobytes()))
     memo = graph.memo("pair_values")
     cached = memo.get(key)
     if cached is None:
-        cached = memo[key] = table[module[graph.links[:, 0]], module[graph.links[:, 1]]]
+        # each link's entry of the flattened table: once per graph and modules
+        entry = memo.get(("entry", modules, table.shape[1]))
+        if entry is None:
+            entry = memo[("entry", modules, table.shape[1])] = (
+                module[graph.links[:, 0]].astype(np.int64) * table.shape[1]
+                + module[graph.links[:, 1]])
+        cached = memo[key] = table.reshape(-1)[entry]
     return cached
 
 

@@ -25,6 +25,7 @@ from morphogen import Behaviour, hookimpl, kernels
 from morphogen.genome import radius_problems
 from morphogen.neighbors import mean_table, pair_values
 from morphogen.ordered import sequential_sum, squared_norms
+from morphogen.rows import any_true
 from morphogen.strict import StrictModel
 
 PARAMETERS = ("k", "r_e", "r_0", "r_c")
@@ -240,7 +241,7 @@ def constrain_positions(ctx) -> np.ndarray | None:
     if not isinstance(r_c, np.ndarray):  # (E,) r_c of every link, kept with the graph's
         r_c = values["r_c per link"] = np.broadcast_to(
             np.asarray(values["r_c"], dtype=np.float64), r.shape)
-    if not (r < r_c).any():
+    if not any_true(r < r_c):
         return None
     return project_solid_core(ctx.positions, graph, r_c,
                               ctx.genome.development.numerics.core_iterations, ctx.rng)

@@ -24,9 +24,9 @@ from morphogen.plugins.division_fields import (
     TipDivision,
 )
 
-from morphogen import Behaviour, Column, DivisionPlan, hookimpl
+from morphogen import Behaviour, Column, DivisionPlan, hookimpl, kernels
 from morphogen.neighbors import link_gradient
-from morphogen.rows import any_nonzero
+from morphogen.rows import all_true, any_nonzero, any_true
 
 
 @hookimpl
@@ -110,7 +110,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     ours = ctx.memo.get("ours")
     if ours is None:  # a function of the genome: once per run
         ours = ctx.memo["ours"] = np.array([isinstance(f, DIVISION_KINDS) for f in fields])
-    if not ours.all():  # a module of another plugin's kind: that plugin divides its cells
+    if not all_true(ours):  # a module of another plugin's kind: that plugin divides its cells
         allowed &= ours[module]
     for index, field in enumerate(fields):
         if isinstance(field, TipDivision) and field.polarity is not None:
@@ -126,7 +126,7 @@ def plan_divisions(ctx) -> DivisionPlan | None:
     mod = module[mothers]
     for index, field in enumerate(fields):
         sel = mod == index
-        if not sel.any() or field.kind == "random":
+        if not any_true(sel) or field.kind == "random":
             continue
         if isinstance(field, FixedDivision):
             unit = np.asarray(field.vector, dtype=np.float64)
@@ -177,12 +177,18 @@ def _initial_heading(ctx, index: int, field: Polarity) -> None:
     from morphogen.plugins.gradients import axis_name
 
     polarity = ctx.column(POLARITY)
-    in_module = ctx.module == index
-    if not in_module.any():
-        return
-    fresh = in_module & ~any_nonzero(polarity)
-    if not fresh.any():
-        return
+    if kernels.loaded():
+        found = kernels.fresh_cells(ctx.module, index, polarity)
+        if found is None:
+            return
+        fresh = found
+    else:
+        in_module = ctx.module == index
+        if not any_true(in_module):
+            return
+        fresh = in_module & ~any_nonzero(polarity)
+        if not any_true(fresh):
+            return
     root = ctx.genome.module_names[0]
     splay = {tuple(pair.split("-")): w for pair, w in (field.splay or {}).items()}
     letters = sorted(set(field.heading) | {a for pair in splay for a in pair})

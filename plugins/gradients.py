@@ -41,7 +41,7 @@ from scipy.sparse.csgraph import connected_components, shortest_path
 from morphogen import Behaviour, Column, hookimpl, kernels
 from morphogen.neighbors import mean_table, pair_values
 from morphogen.ordered import squared_norms
-from morphogen.rows import any_nonzero
+from morphogen.rows import all_true, any_nonzero, any_true
 from morphogen.strict import StrictModel
 
 UNREACHED = np.iinfo(np.int32).max // 2
@@ -781,7 +781,7 @@ def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
     region = region_graph(ctx, m, contact=params.links == "contact")
     cells = region.cells
     frozen = (params.freeze_sources == "triggered" and ctx.has_column("triggered")
-              and bool(ctx.column("triggered")[cells].all()))
+              and all_true(ctx.column("triggered")[cells]))
     bias = _parent_bias(ctx, m, cells, axes) if m and any(
         a.seek.parent for a in axes) else None
     stopped = ctx.column("stopped") if params.g_max is not None else None
@@ -811,7 +811,7 @@ def module_rule(params: GradientParams, axes: list[Axis], letters: list[str],
 def compute_fields(ctx) -> None:
     """Stopped cells (quorum reached) may not divide."""
     stopped = ctx.column("stopped")
-    if stopped.any():
+    if any_true(stopped):
         ctx.column("can_divide")[stopped] = False
 
 

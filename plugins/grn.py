@@ -36,6 +36,7 @@ from pydantic import Field, PrivateAttr, model_validator
 from morphogen import Behaviour, Column, hookimpl, kernels
 from morphogen.bits import same_bits
 from morphogen.ordered import row_products
+from morphogen.rows import any_true
 from morphogen.strict import StrictModel
 
 
@@ -356,10 +357,10 @@ def _express(ctx, m: int, params: GRNParams, letters: list[str], g: np.ndarray
     name = ctx.genome.module_names[m]
     grad = ctx.genome.modules[name].behaviours.gradients
     signal, codes = _constants(ctx, m, params, letters)
-    reached = (g >= 0) | signal if signal.any() else g >= 0
+    reached = (g >= 0) | signal if any_true(signal) else g >= 0
     inputs = (concentration(g, grad.kappa) if params.input == "concentration"
               else g.astype(np.float64))
-    if signal.any():
+    if any_true(signal):
         inputs[:, signal] = g[:, signal]
     compiled = ctx.graph is not None and ctx.graph.compiled
     seg, ident = evaluate(params, inputs, reached, params.matrices(letters), compiled=compiled)
@@ -390,11 +391,11 @@ def _constants(ctx, m: int, params: GRNParams, letters: list[str]
 
 def _trigger(ctx, m: int, cells: np.ndarray, params: GRNParams, identity: np.ndarray) -> None:
     triggered = ctx.column("triggered")
-    if triggered[cells].any():
+    if any_true(triggered[cells]):
         if params.retrigger:
             _trigger_again(ctx, m, cells, params, identity)
         return
-    if params.trigger_when == "grown" and ctx.column("can_divide")[cells].any():
+    if params.trigger_when == "grown" and any_true(ctx.column("can_divide")[cells]):
         return
     names = [g.name for g in params.identity]
     modules = list(ctx.genome.module_names)

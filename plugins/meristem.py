@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import connected_components
 
 from morphogen import Behaviour, hookimpl, kernels
 from morphogen.ordered import row_dots, squared_norms
-from morphogen.rows import any_nonzero
+from morphogen.rows import any_nonzero, any_true
 
 
 def _has_tip_field(genome) -> bool:
@@ -38,7 +38,7 @@ def compute_fields(ctx) -> None:
         if not isinstance(field, TipDivision):
             continue
         region = module == index
-        if not can_divide[region].any():   # no cell left to choose from (or none at all)
+        if not any_true(can_divide[region]):   # no cell left to choose from (or none at all)
             continue
         pieces, inner = _region_links(ctx, index, region)
         polarity = field.polarity
