@@ -336,11 +336,18 @@ def clear_outside(module, m, g_cols, src_cols):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, stopped,
                  bias, has_bias, hops, source_hops, far, p, q, border, equator_weight, g_max,
-                 reversible):  # pragma: no cover - compiled
+                 reversible, fixed_g, fixed_src, fixed_stop, fixed_known
+                 ):  # pragma: no cover - compiled
     """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns: reads the
     counters and source flags (tuples of columns, one per axis) and the stops
     (``stopped``, read where ``g_max`` >= 0), writes the results back; returns
-    whether they equal what the columns held."""
+    whether they equal what the columns held.
+
+    ``fixed_g`` (n, A), ``fixed_src`` (n, A) and ``fixed_stop`` (n,) hold the inputs of
+    the last step of this region and rule that was a fixed point, where ``fixed_known[0]``:
+    inputs equal to them are a fixed point again (the step is a pure function of them),
+    and are not stepped. A step that is a fixed point stores its inputs there.
+    """
     n = cells.shape[0]
     n_axes = len(g_cols)
     g_in = np.empty((n, n_axes), dtype=np.int32)
@@ -355,6 +362,18 @@ def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, s
     if g_max >= 0:
         for k in range(n):
             stop_in[k] = stopped[cells[k]]
+    if fixed_known[0]:
+        same = True
+        for k in range(n):
+            for a in range(n_axes):
+                if g_in[k, a] != fixed_g[k, a] or src_in[k, a] != fixed_src[k, a]:
+                    same = False
+                    break
+            if not same or (g_max >= 0 and stop_in[k] != fixed_stop[k]):
+                same = False
+                break
+        if same:
+            return True
     g, sources, stop_out, fixed = module_step(
         indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias, hops,
         source_hops, far, p, q, border, equator_weight, g_max, reversible)
@@ -368,6 +387,13 @@ def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, s
         if g_max >= 0:
             for k in range(n):
                 stopped[cells[k]] = stop_out[k]
+        fixed_known[0] = False
+    elif fixed_g.shape[0] == n:
+        fixed_g[:, :] = g_in
+        fixed_src[:, :] = src_in
+        if g_max >= 0:
+            fixed_stop[:] = stop_in
+        fixed_known[0] = True
     return fixed
 
 

@@ -301,16 +301,40 @@ def clear_outside(module: np.ndarray, m: int, g_cols: tuple[np.ndarray, ...],
     return bool(_hops.clear_outside(module, int(m), g_cols, src_cols))
 
 
+class FixedPoint:
+    """The inputs of a region's last step that changed nothing, for :func:`step_columns`
+    (a step is a pure function of its region, rule and inputs: the same inputs again
+    change nothing again).
+
+    Args:
+        cells: n, the region's cells. axes: A, its axes.
+    """
+
+    def __init__(self, cells: int, axes: int) -> None:
+        self.counters = np.zeros((cells, axes), dtype=np.int32)
+        self.sources = np.zeros((cells, axes), dtype=np.bool_)
+        self.stops = np.zeros(cells, dtype=np.bool_)
+        self.known = np.zeros(1, dtype=np.bool_)  # whether the arrays hold such inputs
+
+
 def step_columns(cells: np.ndarray, region: tuple[np.ndarray, ...],
                  g_cols: tuple[np.ndarray, ...], src_cols: tuple[np.ndarray, ...],
-                 stopped: np.ndarray | None, bias: np.ndarray | None, rule: tuple) -> bool:
+                 stopped: np.ndarray | None, bias: np.ndarray | None, rule: tuple,
+                 fixed: FixedPoint | None = None) -> bool:
     """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns (int32
     counters and bool source flags, one per axis; bool stops or None without a quorum),
-    read and written back in place; returns whether nothing changed."""
+    read and written back in place; returns whether nothing changed.
+
+    With ``fixed`` (kept by the caller for this region and rule, without a bias),
+    inputs equal to those of the last step that changed nothing are not stepped again.
+    """
     _load()
+    if fixed is None or bias is not None:
+        fixed = FixedPoint(0, 0)
     return bool(_hops.step_columns(cells, *region, g_cols, src_cols,
                                    _NONE_KEPT if stopped is None else stopped,
-                                   *_bias(bias), *rule))
+                                   *_bias(bias), *rule, fixed.counters, fixed.sources,
+                                   fixed.stops, fixed.known))
 
 
 def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:

@@ -769,9 +769,9 @@ def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
     """Module ``m``'s step of :func:`compute_signals` in compiled loops
     (:func:`morphogen.kernels.step_columns`), the values of :func:`counter_step`.
 
-    The step is recomputed every time instead of memoised: a pure function of
-    the region and the columns, it gives the memo's values, and costs about what
-    comparing its inputs with the memo's would.
+    A pure function of the region, the rule and the columns: where the last
+    step of this region and rule changed nothing, the compiled call compares its
+    inputs with that step's and, equal, does not step again.
     """
     module = ctx.module
     g_cols = tuple(ctx.column(n) for n in names)
@@ -789,7 +789,12 @@ def _compiled_signals(ctx, m: int, params: GradientParams, axes: list[Axis],
     if rule is None:  # a function of the module's parameters: once per run
         rule = ctx.memo[("hop rule", m, frozen)] = module_rule(params, axes, letters,
                                                              move_sources=not frozen)
-    kernels.step_columns(cells, region_arrays(region), g_cols, src_cols, stopped, bias, rule)
+    fixed = ctx.memo.get(("fixed point", m))
+    if fixed is None or fixed[0] is not region or fixed[1] is not rule:
+        fixed = ctx.memo[("fixed point", m)] = (region, rule,
+                                                kernels.FixedPoint(len(cells), len(names)))
+    kernels.step_columns(cells, region_arrays(region), g_cols, src_cols, stopped, bias, rule,
+                         fixed[2])
 
 
 def region_arrays(region: RegionGraph) -> tuple[np.ndarray, ...]:

@@ -278,6 +278,68 @@ def test_compiled_counters_equal_the_numpy_step(case):
 
 
 @needs_numba
+def test_a_fixed_point_is_not_stepped_again_and_a_changed_input_is():
+    """kernels.step_columns with a FixedPoint: the inputs of a step that changed nothing
+    are kept; the same inputs again change nothing without a step; any changed column
+    value (counter, source, stop) is stepped as without the memo."""
+    from morphogen.plugins.gradients import (
+        GradientParams,
+        default_axes,
+        module_rule,
+        region_arrays,
+    )
+
+    region = _both_regions(7, kept_share=None)[1]
+    cells = region.cells
+    n_all, n = int(cells.max()) + 1, len(cells)
+    axes = default_axes(3)
+    letters = [a.source for a in axes]
+    params = GradientParams(hops_per_step="full", source_hops_per_step=0, g_max=5)
+    rule = module_rule(params, axes, letters, True)
+    rng = np.random.default_rng(7)
+    g_cols = tuple(np.full(n_all, -1, np.int32) for _ in axes)
+    src_cols = tuple(np.zeros(n_all, bool) for _ in axes)
+    for a in range(len(axes)):
+        src_cols[a][cells[rng.integers(n)]] = True
+    stopped = np.zeros(n_all, bool)
+    fixed = kernels.FixedPoint(n, len(axes))
+
+    def step(memo):
+        return kernels.step_columns(cells, region_arrays(region), g_cols, src_cols,
+                                    stopped, None, rule, memo)
+
+    while not step(fixed):   # relax to the fixed point
+        pass
+    assert fixed.known[0]
+    assert np.array_equal(fixed.counters[:, 0], g_cols[0][cells])
+    before = [c.copy() for c in g_cols]
+    assert step(fixed) and all(np.array_equal(a, b) for a, b in zip(before, g_cols, strict=True))
+    for change in ("counter", "source", "stop"):
+        columns = [c.copy() for c in g_cols], [c.copy() for c in src_cols], stopped.copy()
+        if change == "counter":
+            g_cols[2][cells[3]] += 2
+        elif change == "source":
+            src_cols[1][cells[5]] = not src_cols[1][cells[5]]
+        else:
+            stopped[cells[0]] = not stopped[cells[0]]
+        copies = [c.copy() for c in g_cols], [c.copy() for c in src_cols], stopped.copy()
+        with_memo = step(fixed)
+        results = [c.copy() for c in g_cols], [c.copy() for c in src_cols], stopped.copy()
+        for a in range(len(axes)):   # the same inputs once more, without the memo
+            g_cols[a][:], src_cols[a][:] = copies[0][a], copies[1][a]
+        stopped[:] = copies[2]
+        assert step(None) == with_memo
+        assert all(np.array_equal(a, b) for a, b in zip(results[0], g_cols, strict=True))
+        assert all(np.array_equal(a, b) for a, b in zip(results[1], src_cols, strict=True))
+        assert np.array_equal(results[2], stopped)
+        for a in range(len(axes)):   # back to the fixed point for the next change
+            g_cols[a][:], src_cols[a][:] = columns[0][a], columns[1][a]
+        stopped[:] = columns[2]
+        while not step(fixed):
+            pass
+
+
+@needs_numba
 @pytest.mark.parametrize("dim", [2, 3])
 def test_compiled_contacts_equal_the_numpy_test(dim):
     """kernels.contacts: the squared lengths (in column order) against r_0², bit for bit,
