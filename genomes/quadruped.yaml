@@ -100,11 +100,11 @@ body:
     hoof: [{weights: {S.tip: 1}, max: 1}]
     matched_muscle: {}
   long_limb: *limb_body
-# a trot: the diagonal pairs (WSF + ESB, WSB + ESF) in antiphase, front and back alternating
+# a trot of the diagonal pairs in antiphase on ratchet hooves (grip backwards or at rest, glide
+# ahead); period, amplitude, grip and glide evolved over train and validate (docs/search.md)
 controller:
   gait:
-    groups:
-      WSF.B: {phase: 0.5}
-      ESB.B: {phase: 0.5}
-      WSB.F: {phase: 0.5}
-      ESF.F: {phase: 0.5}
+    period: 0.12683385024475197
+    amplitude: 0.8990808773402598
+    groups: {WSF.B: {phase: 0.5}, ESB.B: {phase: 0.5}, WSB.F: {phase: 0.5}, ESF.F: {phase: 0.5}}
+  hooves: {kind: ratchet, grip: 1.4993357459881622, glide: 0.11597114332966964, glide_above: 0.02}

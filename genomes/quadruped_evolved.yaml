@@ -2,10 +2,11 @@
 schema_version: 2
 name: quadruped_evolved
 description: >
-  The shipped quadruped (genomes/quadruped.yaml) with the gait and hooves that
-  evolution found over development seeds 16-47: a trot twice as fast and a
-  little shorter, on ratchet hooves that grip backwards and glide ahead
-  (docs/search.md, "Selected on 32 bodies").
+  The quadruped's body (genomes/quadruped.yaml) with the gait and hooves that
+  evolution found over development seeds 16-47, from the plain-hoofed trot of
+  0.25 s shipped before: a trot twice as fast and a little shorter, on ratchet
+  hooves that grip backwards and glide ahead (docs/search.md, "Selected on 32
+  bodies").
 dimensions: 3
 # the shipped quadruped's body on its ratchet hooves (which grip at rest); over seeds
 # 0-47 (train and validate) it stands in 45 and walks in 30

@@ -20,8 +20,7 @@ def _v1(name: str):
     return load_genome(V1 / f"{name}.yaml")
 
 
-@pytest.mark.parametrize("name", ["blob", "disc2d", "gradients", "regions", "quadruped",
-                                  "phototropic"])
+@pytest.mark.parametrize("name", ["blob", "disc2d", "gradients", "regions", "phototropic"])
 def test_the_version_1_files_of_a7c946b_are_the_shipped_genomes(name):
     # they differ in words, in the v1 physics defaults of a genome with no body, and
     # in gaits written per group rather than once: none of which grows or walks
@@ -37,6 +36,16 @@ def test_the_evolved_quadruped_of_a7c946b_differs_only_by_its_hooves_gripping_at
     assert same_embryos.same_genome(old, load_genome(shipped))
 
 
+def test_the_quadruped_of_a7c946b_differs_only_by_its_evolved_trot_and_hooves():
+    shipped = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
+    old = _v1("quadruped_a7c946b")
+    assert not same_embryos.same_genome(old, load_genome(shipped))
+    gait = shipped["controller"]["gait"]
+    assert (gait.pop("period"), gait.pop("amplitude")) != (0.25, 0.8)
+    assert shipped["controller"].pop("hooves")["kind"] == "ratchet"
+    assert same_embryos.same_genome(old, load_genome(shipped))
+
+
 def test_an_older_quadruped_or_a_changed_gait_is_another_genome():
     shipped = ROOT / "genomes" / "quadruped.yaml"
     assert not same_embryos.same_genome(_v1("quadruped_a47c1cc"), load_genome(shipped))
@@ -48,15 +57,16 @@ def test_an_older_quadruped_or_a_changed_gait_is_another_genome():
     assert not same_embryos.same_genome(_v1("blob_a7c946b"), load_genome(data))
 
 
-@pytest.mark.parametrize("copy, picked", [("quadruped_a7c946b", "copy"),
-                                          ("quadruped_a47c1cc", "own")])
+@pytest.mark.parametrize("name, copy, picked", [("blob", "blob_a7c946b", "copy"),
+                                                ("quadruped", "quadruped_a7c946b", "own"),
+                                                ("quadruped", "quadruped_a47c1cc", "own")])
 def test_a_revision_grows_its_own_version_1_copy_only_when_it_is_the_same(
-        tmp_path, copy, picked):
+        tmp_path, name, copy, picked):
     (tmp_path / "genomes").mkdir()
-    shutil.copy(V1 / f"{copy}.yaml", tmp_path / "genomes" / "quadruped.yaml")
-    genome = str(ROOT / "genomes" / "quadruped.yaml")
+    shutil.copy(V1 / f"{copy}.yaml", tmp_path / "genomes" / f"{name}.yaml")
+    genome = str(ROOT / "genomes" / f"{name}.yaml")
     chosen = same_embryos.for_revision(genome, tmp_path)
-    assert chosen == (str(tmp_path / "genomes" / "quadruped.yaml") if picked == "copy"
+    assert chosen == (str(tmp_path / "genomes" / f"{name}.yaml") if picked == "copy"
                       else genome)
 
 
@@ -66,3 +76,14 @@ def test_a_file_outside_the_repository_or_without_a_copy_is_grown_as_it_is(tmp_p
     assert same_embryos.for_revision(str(outside), tmp_path) == str(outside)
     blob = str(ROOT / "genomes" / "blob.yaml")
     assert same_embryos.for_revision(blob, tmp_path) == blob
+
+
+def test_a_growth_takes_the_copy_that_grows_alike_whatever_its_gait(tmp_path):
+    (tmp_path / "genomes").mkdir()
+    shutil.copy(V1 / "quadruped_a7c946b.yaml", tmp_path / "genomes" / "quadruped.yaml")
+    genome = str(ROOT / "genomes" / "quadruped.yaml")
+    copy = str(tmp_path / "genomes" / "quadruped.yaml")
+    assert same_embryos.for_revision(genome, tmp_path) == genome   # it walks otherwise
+    assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == copy
+    shutil.copy(V1 / "quadruped_a47c1cc.yaml", tmp_path / "genomes" / "quadruped.yaml")
+    assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == genome

@@ -165,11 +165,12 @@ def parse_cases(specs: list[str]) -> list[tuple[str, int]]:
     return cases
 
 
-def for_revision(genome: str, source: Path) -> str:
+def for_revision(genome: str, source: Path, grown_only: bool = False) -> str:
     """The genome file the revision in ``source`` grows for ``genome``: ``genome``
     itself, or, for a file of this repository written in genome version 2 whose copy
     in the revision is version 1 (which that code reads) and is the same genome once
-    migrated (:func:`same_genome`), that copy."""
+    migrated (:func:`same_genome`; with ``grown_only``, the same development: for a
+    growth, which never reads the body, physics or controller), that copy."""
     import yaml
 
     from morphogen.genome import load_genome
@@ -186,25 +187,29 @@ def for_revision(genome: str, source: Path) -> str:
         return genome
     with contextlib.redirect_stderr(io.StringIO()):  # the note that it read version 1
         old = load_genome(own)
-    return str(own) if same_genome(old, load_genome(path)) else genome
+    return str(own) if same_genome(old, load_genome(path), grown_only) else genome
 
 
-def same_genome(a: Any, b: Any) -> bool:
+def same_genome(a: Any, b: Any, grown_only: bool = False) -> bool:
     """Whether the loaded genomes ``a`` and ``b`` grow the same embryo and behave the
     same: equal but for their words (name, description, expect), the physics and
     controller of a genome without a body (which never behaves), a gait written per
     group or once (the schedules of the groups either names are compared, or, when
     neither names one, the gaits' own) and the splay frame of a polarity without
-    splay (unread)."""
+    splay (unread). With ``grown_only``, whether they grow the same embryo: the
+    body, physics and controller are not compared."""
     gaits = [g.controller.gait for g in (a, b) if getattr(g, "controller", None)]
     groups = set().union(*(gait.groups for gait in gaits)) or {""}
-    return _as_grown(a, groups) == _as_grown(b, groups)
+    return _as_grown(a, groups, grown_only) == _as_grown(b, groups, grown_only)
 
 
-def _as_grown(genome: Any, groups: set[str]) -> dict[str, Any]:
+def _as_grown(genome: Any, groups: set[str], grown_only: bool = False) -> dict[str, Any]:
     """The fields of ``genome`` that :func:`same_genome` compares, gaits as the
     schedules of ``groups`` ("": the gait's own, for a group it does not name)."""
     data = genome.model_dump(exclude={"expect", "name", "description"})
+    if grown_only:
+        for part in ("body", "physics", "controller"):
+            data.pop(part, None)
     if not data.get("body"):
         data.pop("physics", None)
         data.pop("controller", None)
@@ -234,7 +239,8 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
     for label, source in (("revision", old), ("working tree", None)):
         dirs[label].mkdir()
         log(f"growing {len(cases)} embryos with the {label}'s code")
-        mine = cases if source is None else [(for_revision(g, source), s) for g, s in cases]
+        mine = cases if source is None else [(for_revision(g, source, grown_only=True), s)
+                                             for g, s in cases]
         run_child(GROW, [str(dirs[label]), json.dumps(mine)], source, work)
     rows = []
     for genome, seed in cases:
@@ -247,17 +253,19 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
 
 def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
                 new_genome: str | None = None, extra: tuple[str, ...] = (),
-                what: str = "timing") -> dict[str, dict[str, float]]:
+                what: str = "timing", grown_only: bool = False
+                ) -> dict[str, dict[str, float]]:
     """Medians of the JSON numbers that ``code`` prints, per version, over ``repeats``
     runs alternating between the revision (``old``) and the working tree.
 
     ``code`` runs as ``python -c code GENOME *extra``; ``new_genome``: the working
     tree runs on this genome instead (e.g. the same genome with a setting the
-    revision does not know).
+    revision does not know); ``grown_only``: ``code`` only grows the genome (the
+    revision may take its copy of a genome that grows alike, see :func:`for_revision`).
     """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
     for k in range(repeats):
-        for label, source, path in (("revision", old, for_revision(genome, old)),
+        for label, source, path in (("revision", old, for_revision(genome, old, grown_only)),
                                     ("working tree", None, new_genome or genome)):
             runs[label].append(json.loads(run_child(code, [path, *extra], source, work)))
         log(f"{what}: {k + 1}/{repeats} pairs")
@@ -275,7 +283,7 @@ def timing(genome: str, repeats: int, old: Path, work: Path,
     a whole growth in its process (a long-lived worker's case).
     """
     return alternating(TIME, genome, repeats, old, work, new_genome,
-                       (str(seed), "warm") if warm else (str(seed),))
+                       (str(seed), "warm") if warm else (str(seed),), grown_only=True)
 
 
 def add_comparison_args(parser: argparse.ArgumentParser, cases: list[str], cases_help: str,
