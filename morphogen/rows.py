@@ -25,9 +25,9 @@ def any_nonzero(values: np.ndarray) -> np.ndarray:
 
 def any_true(values: np.ndarray) -> bool:
     """``values.any()``: whether some entry is non-zero (True, or NaN)."""
-    return np.count_nonzero(values) > 0
+    return bool(np.count_nonzero(values) > 0)
 
 
 def all_true(values: np.ndarray) -> bool:
     """``values.all()``: whether every entry is non-zero (True for no entries)."""
-    return np.count_nonzero(values) == values.size
+    return bool(np.count_nonzero(values) == values.size)
