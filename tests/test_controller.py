@@ -349,7 +349,7 @@ def test_an_installed_controller_is_a_genome_variant_that_sweeps_can_vary(instal
     data = _with_legs({"kind": "steady", "level": 0.3})
     genome = load_genome(data)
     assert genome.controller.legs.level == 0.3
-    assert chosen_controllers(genome.controller) == ("steady",)
+    assert chosen_controllers(genome.controller) == ("steady", "ratchet")  # its hooves
     varied = load_genome(with_overrides(data, ["controller.legs.level=0.7"]))
     assert varied.controller.legs.level == 0.7
     with pytest.raises(GenomeError, match=r"controller\.legs"):

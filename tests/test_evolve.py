@@ -47,15 +47,18 @@ def _rows(path: Path) -> list[dict[str, str]]:
 def test_default_genes_are_the_gait_and_the_stiffnesses(quadruped_data):
     genes = find_genes(quadruped_data)
     names = [g.name for g in genes]
-    # the gait's period, amplitude and duty (defaults the file leaves out), the phase of
-    # each of the 4 groups it writes, and the 4 tissue stiffnesses (defaults too)
+    # the gait's period and amplitude (the file's), its duty (a default the file leaves
+    # out), the phase of each of the 4 groups it writes, and the 4 tissue stiffnesses
+    # (defaults too)
     assert names[:3] == ["controller.gait.period", "controller.gait.amplitude",
                          "controller.gait.duty"]
     assert len(genes) == 3 + 4 + 4
     period = genes[0]
     assert period.paths == ("controller.gait.period",)
-    base = 0.25   # the default gait's
+    base = quadruped_data["controller"]["gait"]["period"]   # the shipped gait's
     assert (period.base, period.lo, period.hi) == (base, base / 2, 2 * base)
+    duty = genes[2]
+    assert (duty.base, duty.lo, duty.hi) == (0.2, 0.1, 1.0)   # the default, to its bound
     phase = next(g for g in genes if g.name.endswith("[WSF.B].phase"))
     assert (phase.base, phase.lo, phase.hi) == (0.5, 0.0, 0.99)
     assert "physics.muscle_stiffness" in names

@@ -15,7 +15,7 @@ fig6_report = load_tool("fig6_report")
 
 
 def test_the_report_of_the_shipped_sweep_agrees_with_its_rows(tmp_path, capsys):
-    # the sweep of the version-1 quadruped: its columns name version-1 paths
+    # the sweep of the shipped quadruped (version 2: its columns name version-2 paths)
     shutil.copy(ROOT / "docs" / "fig6_results.csv", tmp_path / "results.csv")
     assert fig6_report.main([str(tmp_path)]) == 0
     for name in ("fig6_heatmaps.png", "fig6_lines.png"):
@@ -26,13 +26,13 @@ def test_the_report_of_the_shipped_sweep_agrees_with_its_rows(tmp_path, capsys):
         rows = [r for r in csv.DictReader(f) if r["status"] == "ok"]
     assert text.startswith(f"{len(rows)} successful evaluations")
     mine = [float(r["fitness"]) for r in rows
-            if r[fig6_report.BODY_V1] == "8" and r[fig6_report.LIMB_V1] == "14"]
+            if r[fig6_report.BODY] == "8" and r[fig6_report.LIMB] == "14"]
     line = next(x for x in text.splitlines() if x.startswith("| 8 |"))
     assert line.split(" | ")[5].startswith(f"{sum(mine) / len(mine):.2f} ± ")
 
     from scipy import stats
 
-    rho, p = stats.spearmanr([int(r[fig6_report.BODY_V1]) for r in rows],
+    rho, p = stats.spearmanr([int(r[fig6_report.BODY]) for r in rows],
                              [float(r["fitness"]) for r in rows])
     assert f"Spearman rho = {rho:+.2f}, p = {p:.2g} (n = {len(rows)})" in text
 
@@ -44,3 +44,19 @@ def test_a_folder_that_is_not_a_body_by_limb_sweep_is_refused(tmp_path, capsys):
     (tmp_path / "results.csv").write_text("key,status,fitness\n0,ok,1.0\n")
     with pytest.raises(SystemExit, match="not a body x limb sweep"):
         fig6_report.main([str(tmp_path)])
+
+
+def test_a_sweep_of_a_version_1_genome_names_version_1_paths_and_reports_alike(
+        tmp_path, capsys):
+    text = (ROOT / "docs" / "fig6_results.csv").read_text()
+    header, rest = text.split("\n", 1)
+    v1 = header.replace(fig6_report.BODY, fig6_report.BODY_V1).replace(
+        "development.modules.", "modules.")
+    assert fig6_report.BODY_V1 in v1.split(",") and fig6_report.LIMB_V1 in v1.split(",")
+    for folder, head in (("v2", header), ("v1", v1)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "results.csv").write_text(head + "\n" + rest)
+        assert fig6_report.main([str(tmp_path / folder)]) == 0
+    capsys.readouterr()
+    assert ((tmp_path / "v1" / "fig6_report.md").read_text()
+            == (tmp_path / "v2" / "fig6_report.md").read_text())
