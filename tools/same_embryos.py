@@ -264,9 +264,10 @@ def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
     revision may take its copy of a genome that grows alike, see :func:`for_revision`).
     """
     runs: dict[str, list[dict[str, float]]] = {"revision": [], "working tree": []}
+    versions = (("revision", old, for_revision(genome, old, grown_only)),
+                ("working tree", None, new_genome or genome))
     for k in range(repeats):
-        for label, source, path in (("revision", old, for_revision(genome, old, grown_only)),
-                                    ("working tree", None, new_genome or genome)):
+        for label, source, path in versions:
             runs[label].append(json.loads(run_child(code, [path, *extra], source, work)))
         log(f"{what}: {k + 1}/{repeats} pairs")
     return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
