@@ -154,6 +154,7 @@ def _add_run_parser(sub: Any) -> None:
                      "(absolute or with '..'); refused by default, as a genome is data")
 
     _add_physics_options(run)
+    _add_threads_option(run)
 
 
 def _add_physics_options(run: argparse.ArgumentParser) -> None:
@@ -194,6 +195,7 @@ def _add_genome_parsers(sub: Any) -> None:
                       "when DIR has none for the genome) and report what changed")
     test.add_argument("--update-snapshot", action="store_true",
                       help="with --snapshot: replace the stored snapshot by this run's")
+    _add_threads_option(test)
 
     plugin = sub.add_parser("plugin", help="plugin packages: 'plugin new NAME' writes one")
     plugin_sub = plugin.add_subparsers(dest="plugin_command", required=True,
@@ -275,6 +277,34 @@ def _add_search_options(p: argparse.ArgumentParser, default_task: str) -> None:
                        "per core)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="write no PNG")
+    _add_threads_option(p)
+
+
+def _add_threads_option(p: argparse.ArgumentParser) -> None:
+    """``--threads N`` of the commands that develop embryos (:func:`_apply_threads`)."""
+    p.add_argument("--threads", type=_positive_int, default=None, metavar="N",
+                   help="threads of the compiled loops on large embryos, the same embryos "
+                   "on any number (default: the environment variable MORPHOGEN_THREADS, "
+                   "else every core; 1 per worker process of sweep, evolve and test "
+                   "--workers/--scheduler)")
+
+
+def _apply_threads(args: argparse.Namespace) -> None:
+    """Use ``--threads`` in this process and the worker processes it starts; without
+    it, check ``MORPHOGEN_THREADS`` (a bad value is a UsageError: exit 2) and give each
+    worker process of a sweep, evolve or test --workers one thread, as the workers use
+    the cores already."""
+    from morphogen import threads
+
+    if not hasattr(args, "threads"):
+        return
+    if args.threads is not None:
+        threads.set_count(args.threads)
+        os.environ[threads.ENV] = str(args.threads)  # for the worker processes
+    elif threads.from_env() is None and (
+            args.command in ("sweep", "evolve") or getattr(args, "workers", 1) > 1
+            or getattr(args, "scheduler", None) is not None):
+        os.environ[threads.ENV] = "1"
 
 
 def _add_search_parsers(sub: Any) -> None:
@@ -808,6 +838,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``morphogen`` console script."""
     args = build_parser().parse_args(argv)
     try:
+        _apply_threads(args)
         _resolve_genome_names(args)
         with _output_folder(args):
             return COMMANDS[args.command](args)

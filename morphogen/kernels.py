@@ -21,6 +21,11 @@ that may grow that large and lasts :data:`PRELOAD_STEPS` steps starts
 (:func:`worth_loading`); once it is loaded, graphs of any size use the loops
 (:data:`LOADED_MIN_CELLS`). Small runs (growing ``genomes/blob.yaml`` for a
 few dozen steps) never import it.
+
+Graphs of at least :data:`PARALLEL_MIN_CELLS` cells run the per-link and per-cell
+loops on several threads (:mod:`morphogen._numba_parallel`, as many as
+:func:`morphogen.threads.count`), with the one-thread loops' bits: the same embryos
+on any number of threads.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ import time
 from typing import Any
 
 import numpy as np
+
+from morphogen import threads
 
 #: Graphs of at least this many cells use the compiled loops. The results are
 #: the same either way; below it, a run too short to repay numba's load (0.5-1 s
@@ -43,9 +50,17 @@ MIN_CELLS = 256
 #: it to compare the paths.
 LOADED_MIN_CELLS = 1
 
+#: Graphs of at least this many cells run the loops on several threads when more than
+#: one is asked for: below it, waking the threads (tens of microseconds per loop) costs
+#: more than the loops' work (``tools/bench_sa.py --threads``). A test or benchmark sets
+#: it to compare the paths; the bits are the same either way.
+PARALLEL_MIN_CELLS = 20_000
+
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 _hops: Any = None  # morphogen._numba_hops, loaded with it
 _fields: Any = None  # morphogen._numba_fields, loaded with it
+_parallel: Any = None  # None: not loaded yet; else (numba, morphogen._numba_parallel, pool)
+_blocks_memo: tuple | None = None  # (links, (N, blocks), spans) of the last forces
 #: Seconds spent importing numba and loading (or compiling) the kernels, once.
 load_seconds: float | None = None
 
@@ -62,6 +77,7 @@ def _load() -> Any:
         if disabled_by_env():
             _compiled = False
         else:
+            threads.prepare_numba()
             try:
                 from morphogen import _numba_fields, _numba_hops, _numba_kernels
             except Exception:  # not installed, or an installation numba refuses
@@ -103,6 +119,46 @@ def enabled(n_cells: int) -> bool:
     return False
 
 
+def _threaded(n_cells: int) -> Any:
+    """:mod:`morphogen._numba_parallel` with numba's thread count set, for a graph of
+    ``n_cells`` cells that runs on several threads; None for the one-thread loops."""
+    global _parallel
+    if n_cells < PARALLEL_MIN_CELLS or _load() is None:
+        return None
+    wanted = threads.count()
+    if wanted < 2:
+        return None
+    if _parallel is None:
+        import numba
+
+        pool = threads.configure_numba(numba)
+        from morphogen import _numba_parallel
+
+        _parallel = (numba, _numba_parallel, pool)
+    numba, mod, pool = _parallel
+    n = min(wanted, pool)
+    if n < 2:
+        return None
+    numba.set_num_threads(n)
+    return mod
+
+
+def par_threads() -> int:
+    """The threads the parallel loops run on (after :func:`_threaded` chose them)."""
+    return int(_parallel[0].get_num_threads())
+
+
+def _block_spans(links: np.ndarray, n_cells: int, n_blocks: int) -> np.ndarray:
+    """(blocks, 2) link spans of the blocks of cells (``_numba_parallel.block_spans``),
+    kept for the last graph's links (the same array object) until another's come."""
+    global _blocks_memo
+    memo = _blocks_memo
+    if memo is None or memo[0] is not links or memo[1] != (n_cells, n_blocks):
+        spans = _parallel[1].block_spans(links, int(n_cells), int(n_blocks))
+        memo = _blocks_memo = (links, (n_cells, n_blocks), spans)
+    return memo[2]
+
+
 def _params(value: Any) -> np.ndarray:
     return np.ascontiguousarray(np.atleast_1d(np.asarray(value, dtype=np.float64)))
 
@@ -114,7 +170,7 @@ def link_vectors(x: np.ndarray, links: np.ndarray) -> tuple[np.ndarray, np.ndarr
         x: (N, dim) positions.
         links: (E, 2) int64 pairs.
     """
-    mod = _load()
+    mod = _threaded(len(x)) or _load()
     return mod.link_vectors(np.ascontiguousarray(x, dtype=np.float64),
                             np.ascontiguousarray(links, dtype=np.int64))
 
@@ -130,6 +186,12 @@ def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: in
         links: (E, 2) int64 pairs. n_cells: N.
         k, r_e, r_0: floats or (E,) per-link values.
     """
+    par = _threaded(int(n_cells))
+    if par is not None:
+        pairs = np.ascontiguousarray(links, dtype=np.int64)
+        spans = _block_spans(pairs, int(n_cells), par_threads())
+        return par.spring_forces(np.ascontiguousarray(vec), np.ascontiguousarray(r), pairs,
+                                 int(n_cells), _params(k), _params(r_e), _params(r_0), spans)
     mod = _load()
     return mod.spring_forces(np.ascontiguousarray(vec), np.ascontiguousarray(r),
                              np.ascontiguousarray(links, dtype=np.int64), int(n_cells),
@@ -192,7 +254,7 @@ def relative_max_move(x: np.ndarray, reference: np.ndarray) -> float:
     """Largest |d_i − mean(d)| over the cells, d = x − reference ((N, dim) each, N ≥ 1),
     compiled: :meth:`morphogen.neighbors.LinkGraph.max_displacement`'s value with
     ``relative=True``, bit for bit."""
-    mod = _load()
+    mod = _threaded(len(x)) or _load()
     worst = mod.relative_max_move(np.ascontiguousarray(x, dtype=np.float64),
                                   np.ascontiguousarray(reference, dtype=np.float64))
     return float(np.sqrt(worst))
@@ -201,7 +263,7 @@ def relative_max_move(x: np.ndarray, reference: np.ndarray) -> float:
 def euler_update(x: np.ndarray, h: float, mobility: np.ndarray, force: np.ndarray) -> np.ndarray:
     """(N, dim) ``x + h * mobility[:, None] * force``, compiled, bit for bit: one
     explicit Euler substep of h (time) with mobilities (N,) and forces (N, dim)."""
-    mod = _load()
+    mod = _threaded(len(x)) or _load()
     return mod.euler_update(np.ascontiguousarray(x, dtype=np.float64), float(h),
                             np.ascontiguousarray(mobility, dtype=np.float64),
                             np.ascontiguousarray(force, dtype=np.float64))
@@ -301,8 +363,11 @@ def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:
     Args:
         x: (N, dim) positions. links: (E, 2) int64 pairs.
     """
-    _load()
-    return _hops.contacts(np.ascontiguousarray(x, dtype=np.float64),
+    mod = _threaded(len(x))
+    if mod is None:
+        _load()
+        mod = _hops
+    return mod.contacts(np.ascontiguousarray(x, dtype=np.float64),
                           np.ascontiguousarray(links, dtype=np.int64), _params(limit2))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,9 @@ import morphogen
 pytest_plugins = ["pytester"]
 #: genome files kept as data (version-1 genomes of earlier commits, for test_migrate)
 collect_ignore = ["data"]
+#: the suite's workers share the cores: each runs the compiled loops on one thread
+#: unless a test asks for more (tests/test_threads.py)
+os.environ.setdefault("MORPHOGEN_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 GENOMES = ROOT / "genomes"

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import functools
 import io
 import json
 import math
@@ -84,7 +85,7 @@ import yaml
 from scipy.spatial import Delaunay
 
 import morphogen
-from morphogen import Simulation, kernels
+from morphogen import Simulation, kernels, threads
 from morphogen.neighbors import LinkGraph, build_graph, delaunay_edges
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -231,6 +232,46 @@ def mechanics_paths(positions: np.ndarray, steps: int, seed: int) -> dict[str, f
     return {"mechanics_numpy_ms": best["numpy"], "mechanics_compiled_ms": best["compiled"]}
 
 
+def _mark(marks: list[tuple[float, float]], sim: Simulation) -> None:
+    """Append the wall clock and the mechanics stage's seconds after a step."""
+    marks.append((time.perf_counter(), sim.timings["mechanics"]))
+
+
+def thread_timings(positions: np.ndarray, steps: int, seed: int,
+                   counts: Sequence[int], repeats: int = 3) -> dict[str, Any]:
+    """ms per step (wall and mechanics) of the scene on each thread count, alternated,
+    best of ``repeats``; and whether every count grew the same positions, bit for bit.
+
+    ``kernels.PARALLEL_MIN_CELLS`` is 0 meanwhile, so that every size runs the
+    parallel loops when a count is above 1 (the cost of waking threads included).
+    """
+    saved = kernels.PARALLEL_MIN_CELLS
+    best: dict[int, dict[str, float]] = {}
+    finals: dict[int, bytes] = {}
+    try:
+        kernels.PARALLEL_MIN_CELLS = 0
+        for _ in range(repeats):
+            for n in counts:
+                threads.set_count(n)
+                sim = Simulation(scene_genome(positions, steps + 1), seed=seed)
+                sim.start()
+                marks: list[tuple[float, float]] = []  # (wall, mechanics s) after each step
+                sim.run(steps=steps + 1, progress=functools.partial(_mark, marks))
+                # the first step apart (it compiles on a cold cache)
+                wall = (marks[-1][0] - marks[0][0]) / steps * 1e3
+                mech = (marks[-1][1] - marks[0][1]) / steps * 1e3
+                row = best.setdefault(n, {"total_ms": math.inf, "mechanics_ms": math.inf})
+                row["total_ms"] = min(row["total_ms"], wall)
+                row["mechanics_ms"] = min(row["mechanics_ms"], mech)
+                finals.setdefault(n, sim.state.positions.tobytes())
+    finally:
+        kernels.PARALLEL_MIN_CELLS = saved
+        threads.set_count(None)
+    return {"thread_steps": steps, "threads_ms": {str(n): best[n] for n in counts},
+            "threads_same_bits": len(set(finals.values())) == 1,
+            "threads_load": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+
+
 KERNEL_PROBE = """
 import time
 t0 = time.perf_counter()
@@ -264,7 +305,8 @@ def kernel_startup() -> dict[str, Any]:
 
 def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
                 breakdown_tries: int, skin: float | None = None,
-                path_steps: int = 10, lattice: str = "cubic") -> dict[str, Any]:
+                path_steps: int = 10, lattice: str = "cubic",
+                thread_counts: Sequence[int] = (), thread_steps: int = 10) -> dict[str, Any]:
     """Run ``steps`` steps of the no-division lattice scene of ``n_cells`` cells."""
     t_setup = time.perf_counter()
     positions = LATTICES[lattice](n_cells, jitter=jitter, seed=seed)
@@ -325,6 +367,10 @@ def bench_scene(n_cells: int, steps: int, jitter: float, seed: int,
         log(f"  n={n_cells}: mechanics with the numpy and the compiled path "
             f"({path_steps} steps each, twice)")
         paths = mechanics_paths(positions, path_steps, seed)
+    if thread_counts:
+        log(f"  n={n_cells}: {thread_steps} steps on {', '.join(map(str, thread_counts))} "
+            "threads, alternated, three times")
+        paths.update(thread_timings(positions, thread_steps, seed, thread_counts))
     return {
         "scene": SCENE_NAMES[lattice],
         "n_cells": int(sim.state.n),
@@ -476,6 +522,26 @@ def _paths(row: dict[str, Any]) -> str:
     return f"{numpy_ms:.1f} / {compiled_ms:.1f}"
 
 
+def _thread_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Lines of the --threads table (none without it): ms per step per count, and
+    the ratio to the first count."""
+    timed = [r for r in rows if r.get("threads_ms")]
+    if not timed:
+        return []
+    lines = ["", "| scene | cells | threads | total ms/step | mechanics ms/step "
+             "| total / first count's | same bits | load (1 min) |",
+             "|---|---:|---:|---:|---:|---:|---|---:|"]
+    for r in timed:
+        kind = "fcc, at rest" if r["scene"] == "fcc_ball" else "cubic, relaxing"
+        first = next(iter(r["threads_ms"].values()))["total_ms"]
+        for n, t in r["threads_ms"].items():
+            lines.append(f"| {kind} | {r['n_cells']:,} | {n} | {_fmt(t['total_ms'], 2)} "
+                         f"| {_fmt(t['mechanics_ms'], 2)} | {_fmt(t['total_ms'] / first, 2)} "
+                         f"| {'yes' if r['threads_same_bits'] else 'NO'} "
+                         f"| {_fmt(r.get('threads_load'), 2)} |")
+    return lines
+
+
 def table(rows: Sequence[dict[str, Any]], startup: dict[str, Any] | None = None) -> str:
     """Markdown tables of the scene rows and the blob row."""
     lines = [
@@ -495,6 +561,7 @@ def table(rows: Sequence[dict[str, Any]], startup: dict[str, Any] | None = None)
             f"| {_fmt(r['total_ms_per_step'], 2)} | {_fmt(r.get('cpu_ms_per_step'), 2)} "
             f"| {'numba' if r.get('compiled') else 'numpy'} "
             f"| {_paths(r)} |")
+    lines += _thread_table(rows)
     blobs = [r for r in rows if r["scene"] == "blob"]
     if blobs:
         lines += ["", "| genome | repeats | cells | steps | grow s (min) | grow s (median) "
@@ -542,6 +609,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--path-steps", type=int, default=10, metavar="K",
                         help="steps per path when comparing numpy and compiled mechanics "
                         "(0 skips it; default 10)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[], metavar="N",
+                        help="also time each scene on these thread counts (e.g. 1 2), "
+                        "alternated, with the parallel loops at every size")
+    parser.add_argument("--thread-steps", type=int, default=10, metavar="K",
+                        help="steps per thread count with --threads (default 10)")
     parser.add_argument("--profile", type=int, default=0, metavar="K",
                         help="also cProfile K steps at the largest size and write "
                         "bench_sa_profile.txt")
@@ -550,6 +622,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         args.sizes = list(DEFAULT_SIZES[:2] if args.quick else DEFAULT_SIZES)
     if args.blob_repeats is None:
         args.blob_repeats = 3 if args.quick else 7
+    if any(n < 1 for n in args.threads):
+        parser.error("--threads: every count must be at least 1")
     if any(n < 5 for n in args.sizes):
         parser.error("--sizes: every size must be at least 5 cells")
     return args
@@ -579,7 +653,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         row = bench_scene(n, steps, jitter, args.seed,
                           breakdown_tries=1 if n >= 50_000 else 3, skin=args.skin,
                           path_steps=args.path_steps if lattice == "cubic" else 0,
-                          lattice=lattice)
+                          lattice=lattice, thread_counts=args.threads,
+                          thread_steps=args.thread_steps)
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)
         log(f"scene n={n}: {row['total_ms_per_step']:.2f} ms/step "
@@ -602,7 +677,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "command": [Path(sys.executable).name, *sys.argv],
         "options": {"sizes": args.sizes, "steps": args.steps, "quick": args.quick,
                     "jitter": args.jitter, "skin": args.skin, "seed": args.seed,
-                    "blob_repeats": args.blob_repeats, "path_steps": args.path_steps},
+                    "blob_repeats": args.blob_repeats, "path_steps": args.path_steps,
+                    "threads": args.threads, "thread_steps": args.thread_steps},
         "machine": machine_info(),
         "kernels": startup,
         "wall_seconds": time.perf_counter() - t_all,
