@@ -223,10 +223,11 @@ def mechanics_paths(positions: np.ndarray, steps: int, seed: int) -> dict[str, f
                                                                 else 2**62)
                 sim = Simulation(scene_genome(positions, steps + 1, skin=1e9), seed=seed)
                 sim.start()
-                sim.run(steps=1)  # first step apart (compiles on a cold cache)
-                before = sim.timings["mechanics"]
-                sim.run(steps=steps + 1)
-                best[path] = min(best[path], (sim.timings["mechanics"] - before) / steps * 1e3)
+                marks: list[tuple[float, float]] = []
+                sim.run(steps=steps + 1, progress=functools.partial(_mark, marks))
+                # the first step apart (compiles on a cold cache); a second run() would
+                # not step (the first one's stop reason holds)
+                best[path] = min(best[path], (marks[-1][1] - marks[0][1]) / steps * 1e3)
     finally:
         kernels.MIN_CELLS, kernels.LOADED_MIN_CELLS = saved
     return {"mechanics_numpy_ms": best["numpy"], "mechanics_compiled_ms": best["compiled"]}
