@@ -51,10 +51,12 @@ MIN_CELLS = 256
 LOADED_MIN_CELLS = 1
 
 #: Graphs of at least this many cells run the loops on several threads when more than
-#: one is asked for: below it, waking the threads (tens of microseconds per loop) costs
-#: more than the loops' work (``tools/bench_sa.py --threads``). A test or benchmark sets
-#: it to compare the paths; the bits are the same either way.
-PARALLEL_MIN_CELLS = 20_000
+#: one is asked for. No size measured so far paid: on a 2-core machine shared with other
+#: work, 2 threads took 1.4-2.4 times as long per step as 1 at 10^4 and 10^5 cells
+#: (``tools/bench_sa.py --threads 1 2``, docs/performance.md), so the threshold lies
+#: above them; lower it where that command shows a gain. A test or benchmark sets it to
+#: compare the paths; the bits are the same either way.
+PARALLEL_MIN_CELLS = 1_000_000
 
 _compiled: Any = None  # None: not tried yet; False: unavailable; else the module
 _hops: Any = None  # morphogen._numba_hops, loaded with it

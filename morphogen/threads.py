@@ -4,10 +4,12 @@ The count is, in this order: what :func:`set_count` set (the CLI's ``--threads``
 the environment variable ``MORPHOGEN_THREADS``, or every core this process may run
 on. The loops give the same bits on any count (:mod:`morphogen._numba_parallel`);
 graphs under ``kernels.PARALLEL_MIN_CELLS`` cells, or a count of 1, run the
-one-thread loops. numba's ``workqueue`` threading layer is used (it ships with
-numba) unless ``NUMBA_THREADING_LAYER`` names another; it allows one launching
-thread per process, so several threads that develop embryos in one process should
-each use a count of 1.
+one-thread loops. The threads are numba's ``workqueue`` layer, which ships with
+numba on every platform, unless ``NUMBA_THREADING_LAYER`` names another (``omp``,
+``tbb``): the same bits on any. It allows one launching thread per process, so
+threads developing embryos side by side in one process, like worker processes,
+each use a count of 1 (the CLI gives the workers of sweep, evolve and
+``test --workers`` that).
 """
 
 from __future__ import annotations
@@ -77,8 +79,9 @@ def prepare_numba() -> None:
 
 
 def configure_numba(numba: Any) -> int:
-    """After numba is imported: the ``workqueue`` layer unless ``NUMBA_THREADING_LAYER``
-    names one; returns the most threads its pool has."""
+    """After numba is imported, before its first parallel loop: the ``workqueue`` layer
+    unless ``NUMBA_THREADING_LAYER`` names one; returns the most threads its pool has
+    (``NUMBA_NUM_THREADS``)."""
     if "NUMBA_THREADING_LAYER" not in os.environ:
         numba.config.THREADING_LAYER = "workqueue"
     return int(numba.config.NUMBA_NUM_THREADS)

@@ -270,7 +270,18 @@ def thread_timings(positions: np.ndarray, steps: int, seed: int,
         threads.set_count(None)
     return {"thread_steps": steps, "threads_ms": {str(n): best[n] for n in counts},
             "threads_same_bits": len(set(finals.values())) == 1,
-            "threads_load": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+            "threads_load": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+            "threading_layer": _threading_layer()}
+
+
+def _threading_layer() -> str | None:
+    """numba's threading layer once a parallel loop ran (None before, or without numba)."""
+    try:
+        import numba
+
+        return str(numba.threading_layer())
+    except (ImportError, ValueError):  # not installed, or no parallel loop ran yet
+        return None
 
 
 KERNEL_PROBE = """
@@ -530,8 +541,8 @@ def _thread_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     if not timed:
         return []
     lines = ["", "| scene | cells | threads | total ms/step | mechanics ms/step "
-             "| total / first count's | same bits | load (1 min) |",
-             "|---|---:|---:|---:|---:|---:|---|---:|"]
+             "| total / first count's | same bits | load (1 min) | layer |",
+             "|---|---:|---:|---:|---:|---:|---|---:|---|"]
     for r in timed:
         kind = "fcc, at rest" if r["scene"] == "fcc_ball" else "cubic, relaxing"
         first = next(iter(r["threads_ms"].values()))["total_ms"]
@@ -539,7 +550,7 @@ def _thread_table(rows: Sequence[dict[str, Any]]) -> list[str]:
             lines.append(f"| {kind} | {r['n_cells']:,} | {n} | {_fmt(t['total_ms'], 2)} "
                          f"| {_fmt(t['mechanics_ms'], 2)} | {_fmt(t['total_ms'] / first, 2)} "
                          f"| {'yes' if r['threads_same_bits'] else 'NO'} "
-                         f"| {_fmt(r.get('threads_load'), 2)} |")
+                         f"| {_fmt(r.get('threads_load'), 2)} | {r.get('threading_layer')} |")
     return lines
 
 
