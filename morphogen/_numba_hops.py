@@ -16,7 +16,6 @@ import numpy as np
 from numba import njit
 
 from morphogen._numba_kernels import squares3
-from morphogen._numba_parallel import relax as relax_threaded
 
 #: As ``plugins.gradients.UNREACHED`` (the core does not import the plugins).
 UNREACHED = np.iinfo(np.int32).max // 2
@@ -128,12 +127,9 @@ def _one_source_per_piece(component, src_in):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _relax(indptr, indices, g, sources, hops, threaded):  # pragma: no cover - compiled
+def _relax(indptr, indices, g, sources, hops):  # pragma: no cover - compiled
     """``plugins.gradients.relax`` on (n, A) int64 ``g`` (UNREACHED where unknown):
-    ``hops`` synchronous hops, or exact breadth-first distances (``hops`` < 0); on
-    several threads where ``threaded`` (``_numba_parallel.relax``: the same values)."""
-    if threaded:
-        return relax_threaded(indptr, indices, g, sources, hops)
+    ``hops`` synchronous hops, or exact breadth-first distances (``hops`` < 0)."""
     n, n_axes = g.shape
     if hops < 0:
         out = np.full((n, n_axes), UNREACHED, dtype=np.int64)
@@ -267,7 +263,7 @@ def _hop_sources(indptr, indices, g, sources, hops, far, p, q, border, equator_w
 @njit(cache=True, nogil=True)
 def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias,
                 hops, source_hops, far, p, q, border, equator_weight, g_max,
-                reversible, threaded=False):  # pragma: no cover - compiled
+                reversible):  # pragma: no cover - compiled
     """``plugins.gradients.counter_step`` in one call, bit for bit.
 
     Args:
@@ -281,7 +277,6 @@ def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias
         far, p, q, border: the seek rules' index tables (``_score_plan``);
             equator_weight: its penalty.
         g_max: the quorum threshold (< 0: none). reversible: the quorum's mode.
-        threaded: relax the counters on several threads (the same values).
 
     Returns:
         (n, A) int64 counters (−1 where unreached), (n, A) bool sources, (n,)
@@ -294,7 +289,7 @@ def module_step(indptr, indices, component, outside, g_in, src_in, stop_in, bias
         for a in range(n_axes):
             g[c, a] = g_in[c, a] if g_in[c, a] >= 0 else UNREACHED
     sources = _one_source_per_piece(component, src_in)
-    g = _relax(indptr, indices, g, sources, hops, threaded)
+    g = _relax(indptr, indices, g, sources, hops)
     if source_hops > 0:
         _hop_sources(indptr, indices, g, sources, source_hops, far, p, q, border,
                      equator_weight, outside, bias, has_bias)
@@ -341,7 +336,7 @@ def clear_outside(module, m, g_cols, src_cols):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, stopped,
                  bias, has_bias, hops, source_hops, far, p, q, border, equator_weight, g_max,
-                 reversible, threaded=False):  # pragma: no cover - compiled
+                 reversible):  # pragma: no cover - compiled
     """:func:`module_step` on the region ``cells`` (n,) of the (N,) columns: reads the
     counters and source flags (tuples of columns, one per axis) and the stops
     (``stopped``, read where ``g_max`` >= 0), writes the results back; returns
@@ -362,7 +357,7 @@ def step_columns(cells, indptr, indices, component, outside, g_cols, src_cols, s
             stop_in[k] = stopped[cells[k]]
     g, sources, stop_out, fixed = module_step(
         indptr, indices, component, outside, g_in, src_in, stop_in, bias, has_bias, hops,
-        source_hops, far, p, q, border, equator_weight, g_max, reversible, threaded)
+        source_hops, far, p, q, border, equator_weight, g_max, reversible)
     if not fixed:
         for a in range(n_axes):
             column = g_cols[a]

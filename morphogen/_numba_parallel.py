@@ -21,8 +21,6 @@ from numba import njit, prange
 
 from morphogen._numba_kernels import squares3
 
-UNREACHED = np.iinfo(np.int32).max // 2  # morphogen._numba_hops.UNREACHED
-
 #: Blocks of cells of :func:`relative_max_move`'s maximum (a fixed number: the result
 #: does not depend on the threads).
 MAX_BLOCKS = 64
@@ -202,51 +200,3 @@ def contacts(x, links, limit2):  # pragma: no cover - compiled
                 s += dd * dd
         out[e] = s <= limit2[e * step]
     return out
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def relax(indptr, indices, g, sources, hops):  # pragma: no cover - compiled
-    """``morphogen._numba_hops._relax``'s counters: the exact distances (``hops`` < 0)
-    one axis per thread, or ``hops`` synchronous hops, each over the cells at once."""
-    n, n_axes = g.shape
-    if hops < 0:
-        out = np.full((n, n_axes), UNREACHED, dtype=np.int64)
-        for a in prange(n_axes):
-            queue = np.empty(max(n, 1), dtype=np.int64)
-            head = 0
-            tail = 0
-            for c in range(n):
-                if sources[c, a]:
-                    out[c, a] = 0
-                    queue[tail] = c
-                    tail += 1
-            while head < tail:
-                v = queue[head]
-                head += 1
-                for e in range(indptr[v], indptr[v + 1]):
-                    u = indices[e]
-                    if out[u, a] == UNREACHED:
-                        out[u, a] = out[v, a] + 1
-                        queue[tail] = u
-                        tail += 1
-        return out
-    g = g.copy()
-    for c in prange(n):
-        for a in range(n_axes):
-            if sources[c, a]:
-                g[c, a] = 0
-    new = np.empty_like(g)
-    for _ in range(hops):
-        for c in prange(n):
-            for a in range(n_axes):
-                if sources[c, a]:
-                    new[c, a] = 0
-                else:
-                    best = UNREACHED
-                    for e in range(indptr[c], indptr[c + 1]):
-                        v = g[indices[e], a] + 1
-                        if v < best:
-                            best = v
-                    new[c, a] = best
-        g, new = new, g
-    return g

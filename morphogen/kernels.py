@@ -22,10 +22,10 @@ that may grow that large and lasts :data:`PRELOAD_STEPS` steps starts
 (:data:`LOADED_MIN_CELLS`). Small runs (growing ``genomes/blob.yaml`` for a
 few dozen steps) never import it.
 
-Graphs (and a module's counters' regions) of at least :data:`PARALLEL_MIN_CELLS`
-cells run the per-link and per-cell loops on several threads
-(:mod:`morphogen._numba_parallel`, as many as :func:`morphogen.threads.count`), with
-the one-thread loops' bits: the same embryos on any number of threads.
+Graphs of at least :data:`PARALLEL_MIN_CELLS` cells run the per-link and per-cell
+loops on several threads (:mod:`morphogen._numba_parallel`, as many as
+:func:`morphogen.threads.count`), with the one-thread loops' bits: the same embryos
+on any number of threads.
 """
 
 from __future__ import annotations
@@ -332,11 +332,9 @@ def module_step(region: tuple[np.ndarray, ...], g_in: np.ndarray, src_in: np.nda
         the three equal the inputs.
     """
     _load()
-    threaded = _threaded(len(g_in)) is not None
     g, sources, stop_out, fixed = _hops.module_step(
         *region, np.ascontiguousarray(g_in), np.ascontiguousarray(src_in),
-        _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in), *_bias(bias), *rule,
-        threaded)
+        _NONE_KEPT if stop_in is None else np.ascontiguousarray(stop_in), *_bias(bias), *rule)
     return g, sources, None if stop_in is None else stop_out, bool(fixed)
 
 
@@ -355,10 +353,9 @@ def step_columns(cells: np.ndarray, region: tuple[np.ndarray, ...],
     counters and bool source flags, one per axis; bool stops or None without a quorum),
     read and written back in place; returns whether nothing changed."""
     _load()
-    threaded = _threaded(len(cells)) is not None
     return bool(_hops.step_columns(cells, *region, g_cols, src_cols,
                                    _NONE_KEPT if stopped is None else stopped,
-                                   *_bias(bias), *rule, threaded))
+                                   *_bias(bias), *rule))
 
 
 def contacts(x: np.ndarray, links: np.ndarray, limit2: Any) -> np.ndarray:

@@ -172,28 +172,3 @@ def test_the_workers_of_a_sweep_get_one_thread_unless_told(no_count):
     no_count.delenv(threads.ENV)
     cli._apply_threads(args)
     assert os.environ[threads.ENV] == "2" and threads.count() == 2
-
-
-def test_the_threaded_counters_are_the_one_thread_counters(on_threads):
-    _need_two_threads()
-    from morphogen import _numba_hops, _numba_parallel
-
-    assert _numba_parallel.UNREACHED == _numba_hops.UNREACHED
-    rng = np.random.default_rng(4)
-    n, n_axes = 3000, 3
-    pairs = rng.integers(0, n, (4 * n, 2))
-    pairs = np.unique(np.sort(pairs[pairs[:, 0] != pairs[:, 1]], axis=1), axis=0)
-    both = np.concatenate([pairs, pairs[:, ::-1]])
-    both = both[np.lexsort((both[:, 1], both[:, 0]))]
-    indptr = np.searchsorted(both[:, 0], np.arange(n + 1)).astype(np.int64)
-    indices = np.ascontiguousarray(both[:, 1])
-    g = np.full((n, n_axes), _numba_hops.UNREACHED, dtype=np.int64)
-    sources = np.zeros((n, n_axes), dtype=np.bool_)
-    sources[rng.integers(0, n, 5), rng.integers(0, n_axes, 5)] = True
-    for hops in (-1, 1, 4):
-        one = _numba_hops._relax(indptr, indices, g, sources, hops, False)
-        threads.set_count(2)
-        kernels._threaded(n)  # numba's count: 2
-        two = _numba_hops._relax(indptr, indices, g, sources, hops, True)
-        assert (one < _numba_hops.UNREACHED).any()
-        assert one.tobytes() == two.tobytes()
