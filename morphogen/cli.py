@@ -300,11 +300,11 @@ def _apply_threads(args: argparse.Namespace) -> None:
         return
     if args.threads is not None:
         threads.set_count(args.threads)
-        os.environ[threads.ENV] = str(args.threads)  # for the worker processes
+        os.environ["MORPHOGEN_THREADS"] = str(args.threads)  # for the worker processes
     elif threads.from_env() is None and (
             args.command in ("sweep", "evolve") or getattr(args, "workers", 1) > 1
             or getattr(args, "scheduler", None) is not None):
-        os.environ[threads.ENV] = "1"
+        os.environ["MORPHOGEN_THREADS"] = "1"
 
 
 def _add_search_parsers(sub: Any) -> None:

@@ -49,7 +49,7 @@ def parse(text: str, where: str) -> int:
 def from_env() -> int | None:
     """``MORPHOGEN_THREADS`` as a count, None when unset or empty; a UsageError when it
     is not an integer >= 1."""
-    text = os.environ.get(ENV, "")
+    text = os.environ.get("MORPHOGEN_THREADS", "")
     return parse(text, f"the environment variable {ENV}") if text.strip() else None
 
 

@@ -99,7 +99,8 @@ def test_morphogen_tests_digest_is_that_of_the_runs_embryo_file(ran):
 #: compiled kernels, the Delaunay library, the browser, the rerun viewer and its log,
 #: the display), never a permission; a permission travels in the request.
 CONFIGURATION = {"MORPHOGEN_NUMBA", "MORPHOGEN_DELAUNAY", "MORPHOGEN_CHROMIUM",
-                 "RERUN_CLI_PATH", "RUST_LOG", "DISPLAY", "WAYLAND_DISPLAY"}
+                 "RERUN_CLI_PATH", "RUST_LOG", "DISPLAY", "WAYLAND_DISPLAY",
+                 "MORPHOGEN_THREADS", "NUMBA_NUM_THREADS", "NUMBA_THREADING_LAYER"}
 
 
 def _environment_reads(tree: ast.AST) -> set[str]:
