@@ -87,12 +87,14 @@ def spring_forces(vec, r, links, n_cells, k, r_e, r_0):  # pragma: no cover - co
 
 
 @njit(cache=True, nogil=True)
-def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover - compiled
-    """Whether some face-neighbour's opposite vertex nearly lies on a tetrahedron's sphere.
+def tie_scan(points, tets, neighbours, tolerance, rounding, tied):  # pragma: no cover
+    """The faces whose neighbour's opposite vertex nearly lies on a tetrahedron's sphere.
 
-    ``points`` scaled into the unit ball; the lifted distance test.
-    The loop of :func:`morphogen.delaunay._nearly_cospherical`: the same operations
-    in the same order, so the same lifted distances and the same answer.
+    ``points`` scaled into the unit ball; the lifted distance test. Marks the
+    vertices of both tetrahedra of each tie (lifted distance ≤ ``tolerance``) in
+    ``tied`` (N,) and returns 0, or returns 1 (uncertain) at a flat tetrahedron or a
+    tie within ``rounding``. The loop of :func:`morphogen.delaunay._tie_scan`: the
+    same operations in the same order, so the same lifted distances and answer.
     """
     for t in range(tets.shape[0]):
         ax, ay, az = points[tets[t, 0], 0], points[tets[t, 0], 1], points[tets[t, 0], 2]
@@ -107,7 +109,7 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
         bcx, bcy, bcz = by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
         volume6 = bx * cdx + by * cdy + bz * cdz
         if volume6 == 0.0:
-            return True
+            return 1
         b2 = bx * bx + by * by + bz * bz
         c2 = cx * cx + cy * cy + cz * cz
         d2 = dx * dx + dy * dy + dz * dz
@@ -126,9 +128,14 @@ def nearly_cospherical(points, tets, neighbours, tolerance):  # pragma: no cover
             gz = points[opposite, 2] - (az + oz)
             cx_, cy_, cz_ = ax + ox, ay + oy, az + oz
             lift = np.sqrt(1.0 + 4.0 * (cx_ * cx_ + cy_ * cy_ + cz_ * cz_))
-            if abs(gx * gx + gy * gy + gz * gz - radius2) <= tolerance * lift:
-                return True
-    return False
+            near = abs(gx * gx + gy * gy + gz * gz - radius2)
+            if near <= rounding * lift:
+                return 1
+            if near <= tolerance * lift:
+                for k in range(4):
+                    tied[tets[t, k]] = True
+                    tied[tets[u, k]] = True
+    return 0
 
 
 @njit(cache=True, nogil=True)
@@ -294,6 +301,16 @@ def all_finite(values):  # pragma: no cover - compiled
     for k in range(values.shape[0]):
         v = values[k]
         if v - v != 0.0:   # NaN or ±inf: v − v is NaN
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def same_words(a, b):  # pragma: no cover - compiled
+    """Whether the 1-D uint64 arrays ``a`` and ``b`` (of one length) hold the same
+    words, stopping at the first that differs."""
+    for k in range(a.shape[0]):
+        if a[k] != b[k]:
             return False
     return True
 

@@ -15,22 +15,34 @@ the reference everywhere.
 The Delaunay graph of points in general position is unique, so both backends
 give the same edges, and embryos grown with either are bit for bit the same.
 Where it is not unique (points on a common sphere, a lattice, a flat layer,
-coincident points) each library breaks the tie its own way; TetGen's result
-is therefore checked and such inputs are handed to Qhull, so that the edges
-stay Qhull's in every case:
+coincident points) each library breaks the tie its own way, and Qhull's
+rounding may also break a near tie wrongly; TetGen's predicates are exact.
+Both backends' triangulations are therefore scanned for ties, and what they
+give is one edge set, the same from either:
 
-- coincident points (TetGen drops all but one of them): some point is no
-  vertex of any tetrahedron;
-- a flat set (TetGen refuses it): the points' covariance has rank < 3;
-- four points of a face and the fifth across it nearly on one sphere: for
-  every pair of tetrahedra sharing a face, the opposite vertex's distance
-  from the first one's circumsphere in the lifted space where the Delaunay
-  test is a plane test (Qhull's), with the points scaled into the unit ball,
-  is at most :data:`COSPHERICAL` (a compiled loop where the loops run, numpy
-  elsewhere: the same operations in the same order). Rounding
-  in Qhull's own tests is ~10^-15 there; nearly flat tetrahedra on the
-  hull, with huge circumspheres, are not mistaken for ties as a test
-  relative to the radius would.
+- coincident points (TetGen drops all but one of them, Qhull keeps them as
+  coplanar), a flat set (TetGen refuses it), a flat tetrahedron, or a tie
+  within Qhull's rounding (:data:`ROUNDING`): Qhull's edges of the whole set;
+- ties (:data:`COSPHERICAL`): for every pair of tetrahedra sharing a face, the
+  opposite vertex's distance from the first one's circumsphere in the lifted
+  space where the Delaunay test is a plane test (Qhull's), with the points
+  scaled into the unit ball. Both tetrahedra's vertices are *tied*; their
+  edges are taken from Qhull on the tied points and their Delaunay neighbours
+  (in index order), all other edges from the whole triangulation. A tied
+  point's neighbours in that subset are its neighbours in the whole set (its
+  Voronoi cell is bounded by them alone), so only the tie-break is local, and
+  a tie costs a triangulation of its neighbourhood, not of the whole set.
+
+Qhull's rounding grows with the points' distance from the origin against
+their spread: both thresholds are multiplied by ``max(1, (max |x| / R)²)``,
+with R the largest distance from the points' mean (:func:`tie_thresholds`).
+Measured with one face of random points perturbed from a tie, Qhull broke
+the tie against the exact predicates up to a lifted distance of 7·10⁻¹⁴ with
+the points about the origin and beyond 2·10⁻¹² at 100 spreads from it.
+The scan is a compiled loop where the loops run, numpy elsewhere: the same
+operations in the same order. Nearly flat tetrahedra on the hull, with huge
+circumspheres, are not mistaken for ties as a test relative to the radius
+would.
 """
 
 from __future__ import annotations
@@ -45,9 +57,12 @@ from morphogen import kernels
 Backend = Literal["auto", "qhull", "tetgen"]
 BACKENDS: tuple[str, ...] = ("auto", "qhull", "tetgen")
 
-#: Lifted distance from a common sphere (unit-ball coordinates) below which TetGen's
-#: tie-break is not used.
+#: Lifted distance from a common sphere (unit-ball coordinates, for points about the
+#: origin) at or below which a face is a tie, broken by Qhull on its neighbourhood.
 COSPHERICAL = 1e-12
+#: Ties at or below this lifted distance (the same units) are within Qhull's own
+#: rounding: the whole set's edges are Qhull's.
+ROUNDING = 1e-14
 
 _tetgen: object | None = None  # None: not tried; False: not installed; else the module
 
@@ -134,9 +149,24 @@ def delaunay_edges(points: np.ndarray, backend: str = "auto") -> np.ndarray:
 
 def qhull_edges(points: np.ndarray) -> np.ndarray:
     """Delaunay edges from Qhull (the reference); see :func:`delaunay_edges`."""
+    edges, tri = _qhull(points)
+    if tri is None or points.shape[1] != 3 or len(tri.simplices) == 0:
+        return edges
+    tied = _ties(points, np.asarray(tri.simplices, dtype=np.int64),
+                 np.asarray(tri.neighbors, dtype=np.int64))
+    if tied is None or not tied.any():
+        return edges
+    return _tie_broken_locally(points, edges, tied)
+
+
+def _qhull(points: np.ndarray):
+    """(E, 2) Qhull edges of ``points`` and its triangulation: None where it failed,
+    was joggled (flat input) or kept coincident points as coplanar."""
     from scipy.spatial import Delaunay, QhullError  # 0.2 s to import: not in every process
 
     n = len(points)
+    if n <= points.shape[1] + 1:
+        return _all_pairs(n), None
     tri = None
     for options in ("Qbb Qc Qz Q12", "QJ Qbb Q12"):
         try:
@@ -145,7 +175,8 @@ def qhull_edges(points: np.ndarray) -> np.ndarray:
         except QhullError:
             continue
     if tri is None:
-        return _all_pairs(n)
+        return _all_pairs(n), None
+    exact = not options.startswith("QJ")
     # vertex_neighbor_vertices is a CSR adjacency: rows grouped and each row's
     # neighbours unique (unsorted), so keeping i < j and sorting the keys
     # i·n + j gives every edge once, in order, without np.unique.
@@ -158,15 +189,16 @@ def qhull_edges(points: np.ndarray) -> np.ndarray:
         extra = np.sort(tri.coplanar[:, [0, 2]].astype(np.int64), axis=1)
         extra = extra[extra[:, 0] < extra[:, 1]]
         key = np.sort(np.concatenate([key, extra[:, 0] * np.int64(n) + extra[:, 1]]))
-        return _from_keys(key[np.concatenate([[True], key[1:] != key[:-1]])], n)
-    return _from_keys(np.sort(key), n)
+        return _from_keys(key[np.concatenate([[True], key[1:] != key[:-1]])], n), None
+    return _from_keys(np.sort(key), n), tri if exact else None
 
 
 def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
     """Delaunay edges of 3D points from TetGen, or None where the tie-break matters.
 
-    Returns None (use Qhull) for coincident, flat or nearly cospherical
-    inputs, where the Delaunay graph is not unique (see the module).
+    Returns None (use Qhull's edges of the whole set) for coincident or flat
+    inputs, a flat tetrahedron or a tie within Qhull's rounding; ties above it
+    are broken as Qhull breaks them on their neighbourhood (see the module).
 
     Args:
         points: (N, 3) float64 positions, N ≥ 5.
@@ -195,32 +227,59 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
     if len(tets) == 0 or np.bincount(tets.reshape(-1), minlength=n).min() == 0:
         return None  # coincident points: some point is no vertex
     neighbours = np.asarray(out.neighbors(), dtype=np.int64)
-    unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
-    if compiled:  # the same operations in the same order: the same answer
-        cospherical = kernels.nearly_cospherical(unit, tets, neighbours, COSPHERICAL)
-    else:
-        cospherical = _nearly_cospherical(unit, tets, neighbours)
-    if cospherical:
+    tied = _ties(points, tets, neighbours)
+    if tied is None:
         return None
     if read_edges:
-        return kernels.tet_edges(tets, n)
-    edges = np.asarray(out.edges(), dtype=np.int64).reshape(-1, 2)
-    lo = np.minimum(edges[:, 0], edges[:, 1])
-    hi = np.maximum(edges[:, 0], edges[:, 1])
-    return _from_keys(np.sort(lo * np.int64(n) + hi), n)
+        edges = kernels.tet_edges(tets, n)
+    else:
+        pairs = np.asarray(out.edges(), dtype=np.int64).reshape(-1, 2)
+        lo = np.minimum(pairs[:, 0], pairs[:, 1])
+        hi = np.maximum(pairs[:, 0], pairs[:, 1])
+        edges = _from_keys(np.sort(lo * np.int64(n) + hi), n)
+    if tied.any():
+        return _tie_broken_locally(points, edges, tied)
+    return edges
 
 
-def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
-                        tolerance: float = COSPHERICAL) -> bool:
-    """Whether some tetrahedron's neighbour across a face nearly lies on its circumsphere.
+def tie_thresholds(points: np.ndarray) -> tuple[float, float]:
+    """(tie, rounding) lifted distances for ``points`` (N, 3): :data:`COSPHERICAL` and
+    :data:`ROUNDING` times ``max(1, (max |x| / R)²)``, R the largest distance from the
+    points' mean (Qhull's rounding grows with the coordinates against the spread)."""
+    centred = points - points.mean(axis=0)
+    radius2 = float(np.max(np.einsum("ij,ij->i", centred, centred)))
+    far = float(np.max(np.abs(points)))
+    factor = max(1.0, far * far / radius2) if radius2 > 0 else 1.0
+    return COSPHERICAL * factor, ROUNDING * factor
+
+
+def _ties(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray) -> np.ndarray | None:
+    """(N,) bool: the vertices of tied faces of a triangulation, or None where it is
+    uncertain (a flat tetrahedron, or a tie within Qhull's rounding); see the module."""
+    centred = points - points.mean(axis=0)
+    unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
+    tolerance, rounding = tie_thresholds(points)
+    if kernels.enabled(len(points)):  # the same operations in the same order
+        return kernels.tie_scan(unit, tets, neighbours, tolerance, rounding)
+    return _tie_scan(unit, tets, neighbours, tolerance, rounding)
+
+
+def _tie_scan(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
+              tolerance: float, rounding: float) -> np.ndarray | None:
+    """The vertices of both tetrahedra of every face whose opposite vertex nearly lies
+    on the first one's circumsphere, or None at a flat tetrahedron or a tie within
+    ``rounding``.
 
     The lifted distance of a point from the sphere of centre c and radius R is
-    | |x − c|² − R² | / √(1 + 4|c|²); ties are distances ≤ :data:`COSPHERICAL`.
+    | |x − c|² − R² | / √(1 + 4|c|²); ties are distances ≤ ``tolerance``.
 
     Args:
         points: (N, 3) positions scaled into the unit ball about their mean.
         tets: (T, 4) vertex indices.
         neighbours: (T, 4) index of the tetrahedron opposite each vertex, −1 on the hull.
+
+    Returns:
+        (N,) bool, or None.
     """
     xyz = np.ascontiguousarray(points.T)                    # (3, N): one row per axis
     a = xyz[:, tets[:, 0]]
@@ -228,7 +287,7 @@ def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.nda
     cd = _cross(c, d)
     volume6 = b[0] * cd[0] + b[1] * cd[1] + b[2] * cd[2]
     if not np.all(volume6):
-        return True  # a flat tetrahedron: leave the decision to Qhull
+        return None  # a flat tetrahedron: leave the decision to Qhull
     # circumcentre − a = (|b|² c×d + |c|² d×b + |d|² b×c) / (2 b·(c×d))
     offset = ((b * b).sum(axis=0) * cd + (c * c).sum(axis=0) * _cross(d, b)
               + (d * d).sum(axis=0) * _cross(b, c)) / (2.0 * volume6)
@@ -237,11 +296,35 @@ def _nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.nda
     # each shared face once: the neighbour of higher index (−1, the hull, never is)
     tet, face = np.nonzero(neighbours > np.arange(len(tets))[:, None])
     total = tets.sum(axis=1)
-    opposite = total[neighbours[tet, face]] - total[tet] + tets[tet, face]
+    other = neighbours[tet, face]
+    opposite = total[other] - total[tet] + tets[tet, face]
     gap = xyz[:, opposite] - centre[:, tet]
-    excess = (gap * gap).sum(axis=0) - radius2[tet]
+    near = np.abs((gap * gap).sum(axis=0) - radius2[tet])
     lift = np.sqrt(1.0 + 4.0 * (centre * centre).sum(axis=0))[tet]
-    return bool(np.any(np.abs(excess) <= tolerance * lift))
+    if np.any(near <= rounding * lift):
+        return None
+    tie = near <= tolerance * lift
+    tied = np.zeros(len(points), dtype=np.bool_)
+    tied[tets[tet[tie]].reshape(-1)] = True
+    tied[tets[other[tie]].reshape(-1)] = True
+    return tied
+
+
+def _tie_broken_locally(points: np.ndarray, edges: np.ndarray, tied: np.ndarray) -> np.ndarray:
+    """``edges`` (E, 2) of a triangulation of ``points`` (N, 3) with those that touch a
+    tied point (``tied``, (N,) bool) taken from Qhull on the tied points and their
+    neighbours, in index order: the same edges from either backend's triangulation."""
+    n = len(points)
+    touching = tied[edges[:, 0]] | tied[edges[:, 1]]
+    near = tied.copy()
+    near[edges[touching].reshape(-1)] = True
+    index = np.flatnonzero(near)
+    local = index[_qhull(points[index])[0]]
+    local = local[tied[local[:, 0]] | tied[local[:, 1]]]
+    kept = edges[~touching]
+    key = np.concatenate([kept[:, 0] * np.int64(n) + kept[:, 1],
+                          local[:, 0] * np.int64(n) + local[:, 1]])
+    return _from_keys(np.sort(key), n)
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen import threads
+from morphogen import heap, threads
 
 #: Graphs of at least this many cells use the compiled loops. The results are
 #: the same either way; below it, a run too short to repay numba's load (0.5-1 s
@@ -121,6 +121,13 @@ def all_finite(values: np.ndarray) -> bool:
     return bool(_load().all_finite(np.ascontiguousarray(values, dtype=np.float64).reshape(-1)))
 
 
+def same_words(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two C-contiguous arrays of one byte size, a multiple of 8, hold the same
+    bytes, compiled: one pass over their 8-byte words that stops at the first that
+    differs (``a.tobytes() == b.tobytes()`` copies both whole first)."""
+    return bool(_load().same_words(a.reshape(-1).view(np.uint64), b.reshape(-1).view(np.uint64)))
+
+
 def fresh_cells(module: np.ndarray, index: int, polarity: np.ndarray) -> np.ndarray | None:
     """(N,) bool: the cells of module ``index`` (``module`` (N,)) with an all-zero row of
     the (N, dim) ``polarity``, compiled; None when there is none."""
@@ -191,6 +198,8 @@ def link_vectors(x: np.ndarray, links: np.ndarray) -> tuple[np.ndarray, np.ndarr
         x: (N, dim) positions.
         links: (E, 2) int64 pairs.
     """
+    if len(links) >= heap.MIN_LINKS:
+        heap.keep_freed_memory()
     mod = _threaded(len(x)) or _load()
     return mod.link_vectors(np.ascontiguousarray(x, dtype=np.float64),
                             np.ascontiguousarray(links, dtype=np.int64))
@@ -219,14 +228,16 @@ def spring_forces(vec: np.ndarray, r: np.ndarray, links: np.ndarray, n_cells: in
                              _params(k), _params(r_e), _params(r_0))
 
 
-def nearly_cospherical(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
-                       tolerance: float) -> bool:
-    """Compiled :func:`morphogen.delaunay._nearly_cospherical` (same arguments, tolerance)."""
+def tie_scan(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
+             tolerance: float, rounding: float) -> np.ndarray | None:
+    """Compiled :func:`morphogen.delaunay._tie_scan` (same arguments and answer)."""
     mod = _load()
-    return bool(mod.nearly_cospherical(np.ascontiguousarray(points, dtype=np.float64),
-                                       np.ascontiguousarray(tets, dtype=np.int64),
-                                       np.ascontiguousarray(neighbours, dtype=np.int64),
-                                       float(tolerance)))
+    tied = np.zeros(len(points), dtype=np.bool_)
+    uncertain = mod.tie_scan(np.ascontiguousarray(points, dtype=np.float64),
+                             np.ascontiguousarray(tets, dtype=np.int64),
+                             np.ascontiguousarray(neighbours, dtype=np.int64),
+                             float(tolerance), float(rounding), tied)
+    return None if uncertain else tied
 
 
 def exact_available() -> bool:

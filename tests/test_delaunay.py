@@ -126,10 +126,10 @@ def test_both_backends_grow_the_same_embryo():
 
 
 @needs_tetgen
-def test_the_compiled_tie_check_answers_as_numpys_at_its_threshold():
-    """The tie check's two paths make the same operations in the same order: at a
-    tolerance exactly at (and a rounding either side of) a set's nearest tie, both
-    answer alike."""
+def test_the_compiled_tie_scan_answers_as_numpys_at_its_thresholds():
+    """The tie scan's two paths make the same operations in the same order: with the
+    tie or the rounding threshold exactly at (and a rounding either side of) a set's
+    nearest tie, both mark the same points or both find the set uncertain."""
     import tetgenpy
 
     from morphogen import kernels
@@ -145,21 +145,78 @@ def test_the_compiled_tie_check_answers_as_numpys_at_its_threshold():
         centred = points - points.mean(axis=0)
         unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
         nearest = _nearest_tie(unit, tets, neighbours)
-        for tolerance in (nearest, np.nextafter(nearest, 0), np.nextafter(nearest, 1)):
-            assert (kernels.nearly_cospherical(unit, tets, neighbours, tolerance)
-                    == delaunay._nearly_cospherical(unit, tets, neighbours, tolerance))
+        for at in (nearest, np.nextafter(nearest, 0), np.nextafter(nearest, 1)):
+            for tolerance, rounding in ((at, 0.0), (1.0, at)):
+                compiled = kernels.tie_scan(unit, tets, neighbours, tolerance, rounding)
+                numpy = delaunay._tie_scan(unit, tets, neighbours, tolerance, rounding)
+                assert (compiled is None) == (numpy is None)
+                if numpy is not None:
+                    np.testing.assert_array_equal(compiled, numpy)
+        assert delaunay._tie_scan(unit, tets, neighbours, nearest, 0.0).sum() >= 5
 
 
 def _nearest_tie(unit, tets, neighbours):
-    """The least tolerance at which numpy's check finds a tie, found by bisection."""
+    """The least tolerance at which numpy's scan finds a tie, found by bisection."""
     lo, hi = 0.0, 1.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if delaunay._nearly_cospherical(unit, tets, neighbours, mid):
+        if delaunay._tie_scan(unit, tets, neighbours, mid, 0.0).any():
             hi = mid
         else:
             lo = mid
     return hi
+
+
+def _near_tie(t: float, offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """Random points about one cube's corner and its three neighbours, with the opposite
+    corner moved off their sphere by a fraction ``t`` of its radius, all shifted by
+    ``offset``; and the indices of the five corners."""
+    rng = np.random.default_rng(5)
+    base = rng.uniform(0, 6, (300, 3))
+    base = base[np.min(np.abs(base - 3.25), axis=1) > 1.0]
+    corners = np.array([[3, 3, 3], [3.5, 3, 3], [3, 3.5, 3], [3, 3, 3.5], [3.5, 3.5, 3.5]])
+    centre = np.full(3, 3.25)
+    corners[4] = centre + (corners[4] - centre) * (1 + t)
+    points = np.concatenate([base, corners]) + offset
+    return points, np.arange(len(base), len(points))
+
+
+@needs_tetgen
+@pytest.mark.parametrize(("t", "offset"), [(1e-11, 0.0), (-1e-11, 0.0), (1e-10, 0.0),
+                                           (-1e-10, 0.0), (1e-9, 100.0), (-1e-9, 100.0)])
+def test_a_near_tie_is_broken_on_its_neighbourhood_alike_from_either_backend(t, offset):
+    """A face a hair from cospherical: TetGen (exact) and Qhull (rounded; at 100
+    spreads from the origin it breaks this tie against the exact predicates) give one
+    edge set, where only the edges of the tie's points come from Qhull on their
+    neighbourhood."""
+    points, corners = _near_tie(t, offset)
+    tetgen = tetgen_edges(points)
+    assert tetgen is not None, "a tie above Qhull's rounding is broken locally"
+    np.testing.assert_array_equal(tetgen, qhull_edges(points))
+    np.testing.assert_array_equal(delaunay_edges(points, "auto"), tetgen)
+    whole, _ = delaunay._qhull(points)
+    apart = ~np.isin(tetgen, corners).any(axis=1)
+    away = ~np.isin(whole, corners).any(axis=1)
+    assert np.isin(tetgen[apart] @ [len(points), 1], whole[away] @ [len(points), 1]).all()
+
+
+@needs_tetgen
+def test_the_tie_thresholds_grow_with_the_points_distance_from_the_origin():
+    points, _ = _near_tie(0.0, 0.0)
+    about_origin = points - points.mean(axis=0)
+    assert delaunay.tie_thresholds(about_origin) == (delaunay.COSPHERICAL, delaunay.ROUNDING)
+    assert delaunay.tie_thresholds(points)[0] > delaunay.COSPHERICAL
+    far, _ = _near_tie(0.0, 100.0)
+    tie, rounding = delaunay.tie_thresholds(far)
+    assert tie > 300 * delaunay.COSPHERICAL
+    assert rounding == pytest.approx(tie * delaunay.ROUNDING / delaunay.COSPHERICAL)
+
+
+@needs_tetgen
+def test_a_tie_within_qhulls_rounding_takes_qhulls_whole_triangulation():
+    points, _ = _near_tie(1e-15, 0.0)
+    assert tetgen_edges(points) is None
+    np.testing.assert_array_equal(delaunay_edges(points, "tetgen"), delaunay._qhull(points)[0])
 
 
 @needs_tetgen
