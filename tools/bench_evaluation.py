@@ -62,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="development seed (default 0)")
     parser.add_argument("--seconds", type=float, default=10.0, help="walk, s (default 10)")
     parser.add_argument("--repeats", type=int, default=5, help="pairs of runs (default 5)")
+    parser.add_argument("--own-genome", action="store_true",
+                        help="each version evaluates its own copy of the shipped --genome "
+                        "(the revision's genomes/NAME.yaml): what evaluating the shipped "
+                        "genome cost then and costs now")
     parser.add_argument("--out", type=Path, default=Path("out/bench_evaluation"))
     args = parser.parse_args(argv)
     if args.repeats < 1 or not args.seconds > 0 or args.seed < 0:
@@ -70,9 +74,20 @@ def main(argv: list[str] | None = None) -> int:
     if not genome.is_file():
         parser.error(f"--genome {args.genome}: no such file or shipped genome")
     with revision_workspace(parser, args.against, "bench_evaluation") as (source, work):
+        old_genome, new_genome = str(genome.resolve()), None
+        if args.own_genome:
+            try:
+                own = source / genome.resolve().relative_to(ROOT)
+            except ValueError:
+                parser.error(f"--own-genome: --genome {args.genome} is not a file of "
+                             "this repository")
+            if not own.is_file():
+                parser.error(f"--own-genome: {args.against} has no {own.relative_to(source)}")
+            old_genome, new_genome = str(own), str(genome.resolve())
         try:
-            medians = alternating(EVALUATION, str(genome.resolve()), args.repeats, source,
-                                  work, extra=(str(args.seconds), str(args.seed)),
+            medians = alternating(EVALUATION, old_genome, args.repeats, source,
+                                  work, new_genome=new_genome,
+                                  extra=(str(args.seconds), str(args.seed)),
                                   what="evaluation")
         except RuntimeError as exc:
             print(f"bench_evaluation: a version failed:\n{exc}", file=sys.stderr)
@@ -85,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {key} | {old[key]:.3f} | {new[key]:.3f} | {ratios[key]:.2f}x |")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_evaluation.json").write_text(json.dumps(
-        {"against": args.against, "genome": str(genome), "seed": args.seed,
+        {"against": args.against, "genome": str(genome), "own_genome": args.own_genome,
+         "seed": args.seed,
          "seconds": args.seconds, "repeats": args.repeats, "medians": medians,
          "ratios": ratios}, indent=2) + "\n")
     return 0

@@ -159,6 +159,7 @@ def fcc_ball(n_cells: int, spacing: float = 1.0, jitter: float = 0.05,
 
 LATTICES = {"cubic": lattice_ball, "fcc": fcc_ball}
 SCENE_NAMES = {"cubic": "lattice_ball", "fcc": "fcc_ball"}
+SCENE_LABELS = {"lattice_ball": "cubic, relaxing", "fcc_ball": "fcc, at rest"}
 
 
 def scene_genome(positions: np.ndarray, steps: int,
@@ -629,7 +630,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--profile", type=int, default=0, metavar="K",
                         help="also cProfile K steps at the largest size and write "
                         "bench_sa_profile.txt")
+    parser.add_argument("--against", metavar="REV", default=None,
+                        help="time the scenes here and at git revision REV (its own "
+                        "bench_sa.py), alternated, and print the ratios")
+    parser.add_argument("--repeats", type=int, default=2, metavar="K",
+                        help="alternating runs per version with --against (default 2)")
     args = parser.parse_args(argv)
+    args.parser = parser
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats}: expected at least 1")
     if args.sizes is None:
         args.sizes = list(DEFAULT_SIZES[:2] if args.quick else DEFAULT_SIZES)
     if args.blob_repeats is None:
@@ -641,8 +650,77 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
+def scene_args(args: argparse.Namespace, out: Path) -> list[str]:
+    """The command-line options of the fixed-size scenes alone, for a child run of
+    either version (no blob, no path comparison, no threads, no profile)."""
+    options = ["--sizes", *map(str, args.sizes), "--lattice", args.lattice,
+               "--seed", str(args.seed), "--blob-repeats", "0", "--path-steps", "0",
+               "--out", str(out)]
+    if args.steps is not None:
+        options += ["--steps", str(args.steps)]
+    if args.jitter is not None:
+        options += ["--jitter", str(args.jitter)]
+    if args.skin is not None:
+        options += ["--skin", str(args.skin)]
+    return options
+
+
+def against(args: argparse.Namespace) -> int:
+    """The scenes at ``args.against`` and here, alternated ``args.repeats`` times, each
+    run a fresh process; prints each scene's median ms per step and their ratio, and
+    writes ``bench_sa_against.json``."""
+    from same_embryos import python_env, revision_workspace
+
+    runs: dict[str, list[list[dict[str, Any]]]] = {"then": [], "now": []}
+    with revision_workspace(args.parser, args.against, "bench_sa") as (source, work):
+        for k in range(args.repeats):
+            for label, tree, env_source in (("then", source, source), ("now", ROOT, None)):
+                out = work / f"{label}_{k}"
+                log(f"run {k + 1}/{args.repeats}: {label} "
+                    f"({args.against if label == 'then' else 'this tree'})")
+                subprocess.run([sys.executable, str(tree / "tools" / "bench_sa.py"),
+                                *scene_args(args, out)], cwd=tree, env=python_env(env_source),
+                               check=True, stdout=subprocess.DEVNULL)
+                report = json.loads((out / "bench_sa.json").read_text(encoding="utf-8"))
+                runs[label].append(report["rows"])
+    rows = []
+    for i, first in enumerate(runs["now"][0]):
+        row: dict[str, Any] = {"scene": first["scene"], "n_cells": first["n_cells"],
+                               "steps": first["steps"]}
+        for label in ("then", "now"):
+            for key in ("total_ms_per_step", "step_ms_median"):
+                values = [run[i][key] for run in runs[label] if run[i].get(key) is not None]
+                row[f"{label}_{key}"] = values
+        rows.append(row)
+    lines = [f"Scenes at {args.against} and here, {args.repeats} alternating runs each "
+             "(ms per step: the runs' values; ratio of the medians, here / then)", "",
+             "| scene | cells | steps | then, mean ms/step | now | ratio | then, median step"
+             " ms | now | ratio |", "|---|---:|---:|---|---|---:|---|---|---:|"]
+    for row in rows:
+        cells = []
+        for key in ("total_ms_per_step", "step_ms_median"):
+            then, now = row[f"then_{key}"], row[f"now_{key}"]
+            ratio = (statistics.median(now) / statistics.median(then)) if then and now else None
+            row[f"ratio_{key}"] = ratio
+            cells += [", ".join(f"{v:.2f}" for v in then), ", ".join(f"{v:.2f}" for v in now),
+                      f"{ratio:.2f}" if ratio is not None else "-"]
+        name = SCENE_LABELS.get(row["scene"], row["scene"])
+        lines.append(f"| {name} | {row['n_cells']:,} | {row['steps']} | " + " | ".join(cells)
+                     + " |")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "bench_sa_against.json"
+    path.write_text(json.dumps({"benchmark": "bench_sa --against", "against": args.against,
+                                "repeats": args.repeats, "machine": machine_info(),
+                                "rows": rows}, indent=2) + "\n", encoding="utf-8")
+    print("\n".join(lines), flush=True)
+    log(f"wrote {path}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.against is not None:
+        return against(args)
     t_all = time.perf_counter()
     rows: list[dict[str, Any]] = []
     startup = kernel_startup()

@@ -271,6 +271,9 @@ class World:
         self._gravity = np.array([0.0, 0.0, -self.scene.gravity])
         self._com = np.array([plan.bodies[b].com for b in self._compound_body]).reshape(-1, 3)
         self._states = np.zeros((len(compound_cells), 16))
+        #: row of each rigid body of several cells (a plan index) in ``_states``
+        self._state_row = {int(b): k for k, b in enumerate(self._compound_body)}
+        self._poses_read = False  # whether ``_states`` holds the poses of the last step
         self._fixed_boxes: list[Any] | None = None
         self._no_box = np.zeros((0, 3))
         self._static_boxes = (self._no_box, self._no_box)
@@ -316,8 +319,13 @@ class World:
 
     def body_rotation(self, body: int) -> np.ndarray:
         """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
-        world's."""
-        quat = p.getBasePositionAndOrientation(self.ids[body], self.cid)[1]
+        world's. A body of several cells has its orientation from the poses the last
+        step read (the same quaternion PyBullet would give: nothing moved it since)."""
+        row = self._state_row.get(body) if self._poses_read else None
+        if row is not None:
+            quat = self._states[row, 3:7].tolist()
+        else:
+            quat = p.getBasePositionAndOrientation(self.ids[body], self.cid)[1]
         return np.array(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
 
     # --- stepping ---------------------------------------------------------
@@ -416,6 +424,7 @@ class World:
             rigid_poses(states, plan.local, self._compound_all, self._compound_owner, x, h,
                         new, vel)
             self._com[:] = states[:, :3]
+            self._poses_read = True
         self.v = vel
         self.x = new
 

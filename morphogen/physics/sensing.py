@@ -81,6 +81,11 @@ class BodySensing:
         #: (H,) rigid body of each hoof.
         self.hooves = [b for b, _ in found]
         self._hoof_cells = [c for _, c in found]
+        self._all_hoof_cells = (np.concatenate(self._hoof_cells) if found
+                                else np.zeros(0, np.int64))
+        ends = np.cumsum([len(c) for c in self._hoof_cells], dtype=np.int64)
+        self._hoof_spans = list(zip((ends - [len(c) for c in self._hoof_cells]).tolist(),
+                                    ends.tolist(), strict=True))
         self._hoof_ahead = [plan.bodies[b].rotation.T @ plan.forward for b in self.hooves]
         self._forces: np.ndarray | None = None
         self._leg_bodies: tuple[np.ndarray, np.ndarray] | None = None
@@ -131,13 +136,15 @@ class BodySensing:
                            self.context.legs.count)
 
     def _hoof_forward_speed(self) -> np.ndarray:
-        v = self.world.v
+        hooves = self.world.v[self._all_hoof_cells]  # every hoof's cells, hoof by hoof
         out = np.zeros(len(self.hooves))
-        for i, (b, cells, ahead_local) in enumerate(zip(self.hooves, self._hoof_cells,
-                                                        self._hoof_ahead, strict=True)):
-            ahead = self.world.body_rotation(b) @ ahead_local
-            velocity = v[cells].mean(axis=0)
-            out[i] = velocity[0] * ahead[0] + velocity[1] * ahead[1]
+        add, rotation = np.add.reduce, self.world.body_rotation
+        for i, (b, (start, end), ahead_local) in enumerate(zip(
+                self.hooves, self._hoof_spans, self._hoof_ahead, strict=True)):
+            ahead = (rotation(b) @ ahead_local).tolist()
+            # the mean of the hoof's cells as v[cells].mean(axis=0) sums and divides
+            vx, vy, _ = (add(hooves[start:end], axis=0) / (end - start)).tolist()
+            out[i] = vx * ahead[0] + vy * ahead[1]
         return out
 
     def _muscle_strain(self) -> np.ndarray:
