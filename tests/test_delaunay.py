@@ -233,3 +233,25 @@ def test_edges_read_from_the_tetrahedra_are_tetgens_own(monkeypatch):
             own = delaunay.tetgen_edges(points)
         assert read is not None and np.array_equal(read, own)
         np.testing.assert_array_equal(read, qhull_edges(points))
+
+
+@needs_tetgen
+@pytest.mark.parametrize("seed", range(8))
+def test_near_ties_anywhere_give_one_edge_set_from_either_backend(seed):
+    """A near tie planted at a random place of a random cloud (inside it or on its
+    hull), a random hair from cospherical, the cloud near the origin or 10 spreads
+    from it: the backends agree, whether the tie is broken locally or not."""
+    rng = np.random.default_rng(100 + seed)
+    base = rng.uniform(0, 6, (int(rng.integers(80, 400)), 3))
+    corner = rng.uniform(-0.5, 6.0, 3)
+    cube = corner + 0.5 * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])
+    centre = corner + 0.25
+    t = rng.choice([-1, 1]) * 10.0 ** rng.uniform(-11.5, -9)
+    cube[4] = centre + (cube[4] - centre) * (1 + t)
+    base = base[np.min(np.abs(base[:, None, :] - cube[None]), axis=(1, 2)) > 0.4]
+    points = np.concatenate([base, cube]) + rng.choice([0.0, 10.0]) * 6.0
+    reference = qhull_edges(points)
+    tetgen = tetgen_edges(points)
+    if tetgen is not None:
+        np.testing.assert_array_equal(tetgen, reference)
+    np.testing.assert_array_equal(delaunay_edges(points, "tetgen"), reference)
