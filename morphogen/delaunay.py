@@ -21,8 +21,9 @@ Both backends' triangulations are therefore scanned for ties, and what they
 give is one edge set, the same from either:
 
 - coincident points (TetGen drops all but one of them, Qhull keeps them as
-  coplanar), a flat set (TetGen refuses it), a flat tetrahedron, or a tie
-  within Qhull's rounding (:data:`ROUNDING`): Qhull's edges of the whole set;
+  coplanar), a flat set (TetGen refuses it), a flat tetrahedron, or an exact
+  tie (within :data:`ROUNDING`: a lattice, a symmetric set): Qhull's edges of
+  the whole set, as Qhull breaks such ties;
 - ties (:data:`COSPHERICAL`): for every pair of tetrahedra sharing a face, the
   opposite vertex's distance from the first one's circumsphere in the lifted
   space where the Delaunay test is a plane test (Qhull's), with the points
@@ -36,9 +37,10 @@ give is one edge set, the same from either:
 Qhull's rounding grows with the points' distance from the origin against
 their spread: both thresholds are multiplied by ``max(1, (max |x| / R)²)``,
 with R the largest distance from the points' mean (:func:`tie_thresholds`).
-Measured with one face of random points perturbed from a tie, Qhull broke
-the tie against the exact predicates up to a lifted distance of 7·10⁻¹⁴ with
-the points about the origin and beyond 2·10⁻¹² at 100 spreads from it.
+Measured with one face of random points moved off a tie (``tools/tie_zone.py``),
+Qhull broke it against the exact predicates up to a lifted distance of
+8·10⁻¹⁴ with the points about the origin, 2.5·10⁻¹¹ at 100 spreads from it
+and 1.6·10⁻⁹ at 1000: 19-38 times below the tie threshold there.
 The scan is a compiled loop where the loops run, numpy elsewhere: the same
 operations in the same order. Nearly flat tetrahedra on the hull, with huge
 circumspheres, are not mistaken for ties as a test relative to the radius
@@ -60,8 +62,8 @@ BACKENDS: tuple[str, ...] = ("auto", "qhull", "tetgen")
 #: Lifted distance from a common sphere (unit-ball coordinates, for points about the
 #: origin) at or below which a face is a tie, broken by Qhull on its neighbourhood.
 COSPHERICAL = 1e-12
-#: Ties at or below this lifted distance (the same units) are within Qhull's own
-#: rounding: the whole set's edges are Qhull's.
+#: Ties at or below this lifted distance (the same units) are exact ties (a lattice, a
+#: symmetric set): the whole set's edges are Qhull's.
 ROUNDING = 1e-14
 
 _tetgen: object | None = None  # None: not tried; False: not installed; else the module
@@ -197,8 +199,8 @@ def tetgen_edges(points: np.ndarray) -> np.ndarray | None:
     """Delaunay edges of 3D points from TetGen, or None where the tie-break matters.
 
     Returns None (use Qhull's edges of the whole set) for coincident or flat
-    inputs, a flat tetrahedron or a tie within Qhull's rounding; ties above it
-    are broken as Qhull breaks them on their neighbourhood (see the module).
+    inputs, a flat tetrahedron or an exact tie; other ties are broken as Qhull
+    breaks them on their neighbourhood (see the module).
 
     Args:
         points: (N, 3) float64 positions, N ≥ 5.
@@ -254,8 +256,9 @@ def tie_thresholds(points: np.ndarray) -> tuple[float, float]:
 
 
 def _ties(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray) -> np.ndarray | None:
-    """(N,) bool: the vertices of tied faces of a triangulation, or None where it is
-    uncertain (a flat tetrahedron, or a tie within Qhull's rounding); see the module."""
+    """(N,) bool: the vertices of tied faces of a triangulation, or None where the
+    whole set's edges are Qhull's (a flat tetrahedron, or an exact tie); see the
+    module."""
     centred = points - points.mean(axis=0)
     unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
     tolerance, rounding = tie_thresholds(points)

@@ -91,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("tie_zone needs tetgenpy (pip install 'morphogen[fast]')", file=sys.stderr)
         return 2
     print("| offset | Qhull differs up to | Qhull coplanar up to | tie threshold | margin |"
-          " rounding threshold |")
+          " exact-tie threshold |")
     print("|---:|---:|---:|---:|---:|---:|")
     for offset in args.offsets:
         row = zone(offset, args.seeds)
