@@ -13,7 +13,7 @@ No ``fastmath``; ``cache=True`` as in :mod:`morphogen._numba_kernels`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from morphogen._numba_kernels import squares3
 
@@ -405,7 +405,7 @@ def contacts(x, links, limit2):  # pragma: no cover - compiled
     dim = x.shape[1]
     step = 1 if limit2.shape[0] > 1 else 0
     out = np.empty(n_links, dtype=np.bool_)
-    for e in range(n_links):
+    for e in prange(n_links):  # one link per iteration: the same on several threads
         i = links[e, 0]
         j = links[e, 1]
         if dim == 3:

@@ -16,7 +16,7 @@ every link) or E (one per link).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 @njit(cache=True, nogil=True)
@@ -32,7 +32,7 @@ def link_vectors(x, links):  # pragma: no cover - compiled
     dim = x.shape[1]
     vec = np.empty((n_links, dim))
     r = np.empty(n_links)
-    for e in range(n_links):
+    for e in prange(n_links):  # one link per iteration: the same on several threads
         i = links[e, 0]
         j = links[e, 1]
         if dim == 3:  # unrolled: the same operations, fewer loop branches
@@ -221,14 +221,21 @@ def spring_energy(r, half_k, r_e, r_0, floor):  # pragma: no cover - compiled
     return total
 
 
+#: Blocks of cells of :func:`relative_max_move`'s maximum (a fixed number: the result
+#: does not depend on the threads).
+MAX_BLOCKS = 64
+
+
 @njit(cache=True, nogil=True)
 def relative_max_move(x, reference):  # pragma: no cover - compiled
     """max_i |d_i − mean(d)|², d = x − reference, as the numpy path computes it: each
     column of d summed in cell order, the squares in column order; NaN if any square
-    is NaN (as ``np.max``)."""
+    is NaN (as ``np.max``: the first in cell order). The maximum is taken within
+    :data:`MAX_BLOCKS` blocks of cells, then over them (order-free), so that the blocks
+    may run on several threads."""
     n, dim = x.shape
     d = np.empty((n, dim))
-    for i in range(n):
+    for i in prange(n):
         for a in range(dim):
             d[i, a] = x[i, a] - reference[i, a]
     mean = np.zeros(dim)
@@ -237,23 +244,33 @@ def relative_max_move(x, reference):  # pragma: no cover - compiled
             mean[a] += d[i, a]
     for a in range(dim):
         mean[a] /= n
-    best = 0.0
-    for i in range(n):
-        if dim == 3:
-            u = d[i, 0] - mean[0]
-            v = d[i, 1] - mean[1]
-            w = d[i, 2] - mean[2]
-            s = squares3(u, v, w)
-        else:
-            s = 0.0
-            for a in range(dim):
-                u = d[i, a] - mean[a]
-                s += u * u
-        if s != s:
-            return s
-        if s > best:
-            best = s
-    return best
+    n_blocks = min(MAX_BLOCKS, n)
+    best = np.zeros(n_blocks)
+    for b in prange(n_blocks):
+        lo = b * n // n_blocks
+        hi = (b + 1) * n // n_blocks
+        top = 0.0
+        for i in range(lo, hi):
+            if dim == 3:
+                s = squares3(d[i, 0] - mean[0], d[i, 1] - mean[1], d[i, 2] - mean[2])
+            else:
+                s = 0.0
+                for a in range(dim):
+                    u = d[i, a] - mean[a]
+                    s += u * u
+            if s != s:
+                top = s
+                break
+            if s > top:
+                top = s
+        best[b] = top
+    worst = 0.0
+    for b in range(n_blocks):
+        if best[b] != best[b]:
+            return best[b]
+        if best[b] > worst:
+            worst = best[b]
+    return worst
 
 
 @njit(cache=True, nogil=True)
@@ -261,7 +278,7 @@ def euler_update(x, h, mobility, force):  # pragma: no cover - compiled
     """x + (h · mobility[:, None]) · force, as numpy evaluates the expression."""
     n, dim = x.shape
     out = np.empty((n, dim))
-    for i in range(n):
+    for i in prange(n):  # one cell per iteration: the same on several threads
         hm = h * mobility[i]
         for a in range(dim):
             out[i, a] = x[i, a] + hm * force[i, a]

@@ -8,10 +8,10 @@ loop's order; nothing is summed across threads. The spring forces, which the ser
 loop scatters link by link, are scattered per block of cells: a block's thread goes
 through the links that may touch its cells in link order (:func:`block_spans`) and
 makes their additions to its own cells only, exactly the additions, in the order, that the
-serial scatter makes to those cells. The
-largest relative move takes a maximum over blocks, which is order-free; its mean
-displacement stays one sequential sum per column.
-No ``fastmath``; ``cache=True`` as in :mod:`morphogen._numba_kernels`.
+serial scatter makes to those cells. The other loops are their one-thread versions'
+source compiled with ``parallel=True`` (their rows in ``prange``; the largest relative
+move's maximum over fixed blocks, which is order-free, its mean one sequential sum per
+column). No ``fastmath``.
 """
 
 from __future__ import annotations
@@ -19,38 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from morphogen._numba_kernels import squares3
-
-#: Blocks of cells of :func:`relative_max_move`'s maximum (a fixed number: the result
-#: does not depend on the threads).
-MAX_BLOCKS = 64
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def link_vectors(x, links):  # pragma: no cover - compiled
-    """(E, dim) x[j] − x[i] and (E,) their lengths, one link per iteration."""
-    n_links = links.shape[0]
-    dim = x.shape[1]
-    vec = np.empty((n_links, dim))
-    r = np.empty(n_links)
-    for e in prange(n_links):
-        i = links[e, 0]
-        j = links[e, 1]
-        if dim == 3:
-            u = x[j, 0] - x[i, 0]
-            v = x[j, 1] - x[i, 1]
-            w = x[j, 2] - x[i, 2]
-            vec[e, 0] = u
-            vec[e, 1] = v
-            vec[e, 2] = w
-            r[e] = np.sqrt(squares3(u, v, w))
-        else:
-            s = 0.0
-            for a in range(dim):
-                vec[e, a] = x[j, a] - x[i, a]
-                s += vec[e, a] * vec[e, a]
-            r[e] = np.sqrt(s)
-    return vec, r
+from morphogen import _numba_hops, _numba_kernels
 
 
 @njit(cache=True, nogil=True)
@@ -125,78 +94,11 @@ def spring_forces(vec, r, links, n_cells, k, r_e, r_0, spans):  # pragma: no cov
     return f
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def relative_max_move(x, reference):  # pragma: no cover - compiled
-    """max_i |d_i − mean(d)|², d = x − reference: the serial loop's value (the mean's
-    columns summed in cell order; NaN if any square is NaN), the maximum over blocks."""
-    n, dim = x.shape
-    d = np.empty((n, dim))
-    for i in prange(n):
-        for a in range(dim):
-            d[i, a] = x[i, a] - reference[i, a]
-    mean = np.zeros(dim)
-    for i in range(n):
-        for a in range(dim):
-            mean[a] += d[i, a]
-    for a in range(dim):
-        mean[a] /= n
-    n_blocks = min(MAX_BLOCKS, n)
-    best = np.zeros(n_blocks)
-    for b in prange(n_blocks):
-        lo = b * n // n_blocks
-        hi = (b + 1) * n // n_blocks
-        top = 0.0
-        for i in range(lo, hi):
-            if dim == 3:
-                s = squares3(d[i, 0] - mean[0], d[i, 1] - mean[1], d[i, 2] - mean[2])
-            else:
-                s = 0.0
-                for a in range(dim):
-                    u = d[i, a] - mean[a]
-                    s += u * u
-            if s != s:
-                top = s
-                break
-            if s > top:
-                top = s
-        best[b] = top
-    worst = 0.0
-    for b in range(n_blocks):
-        if best[b] != best[b]:
-            return best[b]
-        if best[b] > worst:
-            worst = best[b]
-    return worst
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def euler_update(x, h, mobility, force):  # pragma: no cover - compiled
-    """x + (h · mobility[:, None]) · force, one cell per iteration."""
-    n, dim = x.shape
-    out = np.empty((n, dim))
-    for i in prange(n):
-        hm = h * mobility[i]
-        for a in range(dim):
-            out[i, a] = x[i, a] + hm * force[i, a]
-    return out
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def contacts(x, links, limit2):  # pragma: no cover - compiled
-    """(E,) bool: |x[j] − x[i]|² <= ``limit2`` per link, one link per iteration."""
-    n_links = links.shape[0]
-    dim = x.shape[1]
-    step = 1 if limit2.shape[0] > 1 else 0
-    out = np.empty(n_links, dtype=np.bool_)
-    for e in prange(n_links):
-        i = links[e, 0]
-        j = links[e, 1]
-        if dim == 3:
-            s = squares3(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
-        else:
-            s = 0.0
-            for a in range(dim):
-                dd = x[j, a] - x[i, a]
-                s += dd * dd
-        out[e] = s <= limit2[e * step]
-    return out
+#: The loops that are one row per iteration in their one-thread versions (``prange``,
+#: which a one-thread loop runs as ``range``), compiled again for several threads: the
+#: same source, the same operations per row. Not cached: numba's cache would key both
+#: compilations of one function alike; they compile once per process, at 10^6 cells.
+link_vectors = njit(nogil=True, parallel=True)(_numba_kernels.link_vectors.py_func)
+relative_max_move = njit(nogil=True, parallel=True)(_numba_kernels.relative_max_move.py_func)
+euler_update = njit(nogil=True, parallel=True)(_numba_kernels.euler_update.py_func)
+contacts = njit(nogil=True, parallel=True)(_numba_hops.contacts.py_func)
