@@ -255,3 +255,17 @@ def test_near_ties_anywhere_give_one_edge_set_from_either_backend(seed):
     if tetgen is not None:
         np.testing.assert_array_equal(tetgen, reference)
     np.testing.assert_array_equal(delaunay_edges(points, "tetgen"), reference)
+
+
+@needs_tetgen
+@pytest.mark.parametrize("offset", [0.0, 100.0])
+def test_qhulls_wrong_tie_breaks_lie_well_below_the_tie_threshold(offset):
+    """tools/tie_zone.py on one background: wherever Qhull's edges leave the exact
+    ones, the face is ten times nearer its sphere than the tie threshold, so the scan
+    finds it and both backends break it alike; Qhull keeps no coplanar point there."""
+    from tool_module import load_tool
+
+    row = load_tool("tie_zone").zone(offset, seeds=1)
+    assert row["differs"] > 0, "the sweep reaches near ties that Qhull breaks wrongly"
+    assert 10 * row["differs"] < row["tie"]
+    assert row["coplanar"] == 0.0
