@@ -175,23 +175,50 @@ def core_projection(x, links, rc, max_sweeps, sweeps, per_pass):  # pragma: no c
         budget = min(per_pass, max_sweeps - sweeps)
         used = budget
         for done in range(1, budget + 1):
+            # each candidate measured (link_vectors' operations) and, if violated,
+            # pushed at once: the pushes of the two-loop sweep in its order; a
+            # sweep that meets coincident ends returns before x is touched
             violated = 0
-            vec, length = link_vectors(x, ends)
             for c in range(n_cand):
-                if length[c] < core[c]:
+                i = ends[c, 0]
+                j = ends[c, 1]
+                if dim == 3:
+                    u = x[j, 0] - x[i, 0]
+                    v = x[j, 1] - x[i, 1]
+                    w = x[j, 2] - x[i, 2]
+                    length = np.sqrt(squares3(u, v, w))
+                    if length < core[c]:
+                        violated += 1
+                        if length == 0.0:
+                            return 1, sweeps + done - 1, cand, budget - done + 1
+                        scale = 0.5 * (core[c] * (1 + 1e-9) - length) / length
+                        push = scale * u
+                        plus[j, 0] += push
+                        minus[i, 0] += push
+                        push = scale * v
+                        plus[j, 1] += push
+                        minus[i, 1] += push
+                        push = scale * w
+                        plus[j, 2] += push
+                        minus[i, 2] += push
+                    continue
+                s = 0.0
+                for a in range(dim):
+                    d = x[j, a] - x[i, a]
+                    s += d * d
+                length = np.sqrt(s)
+                if length < core[c]:
                     violated += 1
-                    if length[c] == 0.0:
+                    if length == 0.0:
                         return 1, sweeps + done - 1, cand, budget - done + 1
+                    scale = 0.5 * (core[c] * (1 + 1e-9) - length) / length
+                    for a in range(dim):
+                        push = scale * (x[j, a] - x[i, a])
+                        plus[j, a] += push
+                        minus[i, a] += push
             if violated == 0:
                 used = done
                 break
-            for c in range(n_cand):
-                if length[c] < core[c]:
-                    scale = 0.5 * (core[c] * (1 + 1e-9) - length[c]) / length[c]
-                    for a in range(dim):
-                        push = scale * vec[c, a]
-                        plus[ends[c, 1], a] += push
-                        minus[ends[c, 0], a] += push
             tick += 1
             for c in range(n_cand):
                 for end in range(2):
