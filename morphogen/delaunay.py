@@ -249,7 +249,12 @@ def tie_thresholds(points: np.ndarray) -> tuple[float, float]:
     :data:`ROUNDING` times ``max(1, (max |x| / R)²)``, R the largest distance from the
     points' mean (Qhull's rounding grows with the coordinates against the spread)."""
     centred = points - points.mean(axis=0)
-    radius2 = float(np.max(np.einsum("ij,ij->i", centred, centred)))
+    return _thresholds(points, float(np.max(np.einsum("ij,ij->i", centred, centred))))
+
+
+def _thresholds(points: np.ndarray, radius2: float) -> tuple[float, float]:
+    """:func:`tie_thresholds` of ``points`` whose squared radius about their mean is
+    ``radius2``."""
     far = float(np.max(np.abs(points)))
     factor = max(1.0, far * far / radius2) if radius2 > 0 else 1.0
     return COSPHERICAL * factor, ROUNDING * factor
@@ -260,8 +265,9 @@ def _ties(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray) -> np.nd
     whole set's edges are Qhull's (a flat tetrahedron, or an exact tie); see the
     module."""
     centred = points - points.mean(axis=0)
-    unit = centred / np.sqrt(np.max(np.einsum("ij,ij->i", centred, centred)))
-    tolerance, rounding = tie_thresholds(points)
+    radius2 = np.max(np.einsum("ij,ij->i", centred, centred))
+    unit = centred / np.sqrt(radius2)
+    tolerance, rounding = _thresholds(points, float(radius2))
     if kernels.enabled(len(points)):  # the same operations in the same order
         return kernels.tie_scan(unit, tets, neighbours, tolerance, rounding)
     return _tie_scan(unit, tets, neighbours, tolerance, rounding)

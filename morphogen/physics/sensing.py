@@ -11,6 +11,7 @@ on it.
 
 from __future__ import annotations
 
+import itertools
 from typing import Protocol
 
 import numpy as np
@@ -80,12 +81,10 @@ class BodySensing:
         found = hoof_bodies(plan)
         #: (H,) rigid body of each hoof.
         self.hooves = [b for b, _ in found]
-        self._hoof_cells = [c for _, c in found]
-        self._all_hoof_cells = (np.concatenate(self._hoof_cells) if found
-                                else np.zeros(0, np.int64))
-        ends = np.cumsum([len(c) for c in self._hoof_cells], dtype=np.int64)
-        self._hoof_spans = list(zip((ends - [len(c) for c in self._hoof_cells]).tolist(),
-                                    ends.tolist(), strict=True))
+        # every hoof's cells, hoof by hoof, and each hoof's span of them
+        self._all_hoof_cells = np.concatenate([c for _, c in found] or [np.zeros(0, np.int64)])
+        bounds = np.cumsum([0] + [len(c) for _, c in found]).tolist()
+        self._hoof_spans = list(itertools.pairwise(bounds))
         self._hoof_ahead = [plan.bodies[b].rotation.T @ plan.forward for b in self.hooves]
         self._forces: np.ndarray | None = None
         self._leg_bodies: tuple[np.ndarray, np.ndarray] | None = None
@@ -136,7 +135,7 @@ class BodySensing:
                            self.context.legs.count)
 
     def _hoof_forward_speed(self) -> np.ndarray:
-        hooves = self.world.v[self._all_hoof_cells]  # every hoof's cells, hoof by hoof
+        hooves = self.world.v[self._all_hoof_cells]
         out = np.zeros(len(self.hooves))
         add, rotation = np.add.reduce, self.world.body_rotation
         for i, (b, (start, end), ahead_local) in enumerate(zip(
