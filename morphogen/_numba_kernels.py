@@ -261,14 +261,10 @@ def relative_max_move(x, reference):  # pragma: no cover - compiled
     :data:`MAX_BLOCKS` blocks of cells, then over them (order-free), so that the blocks
     may run on several threads."""
     n, dim = x.shape
-    d = np.empty((n, dim))
-    for i in prange(n):
-        for a in range(dim):
-            d[i, a] = x[i, a] - reference[i, a]
     mean = np.zeros(dim)
-    for i in range(n):
+    for i in range(n):  # d = x − reference is formed again below: the same values
         for a in range(dim):
-            mean[a] += d[i, a]
+            mean[a] += x[i, a] - reference[i, a]
     for a in range(dim):
         mean[a] /= n
     n_blocks = min(MAX_BLOCKS, n)
@@ -279,11 +275,13 @@ def relative_max_move(x, reference):  # pragma: no cover - compiled
         top = 0.0
         for i in range(lo, hi):
             if dim == 3:
-                s = squares3(d[i, 0] - mean[0], d[i, 1] - mean[1], d[i, 2] - mean[2])
+                s = squares3((x[i, 0] - reference[i, 0]) - mean[0],
+                             (x[i, 1] - reference[i, 1]) - mean[1],
+                             (x[i, 2] - reference[i, 2]) - mean[2])
             else:
                 s = 0.0
                 for a in range(dim):
-                    u = d[i, a] - mean[a]
+                    u = (x[i, a] - reference[i, a]) - mean[a]
                     s += u * u
             if s != s:
                 top = s
