@@ -58,3 +58,7 @@ def test_files_without_shared_seeds_or_rows_are_refused(tmp_path):
     broken.write_text("{not json")
     with pytest.raises(SystemExit, match=r"not a walk_seeds\.json"):
         paired_ratio.load_rows(broken)
+    partial = tmp_path / "partial.json"
+    partial.write_text(json.dumps({"rows": [{"seed": 1, "walks": True}]}))
+    with pytest.raises(SystemExit, match="row 0 has no distance_m"):
+        paired_ratio.load_rows(partial)

@@ -4,11 +4,13 @@ how much of a lattice and of a growth a rebuild would have to redo."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from tool_module import load_tool
 
+ROOT = Path(__file__).resolve().parents[1]
 rebuild_locality = load_tool("rebuild_locality")
 
 
@@ -60,3 +62,9 @@ def test_the_lattice_scene_reports_its_rebuilds(tmp_path, capsys):
 def test_a_bad_scene_is_refused():
     with pytest.raises(SystemExit):
         rebuild_locality.main(["--scene", "no_such_file.yaml"])
+
+
+def test_a_flat_genome_is_refused(capsys):
+    with pytest.raises(SystemExit):
+        rebuild_locality.main(["--scene", str(ROOT / "genomes" / "disc2d.yaml")])
+    assert "need 3D" in capsys.readouterr().err

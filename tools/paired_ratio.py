@@ -28,12 +28,21 @@ RESAMPLES = 10_000
 BLOCK = 16
 
 
+#: What each row of a walk_seeds.json must hold here.
+FIELDS = ("seed", "distance_m", "walks", "com_start", "com_min")
+
+
 def load_rows(path: Path) -> dict[int, dict[str, Any]]:
     """The rows of a walk_seeds.json by development seed."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-        rows = data["rows"]
-        return {int(r["seed"]): r for r in rows}
+        rows = json.loads(path.read_text(encoding="utf-8"))["rows"]
+        out = {}
+        for k, row in enumerate(rows):
+            missing = [f for f in FIELDS if f not in row]
+            if missing:
+                raise ValueError(f"row {k} has no {', '.join(missing)}")
+            out[int(row["seed"])] = row
+        return out
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise SystemExit(f"paired_ratio: {path}: not a walk_seeds.json ({exc})") from None
 

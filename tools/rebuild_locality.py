@@ -157,6 +157,9 @@ def main(argv: list[str] | None = None) -> int:
                 parser.error(f"--scene: {args.scene!r} is neither cubic, fcc nor a file")
             genome, label, steps = args.scene, f"{Path(args.scene).stem}, {seed}", None
         sim = Simulation(genome, seed=seed)
+        if sim.model.genome.dimensions != 3:
+            parser.error(f"--scene: {label.split(',')[0]} is {sim.model.genome.dimensions}D; "
+                         "the tetrahedra measured here need 3D")
         sim.start()
         skin = sim.model.genome.development.numerics.skin
         rows = rebuild_rows(sim, steps, skin)
