@@ -291,22 +291,11 @@ def _tie_scan(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
         (N,) bool, or None.
     """
     xyz = np.ascontiguousarray(points.T)                    # (3, N): one row per axis
-    a = xyz[:, tets[:, 0]]
-    b, c, d = (xyz[:, tets[:, k]] - a for k in (1, 2, 3))  # (3, T) each
-    cd = _cross(c, d)
-    volume6 = b[0] * cd[0] + b[1] * cd[1] + b[2] * cd[2]
-    if not np.all(volume6):
+    found = circumspheres(xyz, tets)
+    if found is None:
         return None  # a flat tetrahedron: leave the decision to Qhull
-    # circumcentre − a = (|b|² c×d + |c|² d×b + |d|² b×c) / (2 b·(c×d))
-    offset = ((b * b).sum(axis=0) * cd + (c * c).sum(axis=0) * _cross(d, b)
-              + (d * d).sum(axis=0) * _cross(b, c)) / (2.0 * volume6)
-    centre = a + offset
-    radius2 = (offset * offset).sum(axis=0)
-    # each shared face once: the neighbour of higher index (−1, the hull, never is)
-    tet, face = np.nonzero(neighbours > np.arange(len(tets))[:, None])
-    total = tets.sum(axis=1)
-    other = neighbours[tet, face]
-    opposite = total[other] - total[tet] + tets[tet, face]
+    _, centre, radius2 = found
+    tet, _, other, opposite = shared_faces(tets, neighbours)
     gap = xyz[:, opposite] - centre[:, tet]
     near = np.abs((gap * gap).sum(axis=0) - radius2[tet])
     lift = np.sqrt(1.0 + 4.0 * (centre * centre).sum(axis=0))[tet]
@@ -317,6 +306,38 @@ def _tie_scan(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
     tied[tets[tet[tie]].reshape(-1)] = True
     tied[tets[other[tie]].reshape(-1)] = True
     return tied
+
+
+def circumspheres(xyz: np.ndarray, tets: np.ndarray, flat_too: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(T,) 6 × signed volume, (3, T) circumcentre and (T,) squared circumradius of each
+    of the (T, 4) ``tets`` over the (3, N) points ``xyz`` (one row per axis); None when
+    one is flat, unless ``flat_too`` (then a flat one's sphere is not a number)."""
+    a = xyz[:, tets[:, 0]]
+    b, c, d = (xyz[:, tets[:, k]] - a for k in (1, 2, 3))  # (3, T) each
+    cd = _cross(c, d)
+    volume6 = b[0] * cd[0] + b[1] * cd[1] + b[2] * cd[2]
+    if not np.all(volume6):
+        if not flat_too:
+            return None
+        volume6 = np.where(volume6 == 0, np.nan, volume6)
+    # circumcentre − a = (|b|² c×d + |c|² d×b + |d|² b×c) / (2 b·(c×d))
+    offset = ((b * b).sum(axis=0) * cd + (c * c).sum(axis=0) * _cross(d, b)
+              + (d * d).sum(axis=0) * _cross(b, c)) / (2.0 * volume6)
+    return volume6, a + offset, (offset * offset).sum(axis=0)
+
+
+def shared_faces(tets: np.ndarray, neighbours: np.ndarray, each_once: bool = True
+                 ) -> tuple[np.ndarray, ...]:
+    """The shared faces of a triangulation: (F,) tetrahedron, face (the index of the
+    vertex off it), the neighbour across it and that neighbour's vertex off it. Each
+    face once (from the tetrahedron of lower index), or from both sides."""
+    across = (neighbours > np.arange(len(tets))[:, None] if each_once  # −1, the hull,
+              else neighbours >= 0)                                   # never is
+    tet, face = np.nonzero(across)
+    total = tets.sum(axis=1)
+    other = neighbours[tet, face]
+    return tet, face, other, total[other] - total[tet] + tets[tet, face]
 
 
 def _tie_broken_locally(points: np.ndarray, edges: np.ndarray, tied: np.ndarray) -> np.ndarray:

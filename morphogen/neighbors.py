@@ -24,7 +24,7 @@ from morphogen.delaunay import delaunay_edges
 from morphogen.ordered import sequential_sum, squared_norms
 
 __all__ = ["LinkGraph", "build_graph", "delaunay_edges", "link_gradient", "mean_table",
-           "pair_values", "within_cutoff"]
+           "pair_values", "squared_moves", "within_cutoff"]
 
 
 @dataclass
@@ -167,9 +167,17 @@ class LinkGraph:
             d = d[cells]
         if len(d) == 0:
             return 0.0
-        if relative:  # the mean displacement, each column summed in cell order
-            d -= np.array([sequential_sum(d[:, a]) for a in range(d.shape[1])]) / len(d)
-        return float(np.sqrt(np.max(squared_norms(d))))
+        return float(np.sqrt(np.max(squared_moves(d, relative))))
+
+
+def squared_moves(displacements: np.ndarray, relative: bool = True) -> np.ndarray:
+    """(N,) |d_i|² of the (N, dim) ``displacements`` (N ≥ 1), each less the mean
+    displacement when ``relative`` (each column summed in cell order): the skin test's
+    measure of how far each cell moved, drift left out."""
+    d = displacements
+    if relative:
+        d = d - np.array([sequential_sum(d[:, a]) for a in range(d.shape[1])]) / len(d)
+    return squared_norms(d)
 
 
 def build_graph(positions: np.ndarray, cutoff: np.ndarray | float, module: np.ndarray,

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from morphogen.plugins.physics_settings import WalksCheck
 
 #: Bootstrap resamples of the bodies.
 RESAMPLES = 10_000
@@ -73,9 +74,11 @@ def compare(first: dict[int, dict[str, Any]], second: dict[int, dict[str, Any]]
                        "ratio": float(b[part].mean() / max(a[part].mean(), 1e-300))})
     low, high = paired_interval(a, b)
 
+    lowest = WalksCheck(kind="walks").height  # the COM share a walk must keep
+
     def fell(rows: dict[int, dict[str, Any]], s: int) -> bool:
         r = rows[s]
-        return float(r["com_min"]) < 0.7 * float(r["com_start"])
+        return float(r["com_min"]) < lowest * float(r["com_start"])
 
     return {"seeds": len(seeds),
             "walks": [sum(bool(first[s]["walks"]) for s in seeds),

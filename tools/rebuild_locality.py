@@ -43,7 +43,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_sa import LATTICES, scene_genome
 
 from morphogen import Simulation
-from morphogen.ordered import sequential_sum, squared_norms
+from morphogen.delaunay import circumspheres, shared_faces
+from morphogen.neighbors import squared_moves
 
 
 def triangulation(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -61,22 +62,12 @@ def not_delaunay(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
                  sign: float) -> np.ndarray:
     """(T,) bool: tetrahedra turned over (orientation not ``sign``) or with a shared face
     whose neighbour's opposite vertex lies inside their circumsphere, at ``points``."""
-    a = points[tets[:, 0]]
-    b, c, d = (points[tets[:, k]] - a for k in (1, 2, 3))
-    cd = np.cross(c, d)
-    volume6 = np.einsum("ij,ij->i", b, cd)
-    turned = sign * volume6 <= 0
-    safe = np.where(turned, 1.0, volume6)
-    offset = ((b * b).sum(1)[:, None] * cd + (c * c).sum(1)[:, None] * np.cross(d, b)
-              + (d * d).sum(1)[:, None] * np.cross(b, c)) / (2.0 * safe[:, None])
-    centre = a + offset
-    radius2 = (offset * offset).sum(1)
-    tet, face = np.nonzero(neighbours >= 0)
-    other = neighbours[tet, face]
-    total = tets.sum(axis=1)
-    opposite = total[other] - total[tet] + tets[tet, face]
-    gap = points[opposite] - centre[tet]
-    inside = ((gap * gap).sum(1) < radius2[tet]) & ~turned[tet]
+    xyz = np.ascontiguousarray(points.T)
+    volume6, centre, radius2 = circumspheres(xyz, tets, flat_too=True)
+    turned = ~(sign * volume6 > 0)
+    tet, _, other, opposite = shared_faces(tets, neighbours, each_once=False)
+    gap = xyz[:, opposite] - centre[:, tet]
+    inside = ((gap * gap).sum(axis=0) < radius2[tet]) & ~turned[tet]
     bad = turned.copy()
     bad[tet[inside]] = True
     bad[other[inside]] = True
@@ -85,9 +76,7 @@ def not_delaunay(points: np.ndarray, tets: np.ndarray, neighbours: np.ndarray,
 
 def relative_moves(reference: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """(N,) each cell's move since ``reference``, relative to the mean move."""
-    d = positions - reference
-    mean = np.array([sequential_sum(d[:, a]) for a in range(d.shape[1])]) / len(d)
-    return np.sqrt(squared_norms(d - mean))
+    return np.sqrt(squared_moves(positions - reference))
 
 
 def rebuild_rows(sim: Simulation, steps: int | None, skin: float) -> list[dict[str, Any]]:
