@@ -2,9 +2,8 @@
 schema_version: 2
 name: quadruped
 description: >
-  The organism of the paper's Fig. 4: a body of 27 regions whose four bottom
-  corners grow legs (two limb modules, tip division), a skeleton of a belly
-  plate and a rod in each leg, the same muscle at every hip, and a trot.
+  The organism of the paper's Fig. 4: 27 body regions, four raked legs from the bottom
+  corners, a skeleton of belly plate and leg rods, and a trot on legs that hold their heading.
 dimensions: 3
 expect:   # morphogen test genomes/quadruped.yaml, or pytest genomes/
   seeds: 4
@@ -66,9 +65,9 @@ development:
           triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
           trigger_missing: nearest   # a body lacking a corner founds that leg nearest it
           retrigger: true            # a leg cut away regrows from its socket
-    short_limb:
+    short_limb:   # a leg grows down (away from N), raked back (away from F), splayed out
       division: {kind: tip, column: short_limb.S,
-                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
       behaviours:
         gradients: &limb_gradients
           g_max: 12
@@ -82,7 +81,7 @@ development:
           identity: [{name: base, all_of: [proximal]}, {name: tip, all_of: ['!proximal']}]
     long_limb:
       division: {kind: tip, column: long_limb.S,
-                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
       behaviours: {gradients: *limb_gradients, grn: *limb_grn}
 # a skeleton of one piece (belly plate, column, sockets, leg rods), wide hips, hip muscle
 body:
@@ -100,11 +99,12 @@ body:
     hoof: [{weights: {S.tip: 1}, max: 1}]
     matched_muscle: {}
   long_limb: *limb_body
-# a trot of the diagonal pairs in antiphase on ratchet hooves (grip backwards or at rest, glide
-# ahead); period, amplitude, grip and glide evolved over train and validate (docs/search.md)
+# a trot of the diagonal pairs in antiphase on ratchet hooves (grip backwards, glide ahead),
+# evolved over train and validate (docs/search.md)
 controller:
   gait:
     period: 0.12683385024475197
     amplitude: 0.8990808773402598
     groups: {WSF.B: {phase: 0.5}, ESB.B: {phase: 0.5}, WSB.F: {phase: 0.5}, ESF.F: {phase: 0.5}}
+  legs: {kind: compass}   # a leg weakens while the body turns toward its side (docs/studies.md)
   hooves: {kind: ratchet, grip: 1.4993357459881622, glide: 0.11597114332966964, glide_above: 0.02}

@@ -16,6 +16,19 @@ from morphogen.neighbors import build_graph
 QUADRUPED = Path(__file__).resolve().parents[1] / "genomes" / "quadruped.yaml"
 
 
+def _straight_down_quadruped() -> dict:
+    """The shipped quadruped with its legs headed straight down (``{N: 1, S: -1}``,
+    not raked back): the tests of the heading's frame and splay below were measured on
+    such legs, where a splayed front and back leg mirror each other."""
+    import yaml
+
+    genome = yaml.safe_load(QUADRUPED.read_text())
+    for limb in ("short_limb", "long_limb"):
+        genome["development"]["modules"][limb]["division"]["polarity"]["heading"] = {
+            "N": 1, "S": -1}
+    return genome
+
+
 def test_widen_grows_a_tip_by_hops_inside_its_region_only():
     chain = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]])
     region = np.array([True, True, True, True, True, False])
@@ -133,11 +146,10 @@ def test_a_sources_parent_bias_must_name_root_gradients(tmp_path):
 def test_a_parent_bias_draws_a_limb_base_toward_the_parent_pole():
     """Seek.parent {N: -2}: the limb's base source sits where the body cells it
     touches are nearest the body's N pole; the embryo still grows four legs."""
-    import yaml
 
     import morphogen
 
-    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome = _straight_down_quadruped()
     for limb in ("short_limb", "long_limb"):
         axes = genome["development"]["modules"][limb]["behaviours"]["gradients"]["axes"]
         axes[0]["seek"]["parent"] = {"N": -2}
@@ -191,7 +203,7 @@ def test_a_shared_heading_grows_each_leg_on_one_polarity_and_splay_spreads_them(
 
     import morphogen
 
-    base = yaml.safe_load(QUADRUPED.read_text())
+    base = _straight_down_quadruped()
     grown = {}
     # headed by the hop counts' local gradient (a heading from the axes is the same
     # for every cell, shared or not)
@@ -252,9 +264,8 @@ def test_splay_from_the_body_axes_sends_every_leg_toward_its_corner():
     # seed 8 of the quadruped headed by the hop counts' local gradient (the genome
     # before frame axes): with the splay of the hop-count gradient too one leg
     # grows sideways, its foot 1.8 units from the body's F-B mid-plane (docs/physics.md)
-    import yaml
 
-    genome = yaml.safe_load(QUADRUPED.read_text())
+    genome = _straight_down_quadruped()
     genome.pop("expect")
     polarities = [genome["development"]["modules"][limb]["division"]["polarity"]
                   for limb in ("short_limb", "long_limb")]
@@ -298,7 +309,7 @@ def test_legs_headed_from_the_body_axes_start_at_one_tilt():
 
     import morphogen
 
-    base = yaml.safe_load(QUADRUPED.read_text())
+    base = _straight_down_quadruped()
     base.pop("expect")
     # the legs are founded at step 427 and keep their heading
     base["development"].setdefault("limits", {})["max_steps"] = 600

@@ -310,8 +310,8 @@ def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
 
 def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
     # a Fig. 6 body (body g_max 7, legs 6, seed 15) of the genome before hinged hips
-    # (legs headed by the hop counters, muscle from the leg, the trot of 0.3 s at 35%
-    # duty, spring hips) whose trot blows up at 0.13 s with 4 substeps and not with 8
+    # (legs headed straight down by the hop counters, muscle from the leg, the trot of
+    # 0.3 s at 35% duty on the clock, spring hips) whose trot blows up at 0.13 s with 4 substeps and not with 8
     import yaml
 
     genome = yaml.safe_load(Path(GENOME).read_text())
@@ -321,9 +321,11 @@ def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
         modules[limb]["behaviours"]["gradients"] = {
             **modules[limb]["behaviours"]["gradients"], "g_max": 6}
         division = modules[limb]["division"] = dict(modules[limb]["division"])
-        division["polarity"] = dict(division["polarity"], outward=1.0, frame="gradient")
+        division["polarity"] = dict(division["polarity"], outward=1.0, frame="gradient",
+                                    heading={"N": 1, "S": -1})
         genome["body"][limb] = dict(genome["body"][limb], matched_muscle={"take": "muscle"})
     genome["controller"]["gait"].update(period=0.3, duty=0.35)
+    genome["controller"].pop("legs")   # the clock
     genome["physics"] = {"joints": "spring"}
     embryo = morphogen.develop(genome, seed=15)
     settings = embryo.genome.physics

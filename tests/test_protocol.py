@@ -54,3 +54,12 @@ def test_walk_seeds_takes_a_split_and_counts_its_blocks():
     assert walk_seeds.block_counts(rows) == [
         {"seeds": "16-31", "n": 16, "stand": 16, "walk": 8},
         {"seeds": "32-47", "n": 16, "stand": 16, "walk": 8}]
+
+
+def test_walk_seeds_counts_the_floor_walkers_that_reach_a_step():
+    walk_seeds = load_tool("walk_seeds")
+    rows = [{"walks": True, "steps_reached": 1}, {"walks": True, "steps_reached": 0},
+            {"walks": True, "steps_reached": 3}, {"walks": False, "steps_reached": 2},
+            {"walks": False, "steps_reached": 0}]
+    assert walk_seeds.stairs_counts(rows) == {"walkers": 3, "walkers_on_a_step": 2,
+                                              "on_a_step": 3}

@@ -78,19 +78,21 @@ def test_legs_and_body_stay_sorted(grown):
 
 
 def test_legs_run_straight_along_the_body_s_n_axis(grown):
-    """Limb polarity starts as the body's S-N gradient (heading, tilted outward and
+    """Limb polarity starts as the body's S-N gradient (heading, raked back and
     splayed from the body's mid-planes, one heading per leg) and persists, and the
     tip is the leading face along it, so every leg is a straight column hanging
-    below the body, within 60 degrees of the S-N axis."""
+    below the body, within 65 degrees of the S-N axis (rake and splay add up in
+    the back legs: up to 62 degrees over seeds 0-7)."""
     from morphogen.physics.compile import upright
 
     embryo, _ = grown
     x = upright(embryo)   # +z: the body's S -> N axis
     for cells in [p for p in _pieces(embryo, embryo.module > 0) if len(p) >= 5]:
         axis = np.linalg.svd(x[cells] - x[cells].mean(axis=0), full_matrices=False)[2][0]
-        assert abs(axis[2]) >= 0.5, "a leg runs along the body's S-N axis"
+        assert abs(axis[2]) >= np.cos(np.radians(65)), "a leg runs along the body's S-N axis"
         assert x[cells, 2].max() < body_top_of_legs(x, embryo), "it hangs below the body"
-        assert x[cells, 2].min() < x[embryo.module == 0, 2].min() - 3.0, "well below"
+        # raked back, the most tilted legs end 2.5-2.8 units below the body (seeds 0-7)
+        assert x[cells, 2].min() < x[embryo.module == 0, 2].min() - 2.0, "well below"
 
 
 def body_top_of_legs(x, embryo) -> float:

@@ -36,13 +36,18 @@ def test_the_evolved_quadruped_of_a7c946b_differs_only_by_its_hooves_gripping_at
     assert same_embryos.same_genome(old, load_genome(shipped))
 
 
-def test_the_quadruped_of_a7c946b_differs_only_by_its_evolved_trot_and_hooves():
+def test_the_quadruped_of_a7c946b_differs_by_its_trot_hooves_compass_and_raked_legs():
     shipped = yaml.safe_load((ROOT / "genomes" / "quadruped.yaml").read_text())
     old = _v1("quadruped_a7c946b")
     assert not same_embryos.same_genome(old, load_genome(shipped))
     gait = shipped["controller"]["gait"]
     assert (gait.pop("period"), gait.pop("amplitude")) != (0.25, 0.8)
     assert shipped["controller"].pop("hooves")["kind"] == "ratchet"
+    assert shipped["controller"].pop("legs")["kind"] == "compass"
+    assert not same_embryos.same_genome(old, load_genome(shipped), grown_only=True)
+    for limb in ("short_limb", "long_limb"):
+        polarity = shipped["development"]["modules"][limb]["division"]["polarity"]
+        assert polarity["heading"].pop("F") == 1   # the rake, the one change of growth
     assert same_embryos.same_genome(old, load_genome(shipped))
 
 
@@ -79,11 +84,15 @@ def test_a_file_outside_the_repository_or_without_a_copy_is_grown_as_it_is(tmp_p
 
 
 def test_a_growth_takes_the_copy_that_grows_alike_whatever_its_gait(tmp_path):
+    # the evolved quadruped of a7c946b differs from today's only in its hooves
     (tmp_path / "genomes").mkdir()
-    shutil.copy(V1 / "quadruped_a7c946b.yaml", tmp_path / "genomes" / "quadruped.yaml")
-    genome = str(ROOT / "genomes" / "quadruped.yaml")
-    copy = str(tmp_path / "genomes" / "quadruped.yaml")
+    copy = tmp_path / "genomes" / "quadruped_evolved.yaml"
+    shutil.copy(V1 / "quadruped_evolved_a7c946b.yaml", copy)
+    genome = str(ROOT / "genomes" / "quadruped_evolved.yaml")
     assert same_embryos.for_revision(genome, tmp_path) == genome   # it walks otherwise
-    assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == copy
-    shutil.copy(V1 / "quadruped_a47c1cc.yaml", tmp_path / "genomes" / "quadruped.yaml")
+    assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == str(copy)
+    shutil.copy(V1 / "quadruped_a47c1cc.yaml", copy)
     assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == genome
+    shipped = str(ROOT / "genomes" / "quadruped.yaml")   # raked legs: another embryo
+    shutil.copy(V1 / "quadruped_a7c946b.yaml", tmp_path / "genomes" / "quadruped.yaml")
+    assert same_embryos.for_revision(shipped, tmp_path, grown_only=True) == shipped

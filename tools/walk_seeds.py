@@ -17,12 +17,16 @@ path, YAML value) for every seed, e.g. ``--set development.numerics.settle=fire`
 ``--split train|validate|test`` (or ``train+validate``) takes the seeds of the
 held-out protocol (morphogen/protocol.py: train 0-15, validate 16-47, test
 48-111) and counts each block of 16 too; choices are made on train and
-validate, test reports them once.
+validate, test reports them once. ``--stairs`` also runs 10 s of the gait on the
+``stairs`` preset (three 5 cm steps, the first 5 cm ahead of the body's front)
+and counts the bodies that walk on the floor and reach the first step
+(``steps_reached`` ≥ 1).
 
     .venv/bin/python tools/walk_seeds.py --split validate --jobs 2 --out out/walk_validate
     .venv/bin/python tools/walk_seeds.py --seeds 0-15 --out out/walk_seeds
     .venv/bin/python tools/walk_seeds.py --seeds 0-7 --set development.numerics.settle=fire
     .venv/bin/python tools/walk_seeds.py --jobs 2 --set physics.horseshoe=2.0
+    .venv/bin/python tools/walk_seeds.py --split test --jobs 2 --stairs --out out/walk_test
 """
 
 from __future__ import annotations
@@ -78,6 +82,30 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, A
     grow_s = time.perf_counter() - t0
     return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
             **stand_and_walk(embryo, behave_seed)}
+
+
+def one_seed_with_stairs(genome: dict[str, Any], seed: int, behave_seed: int
+                         ) -> dict[str, Any]:
+    """:func:`one_seed`, and ``steps_reached``: the highest step of the ``stairs``
+    preset the body reached in 10 s of its gait (behave seed ``behave_seed``)."""
+    from morphogen import pipeline
+
+    t0 = time.perf_counter()
+    embryo = pipeline.develop(genome, seed=seed)
+    grow_s = time.perf_counter() - t0
+    stairs = pipeline.behave(embryo, "stairs", seconds=10.0, seed=behave_seed)
+    return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
+            **stand_and_walk(embryo, behave_seed),
+            "steps_reached": int(stairs.metrics["steps_reached"] or 0)}
+
+
+def stairs_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Of the rows (with ``steps_reached``), how many walk on the floor, how many of
+    those reach the first step, and how many of all reach it."""
+    walkers = [r for r in rows if r["walks"]]
+    return {"walkers": len(walkers),
+            "walkers_on_a_step": sum(r["steps_reached"] >= 1 for r in walkers),
+            "on_a_step": sum(r["steps_reached"] >= 1 for r in rows)}
 
 
 def stand_and_walk(embryo: Any, behave_seed: int, settings: Any = None,
@@ -167,10 +195,13 @@ def seed_rows(one: Callable[[dict[str, Any], int, int], dict[str, Any]],
 
 def main(argv: list[str] | None = None) -> int:
     parser = seed_parser(__doc__.splitlines()[0], "out/walk_seeds")
+    parser.add_argument("--stairs", action="store_true",
+                        help="also 10 s on the stairs preset: which floor walkers reach a step")
     args = parser.parse_args(argv)
     seeds, genome = seeds_and_genome(parser, args)
     rows = []
-    for row in seed_rows(one_seed, genome, seeds, args):
+    one = one_seed_with_stairs if args.stairs else one_seed
+    for row in seed_rows(one, genome, seeds, args):
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -183,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
                "median_path_m": statistics.median(r["path_m"] for r in rows),
                "median_straightness": statistics.median(r["straightness"] for r in rows),
                "median_grow_s": statistics.median(r["grow_s"] for r in rows)}
+    if args.stairs:
+        summary["stairs"] = stairs_counts(rows)
     (args.out / "walk_seeds.json").write_text(json.dumps(summary, indent=2))
     print("| seed | cells | steps | grow s | stands (height kept) | distance m (body lengths) "
           "| path m (straightness) | sway m | COM start → end (min) | rests on | walks |")
@@ -203,6 +236,10 @@ def main(argv: list[str] | None = None) -> int:
     if len(summary["blocks"]) > 1:
         print("by block of 16: " + "; ".join(
             f"{b['seeds']}: stand {b['stand']}, walk {b['walk']}" for b in summary["blocks"]))
+    if args.stairs:
+        st = summary["stairs"]
+        print(f"stairs: {st['walkers_on_a_step']} of the {st['walkers']} floor walkers reach "
+              f"the first step ({st['on_a_step']} of all {len(rows)} bodies)")
     return 0
 
 

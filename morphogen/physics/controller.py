@@ -52,6 +52,9 @@ SENSORS: Mapping[str, str] = {
     "joint_angle": "(L,) angle each leg's bone has turned, relative to the body's largest "
                    "bone and about the body's lateral axis, since birth, rad (> 0: the "
                    "foot swung forward); NaN for a leg without a rigid bone",
+    "leg_yaw": "(L,) turn of each leg's bone about the vertical since birth, rad in "
+               "(-pi, pi] (> 0: counter-clockwise seen from above, from the body's forward "
+               "direction toward its +y side); NaN for a leg without a rigid bone",
 }
 
 

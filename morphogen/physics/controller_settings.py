@@ -6,9 +6,10 @@ Three parts, each read every frame by the controllers of
 - ``gait``: when each muscle group contracts (its period, phase, amplitude,
   duty and on/off ramp; per-group overrides by name, ``REGION.SIDE``);
 - ``legs``: how a leg reads its gait, a variant told apart by ``kind``:
-  ``clock`` (every group on the shared time, the open-loop gait) or
+  ``clock`` (every group on the shared time, the open-loop gait),
   ``load_feedback`` (each leg on its own clock, slowed while it bears weight:
-  Tegotae-like phase feedback);
+  Tegotae-like phase feedback) or ``compass`` (the shared clock, each leg
+  weakened while the body has turned toward its side: the heading held);
 - ``hooves``: the contact rule of the hooves, ``plain`` (their friction as
   the physics section sets it) or ``ratchet`` (they grip sliding backwards
   and glide ahead).
@@ -77,6 +78,18 @@ class LoadFeedbackLegs(StrictModel):
                         "slows by σ·(its load share)·cos(phase from its power stroke).")
 
 
+class CompassLegs(StrictModel):
+    """Every group on the shared clock, each leg's activations scaled by
+    clip(1 − gain · side · yaw, 0, 1) from its own yaw since birth
+    (:mod:`morphogen.physics.compass`)."""
+
+    kind: Literal["compass"] = Field(description="Legs that hold the heading they were "
+                                     "born with.")
+    gain: float = Field(default=6.0, gt=0, le=100, description="Per radian: a leg on the "
+                        "side the body has turned toward by yaw rad contracts at "
+                        "1 − gain·yaw of its stroke (none from 1/gain rad on).")
+
+
 class PlainHooves(StrictModel):
     """Hooves with the friction of the physics section (``hoof_friction``)."""
 
@@ -98,7 +111,7 @@ class RatchetHooves(StrictModel):
                                "at rest glides).")
 
 
-Legs = Annotated[Clock | LoadFeedbackLegs, Field(discriminator="kind")]
+Legs = Annotated[Clock | LoadFeedbackLegs | CompassLegs, Field(discriminator="kind")]
 Hooves = Annotated[PlainHooves | RatchetHooves, Field(discriminator="kind")]
 
 
@@ -109,7 +122,7 @@ class ControllerSettings(StrictModel):
                        "contracts.")
     legs: Legs = Field(default_factory=lambda: Clock(kind="clock"),
                        description="How each leg reads its gait (kind: clock, "
-                       "load_feedback).")
+                       "load_feedback, compass).")
     hooves: Hooves = Field(default_factory=lambda: PlainHooves(kind="plain"),
                            description="The hooves' contact rule (kind: plain, ratchet).")
 
@@ -122,7 +135,7 @@ class ControllerSettings(StrictModel):
 #: The built-in variants of each part of the section (the first its default), and what
 #: each part is.
 BUILT_IN_VARIANTS: dict[str, tuple[tuple[type[StrictModel], ...], str]] = {
-    "legs": ((Clock, LoadFeedbackLegs), "How each leg reads its gait"),
+    "legs": ((Clock, LoadFeedbackLegs, CompassLegs), "How each leg reads its gait"),
     "hooves": ((PlainHooves, RatchetHooves), "The hooves' contact rule")}
 
 

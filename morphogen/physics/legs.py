@@ -26,12 +26,16 @@ class Legs:
         stroke_centre: (L,) centre of each leg's power stroke, fraction of
             the period in [0, 1).
         period: (L,) the period of each leg's rear group, s.
+        side: (L,) the side of the body each leg grew on: +1 where its cells' centre
+            lies on the +y side of the body's centre (the body's frame: +y its
+            lateral W-E axis), −1 on the other, 0 on the mid-plane.
     """
 
     cell_leg: np.ndarray
     group_leg: np.ndarray
     stroke_centre: np.ndarray
     period: np.ndarray
+    side: np.ndarray
 
     @property
     def count(self) -> int:
@@ -46,7 +50,8 @@ def find_legs(body: PhysicalBody) -> Legs:
     (the body's flesh at a hip, ``structure.muscle_cells``), with the piece
     nearest its cells' centre. A leg's retractor is its muscle group lying
     farthest back (smallest mean x, the body's frame: +x ahead); its power
-    stroke is that group's on-window."""
+    stroke is that group's on-window; its side, the sign of its cells' mean lateral
+    offset (y) from the body's centre."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -88,4 +93,8 @@ def find_legs(body: PhysicalBody) -> Legs:
         s = body.schedules[rear]
         centre[leg] = (s.phase + 0.5 * s.duty) % 1.0
         period[leg] = s.period
-    return Legs(cell_leg=cell_leg, group_leg=group_leg, stroke_centre=centre, period=period)
+    lateral = body.positions[:, 1] - body.positions[:, 1].mean()
+    side = np.array([np.sign(lateral[cell_leg == leg].mean()) if (cell_leg == leg).any()
+                     else 0.0 for leg in range(len(muscled))])
+    return Legs(cell_leg=cell_leg, group_leg=group_leg, stroke_centre=centre, period=period,
+                side=side)

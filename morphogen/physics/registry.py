@@ -88,7 +88,8 @@ class PhysicsRegistry:
 
 
 #: The kinds of the built-in variants of the controller section, which no plugin may take.
-BUILT_IN_KINDS = {"legs": ("clock", "load_feedback"), "hooves": ("plain", "ratchet")}
+BUILT_IN_KINDS = {"legs": ("clock", "load_feedback", "compass"),
+                  "hooves": ("plain", "ratchet")}
 
 
 def _check_variant(kind: ControllerKind) -> None:

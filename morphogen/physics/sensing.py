@@ -111,6 +111,8 @@ class BodySensing:
             return self._muscle_strain()
         if name == "joint_angle":
             return self._joint_angle()
+        if name == "leg_yaw":
+            return self._leg_yaw()
         raise KeyError(f"no sensor {name!r}")
 
     # --- readings ----------------------------------------------------------
@@ -144,6 +146,21 @@ class BodySensing:
             # the mean of the hoof's cells as v[cells].mean(axis=0) sums and divides
             vx, vy, _ = (add(hooves[start:end], axis=0) / (end - start)).tolist()
             out[i] = vx * ahead[0] + vy * ahead[1]
+        return out
+
+    def _leg_yaw(self) -> np.ndarray:
+        if self._angle_setup is None:
+            self._angle_setup = self._angle_bodies()
+        leg_body = self._angle_setup[1]
+        forward = self.plan.forward
+        out = np.full(len(leg_body), np.nan)
+        start = np.arctan2(forward[1], forward[0])
+        for leg, b in enumerate(leg_body):
+            if b < 0:
+                continue
+            # the body's forward direction as this leg's bone carried it at birth, now
+            ahead = self.world.body_rotation(b) @ (self.plan.bodies[b].rotation.T @ forward)
+            out[leg] = (np.arctan2(ahead[1], ahead[0]) - start + np.pi) % (2 * np.pi) - np.pi
         return out
 
     def _muscle_strain(self) -> np.ndarray:

@@ -1,0 +1,77 @@
+"""Legs that hold the heading they were born with, each from its own sense of turning.
+
+An open-loop trot leaves each body to turn as its legs' small differences
+send it: most bodies walk in wide circles. With the compass every leg reads
+its own yaw, the turn of its bone about the vertical since birth (the
+sensor ``leg_yaw``: a gyroscope of the leg integrated, as a vestibular organ
+would), and knows the side of the body it grew on (``Legs.side``, fixed at
+birth). While the body has turned toward a leg's side, that leg weakens:
+its groups' activations on the shared clock are scaled by
+
+    f = clip(1 − gain · side · yaw, 0, 1)
+
+and the other side keeps its full stroke. No leg reads another's state and
+no centre steers: each leg turns itself down by what it senses. On the
+quadruped's ratchet hooves (which let a hoof slide only ahead) a leg's
+stroke turns the body toward the leg's own side, so weakening it turns the
+body back (docs/studies.md, "Legs that hold their heading").
+
+:class:`Compass` is the controller ``compass`` (see
+:mod:`morphogen.physics.controller`), chosen by ``controller.legs: {kind:
+compass, gain: ...}``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from morphogen.physics.controller import Actions, ControllerContext, Sensors
+from morphogen.physics.legs import Legs
+
+
+def heading_factors(yaw: np.ndarray, side: np.ndarray, gain: float) -> np.ndarray:
+    """(L,) each leg's factor on its activations: 1 − gain · side · yaw, within [0, 1].
+
+    Args:
+        yaw: (L,) each leg's turn about the vertical since birth, rad (> 0:
+            counter-clockwise seen from above, toward the body's +y side); NaN
+            for a leg without a rigid bone, which then keeps its stroke.
+        side: (L,) +1, −1 or 0 (:attr:`Legs.side`).
+        gain: per radian (0: every factor is 1).
+    """
+    turn = np.where(np.isfinite(yaw), yaw, 0.0)
+    return np.clip(1.0 - gain * side * turn, 0.0, 1.0)
+
+
+def compass_activations(activation: np.ndarray, factors: np.ndarray, legs: Legs
+                        ) -> np.ndarray:
+    """(G,) the clock's ``activation`` with each leg's groups scaled by its
+    ``factors`` ((L,)); a group in no leg (the root's own muscle) is unchanged."""
+    mine = legs.group_leg >= 0
+    return np.where(mine, activation * factors[np.maximum(legs.group_leg, 0)], activation)
+
+
+class Compass:
+    """Controller ``compass``: the open-loop gait, each leg weakened while the body has
+    turned toward its side (the module docstring).
+
+    Args:
+        context: the run's :class:`ControllerContext` (its body's schedules and
+            legs, the gait's ``ramp``, ``controller.legs.gain``).
+    """
+
+    def __init__(self, context: ControllerContext) -> None:
+        self.schedules = context.body.schedules
+        self.ramp = context.controller.gait.ramp
+        self.gain = float(getattr(context.controller.legs, "gain", 0.0))
+        self.legs = context.legs if self.gain and len(self.schedules) else None
+        if self.legs is not None and self.legs.count == 0:
+            self.legs = None
+
+    def act(self, sensors: Sensors) -> Actions:
+        t = sensors.time
+        activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
+        if self.legs is None:
+            return Actions(activation=activation)
+        factors = heading_factors(sensors.reading("leg_yaw"), self.legs.side, self.gain)
+        return Actions(activation=compass_activations(activation, factors, self.legs))
