@@ -311,7 +311,8 @@ def test_horseshoes_widen_the_hooves_the_floor_carries(embryo):
 def test_a_run_that_blows_up_is_run_again_with_twice_the_substeps():
     # a Fig. 6 body (body g_max 7, legs 6, seed 15) of the genome before hinged hips
     # (legs headed straight down by the hop counters, muscle from the leg, the trot of
-    # 0.3 s at 35% duty on the clock, spring hips) whose trot blows up at 0.13 s with 4 substeps and not with 8
+    # 0.3 s at 35% duty on the clock, spring hips) whose trot blows up at 0.13 s with 4
+    # substeps and not with 8
     import yaml
 
     genome = yaml.safe_load(Path(GENOME).read_text())

@@ -23,6 +23,8 @@ compass, gain: ...}``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
@@ -39,8 +41,9 @@ def heading_factors(yaw: np.ndarray, side: np.ndarray, gain: float) -> np.ndarra
         side: (L,) +1, −1 or 0 (:attr:`Legs.side`).
         gain: per radian (0: every factor is 1).
     """
-    turn = np.where(np.isfinite(yaw), yaw, 0.0)
-    return np.clip(1.0 - gain * side * turn, 0.0, 1.0)
+    # a few legs: float by float (the same operations in the same order as numpy's)
+    return np.array([min(1.0, max(0.0, 1.0 - gain * s * (y if math.isfinite(y) else 0.0)))
+                     for y, s in zip(yaw.tolist(), side.tolist(), strict=True)])
 
 
 def compass_activations(activation: np.ndarray, factors: np.ndarray, legs: Legs
@@ -67,11 +70,17 @@ class Compass:
         self.legs = context.legs if self.gain and len(self.schedules) else None
         if self.legs is not None and self.legs.count == 0:
             self.legs = None
+        if self.legs is not None:
+            # each group's place in the legs' factors followed by a 1 for the root's groups
+            count = self.legs.count
+            self._place = np.where(self.legs.group_leg >= 0, self.legs.group_leg, count)
+            self._factors = np.ones(count + 1)
 
     def act(self, sensors: Sensors) -> Actions:
         t = sensors.time
         activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
         if self.legs is None:
             return Actions(activation=activation)
-        factors = heading_factors(sensors.reading("leg_yaw"), self.legs.side, self.gain)
-        return Actions(activation=compass_activations(activation, factors, self.legs))
+        self._factors[:-1] = heading_factors(sensors.reading("leg_yaw"), self.legs.side,
+                                             self.gain)
+        return Actions(activation=activation * self._factors[self._place])

@@ -11,7 +11,6 @@ on it.
 
 from __future__ import annotations
 
-import itertools
 from typing import Protocol
 
 import numpy as np
@@ -84,16 +83,28 @@ class BodySensing:
         # every hoof's cells, hoof by hoof, and each hoof's span of them
         self._all_hoof_cells = np.concatenate([c for _, c in found] or [np.zeros(0, np.int64)])
         bounds = np.cumsum([0] + [len(c) for _, c in found]).tolist()
-        self._hoof_spans = list(itertools.pairwise(bounds))
-        self._hoof_ahead = [plan.bodies[b].rotation.T @ plan.forward for b in self.hooves]
+        self._hoof_starts = np.array(bounds[:-1], np.int64)
+        self._hoof_sizes = np.diff(bounds).astype(np.float64)[:, None]
+        self._hoof_ahead_columns = np.array(
+            [plan.bodies[b].rotation.T @ plan.forward for b in self.hooves]).reshape(-1, 3, 1)
         self._forces: np.ndarray | None = None
         self._leg_bodies: tuple[np.ndarray, np.ndarray] | None = None
         self._angle_setup: tuple[int, list[int], np.ndarray, np.ndarray] | None = None
+        self._yaw_setup: tuple[np.ndarray, list[int], np.ndarray, np.float64] | None = None
+        self._rotations: dict[int, np.ndarray] = {}
 
     def frame(self, time: float) -> Sensors:
         """The sensors of the frame starting at ``time`` s."""
         self._forces = None
+        self._rotations = {}
         return Sensors(time, self.read)
+
+    def _rotation(self, body: int) -> np.ndarray:
+        """(3, 3) rotation of rigid body ``body`` now, read once a frame."""
+        turn = self._rotations.get(body)
+        if turn is None:
+            turn = self._rotations[body] = self.world.body_rotation(body)
+        return turn
 
     def read(self, name: str) -> np.ndarray:
         """The reading ``name`` (see :data:`morphogen.physics.controller.SENSORS`) now."""
@@ -137,30 +148,34 @@ class BodySensing:
                            self.context.legs.count)
 
     def _hoof_forward_speed(self) -> np.ndarray:
-        hooves = self.world.v[self._all_hoof_cells]
-        out = np.zeros(len(self.hooves))
-        add, rotation = np.add.reduce, self.world.body_rotation
-        for i, (b, (start, end), ahead_local) in enumerate(zip(
-                self.hooves, self._hoof_spans, self._hoof_ahead, strict=True)):
-            ahead = (rotation(b) @ ahead_local).tolist()
-            # the mean of the hoof's cells as v[cells].mean(axis=0) sums and divides
-            vx, vy, _ = (add(hooves[start:end], axis=0) / (end - start)).tolist()
-            out[i] = vx * ahead[0] + vy * ahead[1]
-        return out
+        if not self.hooves:
+            return np.zeros(0)
+        # the mean of each hoof's cells as v[cells].mean(axis=0) sums (row by row) and
+        # divides; the forward direction each carries, as R @ ahead one hoof at a time
+        velocity = np.add.reduceat(self.world.v[self._all_hoof_cells], self._hoof_starts,
+                                   axis=0) / self._hoof_sizes
+        turn = np.array([self._rotation(b) for b in self.hooves])
+        ahead = np.matmul(turn, self._hoof_ahead_columns)[:, :, 0]
+        return velocity[:, 0] * ahead[:, 0] + velocity[:, 1] * ahead[:, 1]
 
     def _leg_yaw(self) -> np.ndarray:
-        if self._angle_setup is None:
-            self._angle_setup = self._angle_bodies()
-        leg_body = self._angle_setup[1]
-        forward = self.plan.forward
-        out = np.full(len(leg_body), np.nan)
-        start = np.arctan2(forward[1], forward[0])
-        for leg, b in enumerate(leg_body):
-            if b < 0:
-                continue
-            # the body's forward direction as this leg's bone carried it at birth, now
-            ahead = self.world.body_rotation(b) @ (self.plan.bodies[b].rotation.T @ forward)
-            out[leg] = (np.arctan2(ahead[1], ahead[0]) - start + np.pi) % (2 * np.pi) - np.pi
+        if self._yaw_setup is None:
+            if self._angle_setup is None:
+                self._angle_setup = self._angle_bodies()
+            forward = self.plan.forward
+            legs = [(leg, b) for leg, b in enumerate(self._angle_setup[1]) if b >= 0]
+            # the body's forward direction in each leg bone's own frame at birth
+            ahead = np.array([self.plan.bodies[b].rotation.T @ forward for _, b in legs])
+            self._yaw_setup = (np.array([leg for leg, _ in legs], np.int64),
+                               [b for _, b in legs], ahead.reshape(-1, 3, 1),
+                               np.arctan2(forward[1], forward[0]))
+        legs, bodies, ahead_local, start = self._yaw_setup
+        out = np.full(len(self._angle_setup[1]), np.nan)
+        if bodies:
+            turn = np.array([self._rotation(b) for b in bodies])
+            ahead = np.matmul(turn, ahead_local)[:, :, 0]
+            out[legs] = (np.arctan2(ahead[:, 1], ahead[:, 0]) - start + np.pi) % (
+                2 * np.pi) - np.pi
         return out
 
     def _muscle_strain(self) -> np.ndarray:
@@ -184,11 +199,11 @@ class BodySensing:
             return out
         from scipy.spatial.transform import Rotation
 
-        turn_root = self.world.body_rotation(root)
+        turn_root = self._rotation(root)
         for leg, b in enumerate(leg_body):
             if b < 0:
                 continue
-            relative = turn_root.T @ self.world.body_rotation(b)
+            relative = turn_root.T @ self._rotation(b)
             out[leg] = Rotation.from_matrix(relative @ birth[leg].T).as_rotvec() @ axis
         return out
 
