@@ -159,18 +159,19 @@ class BodySensing:
         return velocity[:, 0] * ahead[:, 0] + velocity[:, 1] * ahead[:, 1]
 
     def _leg_yaw(self) -> np.ndarray:
+        if self._angle_setup is None:
+            self._angle_setup = self._angle_bodies()
+        leg_body = self._angle_setup[1]
         if self._yaw_setup is None:
-            if self._angle_setup is None:
-                self._angle_setup = self._angle_bodies()
             forward = self.plan.forward
-            legs = [(leg, b) for leg, b in enumerate(self._angle_setup[1]) if b >= 0]
+            mine = [(leg, b) for leg, b in enumerate(leg_body) if b >= 0]
             # the body's forward direction in each leg bone's own frame at birth
-            ahead = np.array([self.plan.bodies[b].rotation.T @ forward for _, b in legs])
-            self._yaw_setup = (np.array([leg for leg, _ in legs], np.int64),
-                               [b for _, b in legs], ahead.reshape(-1, 3, 1),
+            ahead = np.array([self.plan.bodies[b].rotation.T @ forward for _, b in mine])
+            self._yaw_setup = (np.array([leg for leg, _ in mine], np.int64),
+                               [b for _, b in mine], ahead.reshape(-1, 3, 1),
                                np.arctan2(forward[1], forward[0]))
         legs, bodies, ahead_local, start = self._yaw_setup
-        out = np.full(len(self._angle_setup[1]), np.nan)
+        out = np.full(len(leg_body), np.nan)
         if bodies:
             turn = np.array([self._rotation(b) for b in bodies])
             ahead = np.matmul(turn, ahead_local)[:, :, 0]
