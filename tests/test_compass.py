@@ -17,7 +17,7 @@ from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
 from morphogen.physics import PhysicsSettings
-from morphogen.physics.compass import Compass, compass_activations, heading_factors
+from morphogen.physics.compass import Compass, heading_factors
 from morphogen.physics.controller import ControllerContext, Sensors, chosen_controllers
 from morphogen.physics.controller_settings import ControllerSettings
 from morphogen.physics.gait import GaitClock
@@ -63,9 +63,6 @@ def test_the_compass_scales_the_clock_s_groups_of_the_legs_on_the_turned_side():
         turned = compass.act(Sensors.given(t, leg_yaw=np.full(4, 0.1))).activation
         factor = np.where(legs.side[legs.group_leg] > 0, 0.4, 1.0)
         assert turned == pytest.approx(plain * factor)
-    assert compass_activations(np.ones(3), np.array([0.5]),
-                               type(legs)(np.zeros(0), np.array([0, -1, 0]), np.zeros(1),
-                                          np.ones(1), np.ones(1))).tolist() == [0.5, 1.0, 0.5]
 
 
 def test_the_genome_chooses_the_compass_and_refuses_a_gain_out_of_range():
@@ -105,3 +102,25 @@ def test_leg_yaw_is_each_leg_s_turn_about_the_vertical_since_birth():
     # a leg swinging fore and aft about the lateral axis does not turn
     turn["about"] = Rotation.from_rotvec(0.4 * plan.lateral).as_matrix()
     assert sensing.frame(0.3).reading("leg_yaw") == pytest.approx(np.zeros(4), abs=1e-12)
+
+
+def test_a_group_in_no_leg_keeps_its_stroke_however_the_body_turned():
+    import dataclasses
+
+    context = _context()
+    legs = context.legs
+    group_leg = legs.group_leg.copy()
+    root = int(np.flatnonzero(legs.side[group_leg] > 0)[-1])
+    group_leg[root] = -1   # the root's own muscle, where a leg of the +y side had it
+    context.legs = dataclasses.replace(legs, group_leg=group_leg)
+    compass, clock = Compass(context), GaitClock(context)
+    resting = np.zeros(len(group_leg), bool)
+    resting[group_leg >= 0] = legs.side[group_leg[group_leg >= 0]] > 0
+    worked = 0.0
+    for t in (0.0, 0.06, 0.13, 0.4):
+        plain = clock.act(Sensors.given(t)).activation
+        turned = compass.act(Sensors.given(t, leg_yaw=np.full(4, 1.0))).activation
+        # a turn of 1 rad at gain 6: the +y side's legs rest, the root's group does not
+        assert turned.tolist() == np.where(resting, 0.0, plain).tolist()
+        worked += plain[root] * plain[resting].sum()
+    assert worked > 0   # both were contracting at some time

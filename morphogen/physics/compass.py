@@ -28,7 +28,6 @@ import math
 import numpy as np
 
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
-from morphogen.physics.legs import Legs
 
 
 def heading_factors(yaw: np.ndarray, side: np.ndarray, gain: float) -> np.ndarray:
@@ -44,14 +43,6 @@ def heading_factors(yaw: np.ndarray, side: np.ndarray, gain: float) -> np.ndarra
     # a few legs: float by float (the same operations in the same order as numpy's)
     return np.array([min(1.0, max(0.0, 1.0 - gain * s * (y if math.isfinite(y) else 0.0)))
                      for y, s in zip(yaw.tolist(), side.tolist(), strict=True)])
-
-
-def compass_activations(activation: np.ndarray, factors: np.ndarray, legs: Legs
-                        ) -> np.ndarray:
-    """(G,) the clock's ``activation`` with each leg's groups scaled by its
-    ``factors`` ((L,)); a group in no leg (the root's own muscle) is unchanged."""
-    mine = legs.group_leg >= 0
-    return np.where(mine, activation * factors[np.maximum(legs.group_leg, 0)], activation)
 
 
 class Compass:
