@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 from morphogen.plugins.physics_settings import WalksCheck
 
+from morphogen.protocol import BLOCK
+
 #: Bootstrap resamples of the bodies.
 RESAMPLES = 10_000
-#: Seeds per block of the held-out protocol.
-BLOCK = 16
 
 
 #: What each row of a walk_seeds.json must hold here.

@@ -32,6 +32,7 @@ and counts the bodies that walk on the floor and reach the first step
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import statistics
 import sys
@@ -74,29 +75,22 @@ def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
                          else f"--set {assignment!r}: {exc}") from None
 
 
-def one_seed(genome: dict[str, Any], seed: int, behave_seed: int) -> dict[str, Any]:
+def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: bool = False
+             ) -> dict[str, Any]:
+    """Grow ``genome`` at ``seed``, then :func:`stand_and_walk` it; with ``stairs`` also
+    ``steps_reached``: the highest step of the ``stairs`` preset the body reached in
+    10 s of its gait (behave seed ``behave_seed``)."""
     from morphogen import pipeline
 
     t0 = time.perf_counter()
     embryo = pipeline.develop(genome, seed=seed)
     grow_s = time.perf_counter() - t0
-    return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
-            **stand_and_walk(embryo, behave_seed)}
-
-
-def one_seed_with_stairs(genome: dict[str, Any], seed: int, behave_seed: int
-                         ) -> dict[str, Any]:
-    """:func:`one_seed`, and ``steps_reached``: the highest step of the ``stairs``
-    preset the body reached in 10 s of its gait (behave seed ``behave_seed``)."""
-    from morphogen import pipeline
-
-    t0 = time.perf_counter()
-    embryo = pipeline.develop(genome, seed=seed)
-    grow_s = time.perf_counter() - t0
-    stairs = pipeline.behave(embryo, "stairs", seconds=10.0, seed=behave_seed)
-    return {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
-            **stand_and_walk(embryo, behave_seed),
-            "steps_reached": int(stairs.metrics["steps_reached"] or 0)}
+    row = {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
+           **stand_and_walk(embryo, behave_seed)}
+    if stairs:
+        climb = pipeline.behave(embryo, "stairs", seconds=10.0, seed=behave_seed)
+        row["steps_reached"] = int(climb.metrics["steps_reached"] or 0)
+    return row
 
 
 def stairs_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
@@ -200,8 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     seeds, genome = seeds_and_genome(parser, args)
     rows = []
-    one = one_seed_with_stairs if args.stairs else one_seed
-    for row in seed_rows(one, genome, seeds, args):
+    for row in seed_rows(functools.partial(one_seed, stairs=args.stairs), genome, seeds, args):
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

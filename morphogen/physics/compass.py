@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from morphogen.physics.controller import Actions, ControllerContext, Sensors
+from morphogen.physics.gait import GaitClock
 
 
 def heading_factors(yaw: np.ndarray, side: np.ndarray, gain: float) -> np.ndarray:
@@ -51,14 +52,14 @@ class Compass:
 
     Args:
         context: the run's :class:`ControllerContext` (its body's schedules and
-            legs, the gait's ``ramp``, ``controller.legs.gain``).
+            legs, the gait's ``ramp``, ``controller.legs.gain``); the clock's
+            activations are :class:`~morphogen.physics.gait.GaitClock`'s.
     """
 
     def __init__(self, context: ControllerContext) -> None:
-        self.schedules = context.body.schedules
-        self.ramp = context.controller.gait.ramp
+        self.clock = GaitClock(context)
         self.gain = float(getattr(context.controller.legs, "gain", 0.0))
-        self.legs = context.legs if self.gain and len(self.schedules) else None
+        self.legs = context.legs if self.gain and context.groups else None
         if self.legs is not None and self.legs.count == 0:
             self.legs = None
         if self.legs is not None:
@@ -68,10 +69,10 @@ class Compass:
             self._factors = np.ones(count + 1)
 
     def act(self, sensors: Sensors) -> Actions:
-        t = sensors.time
-        activation = np.array([s.activation(t, self.ramp) for s in self.schedules])
+        activation = self.clock.act(sensors).activation
         if self.legs is None:
             return Actions(activation=activation)
+        assert activation is not None  # the clock always gives one
         self._factors[:-1] = heading_factors(sensors.reading("leg_yaw"), self.legs.side,
                                              self.gain)
         return Actions(activation=activation * self._factors[self._place])

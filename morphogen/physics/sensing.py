@@ -106,6 +106,13 @@ class BodySensing:
             turn = self._rotations[body] = self.world.body_rotation(body)
         return turn
 
+    def _carried(self, bodies: list[int], local: np.ndarray) -> np.ndarray:
+        """(K, 3) each direction of ``local`` ((K, 3, 1), in its rigid body's frame) as
+        that body of ``bodies`` carries it now (R @ local: one batched product, the same
+        bits as one body at a time)."""
+        turn = np.array([self._rotation(b) for b in bodies])
+        return np.matmul(turn, local)[:, :, 0]
+
     def read(self, name: str) -> np.ndarray:
         """The reading ``name`` (see :data:`morphogen.physics.controller.SENSORS`) now."""
         if name == "leg_load":
@@ -151,11 +158,10 @@ class BodySensing:
         if not self.hooves:
             return np.zeros(0)
         # the mean of each hoof's cells as v[cells].mean(axis=0) sums (row by row) and
-        # divides; the forward direction each carries, as R @ ahead one hoof at a time
+        # divides
         velocity = np.add.reduceat(self.world.v[self._all_hoof_cells], self._hoof_starts,
                                    axis=0) / self._hoof_sizes
-        turn = np.array([self._rotation(b) for b in self.hooves])
-        ahead = np.matmul(turn, self._hoof_ahead_columns)[:, :, 0]
+        ahead = self._carried(self.hooves, self._hoof_ahead_columns)
         return velocity[:, 0] * ahead[:, 0] + velocity[:, 1] * ahead[:, 1]
 
     def _leg_yaw(self) -> np.ndarray:
@@ -173,8 +179,7 @@ class BodySensing:
         legs, bodies, ahead_local, start = self._yaw_setup
         out = np.full(len(leg_body), np.nan)
         if bodies:
-            turn = np.array([self._rotation(b) for b in bodies])
-            ahead = np.matmul(turn, ahead_local)[:, :, 0]
+            ahead = self._carried(bodies, ahead_local)
             out[legs] = (np.arctan2(ahead[:, 1], ahead[:, 0]) - start + np.pi) % (
                 2 * np.pi) - np.pi
         return out
