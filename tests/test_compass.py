@@ -88,8 +88,8 @@ def test_leg_yaw_is_each_leg_s_turn_about_the_vertical_since_birth():
         def ground_forces(self):
             return np.zeros(len(plan.bodies))
 
-        def body_rotation(self, b):
-            return turn["about"] @ plan.bodies[b].rotation
+        def body_rotations(self, bodies):
+            return np.array([turn["about"] @ plan.bodies[b].rotation for b in bodies])
 
     sensing = BodySensing(context, plan, StillWorld())
     assert sensing.frame(0.0).reading("leg_yaw") == pytest.approx(np.zeros(4))

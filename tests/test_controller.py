@@ -263,8 +263,9 @@ def test_the_joint_angle_is_a_leg_s_turn_against_the_body_about_its_lateral_axis
         def ground_forces(self):
             return np.zeros(len(plan.bodies))
 
-        def body_rotation(self, b):
-            return turned.get(b, np.eye(3)) @ plan.bodies[b].rotation
+        def body_rotations(self, bodies):
+            return np.array([turned.get(b, np.eye(3)) @ plan.bodies[b].rotation
+                             for b in bodies])
 
     sensing = BodySensing(context, plan, StillWorld())
     assert sensing.frame(0.0).joint_angle == pytest.approx(np.zeros(4))

@@ -173,6 +173,47 @@ def test_compiled_and_numpy_loops_agree():
     np.testing.assert_array_max_ulp(poses[0][1][cells], poses[1][1][cells], maxulp=2**20)
 
 
+def test_rotations_are_pybullets_matrices_bit_for_bit():
+    """Both paths of ``rotations`` give what ``getMatrixFromQuaternion`` gives for the
+    same quaternions, unit or not quite, in the rows asked for."""
+    from morphogen.physics.bullet import p
+
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(2000, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[::2] *= 1.0 + 1e-9 * rng.normal(size=(1000, 1))
+    states = np.concatenate([rng.normal(size=(2000, 3)), q, np.zeros((2000, 9))], axis=1)
+    rows = rng.permutation(2000)[:1500].astype(np.int64)
+    expected = np.array([p.getMatrixFromQuaternion(r) for r in q[rows].tolist()])
+    for turn in (sp.rotations, sp._turns_numpy):
+        out = np.zeros((len(rows), 3, 3))
+        turn(states, rows, out)
+        assert np.array_equal(out.reshape(-1, 9).view(np.int64), expected.view(np.int64))
+
+
+def test_a_worlds_rotations_are_its_bodies_orientations():
+    """``World.body_rotations`` gives each rigid body's matrix as PyBullet reads its
+    orientation now, before the first step (asked of PyBullet) and after steps (from
+    the poses the step read), for several bodies at once and for a sphere."""
+    from morphogen.physics.bullet import p
+
+    body = quadruped()
+    settings = materials()
+    plan = make_plan(body, settings, dissolve_flesh=False, rng=np.random.default_rng(0))
+    compound = [b for b, rb in enumerate(plan.bodies) if len(rb.cells) > 1]
+    sphere = next(b for b, rb in enumerate(plan.bodies) if len(rb.cells) == 1)
+    with World(plan, load_scene("floor"), settings) as world:
+        rest = plan.rest.copy()
+        for steps in (0, 30, 30):
+            for _ in range(steps):
+                world.advance(rest)
+            for bodies in (compound, compound[::-1][:2], [compound[0], sphere]):
+                seen = np.array([p.getMatrixFromQuaternion(p.getBasePositionAndOrientation(
+                    world.ids[b], world.cid)[1]) for b in bodies]).reshape(-1, 3, 3)
+                assert np.array_equal(world.body_rotations(bodies), seen)
+        assert not np.allclose(seen[0], plan.bodies[compound[0]].rotation)  # it turned
+
+
 @pytest.mark.parametrize("joints", ["hinge", "spring_hinge"])
 def test_hinge_joints_hold_their_pivots(joints):
     """``joints: hinge`` and ``spring_hinge``: each leg of the synthetic quadruped hangs

@@ -4,7 +4,7 @@ The world decides nothing: every frame the controllers
 (:mod:`morphogen.physics.controller`) set the muscle springs' rest lengths
 (:meth:`World.advance` gets them) and the hooves' friction
 (:meth:`World.set_friction`), from what the world reports (the cells'
-``x`` and ``v``, :meth:`World.body_rotation`, :meth:`World.ground_forces`).
+``x`` and ``v``, :meth:`World.body_rotations`, :meth:`World.ground_forces`).
 
 Both backends share this code: a :class:`~morphogen.physics.plan.Plan` says
 which cells form which rigid body (compound bone bodies for ``constraints``,
@@ -32,6 +32,7 @@ by a compiled loop (:func:`morphogen.physics.springs.rigid_poses`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -46,6 +47,7 @@ from morphogen.physics.springs import (
     body_wrench,
     free_flight,
     rigid_poses,
+    rotations,
     sphere_needs,
     spring_forces,
 )
@@ -274,6 +276,8 @@ class World:
         #: row of each rigid body of several cells (a plan index) in ``_states``
         self._state_row = {int(b): k for k, b in enumerate(self._compound_body)}
         self._poses_read = False  # whether ``_states`` holds the poses of the last step
+        #: rows in ``_states`` of the bodies :meth:`body_rotations` was asked for
+        self._rotation_rows: dict[tuple[int, ...], np.ndarray] = {}
         self._fixed_boxes: list[Any] | None = None
         self._no_box = np.zeros((0, 3))
         self._static_boxes = (self._no_box, self._no_box)
@@ -327,6 +331,20 @@ class World:
         else:
             quat = p.getBasePositionAndOrientation(self.ids[body], self.cid)[1]
         return np.array(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+
+    def body_rotations(self, bodies: Sequence[int]) -> np.ndarray:
+        """(K, 3, 3) rotations of the rigid ``bodies`` (plan indices) now, as
+        :meth:`body_rotation` gives each (the same bits): those of several cells
+        from the poses the last step read, in one compiled call."""
+        key = tuple(bodies)
+        rows = self._rotation_rows.get(key)
+        if rows is None:
+            found = [self._state_row.get(b) for b in key]
+            rows = np.array(found if None not in found else [], np.int64)
+            self._rotation_rows[key] = rows
+        if not self._poses_read or len(rows) != len(key):
+            return np.array([self.body_rotation(b) for b in key]).reshape(-1, 3, 3)
+        return rotations(self._states, rows, np.empty((len(rows), 3, 3)))
 
     # --- stepping ---------------------------------------------------------
 

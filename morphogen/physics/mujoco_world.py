@@ -29,6 +29,7 @@ same run, bit for bit (MuJoCo is deterministic on one thread).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -158,6 +159,10 @@ class MujocoWorld:
         """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
         world's."""
         return self.data.xmat[self._body_id[body]].reshape(3, 3).copy()
+
+    def body_rotations(self, bodies: Sequence[int]) -> np.ndarray:
+        """(K, 3, 3) rotations of the rigid ``bodies`` (plan indices) now."""
+        return self.data.xmat[[self._body_id[b] for b in bodies]].reshape(-1, 3, 3)
 
     def advance(self, rest: np.ndarray) -> None:
         """One step of ``h`` s with the springs' ``rest`` lengths (S,), m; then ``x`` and

@@ -11,6 +11,7 @@ on it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -37,8 +38,9 @@ class SensedWorld(Protocol):
         """(B,) normal force of the ground on each rigid body in the last step, N."""
         ...
 
-    def body_rotation(self, body: int) -> np.ndarray:
-        """(3, 3) rotation of rigid body ``body`` now (body frame to world)."""
+    def body_rotations(self, bodies: Sequence[int]) -> np.ndarray:
+        """(K, 3, 3) rotations of the rigid ``bodies`` now (each one's frame to the
+        world's)."""
         ...
 
 
@@ -91,27 +93,17 @@ class BodySensing:
         self._leg_bodies: tuple[np.ndarray, np.ndarray] | None = None
         self._angle_setup: tuple[int, list[int], np.ndarray, np.ndarray] | None = None
         self._yaw_setup: tuple[np.ndarray, list[int], np.ndarray, np.float64] | None = None
-        self._rotations: dict[int, np.ndarray] = {}
 
     def frame(self, time: float) -> Sensors:
         """The sensors of the frame starting at ``time`` s."""
         self._forces = None
-        self._rotations = {}
         return Sensors(time, self.read)
-
-    def _rotation(self, body: int) -> np.ndarray:
-        """(3, 3) rotation of rigid body ``body`` now, read once a frame."""
-        turn = self._rotations.get(body)
-        if turn is None:
-            turn = self._rotations[body] = self.world.body_rotation(body)
-        return turn
 
     def _carried(self, bodies: list[int], local: np.ndarray) -> np.ndarray:
         """(K, 3) each direction of ``local`` ((K, 3, 1), in its rigid body's frame) as
         that body of ``bodies`` carries it now (R @ local: one batched product, the same
         bits as one body at a time)."""
-        turn = np.array([self._rotation(b) for b in bodies])
-        return np.matmul(turn, local)[:, :, 0]
+        return np.matmul(self.world.body_rotations(bodies), local)[:, :, 0]
 
     def read(self, name: str) -> np.ndarray:
         """The reading ``name`` (see :data:`morphogen.physics.controller.SENSORS`) now."""
@@ -205,11 +197,10 @@ class BodySensing:
             return out
         from scipy.spatial.transform import Rotation
 
-        turn_root = self._rotation(root)
-        for leg, b in enumerate(leg_body):
-            if b < 0:
-                continue
-            relative = turn_root.T @ self._rotation(b)
+        mine = [(leg, b) for leg, b in enumerate(leg_body) if b >= 0]
+        turns = self.world.body_rotations([root] + [b for _, b in mine])
+        for (leg, _), turn in zip(mine, turns[1:], strict=True):
+            relative = turns[0].T @ turn
             out[leg] = Rotation.from_matrix(relative @ birth[leg].T).as_rotvec() @ axis
         return out
 

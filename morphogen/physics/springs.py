@@ -1,4 +1,5 @@
-"""Spring forces of the elastic links and the net force and torque on a bone body.
+"""Spring forces of the elastic links, the net force and torque on a bone body, and
+the bone bodies' poses and rotations.
 
 The hot loops of a physics step. They are compiled with numba when it is
 importable (a few seconds once, then cached in ``__pycache__``), else they run
@@ -146,6 +147,40 @@ def _needs_numpy(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
     return bool((need ^ in_world).any())
 
 
+def _turns_loop(states: np.ndarray, rows: np.ndarray,
+                out: np.ndarray) -> None:  # pragma: no cover - compiled
+    for k in range(rows.shape[0]):
+        o = rows[k]
+        x, y, z, w = states[o, 3], states[o, 4], states[o, 5], states[o, 6]
+        s = 2.0 / (x * x + y * y + z * z + w * w)
+        xs, ys, zs = x * s, y * s, z * s
+        wx, wy, wz = w * xs, w * ys, w * zs
+        xx, xy, xz = x * xs, x * ys, x * zs
+        yy, yz, zz = y * ys, y * zs, z * zs
+        out[k, 0, 0] = 1.0 - (yy + zz)
+        out[k, 0, 1] = xy - wz
+        out[k, 0, 2] = xz + wy
+        out[k, 1, 0] = xy + wz
+        out[k, 1, 1] = 1.0 - (xx + zz)
+        out[k, 1, 2] = yz - wx
+        out[k, 2, 0] = xz - wy
+        out[k, 2, 1] = yz + wx
+        out[k, 2, 2] = 1.0 - (xx + yy)
+
+
+def _turns_numpy(states: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
+    q = states[rows, 3:7]
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    out[:] = np.stack([1.0 - (yy + zz), xy - wz, xz + wy,
+                       xy + wz, 1.0 - (xx + zz), yz - wx,
+                       xz - wy, yz + wx, 1.0 - (xx + yy)], axis=1).reshape(-1, 3, 3)
+
+
 def _poses_numpy(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
                  x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
     q = states[:, 3:7]
@@ -211,7 +246,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
         chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy,
-                       _needs_numpy)
+                       _needs_numpy, _turns_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -220,7 +255,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
                                for fn in (_forces_loop, _wrench_loop, _predict_loop,
-                                          _poses_loop, _needs_loop))
+                                          _poses_loop, _needs_loop, _turns_loop))
         _chosen = chosen
     return _chosen
 
@@ -242,6 +277,7 @@ def load() -> None:
                    1.0, np.zeros((2, 3)), np.zeros((2, 3)))
         flags = np.zeros(1, bool)
         kernels[4](flags, flags, flags, flags, np.zeros(1, bool))
+        kernels[5](np.eye(1, 16, 6), np.zeros(1, np.int64), np.zeros((1, 3, 3)))
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -327,3 +363,21 @@ def sphere_needs(near: np.ndarray, near_before: np.ndarray, always: np.ndarray,
         Whether ``need`` differs from ``in_world`` anywhere.
     """
     return bool(_kernels()[4](near, near_before, always, in_world, need))
+
+
+def rotations(states: np.ndarray, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """The rotation matrices of some rigid bodies, bit for bit as PyBullet's
+    ``getMatrixFromQuaternion`` gives them (Bullet's ``btMatrix3x3::setRotation``:
+    the quaternion scaled by 2/|q|², its products, then the matrix's sums).
+
+    Args:
+        states: (B, ≥7) each body's orientation quaternion (x, y, z, w) in columns
+            3-6, as :func:`rigid_poses` takes them.
+        rows: (K,) int64 the bodies wanted.
+        out: (K, 3, 3) output: each body's frame turned to the world's, row by row.
+
+    Returns:
+        ``out``.
+    """
+    _kernels()[5](states, rows, out)
+    return out
