@@ -36,3 +36,23 @@ def test_bench_evaluation_own_genome_needs_a_file_of_the_repository(tmp_path, ca
     assert exc.value.code == 2
     assert "not a file of this repository" in capsys.readouterr().err
     assert sys.modules["morphogen_tools_bench_evaluation"] is bench
+
+
+def test_alternating_takes_the_statistic_asked_for(tmp_path):
+    """Runs alternate revision, working tree, revision, ...; the median or the fastest
+    of each side's runs is reported."""
+    same = load_tool("same_embryos")
+    counter = tmp_path / "runs"
+    counter.write_text("0")
+    code = ("import json, pathlib, sys\n"
+            "p = pathlib.Path(sys.argv[2]); k = int(p.read_text()); p.write_text(str(k + 1))\n"
+            "print(json.dumps({'t': [5.0, 1.0, 3.0, 2.0, 4.0, 9.0][k]}))\n")
+    genome = str(tmp_path / "g.yaml")
+    runs = {}
+    for name, statistic in (("median", None), ("fastest", min)):
+        counter.write_text("0")
+        kwargs = {} if statistic is None else {"statistic": statistic}
+        runs[name] = same.alternating(code, genome, 3, tmp_path, tmp_path,
+                                      extra=(str(counter),), **kwargs)
+    assert runs["median"] == {"revision": {"t": 4.0}, "working tree": {"t": 2.0}}
+    assert runs["fastest"] == {"revision": {"t": 3.0}, "working tree": {"t": 1.0}}

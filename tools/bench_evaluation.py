@@ -6,13 +6,15 @@ before them runs its ``morphogen.develop`` and ``morphogen.behave``). Each run i
 a fresh interpreter that first grows and walks a warm-up body (seed 1; imports,
 numba's compiled loops and pybullet loaded, as in a long-lived worker), then
 times the evaluation of
-``--seed`` (default 0), split into growth and behaviour. Runs alternate
-between the revision and the working tree (``--repeats`` pairs) so that both
-see the same machine load; prints the medians and their ratio, and writes
-``DIR/bench_evaluation.json``.
+``--seed`` (default 0), split into growth and behaviour, in wall and CPU seconds. Runs
+alternate between the revision and the working tree (``--repeats`` pairs) so that
+both see the same machine load; prints the medians (``--fastest``: the fastest run
+of each, which a machine whose speed drifts disturbs least) and their ratio, and
+writes ``DIR/bench_evaluation.json``.
 
     .venv/bin/python tools/bench_evaluation.py --against a7c946b --repeats 5
     .venv/bin/python tools/bench_evaluation.py --against HEAD~3 --seconds 2 --genome blob
+    .venv/bin/python tools/bench_evaluation.py --against b433187 --own-genome --repeats 9 --fastest
 
 Exit status 2 on bad arguments.
 """
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 from pathlib import Path
 
@@ -44,12 +47,13 @@ with open(sys.argv[1]) as f:
 genome.pop("expect", None)
 seconds, seed = float(sys.argv[2]), int(sys.argv[3])
 behave(develop(genome, seed=1), "floor", seconds=min(seconds, 1.0), seed=0)
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 embryo = develop(genome, seed=seed)
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 behave(embryo, "floor", seconds=seconds, seed=0)
-t2 = time.perf_counter()
-print(json.dumps({"grow_s": t1 - t0, "behave_s": t2 - t1, "evaluation_s": t2 - t0}))
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({"grow_s": t1 - t0, "behave_s": t2 - t1, "evaluation_s": t2 - t0,
+                  "grow_cpu_s": c1 - c0, "behave_cpu_s": c2 - c1, "evaluation_cpu_s": c2 - c0}))
 """
 
 
@@ -66,6 +70,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="each version evaluates its own copy of the shipped --genome "
                         "(the revision's genomes/NAME.yaml): what evaluating the shipped "
                         "genome cost then and costs now")
+    parser.add_argument("--fastest", action="store_true",
+                        help="report each version's fastest run instead of the median")
     parser.add_argument("--out", type=Path, default=Path("out/bench_evaluation"))
     args = parser.parse_args(argv)
     if args.repeats < 1 or not args.seconds > 0 or args.seed < 0:
@@ -88,21 +94,25 @@ def main(argv: list[str] | None = None) -> int:
             medians = alternating(EVALUATION, old_genome, args.repeats, source,
                                   work, new_genome=new_genome,
                                   extra=(str(args.seconds), str(args.seed)),
-                                  what="evaluation")
+                                  what="evaluation",
+                                  statistic=min if args.fastest else statistics.median)
         except RuntimeError as exc:
             print(f"bench_evaluation: a version failed:\n{exc}", file=sys.stderr)
             return 1
     old, new = medians["revision"], medians["working tree"]
-    ratios = {k: old[k] / new[k] for k in old}
-    print(f"| median of {args.repeats} | {args.against} | working tree | faster |")
+    ratios = {k: old[k] / new[k] for k in old if k in new}
+    kind = "fastest" if args.fastest else "median"
+    print(f"| {kind} of {args.repeats} | {args.against} | working tree | faster |")
     print("|---|---:|---:|---:|")
-    for key in ("grow_s", "behave_s", "evaluation_s"):
+    for key in ("grow_s", "behave_s", "evaluation_s", "grow_cpu_s", "behave_cpu_s",
+                "evaluation_cpu_s"):
         print(f"| {key} | {old[key]:.3f} | {new[key]:.3f} | {ratios[key]:.2f}x |")
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_evaluation.json").write_text(json.dumps(
         {"against": args.against, "genome": str(genome), "own_genome": args.own_genome,
          "seed": args.seed,
-         "seconds": args.seconds, "repeats": args.repeats, "medians": medians,
+         "seconds": args.seconds, "repeats": args.repeats, "statistic": kind,
+         "medians": medians,
          "ratios": ratios}, indent=2) + "\n")
     return 0
 

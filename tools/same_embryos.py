@@ -35,7 +35,7 @@ import sys
 import tarfile
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -253,10 +253,12 @@ def compare(cases: list[tuple[str, int]], old: Path, work: Path) -> list[dict[st
 
 def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
                 new_genome: str | None = None, extra: tuple[str, ...] = (),
-                what: str = "timing", grown_only: bool = False
+                what: str = "timing", grown_only: bool = False,
+                statistic: Callable[[list[float]], float] = statistics.median
                 ) -> dict[str, dict[str, float]]:
-    """Medians of the JSON numbers that ``code`` prints, per version, over ``repeats``
-    runs alternating between the revision (``old``) and the working tree.
+    """Medians (or another ``statistic``, e.g. ``min``) of the JSON numbers that
+    ``code`` prints, per version, over ``repeats`` runs alternating between the
+    revision (``old``) and the working tree.
 
     ``code`` runs as ``python -c code GENOME *extra``; ``new_genome``: the working
     tree runs on this genome instead (e.g. the same genome with a setting the
@@ -270,7 +272,7 @@ def alternating(code: str, genome: str, repeats: int, old: Path, work: Path,
         for label, source, path in versions:
             runs[label].append(json.loads(run_child(code, [path, *extra], source, work)))
         log(f"{what}: {k + 1}/{repeats} pairs")
-    return {label: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
+    return {label: {key: statistic([r[key] for r in rs]) for key in rs[0]}
             for label, rs in runs.items()}
 
 
