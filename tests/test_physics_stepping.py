@@ -191,6 +191,22 @@ def test_rotations_are_pybullets_matrices_bit_for_bit():
         assert np.array_equal(out.reshape(-1, 9).view(np.int64), expected.view(np.int64))
 
 
+def test_bone_strain_is_the_largest_relative_change_bit_for_bit():
+    """Both paths of ``bone_strain`` give max |‖x_j − x_i‖ / rest − 1| as numpy's norm
+    of the rows computes it, and a NaN length gives NaN."""
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(300, 3)) * rng.uniform(1e-3, 1e3, size=(300, 1))
+    pairs = rng.integers(0, 300, (2000, 2)).astype(np.int64)
+    rest = rng.uniform(0.1, 10.0, 2000)
+    expected = float(np.max(np.abs(
+        np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1) / rest - 1.0)))
+    for strain in (sp.bone_strain, lambda *a: float(sp._strain_numpy(*a))):
+        assert strain(x, pairs, rest) == expected
+        bad = x.copy()
+        bad[pairs[7, 0]] = np.nan
+        assert np.isnan(strain(bad, pairs, rest))
+
+
 def test_a_worlds_rotations_are_its_bodies_orientations():
     """``World.body_rotations`` gives each rigid body's matrix as PyBullet reads its
     orientation now, before the first step (asked of PyBullet) and after steps (from

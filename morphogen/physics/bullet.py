@@ -55,6 +55,8 @@ from morphogen.physics.springs import (
 p = import_pybullet()
 
 WORLD_GROUP, CELL_GROUP = 1, 2
+#: Up to this many cells in PyBullet are read back row by row (fewer numpy calls).
+FEW_CELLS = 8
 
 def matrices_to_quats(r: np.ndarray) -> list[list[float]]:
     """(B, 3, 3) rotation matrices to B quaternions [x, y, z, w] (one scipy call; each
@@ -433,9 +435,13 @@ class World:
 
         get = p.getBasePositionAndOrientation
         cells = self._world_cells
-        if len(cells):
+        if len(cells) > FEW_CELLS:
             new[cells] = [get(bid, cid)[0] for bid in self._world_ids]
             vel[cells] = (new[cells] - x[cells]) / h
+        else:  # the usual one or two cells near the floor: row by row, the same bits
+            for c, bid in zip(cells.tolist(), self._world_ids, strict=True):
+                new[c] = get(bid, cid)[0]
+                vel[c] = (new[c] - x[c]) / h
         if compound:
             states = self._states
             states[:, :7] = [pos + orn for pos, orn in (get(bid, cid) for bid in compound)]

@@ -252,8 +252,8 @@ class ControllerStack:
                 self._claim(given, "activation", name)
                 activation = np.asarray(actions.activation, dtype=np.float64)
                 strength = actions.strength
-                if activation.shape != (self.groups,) or (
-                        self.groups and not 0.0 <= activation.min() <= activation.max() <= 1.0):
+                if activation.shape != (self.groups,) or not all(
+                        0.0 <= a <= 1.0 for a in activation.tolist()):
                     raise ValueError(f"controller {name!r}: the activation must be "
                                      f"({self.groups},) in [0, 1], got {activation!r}")
             if actions.hoof_friction is not None:

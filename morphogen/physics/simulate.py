@@ -224,8 +224,7 @@ def _attempt(body: PhysicalBody, scene: Scene | str, *, seconds: float, seed: in
                 if world.ball is not None:
                     ball.append(world.ball_position())
                 if len(bone):
-                    lb = np.linalg.norm(x[bone[:, 1]] - x[bone[:, 0]], axis=1)
-                    strain = max(strain, float(np.max(np.abs(lb / bone_l0 - 1.0))))
+                    strain = max(strain, springs.bone_strain(x, bone, bone_l0))
             if on_frame is not None:
                 pose = np.full((body.n, 3), np.nan)
                 pose[plan.active] = x

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from morphogen import kernels
+from morphogen import kernels, ordered
 
 
 def _forces_loop(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -181,6 +181,25 @@ def _turns_numpy(states: np.ndarray, rows: np.ndarray, out: np.ndarray) -> None:
                        xz - wy, yz + wx, 1.0 - (xx + yy)], axis=1).reshape(-1, 3, 3)
 
 
+def _strain_loop(x: np.ndarray, pairs: np.ndarray,
+                 rest: np.ndarray) -> float:  # pragma: no cover - compiled
+    worst = -np.inf
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        dx, dy, dz = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+        strain = abs(np.sqrt((dx * dx + dy * dy) + dz * dz) / rest[k] - 1.0)
+        if strain != strain:
+            return strain
+        if strain > worst:
+            worst = strain
+    return worst
+
+
+def _strain_numpy(x: np.ndarray, pairs: np.ndarray, rest: np.ndarray) -> float:
+    length = np.sqrt(ordered.squared_norms(x[pairs[:, 1]] - x[pairs[:, 0]]))
+    return float(np.max(np.abs(length / rest - 1.0)))
+
+
 def _poses_numpy(states: np.ndarray, local: np.ndarray, cells: np.ndarray, owner: np.ndarray,
                  x: np.ndarray, h: float, new: np.ndarray, vel: np.ndarray) -> None:
     q = states[:, 3:7]
@@ -246,7 +265,7 @@ def _kernels() -> tuple[Callable[..., None], ...]:
     global _chosen
     if _chosen is None:
         chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy,
-                       _needs_numpy, _turns_numpy)
+                       _needs_numpy, _turns_numpy, _strain_numpy)
         if not kernels.disabled_by_env():
             try:
                 from numba import njit
@@ -255,7 +274,8 @@ def _kernels() -> tuple[Callable[..., None], ...]:
             else:
                 chosen = tuple(njit(cache=True, nogil=True)(fn)
                                for fn in (_forces_loop, _wrench_loop, _predict_loop,
-                                          _poses_loop, _needs_loop, _turns_loop))
+                                          _poses_loop, _needs_loop, _turns_loop,
+                                          _strain_loop))
         _chosen = chosen
     return _chosen
 
@@ -278,6 +298,7 @@ def load() -> None:
         flags = np.zeros(1, bool)
         kernels[4](flags, flags, flags, flags, np.zeros(1, bool))
         kernels[5](np.eye(1, 16, 6), np.zeros(1, np.int64), np.zeros((1, 3, 3)))
+        kernels[6](x, pair, one)
 
 
 def spring_forces(x: np.ndarray, v: np.ndarray, springs: np.ndarray, rest: np.ndarray,
@@ -381,3 +402,14 @@ def rotations(states: np.ndarray, rows: np.ndarray, out: np.ndarray) -> np.ndarr
     """
     _kernels()[5](states, rows, out)
     return out
+
+
+def bone_strain(x: np.ndarray, pairs: np.ndarray, rest: np.ndarray) -> float:
+    """The largest relative change of a link's length, max |length / rest − 1| (NaN if
+    one is NaN), each length the square root of its squares added in column order.
+
+    Args:
+        x: (M, 3) positions, m. pairs: (K,) ≥ 1 int64 cell pairs; rest: (K,) their
+            lengths at rest, m.
+    """
+    return float(_kernels()[6](x, pairs, rest))
