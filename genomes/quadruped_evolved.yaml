@@ -2,18 +2,14 @@
 schema_version: 2
 name: quadruped_evolved
 description: >
-  The quadruped's body (genomes/quadruped.yaml) with the gait and hooves that
-  evolution found over development seeds 16-47, from the plain-hoofed trot of
-  0.25 s shipped before: a trot twice as fast and a little shorter, on ratchet
-  hooves that grip backwards and glide ahead (docs/search.md, "Selected on 32
-  bodies").
+  The shipped quadruped (genomes/quadruped.yaml) with longer legs (limb g_max 14) and the
+  trot, hooves, compass and muscle that evolution found over the 48 train and validate
+  bodies per candidate (docs/search.md, "Longer legs, evolved over train and validate").
 dimensions: 3
-# the shipped quadruped's body on its ratchet hooves (which grip at rest); over seeds
-# 0-47 (train and validate) it stands in 45 and walks in 30
 expect:
   seeds: 2
   checks:
-    - {name: several hundred cells, kind: cells, min: 350, max: 600}
+    - {name: several hundred cells, kind: cells, min: 350, max: 650}
     - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
        min_elongation: 2.0, quorum: 0.9}
     - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
@@ -64,12 +60,12 @@ development:
           triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
           trigger_missing: nearest   # a body lacking a corner founds that leg nearest it
           retrigger: true            # a leg cut away regrows from its socket
-    short_limb:
+    short_limb:   # a leg grows down (away from N), raked back (away from F), splayed out
       division: {kind: tip, column: short_limb.S,
-                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
       behaviours:
         gradients: &limb_gradients
-          g_max: 12
+          g_max: 14   # longer legs than the shipped 12
           links: all
           axes:
             - {source: S, seek: {border: 1.0}}      # the base, against the body
@@ -80,10 +76,9 @@ development:
           identity: [{name: base, all_of: [proximal]}, {name: tip, all_of: ['!proximal']}]
     long_limb:
       division: {kind: tip, column: long_limb.S,
-                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
       behaviours: {gradients: *limb_gradients, grn: *limb_grn}
-# a skeleton of one piece: a belly plate, a column to the centre (MMM), a socket at each
-# leg; in each leg a rod to the hoof, a wide hip, and 24 muscle cells at the hip
+# a skeleton of one piece (belly plate, column, sockets, leg rods), wide hips, hip muscle
 body:
   body:
     bone:
@@ -99,20 +94,15 @@ body:
     hoof: [{weights: {S.tip: 1}, max: 1}]
     matched_muscle: {}
   long_limb: *limb_body
-# a trot: the diagonal pairs (WSF + ESB, WSB + ESF) in antiphase, front and back alternating
+# a trot of the diagonal pairs in antiphase on ratchet hooves, each leg with its compass;
+# evolved over train and validate (morphogen evolve: the search distribution's mean)
 controller:
   gait:
-    # evolved (morphogen evolve: the search distribution's mean, out/evo32/mean.yaml)
-    period: 0.1254591123931031
-    amplitude: 0.7414585544090209
-    groups:
-      WSF.B: {phase: 0.5}
-      ESB.B: {phase: 0.5}
-      WSB.F: {phase: 0.5}
-      ESF.F: {phase: 0.5}
-  # evolved: ratchet hooves (2.3 times the friction sliding backwards, almost none
-  # moving ahead) and a leg load feedback that is nearly off; chosen over seeds 0-47:
-  # a hoof slower than 2 cm/s ahead grips (glide_above), so that the body stands
-  hooves: {kind: ratchet, grip: 2.292225376636329, glide: 0.020266458536246413,
-           glide_above: 0.02}
-  legs: {kind: load_feedback, gain: 0.008645316544020197}
+    period: 0.167367204984912
+    amplitude: 0.8945021562789484
+    duty: 0.19878489852920866
+    groups: {WSF.B: {phase: 0.5}, ESB.B: {phase: 0.5}, WSB.F: {phase: 0.5}, ESF.F: {phase: 0.5}}
+  legs: {kind: compass, gain: 7.438432261084294}
+  hooves: {kind: ratchet, grip: 1.626083126051848, glide: 0.0030643935385375265, glide_above: 0.02}
+physics:
+  muscle_stiffness: 13159.561814578323

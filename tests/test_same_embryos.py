@@ -13,6 +13,8 @@ from morphogen.genome import load_genome
 
 ROOT = Path(__file__).resolve().parents[1]
 V1 = ROOT / "tests" / "data" / "v1"
+#: the evolved quadruped shipped until its legs grew longer (commit 1195de0), version 2
+EVOLVED_V2 = ROOT / "tests" / "data" / "v2" / "quadruped_evolved_1195de0.yaml"
 same_embryos = load_tool("same_embryos")
 
 
@@ -29,7 +31,7 @@ def test_the_version_1_files_of_a7c946b_are_the_shipped_genomes(name):
 
 
 def test_the_evolved_quadruped_of_a7c946b_differs_only_by_its_hooves_gripping_at_rest():
-    shipped = yaml.safe_load((ROOT / "genomes" / "quadruped_evolved.yaml").read_text())
+    shipped = yaml.safe_load(EVOLVED_V2.read_text())
     old = _v1("quadruped_evolved_a7c946b")
     assert not same_embryos.same_genome(old, load_genome(shipped))
     assert shipped["controller"]["hooves"].pop("glide_above") == 0.02
@@ -84,15 +86,17 @@ def test_a_file_outside_the_repository_or_without_a_copy_is_grown_as_it_is(tmp_p
 
 
 def test_a_growth_takes_the_copy_that_grows_alike_whatever_its_gait(tmp_path):
-    # the evolved quadruped of a7c946b differs from today's only in its hooves
-    (tmp_path / "genomes").mkdir()
-    copy = tmp_path / "genomes" / "quadruped_evolved.yaml"
+    # the evolved quadruped of a7c946b differs from the one of 1195de0 only in its hooves
+    place = EVOLVED_V2.relative_to(ROOT)
+    copy = tmp_path / place
+    copy.parent.mkdir(parents=True)
     shutil.copy(V1 / "quadruped_evolved_a7c946b.yaml", copy)
-    genome = str(ROOT / "genomes" / "quadruped_evolved.yaml")
+    genome = str(EVOLVED_V2)
     assert same_embryos.for_revision(genome, tmp_path) == genome   # it walks otherwise
     assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == str(copy)
     shutil.copy(V1 / "quadruped_a47c1cc.yaml", copy)
     assert same_embryos.for_revision(genome, tmp_path, grown_only=True) == genome
+    (tmp_path / "genomes").mkdir()
     shipped = str(ROOT / "genomes" / "quadruped.yaml")   # raked legs: another embryo
     shutil.copy(V1 / "quadruped_a7c946b.yaml", tmp_path / "genomes" / "quadruped.yaml")
     assert same_embryos.for_revision(shipped, tmp_path, grown_only=True) == shipped

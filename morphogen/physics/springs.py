@@ -258,10 +258,10 @@ def _wrench_numpy(x: np.ndarray, force: np.ndarray, cells: np.ndarray, owner: np
         t_out[:, k] = np.bincount(owner, torque[:, k], n)
 
 
-_chosen: tuple[Callable[..., None], ...] | None = None
+_chosen: tuple[Callable[..., Any], ...] | None = None
 
 
-def _kernels() -> tuple[Callable[..., None], ...]:
+def _kernels() -> tuple[Callable[..., Any], ...]:
     global _chosen
     if _chosen is None:
         chosen: Any = (_forces_numpy, _wrench_numpy, _predict_numpy, _poses_numpy,

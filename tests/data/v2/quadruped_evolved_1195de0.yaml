@@ -1,0 +1,118 @@
+# yaml-language-server: $schema=genome.schema.json
+schema_version: 2
+name: quadruped_evolved
+description: >
+  The quadruped's body (genomes/quadruped.yaml) with the gait and hooves that
+  evolution found over development seeds 16-47, from the plain-hoofed trot of
+  0.25 s shipped before: a trot twice as fast and a little shorter, on ratchet
+  hooves that grip backwards and glide ahead (docs/search.md, "Selected on 32
+  bodies").
+dimensions: 3
+# the shipped quadruped's body on its ratchet hooves (which grip at rest); over seeds
+# 0-47 (train and validate) it stands in 45 and walks in 30
+expect:
+  seeds: 2
+  checks:
+    - {name: several hundred cells, kind: cells, min: 350, max: 600}
+    - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
+       min_elongation: 2.0, quorum: 0.9}
+    - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
+development:
+  modules:
+    body:
+      sa: {p: 0.05}
+      behaviours:
+        gradients: {g_max: 6}
+        adhesion: {heterotypic: [{with: short_limb, r_0: 1.0}, {with: long_limb, r_0: 1.0}]}
+        grn:
+          segmentation:   # W-E, N-S and F-B each cut in three: two ends and a middle (M)
+            - {name: west, weights: {W: -1, E: 1}, threshold: 2.5}
+            - {name: east, weights: {W: 1, E: -1}, threshold: 2.5}
+            - {name: north, weights: {N: -1, S: 1}, threshold: 1.5}
+            - {name: south, weights: {N: 1, S: -1}, threshold: 1.5}
+            - {name: front, weights: {F: -1, B: 1}, threshold: 2.5}
+            - {name: back, weights: {F: 1, B: -1}, threshold: 2.5}
+          identity:   # 27 identities: one per combination of thirds
+            - {name: WNF, all_of: [west, north, front]}
+            - {name: WNM, all_of: [west, north, '!front', '!back']}
+            - {name: WNB, all_of: [west, north, back]}
+            - {name: WMF, all_of: [west, '!north', '!south', front]}
+            - {name: WMM, all_of: [west, '!north', '!south', '!front', '!back']}
+            - {name: WMB, all_of: [west, '!north', '!south', back]}
+            - {name: WSF, all_of: [west, south, front]}
+            - {name: WSM, all_of: [west, south, '!front', '!back']}
+            - {name: WSB, all_of: [west, south, back]}
+            - {name: MNF, all_of: ['!west', '!east', north, front]}
+            - {name: MNM, all_of: ['!west', '!east', north, '!front', '!back']}
+            - {name: MNB, all_of: ['!west', '!east', north, back]}
+            - {name: MMF, all_of: ['!west', '!east', '!north', '!south', front]}
+            - {name: MMM, all_of: ['!west', '!east', '!north', '!south', '!front', '!back']}
+            - {name: MMB, all_of: ['!west', '!east', '!north', '!south', back]}
+            - {name: MSF, all_of: ['!west', '!east', south, front]}
+            - {name: MSM, all_of: ['!west', '!east', south, '!front', '!back']}
+            - {name: MSB, all_of: ['!west', '!east', south, back]}
+            - {name: ENF, all_of: [east, north, front]}
+            - {name: ENM, all_of: [east, north, '!front', '!back']}
+            - {name: ENB, all_of: [east, north, back]}
+            - {name: EMF, all_of: [east, '!north', '!south', front]}
+            - {name: EMM, all_of: [east, '!north', '!south', '!front', '!back']}
+            - {name: EMB, all_of: [east, '!north', '!south', back]}
+            - {name: ESF, all_of: [east, south, front]}
+            - {name: ESM, all_of: [east, south, '!front', '!back']}
+            - {name: ESB, all_of: [east, south, back]}
+          # the bottom (S) corners grow legs, neighbours of two modules (they never fuse)
+          triggers: {WSF: short_limb, WSB: long_limb, ESF: long_limb, ESB: short_limb}
+          trigger_missing: nearest   # a body lacking a corner founds that leg nearest it
+          retrigger: true            # a leg cut away regrows from its socket
+    short_limb:
+      division: {kind: tip, column: short_limb.S,
+                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+      behaviours:
+        gradients: &limb_gradients
+          g_max: 12
+          links: all
+          axes:
+            - {source: S, seek: {border: 1.0}}      # the base, against the body
+            - {source: N, seek: {far_from: [S]}}    # the tip
+        adhesion: {heterotypic: [{with: long_limb, r_e: 1.5, r_0: 1.5}]}   # legs keep apart
+        grn: &limb_grn
+          segmentation: [{name: proximal, weights: {S: -1}, threshold: -4.5}]   # g_S <= 4
+          identity: [{name: base, all_of: [proximal]}, {name: tip, all_of: ['!proximal']}]
+    long_limb:
+      division: {kind: tip, column: long_limb.S,
+                 polarity: {heading: {N: 1, S: -1}, splay: {W-E: 0.5, F-B: 0.5}}}
+      behaviours: {gradients: *limb_gradients, grn: *limb_grn}
+# a skeleton of one piece: a belly plate, a column to the centre (MMM), a socket at each
+# leg; in each leg a rod to the hoof, a wide hip, and 24 muscle cells at the hip
+body:
+  body:
+    bone:
+      - {weights: {S: 1}, max: 1}
+      - {path: [S, N], weights: {S: 1}, max: 4}
+      - {types: [MMM]}
+      - {borders: [short_limb, long_limb]}
+    connected: true
+  short_limb: &limb_body
+    bone: [{path: [S, S.tip], weights: {S.tip: 1}, min: 1}]
+    joint: [{path: [S, S.tip], width: 2, weights: {S: 1}, max: 2}]
+    muscle: [{weights: {S: 1}, max: 5}]
+    hoof: [{weights: {S.tip: 1}, max: 1}]
+    matched_muscle: {}
+  long_limb: *limb_body
+# a trot: the diagonal pairs (WSF + ESB, WSB + ESF) in antiphase, front and back alternating
+controller:
+  gait:
+    # evolved (morphogen evolve: the search distribution's mean, out/evo32/mean.yaml)
+    period: 0.1254591123931031
+    amplitude: 0.7414585544090209
+    groups:
+      WSF.B: {phase: 0.5}
+      ESB.B: {phase: 0.5}
+      WSB.F: {phase: 0.5}
+      ESF.F: {phase: 0.5}
+  # evolved: ratchet hooves (2.3 times the friction sliding backwards, almost none
+  # moving ahead) and a leg load feedback that is nearly off; chosen over seeds 0-47:
+  # a hoof slower than 2 cm/s ahead grips (glide_above), so that the body stands
+  hooves: {kind: ratchet, grip: 2.292225376636329, glide: 0.020266458536246413,
+           glide_above: 0.02}
+  legs: {kind: load_feedback, gain: 0.008645316544020197}
