@@ -13,6 +13,7 @@ expect:
     - {name: four legs, kind: pieces, modules: [short_limb, long_limb], count: 4, min_cells: 5,
        min_elongation: 2.0, quorum: 0.9}
     - {name: stands on its hooves, kind: stands, resting_on: hoof, quorum: 0.9}
+    - {name: walks a body length in 10 s, kind: walks, quorum: 0.75}   # on the floor
 development:
   modules:
     body:
