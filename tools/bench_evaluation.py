@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bench_evaluation: a version failed:\n{exc}", file=sys.stderr)
             return 1
     old, new = medians["revision"], medians["working tree"]
-    ratios = {k: old[k] / new[k] for k in old if k in new}
+    ratios = {k: old[k] / new[k] for k in old}
     kind = "fastest" if args.fastest else "median"
     print(f"| {kind} of {args.repeats} | {args.against} | working tree | faster |")
     print("|---|---:|---:|---:|")

@@ -155,13 +155,9 @@ class MujocoWorld:
             self._hoof_geoms[b] = found
         return found
 
-    def body_rotation(self, body: int) -> np.ndarray:
-        """(3, 3) rotation of rigid body ``body`` (a plan index) now, its frame to the
-        world's."""
-        return self.data.xmat[self._body_id[body]].reshape(3, 3).copy()
-
     def body_rotations(self, bodies: Sequence[int]) -> np.ndarray:
-        """(K, 3, 3) rotations of the rigid ``bodies`` (plan indices) now."""
+        """(K, 3, 3) rotations of the rigid ``bodies`` (plan indices) now, each one's
+        frame to the world's."""
         return self.data.xmat[[self._body_id[b] for b in bodies]].reshape(-1, 3, 3)
 
     def advance(self, rest: np.ndarray) -> None:
