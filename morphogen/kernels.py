@@ -262,9 +262,10 @@ def core_projection(x: np.ndarray, links: np.ndarray, rc: np.ndarray, max_sweeps
         the pass) when a sweep met coincident ends, which need random directions.
     """
     mod = _load()
+    # a writable rc always (a read-only one would load a second compiled variant)
     status, done, cand, left = mod.core_projection(
         x, np.ascontiguousarray(links, dtype=np.int64),
-        np.ascontiguousarray(rc, dtype=np.float64), int(max_sweeps), int(sweeps),
+        np.require(rc, np.float64, ("C", "W")), int(max_sweeps), int(sweeps),
         int(sweeps_per_pass))
     return int(status), int(done), cand, int(left)
 
