@@ -56,6 +56,9 @@ from morphogen.errors import (
     UsageError,
 )
 
+#: The fields of :class:`RunRequest` that name files or folders.
+_PATH_FIELDS = ("out", "environment", "rerun", "resume", "png")
+
 
 @dataclass(frozen=True)
 class RunRequest:
@@ -66,6 +69,7 @@ class RunRequest:
         seed: the run's random seed.
         steps: overrides ``development.limits.max_steps``.
         out: the run's folder (``embryo.npz``, ``summary.json``, ...); None: no files.
+            It and the other paths may be given as any path-like (a str too).
         overrides: ``KEY=VALUE`` assignments of genome fields (``--set``).
         environment: an environment file replacing ``development.behaviours.environment``.
         ablate, at: cuts during development, each selector with its step or ``end``.
@@ -101,6 +105,12 @@ class RunRequest:
     bone: bool = True
     muscles: bool = True
     progress: bool = True
+
+    def __post_init__(self) -> None:
+        for name in _PATH_FIELDS:   # a str or other path-like is taken as a Path
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Path):
+                object.__setattr__(self, name, Path(value))
 
     @property
     def folder(self) -> Path | None:

@@ -150,3 +150,13 @@ def test_a_picture_by_tissue_needs_a_body_section(genome_file, tmp_path, capsys)
     assert main(["run", "blob", "--steps", "5", "--png", str(tmp_path / "b.png"),
                  "--color-by", "tissue", "--quiet"]) == 2
     assert "body section names no module" in capsys.readouterr().err
+
+
+def test_a_request_takes_its_paths_as_strings(genome_file, tmp_path):
+    request = morphogen.RunRequest(str(genome_file), seed=SEED, out=str(tmp_path / "run"),
+                                   png=str(tmp_path / "run" / "p.png"), progress=False)
+    assert request.out == tmp_path / "run" and isinstance(request.png, Path)
+    assert request.rerun is None
+    result = morphogen.run(request)
+    assert result.files["npz"] == tmp_path / "run" / "embryo.npz"
+    assert result.files["npz"].is_file()

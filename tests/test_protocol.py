@@ -63,3 +63,30 @@ def test_walk_seeds_counts_the_floor_walkers_that_reach_a_step():
             {"walks": False, "steps_reached": 0}]
     assert walk_seeds.stairs_counts(rows) == {"walkers": 3, "walkers_on_a_step": 2,
                                               "on_a_step": 3}
+
+
+def test_walk_seeds_climbs_stairs_of_the_rise_asked(monkeypatch):
+    from types import SimpleNamespace
+
+    from morphogen import pipeline
+    from morphogen.physics.scene import load_scene
+
+    walk_seeds = load_tool("walk_seeds")
+    scenes = []
+    monkeypatch.setattr(pipeline, "develop", lambda genome, seed: SimpleNamespace(
+        n_cells=1, step=0))
+    monkeypatch.setattr(walk_seeds, "stand_and_walk", lambda embryo, behave_seed: {})
+    monkeypatch.setattr(pipeline, "behave", lambda embryo, scene, **kw: scenes.append(
+        load_scene(scene)) or SimpleNamespace(metrics={"steps_reached": 1}))
+    assert walk_seeds.one_seed({}, 0, 0, stairs=True, rise=0.03)["steps_reached"] == 1
+    walk_seeds.one_seed({}, 0, 0, stairs=True)
+    assert [s.stairs.rise for s in scenes] == [0.03, 0.05]
+    assert scenes[0].stairs.relative_to == scenes[1].stairs.relative_to == "front"
+
+
+@pytest.mark.parametrize("flags", [["--rise", "0.03"], ["--stairs", "--rise", "0"]])
+def test_walk_seeds_refuses_a_rise_without_stairs_or_above_none(flags, capsys):
+    walk_seeds = load_tool("walk_seeds")
+    with pytest.raises(SystemExit) as exit_:
+        walk_seeds.main(["--seeds", "0", *flags])
+    assert exit_.value.code == 2 and "--rise" in capsys.readouterr().err

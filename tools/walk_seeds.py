@@ -75,12 +75,13 @@ def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
                          else f"--set {assignment!r}: {exc}") from None
 
 
-def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: bool = False
-             ) -> dict[str, Any]:
+def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: bool = False,
+             rise: float | None = None) -> dict[str, Any]:
     """Grow ``genome`` at ``seed``, then :func:`stand_and_walk` it; with ``stairs`` also
-    ``steps_reached``: the highest step of the ``stairs`` preset the body reached in
-    10 s of its gait (behave seed ``behave_seed``)."""
+    ``steps_reached``: the highest step of the ``stairs`` preset (its steps ``rise`` m
+    high where given) the body reached in 10 s of its gait (behave seed ``behave_seed``)."""
     from morphogen import pipeline
+    from morphogen.physics.scene import PRESETS
 
     t0 = time.perf_counter()
     embryo = pipeline.develop(genome, seed=seed)
@@ -88,7 +89,9 @@ def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: bool =
     row = {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
            **stand_and_walk(embryo, behave_seed)}
     if stairs:
-        climb = pipeline.behave(embryo, "stairs", seconds=10.0, seed=behave_seed)
+        scene: Any = "stairs" if rise is None else {
+            **PRESETS["stairs"], "stairs": {**PRESETS["stairs"]["stairs"], "rise": rise}}
+        climb = pipeline.behave(embryo, scene, seconds=10.0, seed=behave_seed)
         row["steps_reached"] = int(climb.metrics["steps_reached"] or 0)
     return row
 
@@ -191,14 +194,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = seed_parser(__doc__.splitlines()[0], "out/walk_seeds")
     parser.add_argument("--stairs", action="store_true",
                         help="also 10 s on the stairs preset: which floor walkers reach a step")
+    parser.add_argument("--rise", type=float, metavar="M",
+                        help="with --stairs: the height of each step, m (the preset's 0.05)")
     args = parser.parse_args(argv)
+    if args.rise is not None and not (args.stairs and args.rise > 0):
+        parser.error(f"--rise {args.rise}: a step height above 0 m, with --stairs")
     seeds, genome = seeds_and_genome(parser, args)
     rows = []
-    for row in seed_rows(functools.partial(one_seed, stairs=args.stairs), genome, seeds, args):
+    for row in seed_rows(functools.partial(one_seed, stairs=args.stairs, rise=args.rise),
+                         genome, seeds, args):
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {"genome": args.genome, "set": args.set, "behave_seed": args.behave_seed,
+               "rise_m": args.rise,
                "split": args.split, "blocks": block_counts(rows),
                "rows": rows, "stand": sum(r["stands"] for r in rows),
                "walk": sum(r["walks"] for r in rows), "seeds": len(rows),
