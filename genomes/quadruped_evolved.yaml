@@ -2,9 +2,10 @@
 schema_version: 2
 name: quadruped_evolved
 description: >
-  The shipped quadruped (genomes/quadruped.yaml) with longer legs (limb g_max 14) and the
-  trot, hooves, compass and muscle that evolution found over the 48 train and validate
-  bodies per candidate (docs/search.md, "Longer legs, evolved over train and validate").
+  The shipped quadruped (genomes/quadruped.yaml) with longer legs (limb g_max 14), and the
+  legs' rake and splay, trot, hooves, compass and muscle that evolution found over the 48
+  train and validate bodies per candidate (docs/search.md, "Longer legs, evolved over train
+  and validate").
 dimensions: 3
 expect:
   seeds: 2
@@ -62,8 +63,12 @@ development:
           trigger_missing: nearest   # a body lacking a corner founds that leg nearest it
           retrigger: true            # a leg cut away regrows from its socket
     short_limb:   # a leg grows down (away from N), raked back (away from F), splayed out
-      division: {kind: tip, column: short_limb.S,
-                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
+      division:   # the rake (F) and splay evolved with the gait
+        kind: tip
+        column: short_limb.S
+        polarity: &limb_polarity
+          heading: {N: 1, S: -1, F: 0.5845740796830359}
+          splay: {W-E: 0.6724367561674169, F-B: 0.32485212713165734}
       behaviours:
         gradients: &limb_gradients
           g_max: 14   # longer legs than the shipped 12
@@ -76,8 +81,7 @@ development:
           segmentation: [{name: proximal, weights: {S: -1}, threshold: -4.5}]   # g_S <= 4
           identity: [{name: base, all_of: [proximal]}, {name: tip, all_of: ['!proximal']}]
     long_limb:
-      division: {kind: tip, column: long_limb.S,
-                 polarity: {heading: {N: 1, S: -1, F: 1}, splay: {W-E: 0.5, F-B: 0.5}}}
+      division: {kind: tip, column: long_limb.S, polarity: *limb_polarity}
       behaviours: {gradients: *limb_gradients, grn: *limb_grn}
 # a skeleton of one piece (belly plate, column, sockets, leg rods), wide hips, hip muscle
 body:
@@ -99,11 +103,11 @@ body:
 # evolved over train and validate (morphogen evolve: the search distribution's mean)
 controller:
   gait:
-    period: 0.167367204984912
-    amplitude: 0.8945021562789484
-    duty: 0.19878489852920866
+    period: 0.1379529032687188
+    amplitude: 0.7595752455826044
+    duty: 0.20551002620937825
     groups: {WSF.B: {phase: 0.5}, ESB.B: {phase: 0.5}, WSB.F: {phase: 0.5}, ESF.F: {phase: 0.5}}
-  legs: {kind: compass, gain: 7.438432261084294}
-  hooves: {kind: ratchet, grip: 1.626083126051848, glide: 0.0030643935385375265, glide_above: 0.02}
+  legs: {kind: compass, gain: 9.611261696162199}
+  hooves: {kind: ratchet, grip: 1.1496407247849831, glide: 0.0021624114674840744, glide_above: 0.02}
 physics:
-  muscle_stiffness: 13159.561814578323
+  muscle_stiffness: 8109.15859167799
