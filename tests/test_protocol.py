@@ -78,8 +78,10 @@ def test_walk_seeds_climbs_stairs_of_the_rise_asked(monkeypatch):
     monkeypatch.setattr(walk_seeds, "stand_and_walk", lambda embryo, behave_seed: {})
     monkeypatch.setattr(pipeline, "behave", lambda embryo, scene, **kw: scenes.append(
         load_scene(scene)) or SimpleNamespace(metrics={"steps_reached": 1}))
-    assert walk_seeds.one_seed({}, 0, 0, stairs=True, rise=0.03)["steps_reached"] == 1
-    walk_seeds.one_seed({}, 0, 0, stairs=True)
+    assert walk_seeds.one_seed({}, 0, 0, stairs=walk_seeds.stairs_scene(0.03))[
+        "steps_reached"] == 1
+    walk_seeds.one_seed({}, 0, 0, stairs=walk_seeds.stairs_scene(None))
+    assert "steps_reached" not in walk_seeds.one_seed({}, 0, 0)
     assert [s.stairs.rise for s in scenes] == [0.03, 0.05]
     assert scenes[0].stairs.relative_to == scenes[1].stairs.relative_to == "front"
 

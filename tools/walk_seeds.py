@@ -75,23 +75,29 @@ def apply_override(genome: dict[str, Any], assignment: str) -> dict[str, Any]:
                          else f"--set {assignment!r}: {exc}") from None
 
 
-def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: bool = False,
-             rise: float | None = None) -> dict[str, Any]:
-    """Grow ``genome`` at ``seed``, then :func:`stand_and_walk` it; with ``stairs`` also
-    ``steps_reached``: the highest step of the ``stairs`` preset (its steps ``rise`` m
-    high where given) the body reached in 10 s of its gait (behave seed ``behave_seed``)."""
-    from morphogen import pipeline
+def stairs_scene(rise: float | None) -> Any:
+    """The ``stairs`` preset, with steps ``rise`` m high where given (a scene mapping)."""
     from morphogen.physics.scene import PRESETS
+
+    if rise is None:
+        return "stairs"
+    return {**PRESETS["stairs"], "stairs": {**PRESETS["stairs"]["stairs"], "rise": rise}}
+
+
+def one_seed(genome: dict[str, Any], seed: int, behave_seed: int, stairs: Any = None
+             ) -> dict[str, Any]:
+    """Grow ``genome`` at ``seed``, then :func:`stand_and_walk` it; with a ``stairs``
+    scene (:func:`stairs_scene`) also ``steps_reached``: the highest of its steps the
+    body reached in 10 s of its gait (behave seed ``behave_seed``)."""
+    from morphogen import pipeline
 
     t0 = time.perf_counter()
     embryo = pipeline.develop(genome, seed=seed)
     grow_s = time.perf_counter() - t0
     row = {"seed": seed, "cells": embryo.n_cells, "steps": embryo.step, "grow_s": grow_s,
            **stand_and_walk(embryo, behave_seed)}
-    if stairs:
-        scene: Any = "stairs" if rise is None else {
-            **PRESETS["stairs"], "stairs": {**PRESETS["stairs"]["stairs"], "rise": rise}}
-        climb = pipeline.behave(embryo, scene, seconds=10.0, seed=behave_seed)
+    if stairs is not None:
+        climb = pipeline.behave(embryo, stairs, seconds=10.0, seed=behave_seed)
         row["steps_reached"] = int(climb.metrics["steps_reached"] or 0)
     return row
 
@@ -201,8 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--rise {args.rise}: a step height above 0 m, with --stairs")
     seeds, genome = seeds_and_genome(parser, args)
     rows = []
-    for row in seed_rows(functools.partial(one_seed, stairs=args.stairs, rise=args.rise),
-                         genome, seeds, args):
+    stairs = stairs_scene(args.rise) if args.stairs else None
+    for row in seed_rows(functools.partial(one_seed, stairs=stairs), genome, seeds, args):
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
